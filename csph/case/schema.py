@@ -1,0 +1,262 @@
+"""The case file: one pydantic model per YAML section.
+
+Every quantity is in SI units; the unit of each field is in its description
+(and so in `csph schema` and docs/case-reference.md). Models forbid unknown
+keys and are frozen once loaded: a run reads its case, it never edits it.
+"""
+
+from __future__ import annotations
+
+from typing import Annotated, Literal, Union
+
+from pydantic import BaseModel, ConfigDict, Field, field_validator, model_validator
+
+Vector = list[float]
+
+
+class Section(BaseModel):
+    model_config = ConfigDict(extra="forbid", frozen=True)
+
+
+class Particles(Section):
+    """Particle lattice and kernel support."""
+
+    spacing: float = Field(gt=0, description="Initial particle spacing d0 [m].")
+    smoothing_ratio: float = Field(
+        1.3, ge=1.0, le=2.0, description="Smoothing length over spacing, h/d0 [-]. Kernel support is 2h."
+    )
+
+
+class Fluid(Section):
+    """The fluid's material."""
+
+    model: Literal["newtonian"] = Field("newtonian", description="Constitutive model.")
+    density: float = Field(gt=0, description="Reference density rho0 [kg/m^3].")
+    kinematic_viscosity: float = Field(gt=0, description="Total kinematic viscosity nu0 = eta/rho0 [m^2/s].")
+
+
+class EquationOfState(Section):
+    """Weakly compressible pressure law p(rho)."""
+
+    form: Literal["linear", "quadratic", "tait"] = Field(
+        "linear",
+        description=(
+            "linear: p = c^2 (rho - rho0) + p_b; quadratic (paper eq. 9): p = c^2 rho^2 / (2 rho0), which "
+            "carries a background pressure c^2 rho0 / 2 and suits confined flows only; "
+            "tait: p = rho0 c^2 / gamma ((rho/rho0)^gamma - 1) + p_b."
+        ),
+    )
+    sound_speed: float = Field(gt=0, description="Artificial sound speed c [m/s]; keep Mach = U/c below 0.1.")
+    background_pressure: float = Field(0.0, ge=0, description="Background pressure p_b added to linear and tait [Pa].")
+    tait_exponent: float = Field(7.0, gt=1, description="Tait exponent gamma [-].")
+
+
+class DensityDiffusion(Section):
+    """Diffusive term in the continuity equation (paper eq. 30)."""
+
+    form: Literal["molteni_colagrossi", "delta_sph", "none"] = Field(
+        "molteni_colagrossi",
+        description="molteni_colagrossi (the paper's), delta_sph (Antuono et al. 2010, renormalised gradient), none.",
+    )
+    coefficient: float = Field(0.1, ge=0, le=1, description="Coefficient zeta [-] (paper: 0 < zeta < 0.1).")
+
+
+class ArtificialViscosity(Section):
+    """Monaghan artificial viscosity (paper eq. 31, sign corrected)."""
+
+    coefficient: float = Field(0.1, ge=0, le=1, description="Overall factor chi [-] (paper: 0 < chi < 0.2); 0 turns it off.")
+    alpha: float = Field(1.0, ge=0, description="Linear coefficient alpha_I [-].")
+    beta: float = Field(0.0, ge=0, description="Quadratic coefficient beta_I [-].")
+
+
+class Scheme(Section):
+    """Discretisation choices."""
+
+    gradient: Literal["tsph"] = Field("tsph", description="Kernel gradient: tsph (plain SPH).")
+    density_diffusion: DensityDiffusion = Field(default_factory=DensityDiffusion)
+    artificial_viscosity: ArtificialViscosity = Field(default_factory=ArtificialViscosity)
+
+
+class Time(Section):
+    """Time span and time step control (paper eq. 34)."""
+
+    end: float = Field(gt=0, description="End time [s].")
+    step: float | None = Field(
+        None, gt=0, description="Fixed time step [s]; omitted: adaptive step from the limits below."
+    )
+    acoustic_factor: float = Field(0.25, gt=0, le=0.5, description="dt <= factor * h / (c + max|u|) [-].")
+    viscous_factor: float = Field(0.125, gt=0, le=0.25, description="dt <= factor * h^2 / nu0 [-].")
+    force_factor: float = Field(0.25, gt=0, le=0.5, description="dt <= factor * sqrt(h / max|a|) [-].")
+    integrator: Literal["predictor_corrector"] = Field(
+        "predictor_corrector", description="Second-order midpoint predictor-corrector (Monaghan)."
+    )
+    max_steps: int | None = Field(None, gt=0, description="Stop after this many steps even before the end time.")
+
+
+class Domain(Section):
+    """The computational box. Required when an axis is periodic; otherwise derived from walls and fluid."""
+
+    min: Vector = Field(description="Lower corner [m].")
+    max: Vector = Field(description="Upper corner [m].")
+    periodic: list[bool] | None = Field(None, description="Per axis: true where the axis is periodic.")
+
+    @model_validator(mode="after")
+    def _ordered(self):
+        if len(self.min) != len(self.max):
+            raise ValueError("min and max must have the same length")
+        if any(a >= b for a, b in zip(self.min, self.max)):
+            raise ValueError(f"each min must be below its max (got min={self.min}, max={self.max})")
+        if self.periodic is not None and len(self.periodic) != len(self.min):
+            raise ValueError("periodic needs one entry per axis")
+        return self
+
+
+Face = Literal["-x", "+x", "-y", "+y", "-z", "+z"]
+
+
+class BoxWall(Section):
+    """A box whose inside holds the fluid; walls lie outside its faces."""
+
+    type: Literal["box"]
+    min: Vector = Field(description="Inner lower corner [m].")
+    max: Vector = Field(description="Inner upper corner [m].")
+    open: list[Face] = Field(default_factory=list, description="Faces without a wall, e.g. ['+z'] for an open top.")
+
+    @model_validator(mode="after")
+    def _ordered(self):
+        if len(self.min) != len(self.max):
+            raise ValueError("min and max must have the same length")
+        if any(a >= b for a, b in zip(self.min, self.max)):
+            raise ValueError(f"each min must be below its max (got min={self.min}, max={self.max})")
+        return self
+
+
+class PlaneWall(Section):
+    """An axis-aligned plane wall; the fluid is on the side its normal points to."""
+
+    type: Literal["plane"]
+    point: Vector = Field(description="A point on the wall surface [m].")
+    normal: Vector = Field(description="Unit normal along one axis, pointing into the fluid, e.g. [0, 1, 0].")
+
+    @field_validator("normal")
+    @classmethod
+    def _axis_aligned(cls, v):
+        nonzero = [x for x in v if x != 0]
+        if len(nonzero) != 1 or abs(nonzero[0]) != 1:
+            raise ValueError(f"normal must be a unit vector along one axis, like [0, 1, 0] (got {v})")
+        return v
+
+
+Wall = Annotated[Union[BoxWall, PlaneWall], Field(discriminator="type")]
+
+
+class WallParticles(Section):
+    """Virtual wall particles (paper 3.5.1)."""
+
+    layers: int | Literal["auto"] = Field(
+        2,
+        description="Layers of wall particles; the paper uses 2. 'auto' uses enough layers to fill the kernel support.",
+    )
+    spacing_across: float = Field(0.5, gt=0, le=1, description="Spacing between layers, in units of d0 [-].")
+    hydrostatic_correction: bool = Field(
+        False, description="Add rho_f g.(x_w - x_f) to the extrapolated wall pressure (Adami et al. 2012)."
+    )
+
+    @field_validator("layers")
+    @classmethod
+    def _positive(cls, v):
+        if v != "auto" and v < 1:
+            raise ValueError(f"layers must be at least 1 or 'auto' (got {v})")
+        return v
+
+
+class UniformVelocity(Section):
+    type: Literal["uniform"]
+    value: Vector = Field(description="Velocity [m/s].")
+
+
+class LinearVelocity(Section):
+    """u = value + gradient . (x - origin)."""
+
+    type: Literal["linear"]
+    gradient: list[Vector] = Field(description="Velocity gradient du_a/dx_b as rows a [1/s].")
+    origin: Vector | None = Field(None, description="Point where u = value [m]; default the origin.")
+    value: Vector | None = Field(None, description="Velocity at the origin [m/s]; default zero.")
+
+
+class TaylorGreenVelocity(Section):
+    """2D Taylor-Green vortex u = U sin(kx) cos(ky), v = -U cos(kx) sin(ky), k = 2 pi / L (domain length)."""
+
+    type: Literal["taylor_green"]
+    amplitude: float = Field(description="U [m/s].")
+
+
+InitialVelocity = Annotated[
+    Union[UniformVelocity, LinearVelocity, TaylorGreenVelocity], Field(discriminator="type")
+]
+
+
+class FluidBlock(Section):
+    """A block of fluid particles on a lattice."""
+
+    type: Literal["box"] = "box"
+    min: Vector = Field(description="Lower corner [m].")
+    max: Vector = Field(description="Upper corner [m].")
+    velocity: InitialVelocity | None = Field(None, description="Initial velocity field; default at rest.")
+    hydrostatic: bool = Field(
+        False, description="Start with hydrostatic pressure rho0 |g| (surface - depth) and the matching density."
+    )
+    surface: float | None = Field(
+        None, description="Free-surface height for the hydrostatic start [m]; default the block's top."
+    )
+
+    @model_validator(mode="after")
+    def _ordered(self):
+        if len(self.min) != len(self.max):
+            raise ValueError("min and max must have the same length")
+        if any(a >= b for a, b in zip(self.min, self.max)):
+            raise ValueError(f"each min must be below its max (got min={self.min}, max={self.max})")
+        return self
+
+
+class Output(Section):
+    """What the run writes."""
+
+    every: float = Field(gt=0, description="Interval between snapshots [s].")
+    diagnostics_every: float | None = Field(
+        None, gt=0, description="Interval between rows of diagnostics.csv [s]; default the snapshot interval."
+    )
+
+
+class Reference(Section):
+    """Scales for Reynolds and Mach numbers; derived from the case when omitted."""
+
+    velocity: float | None = Field(None, gt=0, description="Reference velocity U [m/s].")
+    length: float | None = Field(None, gt=0, description="Reference length L [m].")
+
+
+class Case(Section):
+    """A csph case."""
+
+    name: str = Field(description="Case name; the default output folder is runs/<name>.")
+    description: str | None = Field(None, description="Free text.")
+    dimension: Literal[2, 3] = Field(description="2 or 3.")
+    particles: Particles
+    fluid: Fluid
+    equation_of_state: EquationOfState
+    scheme: Scheme = Field(default_factory=Scheme)
+    time: Time
+    body_force: Vector | None = Field(None, description="Body force per unit mass, e.g. gravity [m/s^2].")
+    domain: Domain | None = None
+    walls: list[Wall] = Field(default_factory=list)
+    wall_particles: WallParticles = Field(default_factory=WallParticles)
+    fluid_blocks: list[FluidBlock] = Field(min_length=1)
+    output: Output
+    reference: Reference = Field(default_factory=Reference)
+
+    @field_validator("name")
+    @classmethod
+    def _safe_name(cls, v):
+        if not v or any(c in v for c in "/\\\0") or v.startswith("."):
+            raise ValueError(f"name must be a plain file name without slashes (got {v!r})")
+        return v

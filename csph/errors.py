@@ -1,0 +1,35 @@
+"""Errors that reach the user as a message and an exit code, never a traceback."""
+
+from __future__ import annotations
+
+
+class CsphError(Exception):
+    """An error the user can fix; the CLI prints `str(error)` and exits with `exit_code`."""
+
+    exit_code = 2
+
+    def __init__(self, message: str):
+        super().__init__(message)
+        self.message = message
+
+
+class CaseError(CsphError):
+    """The case file is malformed or inconsistent. Carries every problem found."""
+
+    exit_code = 2
+
+    def __init__(self, messages: list[str]):
+        self.messages = list(messages)
+        super().__init__("\n".join(self.messages))
+
+
+class OutputError(CsphError):
+    """The output folder cannot be used as asked."""
+
+    exit_code = 2
+
+
+class SimulationError(CsphError):
+    """The simulation became unphysical (non-finite values, particles lost)."""
+
+    exit_code = 3
