@@ -11,11 +11,29 @@ from typing import Annotated, Literal, Union
 
 from pydantic import BaseModel, ConfigDict, Field, field_validator, model_validator
 
-Vector = list[float]
+AXES = "xyz"
+
+Vector = Annotated[list[float], Field(min_length=2, max_length=3)]
+"""One number per axis (2 in 2D, 3 in 3D; the count is checked against `dimension` after loading)."""
+
+
+def _check_corners(lo: list[float], hi: list[float]) -> None:
+    """min below max on every axis, with as many entries in both."""
+    if len(lo) != len(hi):
+        raise ValueError(
+            f"min has {len(lo)} entries and max has {len(hi)}; give both one entry per axis (got min={lo}, max={hi})"
+        )
+    for a, (x0, x1) in enumerate(zip(lo, hi)):
+        if x0 >= x1:
+            raise ValueError(
+                f"min must be below max on every axis, but on {AXES[a]} min = {x0!r} is not below max = {x1!r} "
+                f"(got min={lo}, max={hi})"
+            )
 
 
 class Section(BaseModel):
-    model_config = ConfigDict(extra="forbid", frozen=True)
+    # inf and nan are refused for every number: no physical input needs them
+    model_config = ConfigDict(extra="forbid", frozen=True, allow_inf_nan=False)
 
 
 class Particles(Section):
@@ -73,8 +91,20 @@ class Scheme(Section):
     """Discretisation choices."""
 
     gradient: Literal["tsph"] = Field("tsph", description="Kernel gradient: tsph (plain SPH).")
-    density_diffusion: DensityDiffusion = Field(default_factory=DensityDiffusion)
-    artificial_viscosity: ArtificialViscosity = Field(default_factory=ArtificialViscosity)
+    viscous_form: Literal["morris", "stress"] = Field(
+        "morris",
+        description=(
+            "Solvent viscous force: morris (Laplacian form of Morris, Fox & Zhu 1997) or stress (paper eq. 17: "
+            "divergence of eta (L + L^T) from the SPH velocity gradient, whose nested first derivatives leave "
+            "an odd-even velocity mode undamped; see docs/method.md)."
+        ),
+    )
+    density_diffusion: DensityDiffusion = Field(
+        default_factory=DensityDiffusion, description="Diffusive term in the continuity equation."
+    )
+    artificial_viscosity: ArtificialViscosity = Field(
+        default_factory=ArtificialViscosity, description="Monaghan artificial viscosity."
+    )
 
 
 class Time(Section):
@@ -82,7 +112,10 @@ class Time(Section):
 
     end: float = Field(gt=0, description="End time [s].")
     step: float | None = Field(
-        None, gt=0, description="Fixed time step [s]; omitted: adaptive step from the limits below."
+        None,
+        gt=0,
+        description="Fixed time step [s]; omitted: adaptive step from the limits below. "
+        "A fixed step above the limits is refused.",
     )
     acoustic_factor: float = Field(0.25, gt=0, le=0.5, description="dt <= factor * h / (c + max|u|) [-].")
     viscous_factor: float = Field(0.125, gt=0, le=0.25, description="dt <= factor * h^2 / nu0 [-].")
@@ -98,16 +131,17 @@ class Domain(Section):
 
     min: Vector = Field(description="Lower corner [m].")
     max: Vector = Field(description="Upper corner [m].")
-    periodic: list[bool] | None = Field(None, description="Per axis: true where the axis is periodic.")
+    periodic: Annotated[list[bool], Field(min_length=2, max_length=3)] | None = Field(
+        None, description="Per axis: true where the axis is periodic, e.g. [true, false]; default none periodic."
+    )
 
     @model_validator(mode="after")
     def _ordered(self):
-        if len(self.min) != len(self.max):
-            raise ValueError("min and max must have the same length")
-        if any(a >= b for a, b in zip(self.min, self.max)):
-            raise ValueError(f"each min must be below its max (got min={self.min}, max={self.max})")
+        _check_corners(self.min, self.max)
         if self.periodic is not None and len(self.periodic) != len(self.min):
-            raise ValueError("periodic needs one entry per axis")
+            raise ValueError(
+                f"periodic needs one entry per axis, like min and max (got periodic={self.periodic}, min={self.min})"
+            )
         return self
 
 
@@ -117,24 +151,25 @@ Face = Literal["-x", "+x", "-y", "+y", "-z", "+z"]
 class BoxWall(Section):
     """A box whose inside holds the fluid; walls lie outside its faces."""
 
-    type: Literal["box"]
+    type: Literal["box"] = Field(description="'box'.")
     min: Vector = Field(description="Inner lower corner [m].")
     max: Vector = Field(description="Inner upper corner [m].")
-    open: list[Face] = Field(default_factory=list, description="Faces without a wall, e.g. ['+z'] for an open top.")
+    open: list[Face] = Field(
+        default_factory=list,
+        description="Faces without a wall, from -x, +x, -y, +y, -z, +z; e.g. ['+z'] for an open top. "
+        "Faces normal to a periodic axis must be open.",
+    )
 
     @model_validator(mode="after")
     def _ordered(self):
-        if len(self.min) != len(self.max):
-            raise ValueError("min and max must have the same length")
-        if any(a >= b for a, b in zip(self.min, self.max)):
-            raise ValueError(f"each min must be below its max (got min={self.min}, max={self.max})")
+        _check_corners(self.min, self.max)
         return self
 
 
 class PlaneWall(Section):
     """An axis-aligned plane wall; the fluid is on the side its normal points to."""
 
-    type: Literal["plane"]
+    type: Literal["plane"] = Field(description="'plane'.")
     point: Vector = Field(description="A point on the wall surface [m].")
     normal: Vector = Field(description="Unit normal along one axis, pointing into the fluid, e.g. [0, 1, 0].")
 
@@ -143,7 +178,7 @@ class PlaneWall(Section):
     def _axis_aligned(cls, v):
         nonzero = [x for x in v if x != 0]
         if len(nonzero) != 1 or abs(nonzero[0]) != 1:
-            raise ValueError(f"normal must be a unit vector along one axis, like [0, 1, 0] (got {v})")
+            raise ValueError("normal must be a unit vector along one axis, like [0, 1, 0] or [-1, 0]")
         return v
 
 
@@ -166,20 +201,24 @@ class WallParticles(Section):
     @classmethod
     def _positive(cls, v):
         if v != "auto" and v < 1:
-            raise ValueError(f"layers must be at least 1 or 'auto' (got {v})")
+            raise ValueError("layers must be an integer of at least 1, or 'auto'")
         return v
 
 
 class UniformVelocity(Section):
-    type: Literal["uniform"]
+    """u = value everywhere in the block."""
+
+    type: Literal["uniform"] = Field(description="'uniform'.")
     value: Vector = Field(description="Velocity [m/s].")
 
 
 class LinearVelocity(Section):
     """u = value + gradient . (x - origin)."""
 
-    type: Literal["linear"]
-    gradient: list[Vector] = Field(description="Velocity gradient du_a/dx_b as rows a [1/s].")
+    type: Literal["linear"] = Field(description="'linear'.")
+    gradient: list[Vector] = Field(
+        description="Velocity gradient du_a/dx_b as rows a [1/s], one row per axis, e.g. [[0, 1], [0, 0]] for shear."
+    )
     origin: Vector | None = Field(None, description="Point where u = value [m]; default the origin.")
     value: Vector | None = Field(None, description="Velocity at the origin [m/s]; default zero.")
 
@@ -187,7 +226,7 @@ class LinearVelocity(Section):
 class TaylorGreenVelocity(Section):
     """2D Taylor-Green vortex u = U sin(kx) cos(ky), v = -U cos(kx) sin(ky), k = 2 pi / L (domain length)."""
 
-    type: Literal["taylor_green"]
+    type: Literal["taylor_green"] = Field(description="'taylor_green'.")
     amplitude: float = Field(description="U [m/s].")
 
 
@@ -199,7 +238,7 @@ InitialVelocity = Annotated[
 class FluidBlock(Section):
     """A block of fluid particles on a lattice."""
 
-    type: Literal["box"] = "box"
+    type: Literal["box"] = Field("box", description="'box' (the only block shape so far).")
     min: Vector = Field(description="Lower corner [m].")
     max: Vector = Field(description="Upper corner [m].")
     velocity: InitialVelocity | None = Field(None, description="Initial velocity field; default at rest.")
@@ -212,10 +251,7 @@ class FluidBlock(Section):
 
     @model_validator(mode="after")
     def _ordered(self):
-        if len(self.min) != len(self.max):
-            raise ValueError("min and max must have the same length")
-        if any(a >= b for a, b in zip(self.min, self.max)):
-            raise ValueError(f"each min must be below its max (got min={self.min}, max={self.max})")
+        _check_corners(self.min, self.max)
         return self
 
 
@@ -231,32 +267,54 @@ class Output(Section):
 class Reference(Section):
     """Scales for Reynolds and Mach numbers; derived from the case when omitted."""
 
-    velocity: float | None = Field(None, gt=0, description="Reference velocity U [m/s].")
-    length: float | None = Field(None, gt=0, description="Reference length L [m].")
+    velocity: float | None = Field(
+        None,
+        gt=0,
+        description="Reference velocity U [m/s]; default the larger of the largest initial speed and "
+        "sqrt(2 |g| H), H the tallest fluid block along the body force.",
+    )
+    length: float | None = Field(
+        None, gt=0, description="Reference length L [m]; default the smallest extent of the largest fluid block."
+    )
 
 
 class Case(Section):
     """A csph case."""
 
-    name: str = Field(description="Case name; the default output folder is runs/<name>.")
+    name: str = Field(description="Case name, a plain file name; the default output folder is runs/<name>.")
     description: str | None = Field(None, description="Free text.")
-    dimension: Literal[2, 3] = Field(description="2 or 3.")
-    particles: Particles
-    fluid: Fluid
-    equation_of_state: EquationOfState
-    scheme: Scheme = Field(default_factory=Scheme)
-    time: Time
-    body_force: Vector | None = Field(None, description="Body force per unit mass, e.g. gravity [m/s^2].")
-    domain: Domain | None = None
-    walls: list[Wall] = Field(default_factory=list)
-    wall_particles: WallParticles = Field(default_factory=WallParticles)
-    fluid_blocks: list[FluidBlock] = Field(min_length=1)
-    output: Output
-    reference: Reference = Field(default_factory=Reference)
+    dimension: Literal[2, 3] = Field(description="Number of space dimensions, 2 or 3; every vector has this many entries.")
+    particles: Particles = Field(description="Particle spacing and smoothing length.")
+    fluid: Fluid = Field(description="The fluid's material.")
+    equation_of_state: EquationOfState = Field(description="Pressure law.")
+    scheme: Scheme = Field(default_factory=Scheme, description="Discretisation choices.")
+    time: Time = Field(description="End time and time step control.")
+    body_force: Vector | None = Field(
+        None, description="Body force per unit mass, e.g. gravity [0, 0, -9.81] [m/s^2]; default none."
+    )
+    domain: Domain | None = Field(
+        None, description="Computational box; needed for periodic axes. Every fluid block must lie inside it."
+    )
+    walls: list[Wall] = Field(
+        default_factory=list, description="Box and plane walls; each entry has type: box or type: plane."
+    )
+    wall_particles: WallParticles = Field(default_factory=WallParticles, description="How walls are discretised.")
+    fluid_blocks: list[FluidBlock] = Field(
+        min_length=1, description="Where the fluid starts: one or more boxes, inside the walls and the domain."
+    )
+    output: Output = Field(description="What the run writes and how often.")
+    reference: Reference = Field(default_factory=Reference, description="Scales for Re and Mach.")
 
     @field_validator("name")
     @classmethod
     def _safe_name(cls, v):
         if not v or any(c in v for c in "/\\\0") or v.startswith("."):
-            raise ValueError(f"name must be a plain file name without slashes (got {v!r})")
+            raise ValueError("name must be a plain file name: not empty, no slashes, not starting with a dot")
         return v
+
+
+def json_schema() -> dict:
+    """JSON schema of a case file, for editors (what `csph schema` prints)."""
+    schema = Case.model_json_schema()
+    schema["title"] = "csph case"
+    return schema

@@ -1,0 +1,418 @@
+"""Consistency rules a schema alone cannot express.
+
+`check_case(loaded)` returns (errors, warnings). Each error is one line,
+`location: dotted.path: what is wrong (got value); how to fix it`. The rules:
+
+- every vector has `dimension` entries, and box faces named in `open` exist in
+  that dimension (no +z in 2D);
+- a wall must not close a periodic axis (box faces normal to it must be open,
+  no plane wall normal to it);
+- with a domain, every fluid block lies inside it;
+- with box walls, every fluid block lies inside one of the boxes (open faces do
+  not bound); every block is on the fluid side of every plane wall. A block
+  touching a wall surface is fine (the scene places particles d0/2 inside);
+  one reaching past it overlaps the wall;
+- fluid blocks do not overlap each other;
+- a fixed time step does not exceed the stability limits (see derived.py).
+
+Warnings: a Mach number above 0.1, the quadratic equation of state with a free
+surface, and a hydrostatic start without a body force.
+"""
+
+from __future__ import annotations
+
+import math
+
+from csph.case.derived import derive
+from csph.case.loader import LoadedCase, format_value
+from csph.case.schema import AXES, BoxWall, Case, LinearVelocity, PlaneWall, UniformVelocity
+
+__all__ = ["check_case", "has_free_surface"]
+
+MACH_LIMIT = 0.1
+
+
+def _g(x: float) -> str:
+    return f"{x:.4g}"
+
+
+def _floor_sig(x: float, digits: int = 3) -> float:
+    """x rounded down to `digits` significant digits: a suggested maximum that is surely allowed."""
+    e = math.floor(math.log10(x)) - (digits - 1)
+    m = math.floor(x / 10.0**e) * 10.0**e
+    rounded = float(f"{m:.{digits}g}")
+    return rounded if rounded <= x else m
+
+
+def _scale(case: Case) -> float:
+    coords = [abs(x) for b in case.fluid_blocks for x in (*b.min, *b.max)]
+    for w in case.walls:
+        coords += [abs(x) for x in ((*w.min, *w.max) if isinstance(w, BoxWall) else w.point)]
+    if case.domain is not None:
+        coords += [abs(x) for x in (*case.domain.min, *case.domain.max)]
+    return max(coords + [case.particles.spacing])
+
+
+def _periodic_axes(case: Case) -> list[int]:
+    if case.domain is None or case.domain.periodic is None:
+        return []
+    return [a for a, p in enumerate(case.domain.periodic) if p]
+
+
+def _face(axis: int, side: int) -> str:
+    return f"{'-' if side < 0 else '+'}{AXES[axis]}"
+
+
+def _volume(lo, hi) -> float:
+    return math.prod(b - a for a, b in zip(lo, hi))
+
+
+def _vectors(case: Case):
+    """(path, value, what) of every vector whose length must equal the dimension."""
+    if case.domain is not None:
+        yield ("domain", "min"), case.domain.min
+        yield ("domain", "max"), case.domain.max
+        if case.domain.periodic is not None:
+            yield ("domain", "periodic"), case.domain.periodic
+    for i, w in enumerate(case.walls):
+        if isinstance(w, BoxWall):
+            yield ("walls", i, "min"), w.min
+            yield ("walls", i, "max"), w.max
+        else:
+            yield ("walls", i, "point"), w.point
+            yield ("walls", i, "normal"), w.normal
+    for j, b in enumerate(case.fluid_blocks):
+        yield ("fluid_blocks", j, "min"), b.min
+        yield ("fluid_blocks", j, "max"), b.max
+        v = b.velocity
+        if isinstance(v, UniformVelocity):
+            yield ("fluid_blocks", j, "velocity", "value"), v.value
+        elif isinstance(v, LinearVelocity):
+            if v.value is not None:
+                yield ("fluid_blocks", j, "velocity", "value"), v.value
+            if v.origin is not None:
+                yield ("fluid_blocks", j, "velocity", "origin"), v.origin
+    if case.body_force is not None:
+        yield ("body_force",), case.body_force
+
+
+def _dimension_errors(loaded: LoadedCase) -> list[str]:
+    case = loaded.case
+    dim = case.dimension
+    errors = []
+    for path, value in _vectors(case):
+        if len(value) != dim:
+            errors.append(
+                loaded.problem(
+                    path,
+                    f"has {len(value)} entries but the case is {dim}D (dimension: {dim}); give one per axis",
+                    value,
+                )
+            )
+    for j, b in enumerate(case.fluid_blocks):
+        v = b.velocity
+        if isinstance(v, LinearVelocity):
+            path = ("fluid_blocks", j, "velocity", "gradient")
+            if len(v.gradient) != dim:
+                errors.append(
+                    loaded.problem(
+                        path,
+                        f"has {len(v.gradient)} rows but the case is {dim}D; give {dim} rows of {dim} numbers, "
+                        f"row a holding du_a/dx_b",
+                        v.gradient,
+                    )
+                )
+            for r, row in enumerate(v.gradient):
+                if len(row) != dim:
+                    errors.append(
+                        loaded.problem(
+                            path + (r,), f"has {len(row)} entries but the case is {dim}D; give {dim} per row", row
+                        )
+                    )
+    valid_faces = [_face(a, s) for a in range(dim) for s in (-1, 1)]
+    for i, w in enumerate(case.walls):
+        if isinstance(w, BoxWall):
+            for k, f in enumerate(w.open):
+                if f not in valid_faces:
+                    errors.append(
+                        loaded.problem(
+                            ("walls", i, "open", k),
+                            f"face {f} does not exist in {dim}D; expected one of: {', '.join(valid_faces)}",
+                            f,
+                        )
+                    )
+    return errors
+
+
+def _periodic_errors(loaded: LoadedCase) -> list[str]:
+    case = loaded.case
+    errors = []
+    periodic = _periodic_axes(case)
+    for i, w in enumerate(case.walls):
+        if isinstance(w, BoxWall):
+            closed = [_face(a, s) for a in periodic for s in (-1, 1) if _face(a, s) not in w.open]
+            if closed:
+                axes = ", ".join(sorted({f[1] for f in closed}, key=AXES.index))
+                errors.append(
+                    loaded.problem(
+                        ("walls", i, "open"),
+                        f"a wall across a periodic axis: the box closes {', '.join(closed)} but {axes} is periodic "
+                        f"(domain.periodic = {format_value(case.domain.periodic)}); add {', '.join(closed)} to "
+                        f"walls.{i}.open, or make the axis non-periodic",
+                        list(w.open),
+                    )
+                )
+        else:
+            a = max(range(len(w.normal)), key=lambda k: abs(w.normal[k]))
+            if a in periodic:
+                errors.append(
+                    loaded.problem(
+                        ("walls", i, "normal"),
+                        f"a wall across a periodic axis: the plane is normal to {AXES[a]}, which is periodic "
+                        f"(domain.periodic = {format_value(case.domain.periodic)}); remove the wall or make "
+                        f"{AXES[a]} non-periodic",
+                        w.normal,
+                    )
+                )
+    return errors
+
+
+def _geometry_errors(loaded: LoadedCase) -> list[str]:
+    case = loaded.case
+    dim = case.dimension
+    tol = 1e-9 * _scale(case)
+    errors = []
+    boxes = [(i, w) for i, w in enumerate(case.walls) if isinstance(w, BoxWall)]
+    planes = [(i, w) for i, w in enumerate(case.walls) if isinstance(w, PlaneWall)]
+
+    for j, b in enumerate(case.fluid_blocks):
+        bpath = ("fluid_blocks", j)
+        span = f"[{format_value(b.min)}, {format_value(b.max)}]"
+        # the domain
+        if case.domain is not None:
+            dom = case.domain
+            for a in range(dim):
+                if b.min[a] < dom.min[a] - tol:
+                    errors.append(
+                        loaded.problem(
+                            bpath + ("min",),
+                            f"fluid outside the domain: on {AXES[a]} the block starts at {_g(b.min[a])} but "
+                            f"domain.min is {_g(dom.min[a])}; set fluid_blocks.{j}.min[{a}] >= {_g(dom.min[a])} "
+                            f"or widen the domain",
+                            b.min,
+                        )
+                    )
+                if b.max[a] > dom.max[a] + tol:
+                    errors.append(
+                        loaded.problem(
+                            bpath + ("max",),
+                            f"fluid outside the domain: on {AXES[a]} the block ends at {_g(b.max[a])} but "
+                            f"domain.max is {_g(dom.max[a])}; set fluid_blocks.{j}.max[{a}] <= {_g(dom.max[a])} "
+                            f"or widen the domain",
+                            b.max,
+                        )
+                    )
+        # box walls: inside at least one
+        if boxes:
+            def outside_faces(w: BoxWall):
+                out = []
+                for a in range(dim):
+                    if _face(a, -1) not in w.open and b.min[a] < w.min[a] - tol:
+                        out.append((a, -1))
+                    if _face(a, 1) not in w.open and b.max[a] > w.max[a] + tol:
+                        out.append((a, 1))
+                return out
+
+            if not any(not outside_faces(w) for _, w in boxes):
+                overlapping = [
+                    (i, w) for i, w in boxes if all(b.min[a] < w.max[a] - tol and b.max[a] > w.min[a] + tol for a in range(dim))
+                ]
+                if overlapping:
+                    i, w = overlapping[0]
+                    for a, side in outside_faces(w):
+                        key = "min" if side < 0 else "max"
+                        wall_at = w.min[a] if side < 0 else w.max[a]
+                        bound = ">=" if side < 0 else "<="
+                        errors.append(
+                            loaded.problem(
+                                bpath + (key,),
+                                f"fluid overlapping wall walls.{i} (face {_face(a, side)} at {AXES[a]} = {_g(wall_at)}): "
+                                f"the block {'starts' if side < 0 else 'ends'} at {AXES[a]} = "
+                                f"{_g(b.min[a] if side < 0 else b.max[a])}, past the wall surface; set "
+                                f"fluid_blocks.{j}.{key}[{a}] {bound} {_g(wall_at)}",
+                                b.min if side < 0 else b.max,
+                            )
+                        )
+                else:
+                    holders = "; ".join(f"walls.{i} holds [{format_value(w.min)}, {format_value(w.max)}]" for i, w in boxes)
+                    errors.append(
+                        loaded.problem(
+                            bpath,
+                            f"fluid outside its container: the block {span} is inside no box wall ({holders}); "
+                            f"move it inside a box or add a wall around it",
+                        )
+                    )
+        # plane walls: on the side the normal points to
+        for i, w in planes:
+            a = max(range(len(w.normal)), key=lambda k: abs(w.normal[k]))
+            s = 1 if w.normal[a] > 0 else -1
+            p = w.point[a]
+            near, far = (b.min[a], b.max[a]) if s > 0 else (b.max[a], b.min[a])
+            side = f"{AXES[a]} {'>=' if s > 0 else '<='} {_g(p)}"
+            key = "min" if s > 0 else "max"
+            if s * (far - p) <= tol:
+                errors.append(
+                    loaded.problem(
+                        bpath,
+                        f"fluid outside its container: the block {span} lies behind plane wall walls.{i}, whose fluid "
+                        f"side is {side} (the side its normal {format_value(w.normal)} points to); move the block "
+                        f"or flip the normal",
+                    )
+                )
+            elif s * (near - p) < -tol:
+                errors.append(
+                    loaded.problem(
+                        bpath + (key,),
+                        f"fluid overlapping wall walls.{i} (plane {AXES[a]} = {_g(p)}): the block reaches "
+                        f"{AXES[a]} = {_g(near)}, past the wall surface; the fluid side is {side}, so set "
+                        f"fluid_blocks.{j}.{key}[{a}] {'>=' if s > 0 else '<='} {_g(p)}",
+                        b.min if s > 0 else b.max,
+                    )
+                )
+    # blocks overlapping each other
+    blocks = case.fluid_blocks
+    for j in range(len(blocks)):
+        for k in range(j + 1, len(blocks)):
+            b, c = blocks[j], blocks[k]
+            lo = [max(b.min[a], c.min[a]) for a in range(dim)]
+            hi = [min(b.max[a], c.max[a]) for a in range(dim)]
+            if all(hi[a] - lo[a] > tol for a in range(dim)):
+                errors.append(
+                    loaded.problem(
+                        ("fluid_blocks", k),
+                        f"fluid blocks {j} and {k} overlap on [{format_value(lo)}, {format_value(hi)}], where "
+                        f"particles would sit twice; make them touch at most",
+                    )
+                )
+    return errors
+
+
+def _time_step_errors(loaded: LoadedCase, derived) -> list[str]:
+    case = loaded.case
+    step = case.time.step
+    if step is None or step <= derived.dt_limit * (1 + 1e-12):
+        return []
+    t = case.time
+    names = {
+        "acoustic": f"acoustic {_g(t.acoustic_factor)} h/c = {_g(derived.dt_acoustic)} s",
+        "viscous": f"viscous {_g(t.viscous_factor)} h^2/nu = {_g(derived.dt_viscous)} s",
+        "force": f"force {_g(t.force_factor)} sqrt(h/|g|) = {_g(derived.dt_force or 0.0)} s",
+    }
+    parts = []
+    for name in derived.limits:
+        text = names[name]
+        if name == derived.dt_binding:
+            text += " (binding)"
+        parts.append(text)
+    return [
+        loaded.problem(
+            ("time", "step"),
+            f"fixed time step {_g(step)} s is above the stability limit {_g(derived.dt_limit)} s set by the "
+            f"{derived.dt_binding} limit (h = {_g(derived.h)} m; limits: {', '.join(parts)}); remove time.step to "
+            f"use the adaptive step, or set time.step <= {_floor_sig(derived.dt_limit):.3g}",
+            step,
+        )
+    ]
+
+
+def has_free_surface(case: Case) -> bool:
+    """Whether some fluid meets empty space (a block not filling its closed box or the domain)."""
+    dim = case.dimension
+    tol = 1e-9 * _scale(case)
+    periodic = set(_periodic_axes(case))
+    boxes = [w for w in case.walls if isinstance(w, BoxWall)]
+    planes = [w for w in case.walls if isinstance(w, PlaneWall)]
+    containers: dict[int, list] = {}
+    for b in case.fluid_blocks:
+        holder = None
+        for n, w in enumerate(boxes):
+            if all(b.min[a] >= w.min[a] - tol and b.max[a] <= w.max[a] + tol for a in range(dim)):
+                holder = ("box", n)
+                break
+        if holder is None:
+            if case.domain is None:
+                return True
+            holder = ("domain", 0)
+        containers.setdefault(holder, []).append(b)
+    for (kind, n), members in containers.items():
+        if kind == "box":
+            w = boxes[n]
+            if any(f[1] not in [AXES[a] for a in periodic] for f in w.open):
+                return True
+            lo, hi = w.min, w.max
+        else:
+            lo, hi = case.domain.min, case.domain.max
+            for a in range(dim):
+                if a in periodic:
+                    continue
+                normals = {
+                    (1 if w.normal[a] > 0 else -1)
+                    for w in planes
+                    if abs(w.normal[a]) == 1
+                }
+                if normals != {-1, 1}:
+                    return True
+        filled = sum(_volume(m.min, m.max) for m in members)
+        if filled < _volume(lo, hi) * (1 - 1e-6):
+            return True
+    return False
+
+
+def _warnings(loaded: LoadedCase, derived) -> list[str]:
+    case = loaded.case
+    out = []
+    if derived.mach > MACH_LIMIT:
+        c_needed = derived.reference_velocity / MACH_LIMIT
+        out.append(
+            loaded.problem(
+                ("equation_of_state", "sound_speed"),
+                f"Mach number U/c = {derived.mach:.3g} is above {MACH_LIMIT} (U = {_g(derived.reference_velocity)} m/s "
+                f"from {derived.reference_velocity_source}); expect density errors of about Ma^2 = "
+                f"{100 * derived.mach ** 2:.2g}%; raise the sound speed to at least {_g(c_needed)} m/s for 1%",
+                case.equation_of_state.sound_speed,
+            )
+        )
+    eos = case.equation_of_state
+    if eos.form == "quadratic" and has_free_surface(case):
+        pb = eos.sound_speed**2 * case.fluid.density / 2
+        out.append(
+            loaded.problem(
+                ("equation_of_state", "form"),
+                f"the quadratic equation of state carries a background pressure c^2 rho0/2 = {_g(pb)} Pa that "
+                f"pushes free surfaces apart, and this case has a free surface; use form: linear or form: tait",
+                eos.form,
+            )
+        )
+    if derived.body_force_magnitude == 0:
+        for j, b in enumerate(case.fluid_blocks):
+            if b.hydrostatic:
+                out.append(
+                    loaded.problem(
+                        ("fluid_blocks", j, "hydrostatic"),
+                        "a hydrostatic start needs a body force; without body_force it does nothing",
+                        True,
+                    )
+                )
+    return out
+
+
+def check_case(loaded: LoadedCase) -> tuple[list[str], list[str]]:
+    """(errors, warnings) of a loaded case; errors mean the case must not run."""
+    errors = _dimension_errors(loaded)
+    if errors:
+        return errors, []  # geometry needs consistent vectors
+    errors += _periodic_errors(loaded)
+    errors += _geometry_errors(loaded)
+    derived = derive(loaded.case)
+    errors += _time_step_errors(loaded, derived)
+    return errors, _warnings(loaded, derived)

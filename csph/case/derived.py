@@ -1,0 +1,193 @@
+"""Numbers that follow from a validated case: resolution, time-step limits, Re and Mach.
+
+Time-step limits (paper eq. 34), with h = smoothing_ratio * spacing, c the sound speed,
+nu the kinematic viscosity and g = |body_force|:
+
+    acoustic  dt_a = acoustic_factor * h / c
+    viscous   dt_v = viscous_factor * h^2 / nu
+    force     dt_f = force_factor * sqrt(h / g)        (only when g > 0)
+
+A fixed `time.step` must not exceed the smallest of them. The adaptive step
+uses the same limits with the acoustic one taken at the current maximum speed,
+h / (c + max|u|); its first value is estimated here with max|u| = U, the
+reference velocity.
+
+Reference scales, when `reference` does not give them:
+
+- velocity U: the largest of the initial speed (the maximum of |u| over each
+  block: |value| for a uniform field, the corners of the block for a linear
+  one, the amplitude for Taylor-Green) and the free-fall speed sqrt(2 g H),
+  with H the tallest extent of a fluid block along the body force;
+- length L: the smallest extent of the largest fluid block (by volume), which
+  is the channel width of a channel, the column width of a dam break and the
+  period of a Taylor-Green box.
+
+Re = U L / nu and Mach = U / c.
+"""
+
+from __future__ import annotations
+
+import itertools
+import math
+from dataclasses import dataclass
+
+from csph.case.schema import Case, FluidBlock, LinearVelocity, TaylorGreenVelocity, UniformVelocity
+
+__all__ = ["Derived", "derive", "block_max_speed", "reference_velocity", "reference_length", "lattice_count"]
+
+
+@dataclass(frozen=True)
+class Derived:
+    """Derived numbers of a case (SI units)."""
+
+    dim: int
+    d0: float  # particle spacing [m]
+    h: float  # smoothing length [m]
+    support_radius: float  # 2h [m]
+    sound_speed: float  # c [m/s]
+    kinematic_viscosity: float  # nu [m^2/s]
+    body_force_magnitude: float  # |g| [m/s^2]
+    dt_acoustic: float  # acoustic_factor h / c [s]
+    dt_viscous: float  # viscous_factor h^2 / nu [s]
+    dt_force: float | None  # force_factor sqrt(h / g) [s]; None without a body force
+    dt_limit: float  # the smallest limit [s]
+    dt_binding: str  # "acoustic" | "viscous" | "force"
+    dt_fixed: bool  # time.step was given
+    dt: float  # the fixed step, or the first adaptive step, estimated with max|u| = U [s]
+    reference_velocity: float  # U [m/s]
+    reference_velocity_source: str
+    reference_length: float  # L [m]
+    reference_length_source: str
+    reynolds: float  # U L / nu
+    mach: float  # U / c
+    estimated_steps: int  # ceil(end / dt), at most time.max_steps
+    estimated_fluid_particles: int  # from the block lattices
+
+    @property
+    def limits(self) -> dict[str, float]:
+        """The time-step limits that apply, by name."""
+        out = {"acoustic": self.dt_acoustic, "viscous": self.dt_viscous}
+        if self.dt_force is not None:
+            out["force"] = self.dt_force
+        return out
+
+
+def _corners(block: FluidBlock):
+    return [list(c) for c in itertools.product(*zip(block.min, block.max))]
+
+
+def block_max_speed(block: FluidBlock) -> float:
+    """Largest initial |u| in a block (a linear field's largest |u| on a box is at a corner)."""
+    v = block.velocity
+    if v is None:
+        return 0.0
+    if isinstance(v, UniformVelocity):
+        return math.sqrt(sum(x * x for x in v.value))
+    if isinstance(v, TaylorGreenVelocity):
+        return abs(v.amplitude)
+    if isinstance(v, LinearVelocity):
+        dim = len(v.gradient)
+        origin = v.origin if v.origin is not None else [0.0] * dim
+        base = v.value if v.value is not None else [0.0] * dim
+        best = 0.0
+        for corner in _corners(block):
+            rel = [corner[b] - origin[b] for b in range(min(dim, len(corner), len(origin)))]
+            u = [
+                base[a] + sum(v.gradient[a][b] * rel[b] for b in range(min(len(rel), len(v.gradient[a]))))
+                for a in range(min(dim, len(base)))
+            ]
+            best = max(best, math.sqrt(sum(x * x for x in u)))
+        return best
+    return 0.0
+
+
+def _gravity(case: Case) -> list[float]:
+    return list(case.body_force) if case.body_force is not None else [0.0] * case.dimension
+
+
+def _extent_along(block: FluidBlock, direction: list[float]) -> float:
+    return sum(abs(d) * (hi - lo) for d, lo, hi in zip(direction, block.min, block.max))
+
+
+def reference_velocity(case: Case) -> tuple[float, str]:
+    """U and where it came from (see the module docstring)."""
+    if case.reference.velocity is not None:
+        return case.reference.velocity, "reference.velocity"
+    u_init = max((block_max_speed(b) for b in case.fluid_blocks), default=0.0)
+    g = _gravity(case)
+    gmag = math.sqrt(sum(x * x for x in g))
+    u_fall = 0.0
+    if gmag > 0:
+        unit = [x / gmag for x in g]
+        height = max(_extent_along(b, unit) for b in case.fluid_blocks)
+        u_fall = math.sqrt(2.0 * gmag * height)
+    if u_init == 0.0 and u_fall == 0.0:
+        return 0.0, "fluid at rest without body force"
+    if u_init >= u_fall:
+        return u_init, "largest initial speed"
+    return u_fall, "sqrt(2 |g| H), H the tallest fluid block along the body force"
+
+
+def reference_length(case: Case) -> tuple[float, str]:
+    """L and where it came from (see the module docstring)."""
+    if case.reference.length is not None:
+        return case.reference.length, "reference.length"
+    largest = max(case.fluid_blocks, key=lambda b: math.prod(hi - lo for lo, hi in zip(b.min, b.max)))
+    return min(hi - lo for lo, hi in zip(largest.min, largest.max)), "smallest extent of the largest fluid block"
+
+
+def lattice_count(block: FluidBlock, d0: float) -> int:
+    """Particles on the block's lattice: round(extent / d0) per axis, at least one."""
+    return math.prod(max(1, int(round((hi - lo) / d0))) for lo, hi in zip(block.min, block.max))
+
+
+def derive(case: Case) -> Derived:
+    """Derived numbers of a validated case."""
+    d0 = case.particles.spacing
+    h = case.particles.smoothing_ratio * d0
+    c = case.equation_of_state.sound_speed
+    nu = case.fluid.kinematic_viscosity
+    t = case.time
+    g = math.sqrt(sum(x * x for x in _gravity(case)))
+    u, u_src = reference_velocity(case)
+    length, l_src = reference_length(case)
+
+    dt_a = t.acoustic_factor * h / c
+    dt_v = t.viscous_factor * h * h / nu
+    dt_f = t.force_factor * math.sqrt(h / g) if g > 0 else None
+    limits = {"acoustic": dt_a, "viscous": dt_v}
+    if dt_f is not None:
+        limits["force"] = dt_f
+    binding = min(limits, key=limits.__getitem__)
+    dt_limit = limits[binding]
+    if t.step is not None:
+        dt = t.step
+    else:
+        dt = min(t.acoustic_factor * h / (c + u), dt_v, dt_f if dt_f is not None else math.inf)
+    steps = max(1, math.ceil(t.end / dt * (1 - 1e-12)))
+    if t.max_steps is not None:
+        steps = min(steps, t.max_steps)
+    return Derived(
+        dim=case.dimension,
+        d0=d0,
+        h=h,
+        support_radius=2.0 * h,
+        sound_speed=c,
+        kinematic_viscosity=nu,
+        body_force_magnitude=g,
+        dt_acoustic=dt_a,
+        dt_viscous=dt_v,
+        dt_force=dt_f,
+        dt_limit=dt_limit,
+        dt_binding=binding,
+        dt_fixed=t.step is not None,
+        dt=dt,
+        reference_velocity=u,
+        reference_velocity_source=u_src,
+        reference_length=length,
+        reference_length_source=l_src,
+        reynolds=u * length / nu,
+        mach=u / c,
+        estimated_steps=steps,
+        estimated_fluid_particles=sum(lattice_count(b, d0) for b in case.fluid_blocks),
+    )

@@ -1,0 +1,260 @@
+"""The `csph` command line: a thin typer layer over the packages, no physics here.
+
+User errors (`csph.errors.CsphError`) end as their message on stderr and the
+error's exit code (2 for a bad case), never as a traceback.
+"""
+
+from __future__ import annotations
+
+import functools
+import json
+import sys
+from pathlib import Path
+from typing import Annotated, Optional
+
+import typer
+
+from csph import __version__
+from csph.errors import CaseError, CsphError
+
+app = typer.Typer(
+    name="csph",
+    help="Corrected SPH simulator of Newtonian and viscoelastic free-surface flows.",
+    no_args_is_help=True,
+    add_completion=False,
+    pretty_exceptions_enable=False,
+    rich_markup_mode=None,
+)
+
+SetOption = Annotated[
+    Optional[list[str]],
+    typer.Option(
+        "--set",
+        metavar="PATH=VALUE",
+        help="Override a case value, e.g. --set time.end=0.5 or --set walls.0.open=[+z]; repeatable. "
+        "VALUE is read as YAML.",
+        show_default=False,
+    ),
+]
+CaseArgument = Annotated[Path, typer.Argument(metavar="CASE", help="The case file (YAML).", show_default=False)]
+
+
+def _err(text: str) -> None:
+    print(text, file=sys.stderr, flush=True)
+
+
+def _user_errors(func):
+    """Turn CsphError into its message on stderr and its exit code."""
+
+    @functools.wraps(func)
+    def wrapper(*args, **kwargs):
+        try:
+            return func(*args, **kwargs)
+        except CsphError as e:
+            _err(str(e))
+            raise typer.Exit(e.exit_code) from None
+        except KeyboardInterrupt:
+            _err("csph: interrupted")
+            raise typer.Exit(130) from None
+
+    return wrapper
+
+
+def _version(value: bool) -> None:
+    if value:
+        print(f"csph {__version__}")
+        raise typer.Exit(0)
+
+
+@app.callback()
+def _main(
+    version: Annotated[
+        bool, typer.Option("--version", callback=_version, is_eager=True, help="Print the version and exit.")
+    ] = False,
+) -> None:
+    """Corrected SPH simulator of Newtonian and viscoelastic free-surface flows."""
+
+
+def _load_checked(case: Path, sets: Optional[list[str]]):
+    """Load and check a case; raise CaseError with every error; return (loaded, warnings)."""
+    from csph.case.checks import check_case
+    from csph.case.loader import load_case
+
+    loaded = load_case(case, tuple(sets or ()))
+    errors, warnings = check_case(loaded)
+    if errors:
+        raise CaseError(errors)
+    return loaded, warnings
+
+
+def _bytes_per_particle() -> int:
+    try:
+        from csph.engine.state import BYTES_PER_PARTICLE
+    except ImportError:
+        return 600
+    return int(BYTES_PER_PARTICLE)
+
+
+def _human_bytes(n: float) -> str:
+    for unit in ("B", "KiB", "MiB", "GiB"):
+        if n < 1024 or unit == "GiB":
+            return f"{n:.0f} {unit}" if unit == "B" else f"{n:.1f} {unit}"
+        n /= 1024
+    return f"{n:.1f} GiB"
+
+
+def _particle_counts(case) -> tuple[dict[str, int] | None, list[str]]:
+    """Counts by kind from the scene builder, and its notes; None if the builder is not there."""
+    import numpy as np
+
+    try:
+        from csph.scene.build import build_scene
+    except ModuleNotFoundError as e:
+        if e.name and (e.name == "csph.scene" or e.name.startswith("csph.scene.")):
+            return None, []
+        raise
+    scene = build_scene(case)
+    kind = np.asarray(scene.kind)
+    counts = {
+        "fluid": int(np.count_nonzero(kind == 0)),
+        "wall": int(np.count_nonzero(kind == 1)),
+        "inlet reserve": int(np.count_nonzero(kind == 2)),
+    }
+    return counts, list(getattr(scene, "notes", []) or [])
+
+
+def _s(x: float) -> str:
+    return f"{x:.4g}"
+
+
+@app.command()
+@_user_errors
+def validate(case: CaseArgument, set_: SetOption = None) -> None:
+    """Check a case and print its summary; exit 2 with every problem if it is not valid."""
+    from rich.console import Console
+    from rich.table import Table
+    from rich.text import Text
+
+    from csph.case.derived import derive
+
+    loaded, warnings = _load_checked(case, set_)
+    c = loaded.case
+    d = derive(c)
+    counts, notes = _particle_counts(c)
+
+    table = Table(title=Text(f"csph case {c.name}"), show_header=False, box=None, padding=(0, 2))
+    table.add_column("what", style="bold", no_wrap=True)
+    table.add_column("value")
+
+    def row(label: str, value: str) -> None:
+        table.add_row(Text(label), Text(value))
+
+    row("case", c.name + (f": {c.description}" if c.description else ""))
+    row("source", str(loaded.source))
+    if loaded.overrides:
+        row("overrides", " ".join(f"--set {o}" for o in loaded.overrides))
+    row("dimension", f"{c.dimension}D")
+    if counts is not None:
+        total = sum(counts.values())
+        row("particles", ", ".join(f"{k} {v:,}" for k, v in counts.items()) + f"; total {total:,}")
+    else:
+        total = d.estimated_fluid_particles
+        row("particles", f"fluid about {total:,} (walls not counted: the scene builder is not available)")
+    row("spacing d0", f"{_s(d.d0)} m")
+    row("smoothing h", f"{_s(d.h)} m (h/d0 = {_s(c.particles.smoothing_ratio)}), support 2h = {_s(d.support_radius)} m")
+    limits = ", ".join(
+        f"{name} {_s(value)} s" + (" (binding)" if name == d.dt_binding else "") for name, value in d.limits.items()
+    )
+    row("dt limits", limits)
+    if d.dt_fixed:
+        row("time step", f"fixed {_s(d.dt)} s")
+    else:
+        row("time step", f"adaptive, first about {_s(d.dt)} s (max speed taken as U)")
+    steps = f"{d.estimated_steps:,}"
+    if c.time.max_steps is not None and d.estimated_steps >= c.time.max_steps:
+        steps += " (time.max_steps)"
+    row("steps", f"about {steps} to t = {_s(c.time.end)} s")
+    row("reference", f"U = {_s(d.reference_velocity)} m/s ({d.reference_velocity_source}); "
+        f"L = {_s(d.reference_length)} m ({d.reference_length_source})")
+    row("Reynolds", f"Re = U L / nu = {d.reynolds:.4g}")
+    row("Mach", f"Ma = U / c = {d.mach:.3g}")
+    bpp = _bytes_per_particle()
+    row("memory", f"about {_human_bytes(total * bpp)} ({bpp} B per particle)")
+
+    console = Console(highlight=False, soft_wrap=False)
+    console.print(table)
+    for w in warnings:
+        print(f"warning: {w}")
+    for n in notes:
+        print(f"note: {n}")
+    print(f"{loaded.source}: valid" + (f", {len(warnings)} warning(s)" if warnings else ""))
+
+
+@app.command()
+@_user_errors
+def schema() -> None:
+    """Print the JSON schema of case files (for editor completion of YAML)."""
+    from csph.case.schema import json_schema
+
+    print(json.dumps(json_schema(), indent=2))
+
+
+@app.command()
+@_user_errors
+def run(
+    case: CaseArgument,
+    set_: SetOption = None,
+    output: Annotated[
+        Optional[Path],
+        typer.Option("--output", "-o", help="Output folder [default: runs/<case name>].", show_default=False),
+    ] = None,
+    overwrite: Annotated[bool, typer.Option("--overwrite", help="Write into a non-empty output folder.")] = False,
+    progress: Annotated[
+        bool, typer.Option("--progress/--no-progress", help="Show a progress bar (plain lines when not a terminal).")
+    ] = True,
+) -> None:
+    """Run a case. Nothing is written when the case has errors."""
+    loaded, warnings = _load_checked(case, set_)
+    for w in warnings:
+        _err(f"warning: {w}")
+    from csph.engine.run import run_case
+
+    run_case(loaded, output_dir=output, overwrite=overwrite, progress=progress)
+
+
+def _parse_threads(text: str) -> list[int]:
+    try:
+        values = [int(t) for t in text.replace(" ", "").split(",") if t]
+    except ValueError:
+        values = []
+    if not values or any(v < 1 for v in values):
+        raise CsphError(f"--threads: expected a comma-separated list of thread counts like 1,2 (got {text!r})")
+    return values
+
+
+@app.command()
+@_user_errors
+def bench(
+    particles: Annotated[
+        Optional[int], typer.Option("--particles", "-n", min=1, help="Particles in the benchmark box.", show_default=False)
+    ] = None,
+    threads: Annotated[
+        Optional[str], typer.Option("--threads", metavar="LIST", help="Thread counts, e.g. 1,2.", show_default=False)
+    ] = None,
+    steps: Annotated[Optional[int], typer.Option("--steps", min=1, help="Timed steps.", show_default=False)] = None,
+) -> None:
+    """Time the step loop of a 3D box with walls (particle-steps per second)."""
+    kwargs: dict = {}
+    if particles is not None:
+        kwargs["particles"] = particles
+    if threads is not None:
+        kwargs["threads"] = _parse_threads(threads)
+    if steps is not None:
+        kwargs["steps"] = steps
+    from csph.bench import main as bench_main
+
+    bench_main(**kwargs)
+
+
+if __name__ == "__main__":  # pragma: no cover
+    app()

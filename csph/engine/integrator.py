@@ -1,0 +1,123 @@
+"""Second-order midpoint predictor-corrector (Monaghan 1989; PAPER-NOTES, time integration).
+
+X^{n+1/2} = X^n + dt/2 Gamma(X^n);  X^{n+1} = X^n + dt Gamma(X^{n+1/2}),
+which equals X~ = X^n + dt/2 Gamma(X^{n+1/2}), X^{n+1} = 2 X~ - X^n.
+The paper's printed pair (32)-(33) is only first-order and is not used.
+"""
+
+from __future__ import annotations
+
+import math
+
+import numba as nb
+import numpy as np
+
+from csph.sph.passes import FLUID
+
+
+@nb.njit(cache=True, parallel=True)
+def save_start(position, velocity, density, position_start, velocity_start, density_start, n):
+    dim = position.shape[1]
+    for i in nb.prange(n):
+        for d in range(dim):
+            position_start[i, d] = position[i, d]
+            velocity_start[i, d] = velocity[i, d]
+        density_start[i] = density[i]
+
+
+@nb.njit(cache=True, parallel=True)
+def advance(position, velocity, density, position_start, velocity_start, density_start,
+            acceleration, density_rate, kind, n, dt, lower, box_length, periodic):
+    """x = x0 + dt u, u = u0 + dt a, rho = rho0 + dt drho/dt for fluid particles, u the current velocity."""
+    dim = position.shape[1]
+    for i in nb.prange(n):
+        if kind[i] != FLUID:
+            continue
+        for d in range(dim):
+            x = position_start[i, d] + dt * velocity[i, d]
+            if periodic[d]:
+                x = lower[d] + (x - lower[d]) % box_length[d]
+            position[i, d] = x
+            velocity[i, d] = velocity_start[i, d] + dt * acceleration[i, d]
+        density[i] = density_start[i] + dt * density_rate[i]
+
+
+@nb.njit(cache=True, parallel=True)
+def fluid_extremes(velocity, acceleration, density, kind, n, rest_density):
+    """(max |u|, max |a|, max |rho - rho0| / rho0, all finite) over fluid particles."""
+    dim = velocity.shape[1]
+    u2 = np.zeros(n)
+    a2 = np.zeros(n)
+    drho = np.zeros(n)
+    for i in nb.prange(n):
+        if kind[i] != FLUID:
+            continue
+        su = 0.0
+        sa = 0.0
+        for d in range(dim):
+            su += velocity[i, d] * velocity[i, d]
+            sa += acceleration[i, d] * acceleration[i, d]
+        u2[i] = su
+        a2[i] = sa
+        drho[i] = abs(density[i] - rest_density) / rest_density
+    umax = math.sqrt(u2.max()) if n > 0 else 0.0
+    amax = math.sqrt(a2.max()) if n > 0 else 0.0
+    emax = drho.max() if n > 0 else 0.0
+    finite = np.isfinite(umax) and np.isfinite(amax) and np.isfinite(emax)
+    return umax, amax, emax, finite
+
+
+class PredictorCorrector:
+    """Advances a System by one step; the step size is chosen from the rates at the start."""
+
+    def __init__(self, system):
+        self.system = system
+        s = system.state
+        self.lower = system.grid.lower
+        self.umax = 0.0
+        self.amax = 0.0
+        self.density_error = 0.0
+        self.finite = True
+        system.evaluate()
+        self._measure()
+
+    def _measure(self):
+        s = self.system.state
+        o = self.system.options
+        self.umax, self.amax, self.density_error, self.finite = fluid_extremes(
+            s.velocity, s.acceleration, s.density, s.kind, s.n_owned, o.rest_density)
+
+    def step_limits(self) -> dict[str, float]:
+        """Current stability limits: acoustic (with the flow speed), viscous and force."""
+        o = self.system.options
+        limits = {
+            "acoustic": o.acoustic_factor * o.h / (o.sound_speed + self.umax),
+            "viscous": o.viscous_factor * o.h**2 / o.kinematic_viscosity,
+        }
+        if self.amax > 0:
+            limits["force"] = o.force_factor * math.sqrt(o.h / self.amax)
+        return limits
+
+    def stable_step(self) -> float:
+        o = self.system.options
+        if o.fixed_step is not None:
+            return o.fixed_step
+        return min(self.step_limits().values())
+
+    def step(self, dt: float):
+        """One step of size dt from the state whose rates were evaluated last."""
+        sys = self.system
+        s = sys.state
+        n = s.n_owned
+        g = sys.grid
+        save_start(s.position, s.velocity, s.density, s.position_start, s.velocity_start, s.density_start, n)
+        advance(s.position, s.velocity, s.density, s.position_start, s.velocity_start, s.density_start,
+                s.acceleration, s.density_rate, s.kind, n, 0.5 * dt, self.lower, g.box_length, g.periodic)
+        sys.evaluate()
+        advance(s.position, s.velocity, s.density, s.position_start, s.velocity_start, s.density_start,
+                s.acceleration, s.density_rate, s.kind, n, dt, self.lower, g.box_length, g.periodic)
+        sys.evaluate()
+        self._measure()
+
+
+__all__ = ["PredictorCorrector", "advance", "save_start", "fluid_extremes"]

@@ -1,0 +1,98 @@
+"""One frozen description of the numerical method of a run, derived from the validated case.
+
+It is what the kernels are specialised on: everything here is fixed for the run.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+import numpy as np
+
+from csph.case.schema import Case
+from csph.physics.eos import EOS_CODES
+from csph.sph.passes import DIFFUSION_CODES
+
+
+@dataclass(frozen=True)
+class Options:
+    dim: int
+    spacing: float
+    h: float
+    rest_density: float
+    kinematic_viscosity: float
+    dynamic_viscosity: float
+    eos_form: int
+    sound_speed: float
+    background_pressure: float
+    tait_exponent: float
+    diffusion_form: int
+    diffusion_coefficient: float
+    viscous_form: str
+    av_coefficient: float
+    av_alpha: float
+    av_beta: float
+    body_force: tuple
+    hydrostatic_wall: bool
+    fixed_step: float | None
+    acoustic_factor: float
+    viscous_factor: float
+    force_factor: float
+    end_time: float
+    max_steps: int | None
+    skin: float
+
+    @property
+    def support(self) -> float:
+        return 2.0 * self.h
+
+    @property
+    def body_force_array(self) -> np.ndarray:
+        return np.asarray(self.body_force, dtype=np.float64)
+
+    def static_step_limits(self) -> dict[str, float]:
+        """Time-step limits known before the run (paper eq. 34 plus the body-force limit)."""
+        limits = {
+            "acoustic": self.acoustic_factor * self.h / self.sound_speed,
+            "viscous": self.viscous_factor * self.h**2 / self.kinematic_viscosity,
+        }
+        g = float(np.linalg.norm(self.body_force_array))
+        if g > 0:
+            limits["force"] = self.force_factor * math.sqrt(self.h / g)
+        return limits
+
+
+def options_from_case(case: Case) -> Options:
+    d0 = case.particles.spacing
+    h = case.particles.smoothing_ratio * d0
+    eos = case.equation_of_state
+    sch = case.scheme
+    body = case.body_force if case.body_force is not None else [0.0] * case.dimension
+    return Options(
+        dim=case.dimension,
+        spacing=d0,
+        h=h,
+        rest_density=case.fluid.density,
+        kinematic_viscosity=case.fluid.kinematic_viscosity,
+        dynamic_viscosity=case.fluid.density * case.fluid.kinematic_viscosity,
+        eos_form=EOS_CODES[eos.form],
+        sound_speed=eos.sound_speed,
+        background_pressure=eos.background_pressure,
+        tait_exponent=eos.tait_exponent,
+        diffusion_form=DIFFUSION_CODES[sch.density_diffusion.form],
+        diffusion_coefficient=sch.density_diffusion.coefficient,
+        viscous_form=sch.viscous_form,
+        av_coefficient=sch.artificial_viscosity.coefficient,
+        av_alpha=sch.artificial_viscosity.alpha,
+        av_beta=sch.artificial_viscosity.beta,
+        body_force=tuple(float(x) for x in body),
+        hydrostatic_wall=case.wall_particles.hydrostatic_correction,
+        fixed_step=case.time.step,
+        acoustic_factor=case.time.acoustic_factor,
+        viscous_factor=case.time.viscous_factor,
+        force_factor=case.time.force_factor,
+        end_time=case.time.end,
+        max_steps=case.time.max_steps,
+        skin=0.1 * 2.0 * h,
+    )

@@ -1,0 +1,78 @@
+"""A simulation of one case: scene, state, rates and time stepping, without any files."""
+
+from __future__ import annotations
+
+import numpy as np
+
+from csph.case.schema import Case
+from csph.engine.integrator import PredictorCorrector
+from csph.engine.options import options_from_case
+from csph.engine.state import ParticleState
+from csph.engine.system import System
+from csph.errors import SimulationError
+from csph.scene.build import build_scene
+
+
+class Simulation:
+    def __init__(self, case: Case, scene=None):
+        self.case = case
+        self.options = options_from_case(case)
+        self.scene = scene if scene is not None else build_scene(case)
+        sc = self.scene
+        self.state = ParticleState(sc.position, sc.velocity, sc.density, sc.mass, sc.kind,
+                                   np.arange(len(sc.kind), dtype=np.int64))
+        self.system = System(self.options, self.state, sc.lower, sc.upper, sc.periodic)
+        self.integrator = PredictorCorrector(self.system)
+        self.time = 0.0
+        self.step_count = 0
+        self.dt = self.integrator.stable_step()
+        self._check()
+
+    def _check(self):
+        it = self.integrator
+        if not it.finite:
+            raise SimulationError(
+                f"the state became non-finite at step {self.step_count}, t = {self.time:.6g} s "
+                f"(dt = {self.dt:.3g} s; limits {self._limits_text()}). Reduce the time step or check the case."
+            )
+        outside = self.system.neighbours.outside
+        if outside:
+            raise SimulationError(
+                f"{outside} particle(s) left the simulation region at step {self.step_count}, "
+                f"t = {self.time:.6g} s; the flow is unstable or the container is open where fluid escapes "
+                f"(dt = {self.dt:.3g} s; limits {self._limits_text()})."
+            )
+
+    def _limits_text(self) -> str:
+        return ", ".join(f"{k} {v:.3g} s" for k, v in self.integrator.step_limits().items())
+
+    def step(self, dt_max: float | None = None) -> float:
+        """Advance one step (no longer than dt_max) and return its size."""
+        dt = self.integrator.stable_step()
+        if dt_max is not None and dt > dt_max:
+            dt = dt_max
+        self.integrator.step(dt)
+        self.time += dt
+        self.step_count += 1
+        self.dt = dt
+        self._check()
+        return dt
+
+    def advance_to(self, t_end: float, on_step=None) -> None:
+        """Step until time t_end, landing on it exactly."""
+        while self.time < t_end * (1 - 1e-12) - 1e-300:
+            max_steps = self.options.max_steps
+            if max_steps is not None and self.step_count >= max_steps:
+                return
+            remaining = t_end - self.time
+            dt = self.integrator.stable_step()
+            # avoid a sliver of a step just before t_end
+            if remaining < 1.5 * dt and remaining > dt:
+                dt = 0.5 * remaining
+            self.step(min(dt, remaining))
+            if on_step is not None:
+                on_step(self)
+
+    @property
+    def particle_count(self) -> int:
+        return self.state.n_owned

@@ -1,0 +1,56 @@
+"""Particle state as a structure of arrays: owned particles first, halo copies after."""
+
+from __future__ import annotations
+
+import numpy as np
+
+from csph.sph.passes import FLUID, WALL
+
+# state + work arrays in 3D float64, counted in tests/test_engine.py against the real allocation
+BYTES_PER_PARTICLE = 600
+
+
+class ParticleState:
+    """Every per-particle array of a run. Rates and work arrays live beside the state."""
+
+    def __init__(self, position, velocity, density, mass, kind, ids, pressure=None):
+        n, dim = position.shape
+        self.dim = dim
+        self.n_owned = n
+        self.position = np.ascontiguousarray(position, dtype=np.float64)
+        self.velocity = np.ascontiguousarray(velocity, dtype=np.float64)
+        self.density = np.ascontiguousarray(density, dtype=np.float64)
+        self.mass = np.ascontiguousarray(mass, dtype=np.float64)
+        self.kind = np.ascontiguousarray(kind, dtype=np.int8)
+        self.id = np.ascontiguousarray(ids, dtype=np.int64)
+        self.pressure = np.zeros(n) if pressure is None else np.ascontiguousarray(pressure, dtype=np.float64)
+        nsym = 3 if dim == 2 else 6
+        # work arrays, allocated once
+        self.ghost_velocity = np.zeros((n, dim))
+        self.velocity_gradient = np.zeros((n, dim * dim))
+        self.extra_stress = np.zeros((n, nsym))
+        self.density_rate = np.zeros(n)
+        self.acceleration = np.zeros((n, dim))
+        self.density_gradient = np.zeros((0, dim))
+        # integrator copies of the state at the start of the step
+        self.position_start = np.empty_like(self.position)
+        self.velocity_start = np.empty_like(self.velocity)
+        self.density_start = np.empty_like(self.density)
+
+    @property
+    def n(self) -> int:
+        return self.position.shape[0]
+
+    @property
+    def fluid(self) -> np.ndarray:
+        return self.kind[: self.n_owned] == FLUID
+
+    @property
+    def wall(self) -> np.ndarray:
+        return self.kind[: self.n_owned] == WALL
+
+    def enable_density_gradient(self):
+        self.density_gradient = np.zeros((self.n, self.dim))
+
+    def nbytes(self) -> int:
+        return sum(v.nbytes for v in vars(self).values() if isinstance(v, np.ndarray))

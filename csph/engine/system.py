@@ -1,0 +1,68 @@
+"""One evaluation of the right-hand side: neighbours, walls, rates (ARCHITECTURE.md)."""
+
+from __future__ import annotations
+
+import numpy as np
+
+from csph.engine.options import Options
+from csph.engine.state import ParticleState
+from csph.parallel.serial import SerialCommunicator
+from csph.physics.eos import rest_pressure, update_pressure
+from csph.sph import passes
+from csph.sph.neighbours import NeighbourGrid, NeighbourList
+from csph.sph.passes import DIFFUSION_DELTA, FLUID
+
+
+class System:
+    """The particles of a run and the compiled passes that give their rates."""
+
+    def __init__(self, options: Options, state: ParticleState, lower, upper, periodic, comm=None):
+        self.options = options
+        self.state = state
+        self.comm = comm or SerialCommunicator()
+        self.grid = NeighbourGrid(lower, upper, options.support + options.skin, periodic)
+        self.neighbours = NeighbourList(self.grid, options.support, options.skin)
+        self.box_length = self.grid.box_length
+        self.periodic = self.grid.periodic
+        self.body_force = options.body_force_array
+        self.rest_pressure = rest_pressure(options.eos_form, options.rest_density, options.sound_speed,
+                                           options.background_pressure, options.tait_exponent)
+        self.has_walls = bool(np.any(state.kind == passes.WALL))
+        if options.diffusion_form == DIFFUSION_DELTA:
+            state.enable_density_gradient()
+        # paper eq. (17): solvent stress from the velocity gradient; else Morris's Laplacian form
+        self.stress_viscosity = options.viscous_form == "stress"
+        self.evaluations = 0
+
+    def evaluate(self):
+        """Rates (acceleration, density_rate) of the current state."""
+        o = self.options
+        s = self.state
+        n = s.n_owned
+        self.neighbours.update(s.position, n)
+        nl = self.neighbours
+        update_pressure(o.eos_form, s.density, s.pressure, s.kind, FLUID, o.rest_density, o.sound_speed,
+                        o.background_pressure, o.tait_exponent, n)
+        self.comm.exchange_halo(s, ("position", "velocity", "density", "pressure"))
+        if self.has_walls:
+            passes.wall_extrapolation(s.position, s.velocity, s.pressure, s.density, s.kind, nl.start, nl.index, n,
+                                      o.h, self.box_length, self.periodic, self.rest_pressure, self.body_force,
+                                      o.hydrostatic_wall, s.ghost_velocity)
+            self.comm.exchange_halo(s, ("pressure", "ghost_velocity"))
+        if o.diffusion_form == DIFFUSION_DELTA:
+            passes.density_gradient(s.position, s.density, s.mass, s.kind, nl.start, nl.index, n, o.h,
+                                    self.box_length, self.periodic, s.density_gradient)
+            self.comm.exchange_halo(s, ("density_gradient",))
+        passes.velocity_gradient_and_density_rate(
+            s.position, s.velocity, s.ghost_velocity, s.density, s.mass, s.kind, nl.start, nl.index, n, o.h,
+            self.box_length, self.periodic, o.diffusion_form, o.diffusion_coefficient, o.sound_speed,
+            s.density_gradient, self.stress_viscosity, s.velocity_gradient, s.density_rate)
+        if self.stress_viscosity:
+            passes.newtonian_stress(s.velocity_gradient, s.kind, n, o.dynamic_viscosity, s.extra_stress)
+            self.comm.exchange_halo(s, ("extra_stress",))
+        passes.momentum_rate(s.position, s.velocity, s.ghost_velocity, s.density, s.pressure, s.extra_stress,
+                             s.mass, s.kind, nl.start, nl.index, n, o.h, self.box_length, self.periodic,
+                             o.sound_speed, o.av_coefficient, o.av_alpha, o.av_beta,
+                             0.0 if self.stress_viscosity else o.dynamic_viscosity, self.body_force,
+                             s.acceleration)
+        self.evaluations += 1

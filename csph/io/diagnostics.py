@@ -1,0 +1,64 @@
+"""diagnostics.csv: one row per diagnostics time (columns in docs/output-format.md)."""
+
+from __future__ import annotations
+
+import csv
+from pathlib import Path
+
+import numpy as np
+
+from csph.sph.passes import FLUID, RESERVE, WALL
+
+COLUMNS = [
+    ("step", "1"), ("time", "s"), ("dt", "s"), ("n_fluid", "1"), ("n_wall", "1"), ("n_inlet_reserve", "1"),
+    ("kinetic_energy", "J"), ("max_speed", "m/s"), ("max_density_error", "1"), ("momentum_x", "kg m/s"),
+    ("momentum_y", "kg m/s"), ("momentum_z", "kg m/s"), ("wall_seconds", "s"),
+]
+
+
+def measure(state, rest_density: float) -> dict:
+    n = state.n_owned
+    kind = state.kind[:n]
+    fluid = kind == FLUID
+    v = state.velocity[:n][fluid]
+    m = state.mass[:n][fluid]
+    speed2 = np.einsum("ij,ij->i", v, v)
+    mom = (m[:, None] * v).sum(axis=0) if len(m) else np.zeros(state.dim)
+    rho = state.density[:n][fluid]
+    return {
+        "n_fluid": int(fluid.sum()),
+        "n_wall": int((kind == WALL).sum()),
+        "n_inlet_reserve": int((kind == RESERVE).sum()),
+        "kinetic_energy": float(0.5 * (m * speed2).sum()),
+        "max_speed": float(np.sqrt(speed2.max())) if len(speed2) else 0.0,
+        "max_density_error": float(np.abs(rho / rest_density - 1).max()) if len(rho) else 0.0,
+        "momentum_x": float(mom[0]),
+        "momentum_y": float(mom[1]),
+        "momentum_z": float(mom[2]) if state.dim == 3 else 0.0,
+    }
+
+
+class DiagnosticsWriter:
+    def __init__(self, path: Path):
+        self.path = Path(path)
+        self._file = open(self.path, "w", newline="")
+        self._writer = csv.writer(self._file)
+        self._writer.writerow([f"{name} [{unit}]" if unit != "1" else name for name, unit in COLUMNS])
+        self._file.flush()
+
+    def write(self, row: dict) -> None:
+        self._writer.writerow([repr(float(row[name])) if isinstance(row[name], float) else row[name]
+                               for name, _ in COLUMNS])
+        self._file.flush()
+
+    def close(self):
+        self._file.close()
+
+
+def read_diagnostics(path: Path) -> dict[str, np.ndarray]:
+    """Columns of diagnostics.csv by bare name (units stripped)."""
+    with open(path, newline="") as f:
+        rows = list(csv.reader(f))
+    names = [h.split(" [")[0] for h in rows[0]]
+    data = np.array([[float(x) for x in r] for r in rows[1:]]) if len(rows) > 1 else np.zeros((0, len(names)))
+    return {name: data[:, k] for k, name in enumerate(names)}

@@ -1,0 +1,31 @@
+"""The run folder: created only once the case is known to be good, never overwritten by surprise."""
+
+from __future__ import annotations
+
+import shutil
+from pathlib import Path
+
+from csph.errors import OutputError
+
+
+def prepare_output_dir(path: Path, overwrite: bool) -> Path:
+    """Create `path` (and `snapshots/`), refusing a non-empty folder unless `overwrite`."""
+    path = Path(path)
+    if path.exists() and not path.is_dir():
+        raise OutputError(f"output: {path} exists and is not a folder; choose another with --output DIR.")
+    if path.is_dir() and any(path.iterdir()):
+        if not overwrite:
+            raise OutputError(
+                f"output: the folder {path} is not empty; its earlier results are kept. "
+                "Pass --overwrite to replace them, or choose another folder with --output DIR."
+            )
+        for child in path.iterdir():
+            if child.is_dir() and not child.is_symlink():
+                shutil.rmtree(child)
+            else:
+                child.unlink()
+    try:
+        (path / "snapshots").mkdir(parents=True, exist_ok=True)
+    except OSError as e:
+        raise OutputError(f"output: cannot create {path}: {e.strerror}; choose another folder with --output DIR.")
+    return path

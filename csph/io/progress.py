@@ -1,0 +1,68 @@
+"""Progress of a run: a rich bar on a terminal, plain periodic lines otherwise."""
+
+from __future__ import annotations
+
+import sys
+import time as _time
+
+
+class Progress:
+    def __init__(self, end_time: float, n_particles: int, enabled: bool = True, stream=None,
+                 plain_interval: float = 10.0):
+        self.end_time = end_time
+        self.n_particles = n_particles
+        self.enabled = enabled
+        self.stream = stream or sys.stderr
+        self.plain_interval = plain_interval
+        self.start_wall = _time.perf_counter()
+        self._last_plain = -1e9
+        self._last_update = -1e9
+        self._bar = None
+        self._task = None
+        self.is_terminal = bool(getattr(self.stream, "isatty", lambda: False)())
+        if enabled and self.is_terminal:
+            from rich.console import Console
+            from rich.progress import BarColumn, Progress as RichProgress, TextColumn, TimeRemainingColumn
+
+            self._bar = RichProgress(
+                TextColumn("[bold]csph"), BarColumn(), TextColumn("{task.fields[info]}"), TimeRemainingColumn(),
+                console=Console(file=self.stream), transient=False,
+            )
+            self._bar.start()
+            self._task = self._bar.add_task("run", total=end_time, info="")
+
+    def _line(self, step, t, dt, steps_per_s, eta):
+        return (f"step {step}  t = {t:.6g} / {self.end_time:.6g} s  dt = {dt:.3g} s  "
+                f"particles {self.n_particles}  {steps_per_s:.1f} steps/s  ETA {eta}")
+
+    def update(self, step: int, t: float, dt: float, force: bool = False):
+        if not self.enabled:
+            return
+        now = _time.perf_counter()
+        if not force and now - self._last_update < 0.25:
+            return
+        self._last_update = now
+        elapsed = now - self.start_wall
+        steps_per_s = step / elapsed if elapsed > 0 else 0.0
+        remaining = (self.end_time - t) / t * elapsed if t > 0 else float("nan")
+        eta = _format_seconds(remaining)
+        if self._bar is not None:
+            self._bar.update(self._task, completed=min(t, self.end_time),
+                             info=f"step {step}  t {t:.4g}/{self.end_time:.4g} s  dt {dt:.2e}  "
+                                  f"N {self.n_particles}  {steps_per_s:.1f} steps/s")
+        elif force or now - self._last_plain >= self.plain_interval:
+            self._last_plain = now
+            print(self._line(step, t, dt, steps_per_s, eta), file=self.stream, flush=True)
+
+    def close(self):
+        if self._bar is not None:
+            self._bar.stop()
+
+
+def _format_seconds(s: float) -> str:
+    if s != s or s == float("inf"):
+        return "--"
+    s = int(round(s))
+    h, rem = divmod(s, 3600)
+    m, sec = divmod(rem, 60)
+    return f"{h}:{m:02d}:{sec:02d}" if h else f"{m}:{sec:02d}"

@@ -1,0 +1,55 @@
+"""HDF5 snapshots, one file per output time (layout in docs/output-format.md)."""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import h5py
+import numpy as np
+
+from csph import __version__
+
+SNAPSHOT_FIELDS = {
+    # name: (unit, description)
+    "id": ("1", "global particle id, stable for the whole run"),
+    "kind": ("1", "0 fluid, 1 wall, 2 inlet reserve"),
+    "position": ("m", "particle position"),
+    "velocity": ("m/s", "particle velocity"),
+    "density": ("kg/m^3", "particle density"),
+    "pressure": ("Pa", "particle pressure"),
+    "mass": ("kg", "particle mass"),
+}
+
+
+def snapshot_name(index: int) -> str:
+    return f"snapshot_{index:06d}.h5"
+
+
+def write_snapshot(path: Path, state, time: float, step: int, dt: float, case_name: str = "") -> None:
+    """Write the owned particles of `state`; written to a temporary name, then renamed."""
+    path = Path(path)
+    tmp = path.with_suffix(".h5.tmp")
+    n = state.n_owned
+    with h5py.File(tmp, "w") as f:
+        f.attrs["time"] = float(time)
+        f.attrs["step"] = int(step)
+        f.attrs["dt"] = float(dt)
+        f.attrs["dimension"] = int(state.dim)
+        f.attrs["csph_version"] = __version__
+        f.attrs["case"] = case_name
+        f.attrs["time_unit"] = "s"
+        g = f.create_group("particles")
+        for name, (unit, description) in SNAPSHOT_FIELDS.items():
+            data = getattr(state, name)[:n]
+            ds = g.create_dataset(name, data=data)
+            ds.attrs["unit"] = unit
+            ds.attrs["description"] = description
+    tmp.replace(path)
+
+
+def read_snapshot(path: Path) -> dict:
+    """All datasets of /particles as arrays, plus the attributes time, step, dt."""
+    with h5py.File(path, "r") as f:
+        out = {name: np.asarray(ds) for name, ds in f["particles"].items()}
+        out.update({k: f.attrs[k] for k in ("time", "step", "dt")})
+    return out

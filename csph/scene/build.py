@@ -1,0 +1,254 @@
+"""Turn a validated Case into initial particle arrays: fluid lattices and virtual wall particles."""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+import numpy as np
+
+from csph.case.schema import BoxWall, Case, LinearVelocity, PlaneWall, TaylorGreenVelocity, UniformVelocity
+from csph.physics.eos import EOS_CODES, density_of_pressure
+from csph.sph.passes import FLUID, WALL
+
+AXES = "xyz"
+
+
+@dataclass
+class Scene:
+    """Initial particles, in the order they will get their global ids."""
+
+    position: np.ndarray  # (n, dim) [m]
+    velocity: np.ndarray  # (n, dim) [m/s]
+    density: np.ndarray  # (n,) [kg/m^3]
+    mass: np.ndarray  # (n,) [kg]
+    kind: np.ndarray  # (n,) int8: 0 fluid, 1 wall, 2 inlet reserve
+    lower: np.ndarray  # (dim,) lower corner of the search region [m]
+    upper: np.ndarray  # (dim,) upper corner [m]
+    periodic: np.ndarray  # (dim,) bool
+    notes: list[str]
+
+    @property
+    def counts(self) -> dict[str, int]:
+        return {
+            "fluid": int(np.count_nonzero(self.kind == FLUID)),
+            "wall": int(np.count_nonzero(self.kind == WALL)),
+            "inlet_reserve": int(np.count_nonzero(self.kind == 2)),
+        }
+
+
+def wall_layer_count(case: Case) -> int:
+    """Layers of wall particles; 'auto' fills the kernel support of the first fluid layer."""
+    wp = case.wall_particles
+    if wp.layers != "auto":
+        return int(wp.layers)
+    d0 = case.particles.spacing
+    support = 2.0 * case.particles.smoothing_ratio * d0
+    return max(1, math.ceil((support - 0.5 * d0) / (wp.spacing_across * d0) - 1e-9))
+
+
+def _lattice_1d(lo: float, hi: float, step: float) -> np.ndarray:
+    n = max(1, int(round((hi - lo) / step)))
+    return lo + (np.arange(n) + 0.5) * step
+
+
+def _grid(axes_points: list[np.ndarray]) -> np.ndarray:
+    mesh = np.meshgrid(*axes_points, indexing="ij")
+    return np.stack([m.ravel() for m in mesh], axis=1)
+
+
+def _block_particles(case: Case, block, notes: list[str]):
+    dim = case.dimension
+    d0 = case.particles.spacing
+    axes = []
+    for a in range(dim):
+        pts = _lattice_1d(block.min[a], block.max[a], d0)
+        width = block.max[a] - block.min[a]
+        if abs(len(pts) * d0 - width) > 1e-6 * max(width, d0):
+            notes.append(
+                f"fluid block {AXES[a]}-extent {width:.6g} m is not a multiple of the spacing {d0:.6g} m; "
+                f"it holds {len(pts)} particles ({len(pts) * d0:.6g} m)"
+            )
+        axes.append(pts)
+    pos = _grid(axes)
+    vel = np.zeros_like(pos)
+    v = block.velocity
+    if isinstance(v, UniformVelocity):
+        vel[:] = np.asarray(v.value, dtype=float)
+    elif isinstance(v, LinearVelocity):
+        grad = np.asarray(v.gradient, dtype=float)
+        origin = np.zeros(dim) if v.origin is None else np.asarray(v.origin, dtype=float)
+        base = np.zeros(dim) if v.value is None else np.asarray(v.value, dtype=float)
+        vel[:] = base + (pos - origin) @ grad.T
+    elif isinstance(v, TaylorGreenVelocity):
+        lo, hi = _domain_bounds(case)
+        k = 2.0 * math.pi / (hi[0] - lo[0])
+        x, y = pos[:, 0] - lo[0], pos[:, 1] - lo[1]
+        vel[:, 0] = v.amplitude * np.sin(k * x) * np.cos(k * y)
+        vel[:, 1] = -v.amplitude * np.cos(k * x) * np.sin(k * y)
+    rho0 = case.fluid.density
+    density = np.full(len(pos), rho0)
+    if block.hydrostatic:
+        g = _body_force(case)
+        gnorm = float(np.linalg.norm(g))
+        if gnorm > 0:
+            up = -g / gnorm
+            height = pos @ up
+            corners = _grid([np.array([block.min[a], block.max[a]]) for a in range(dim)])
+            surface = block.surface if block.surface is not None else float((corners @ up).max())
+            eos = case.equation_of_state
+            code = EOS_CODES[eos.form]
+            p0 = _rest_pressure(case)
+            p = p0 + rho0 * gnorm * np.maximum(surface - height, 0.0)
+            density = density_of_pressure(code, p, rho0, eos.sound_speed, eos.background_pressure, eos.tait_exponent)
+    # lattice volume d0^dim holds the particle's mass at its initial density
+    mass = density * d0**dim
+    return pos, vel, density, mass
+
+
+def _rest_pressure(case: Case) -> float:
+    from csph.physics.eos import rest_pressure
+
+    eos = case.equation_of_state
+    return rest_pressure(EOS_CODES[eos.form], case.fluid.density, eos.sound_speed,
+                         eos.background_pressure, eos.tait_exponent)
+
+
+def _body_force(case: Case) -> np.ndarray:
+    if case.body_force is None:
+        return np.zeros(case.dimension)
+    return np.asarray(case.body_force, dtype=float)
+
+
+def _periodic(case: Case) -> np.ndarray:
+    if case.domain is None or case.domain.periodic is None:
+        return np.zeros(case.dimension, dtype=bool)
+    return np.asarray(case.domain.periodic, dtype=bool)
+
+
+def _domain_bounds(case: Case):
+    """Domain box if given, else the bounding box of walls and fluid blocks."""
+    if case.domain is not None:
+        return np.asarray(case.domain.min, float), np.asarray(case.domain.max, float)
+    lows, highs = [], []
+    for b in case.fluid_blocks:
+        lows.append(b.min)
+        highs.append(b.max)
+    for w in case.walls:
+        if isinstance(w, BoxWall):
+            lows.append(w.min)
+            highs.append(w.max)
+        else:
+            lows.append(w.point)
+            highs.append(w.point)
+    return np.min(np.asarray(lows, float), axis=0), np.max(np.asarray(highs, float), axis=0)
+
+
+def _box_wall_particles(case: Case, wall: BoxWall, layers: int):
+    dim = case.dimension
+    d0 = case.particles.spacing
+    across = case.wall_particles.spacing_across * d0
+    thickness = layers * across
+    lo = np.asarray(wall.min, float)
+    hi = np.asarray(wall.max, float)
+    open_faces = set(wall.open)
+    closed = {(a, side) for a in range(dim) for side in (-1, 1) if f"{'-' if side < 0 else '+'}{AXES[a]}" not in open_faces}
+    blocks = []
+    for a, side in sorted(closed):
+        depth = (np.arange(layers) + 0.5) * across
+        coord_a = lo[a] - depth if side < 0 else hi[a] + depth
+        axes_points = []
+        for b in range(dim):
+            if b == a:
+                axes_points.append(coord_a)
+                continue
+            pts = _lattice_1d(lo[b], hi[b], d0)
+            # corners and edges belong to the face of the lowest axis, so no two faces fill the same corner
+            if b > a:
+                n_ext = max(1, math.ceil(thickness / d0 - 1e-9))
+                ext = (np.arange(n_ext) + 0.5) * d0
+                if (b, -1) in closed:
+                    pts = np.concatenate([lo[b] - ext[::-1], pts])
+                if (b, 1) in closed:
+                    pts = np.concatenate([pts, hi[b] + ext])
+            axes_points.append(pts)
+        blocks.append(_grid(axes_points))
+    pos = np.concatenate(blocks) if blocks else np.zeros((0, dim))
+    volume = across * d0 ** (dim - 1)
+    return pos, volume
+
+
+def _plane_wall_particles(case: Case, wall: PlaneWall, layers: int, lower, upper):
+    dim = case.dimension
+    d0 = case.particles.spacing
+    across = case.wall_particles.spacing_across * d0
+    normal = np.asarray(wall.normal, float)
+    a = int(np.argmax(np.abs(normal)))
+    sign = normal[a]
+    depth = (np.arange(layers) + 0.5) * across
+    coord_a = wall.point[a] - sign * depth
+    axes_points = []
+    for b in range(dim):
+        if b == a:
+            axes_points.append(coord_a)
+        else:
+            axes_points.append(_lattice_1d(lower[b], upper[b], d0))
+    return _grid(axes_points), across * d0 ** (dim - 1)
+
+
+def build_scene(case: Case) -> Scene:
+    """Particles of the case: fluid blocks first, then walls, each in lattice order."""
+    dim = case.dimension
+    d0 = case.particles.spacing
+    h = case.particles.smoothing_ratio * d0
+    notes: list[str] = []
+    periodic = _periodic(case)
+    dom_lo, dom_hi = _domain_bounds(case)
+
+    parts = [_block_particles(case, b, notes) for b in case.fluid_blocks]
+    fluid_pos = np.concatenate([p[0] for p in parts])
+    fluid_vel = np.concatenate([p[1] for p in parts])
+    fluid_rho = np.concatenate([p[2] for p in parts])
+    fluid_mass = np.concatenate([p[3] for p in parts])
+
+    layers = wall_layer_count(case)
+    # plane walls span the domain along their tangential axes (periodic or not)
+    plane_lo = dom_lo.copy()
+    plane_hi = dom_hi.copy()
+    wall_pos_list, wall_mass_list = [], []
+    for w in case.walls:
+        if isinstance(w, BoxWall):
+            wp, vol = _box_wall_particles(case, w, layers)
+        else:
+            wp, vol = _plane_wall_particles(case, w, layers, plane_lo, plane_hi)
+        wall_pos_list.append(wp)
+        wall_mass_list.append(np.full(len(wp), case.fluid.density * vol))
+    wall_pos = np.concatenate(wall_pos_list) if wall_pos_list else np.zeros((0, dim))
+    wall_mass = np.concatenate(wall_mass_list) if wall_mass_list else np.zeros(0)
+    if len(wall_pos):
+        # walls meeting at an edge may place particles at one spot; keep one of each
+        key = np.round(wall_pos / (1e-6 * d0)).astype(np.int64)
+        _, keep = np.unique(key, axis=0, return_index=True)
+        keep.sort()
+        if len(keep) < len(wall_pos):
+            wall_pos, wall_mass = wall_pos[keep], wall_mass[keep]
+
+    position = np.concatenate([fluid_pos, wall_pos])
+    velocity = np.concatenate([fluid_vel, np.zeros_like(wall_pos)])
+    density = np.concatenate([fluid_rho, np.full(len(wall_pos), case.fluid.density)])
+    mass = np.concatenate([fluid_mass, wall_mass])
+    kind = np.concatenate([np.full(len(fluid_pos), FLUID, np.int8), np.full(len(wall_pos), WALL, np.int8)])
+
+    # search region: the domain along periodic axes; elsewhere the particles' box plus a margin
+    support = 2.0 * h
+    lower = np.empty(dim)
+    upper = np.empty(dim)
+    for a in range(dim):
+        if periodic[a]:
+            lower[a], upper[a] = dom_lo[a], dom_hi[a]
+        else:
+            lo = min(position[:, a].min(), dom_lo[a])
+            hi = max(position[:, a].max(), dom_hi[a])
+            margin = 0.25 * (hi - lo) + 2.0 * support
+            lower[a], upper[a] = lo - margin, hi + margin
+    return Scene(position, velocity, density, mass, kind, lower, upper, periodic, notes)

@@ -1,0 +1,412 @@
+"""Pair loops of one right-hand-side evaluation (ARCHITECTURE.md, "One right-hand-side evaluation").
+
+Every loop runs over owned particles i (the first `n_owned`) and their neighbour
+list, reads any particle j (halo copies included) and writes only i, so the
+loops are thread-safe and need no reduction across particles.
+
+Conventions: x_ij = x_i - x_j, grad_i W_ij = x_ij F(r_ij) (see physics/kernels.py),
+V_j = m_j / rho_j, symmetric tensors stored as (xx, yy, xy) in 2D and
+(xx, yy, zz, xy, xz, yz) in 3D, velocity_gradient[i, a*dim + b] = du_a/dx_b.
+"""
+
+from __future__ import annotations
+
+import numba as nb
+import numpy as np
+
+from csph.physics.kernels import kernel_factor, kernel_gradient_factor
+from csph.sph.neighbours import minimum_image
+
+FLUID = 0
+WALL = 1
+RESERVE = 2
+
+DIFFUSION_NONE = 0
+DIFFUSION_MOLTENI = 1
+DIFFUSION_DELTA = 2
+DIFFUSION_CODES = {"none": DIFFUSION_NONE, "molteni_colagrossi": DIFFUSION_MOLTENI, "delta_sph": DIFFUSION_DELTA}
+
+
+@nb.njit(cache=True, inline="always")
+def sym_index(dim, a, b):
+    """Position of component (a, b) in symmetric storage."""
+    if a == b:
+        return a
+    if dim == 2:
+        return 2
+    if a + b == 1:
+        return 3
+    if a + b == 2:
+        return 4
+    return 5
+
+
+@nb.njit(cache=True, parallel=True)
+def wall_extrapolation(position, velocity, pressure, density, kind, start, index, n_owned, h,
+                       box_length, periodic, rest_pressure, gravity, hydrostatic, ghost_velocity):
+    """Wall pressure by paper eq. (35) and the no-slip ghost velocity of each wall particle.
+
+    p_w = sum_f p_f w_wf / sum_f w_wf with w = 2h - r over fluid neighbours f only;
+    with `hydrostatic`, rho_f g.(x_w - x_f) is added to p_f (Adami et al. 2012).
+    The ghost velocity -sum_f u_f w / sum_f w (= 2 u_wall - u_fluid for a resting wall;
+    Adami et al. 2012) enters only the velocity gradient, so the wall holds no slip.
+    A wall particle without fluid neighbours keeps the rest pressure and no ghost velocity.
+    """
+    dim = position.shape[1]
+    support = 2.0 * h
+    for i in nb.prange(n_owned):
+        if kind[i] != WALL:
+            continue
+        weight_sum = 0.0
+        p_sum = 0.0
+        ux = 0.0
+        uy = 0.0
+        uz = 0.0
+        for s in range(start[i], start[i + 1]):
+            j = index[s]
+            if kind[j] != FLUID:
+                continue
+            r2 = 0.0
+            gdotx = 0.0
+            for d in range(dim):
+                dx = minimum_image(position[i, d] - position[j, d], box_length[d], periodic[d])
+                r2 += dx * dx
+                gdotx += gravity[d] * dx
+            r = np.sqrt(r2)
+            if r >= support:
+                continue
+            w = support - r
+            weight_sum += w
+            pj = pressure[j]
+            if hydrostatic:
+                pj += density[j] * gdotx
+            p_sum += pj * w
+            ux += velocity[j, 0] * w
+            uy += velocity[j, 1] * w
+            if dim == 3:
+                uz += velocity[j, 2] * w
+        if weight_sum > 0.0:
+            pressure[i] = p_sum / weight_sum
+            ghost_velocity[i, 0] = -ux / weight_sum
+            ghost_velocity[i, 1] = -uy / weight_sum
+            if dim == 3:
+                ghost_velocity[i, 2] = -uz / weight_sum
+        else:
+            pressure[i] = rest_pressure
+            for d in range(dim):
+                ghost_velocity[i, d] = 0.0
+
+
+@nb.njit(cache=True, parallel=True)
+def density_gradient(position, density, mass, kind, start, index, n_owned, h, box_length, periodic, gradient):
+    """Renormalised density gradient of fluid particles over fluid neighbours (Antuono et al. 2010).
+
+    gradient_i = M_i^{-1} sum_j V_j (rho_j - rho_i) grad_i W_ij, M_i = sum_j V_j x_ji (x) grad_i W_ij;
+    exact for a linear density field. A singular M_i gives a zero gradient.
+    """
+    dim = position.shape[1]
+    w0 = kernel_factor(dim, h)
+    support = 2.0 * h
+    for i in nb.prange(n_owned):
+        for d in range(dim):
+            gradient[i, d] = 0.0
+        if kind[i] != FLUID:
+            continue
+        m00 = 0.0
+        m01 = 0.0
+        m02 = 0.0
+        m11 = 0.0
+        m12 = 0.0
+        m22 = 0.0
+        b0 = 0.0
+        b1 = 0.0
+        b2 = 0.0
+        for s in range(start[i], start[i + 1]):
+            j = index[s]
+            if kind[j] != FLUID:
+                continue
+            dx = minimum_image(position[i, 0] - position[j, 0], box_length[0], periodic[0])
+            dy = minimum_image(position[i, 1] - position[j, 1], box_length[1], periodic[1])
+            dz = 0.0
+            if dim == 3:
+                dz = minimum_image(position[i, 2] - position[j, 2], box_length[2], periodic[2])
+            r = np.sqrt(dx * dx + dy * dy + dz * dz)
+            if r >= support:
+                continue
+            f = kernel_gradient_factor(r, h, w0) * mass[j] / density[j]
+            # M = sum V_j (-F) x_ij x_ij^T ; b = sum V_j (rho_j - rho_i) F x_ij
+            m00 -= f * dx * dx
+            m01 -= f * dx * dy
+            m11 -= f * dy * dy
+            m02 -= f * dx * dz
+            m12 -= f * dy * dz
+            m22 -= f * dz * dz
+            drho = (density[j] - density[i]) * f
+            b0 += drho * dx
+            b1 += drho * dy
+            b2 += drho * dz
+        if dim == 2:
+            det = m00 * m11 - m01 * m01
+            scale = m00 * m11
+            if scale > 0.0 and abs(det) > 1e-8 * scale:
+                gradient[i, 0] = (m11 * b0 - m01 * b1) / det
+                gradient[i, 1] = (m00 * b1 - m01 * b0) / det
+        else:
+            c00 = m11 * m22 - m12 * m12
+            c01 = m02 * m12 - m01 * m22
+            c02 = m01 * m12 - m02 * m11
+            det = m00 * c00 + m01 * c01 + m02 * c02
+            scale = m00 * m11 * m22
+            if scale > 0.0 and abs(det) > 1e-8 * scale:
+                c11 = m00 * m22 - m02 * m02
+                c12 = m01 * m02 - m00 * m12
+                c22 = m00 * m11 - m01 * m01
+                gradient[i, 0] = (c00 * b0 + c01 * b1 + c02 * b2) / det
+                gradient[i, 1] = (c01 * b0 + c11 * b1 + c12 * b2) / det
+                gradient[i, 2] = (c02 * b0 + c12 * b1 + c22 * b2) / det
+
+
+@nb.njit(cache=True, parallel=True)
+def velocity_gradient_and_density_rate(position, velocity, ghost_velocity, density, mass, kind, start, index,
+                                       n_owned, h, box_length, periodic, diffusion_form, diffusion_coefficient,
+                                       sound_speed, density_grad, need_gradient, velocity_gradient, density_rate):
+    """Velocity gradient (paper eq. 27, TSPH) of fluid and wall particles, and the density rate
+    of fluid particles: continuity (15) plus density diffusion (30).
+
+    velocity_gradient_i = sum_j V_j (u_j - u_i) (x) grad_i W_ij, with wall particles taking
+    their ghost velocity (no slip). density_rate_i = rho_i sum_j V_j (u_i - u_j) . grad_i W_ij
+    with the walls' own velocity (impermeability), plus zeta h c sum_j V_j psi_ij . grad_i W_ij
+    over fluid neighbours, psi_ij = 2 (rho_j - rho_i) x_ji / r^2 (Molteni & Colagrossi) or, for
+    delta-SPH, rho_j - rho_i replaced by rho_j - rho_i - (g_i + g_j) . x_ji / 2 with the
+    renormalised density gradients g.
+    """
+    dim = position.shape[1]
+    w0 = kernel_factor(dim, h)
+    support = 2.0 * h
+    zeta_hc = diffusion_coefficient * h * sound_speed
+    for i in nb.prange(n_owned):
+        ki = kind[i]
+        density_rate[i] = 0.0
+        if not need_gradient and ki != FLUID:
+            continue
+        if need_gradient:
+            for a in range(dim * dim):
+                velocity_gradient[i, a] = 0.0
+        if ki != FLUID and ki != WALL:
+            continue
+        if ki == FLUID:
+            uix = velocity[i, 0]
+            uiy = velocity[i, 1]
+            uiz = velocity[i, 2] if dim == 3 else 0.0
+        else:
+            uix = ghost_velocity[i, 0]
+            uiy = ghost_velocity[i, 1]
+            uiz = ghost_velocity[i, 2] if dim == 3 else 0.0
+        k00 = 0.0
+        k01 = 0.0
+        k02 = 0.0
+        k10 = 0.0
+        k11 = 0.0
+        k12 = 0.0
+        k20 = 0.0
+        k21 = 0.0
+        k22 = 0.0
+        divergence = 0.0
+        diffusion = 0.0
+        for s in range(start[i], start[i + 1]):
+            j = index[s]
+            kj = kind[j]
+            if kj != FLUID and kj != WALL:
+                continue
+            dx = minimum_image(position[i, 0] - position[j, 0], box_length[0], periodic[0])
+            dy = minimum_image(position[i, 1] - position[j, 1], box_length[1], periodic[1])
+            dz = 0.0
+            if dim == 3:
+                dz = minimum_image(position[i, 2] - position[j, 2], box_length[2], periodic[2])
+            r2 = dx * dx + dy * dy + dz * dz
+            r = np.sqrt(r2)
+            if r >= support:
+                continue
+            vf = kernel_gradient_factor(r, h, w0) * mass[j] / density[j]
+            gx = vf * dx
+            gy = vf * dy
+            gz = vf * dz
+            if need_gradient:
+                if kj == FLUID:
+                    ujx = velocity[j, 0]
+                    ujy = velocity[j, 1]
+                    ujz = velocity[j, 2] if dim == 3 else 0.0
+                else:
+                    ujx = ghost_velocity[j, 0]
+                    ujy = ghost_velocity[j, 1]
+                    ujz = ghost_velocity[j, 2] if dim == 3 else 0.0
+                dux = ujx - uix
+                duy = ujy - uiy
+                duz = ujz - uiz
+                k00 += dux * gx
+                k01 += dux * gy
+                k10 += duy * gx
+                k11 += duy * gy
+                if dim == 3:
+                    k02 += dux * gz
+                    k12 += duy * gz
+                    k20 += duz * gx
+                    k21 += duz * gy
+                    k22 += duz * gz
+            if ki == FLUID:
+                # continuity with the particles' own velocities (walls at rest)
+                if dim == 3:
+                    divergence += (velocity[i, 0] - velocity[j, 0]) * gx + (velocity[i, 1] - velocity[j, 1]) * gy \
+                        + (velocity[i, 2] - velocity[j, 2]) * gz
+                else:
+                    divergence += (velocity[i, 0] - velocity[j, 0]) * gx + (velocity[i, 1] - velocity[j, 1]) * gy
+                if diffusion_form != DIFFUSION_NONE and kj == FLUID:
+                    drho = density[j] - density[i]
+                    if diffusion_form == DIFFUSION_DELTA:
+                        proj = (density_grad[i, 0] + density_grad[j, 0]) * dx + \
+                            (density_grad[i, 1] + density_grad[j, 1]) * dy
+                        if dim == 3:
+                            proj += (density_grad[i, 2] + density_grad[j, 2]) * dz
+                        drho += 0.5 * proj
+                    # psi_ij . grad_i W_ij V_j = -2 drho F V_j
+                    diffusion -= 2.0 * drho * vf
+        if not need_gradient:
+            pass
+        elif dim == 2:
+            velocity_gradient[i, 0] = k00
+            velocity_gradient[i, 1] = k01
+            velocity_gradient[i, 2] = k10
+            velocity_gradient[i, 3] = k11
+        else:
+            velocity_gradient[i, 0] = k00
+            velocity_gradient[i, 1] = k01
+            velocity_gradient[i, 2] = k02
+            velocity_gradient[i, 3] = k10
+            velocity_gradient[i, 4] = k11
+            velocity_gradient[i, 5] = k12
+            velocity_gradient[i, 6] = k20
+            velocity_gradient[i, 7] = k21
+            velocity_gradient[i, 8] = k22
+        if ki == FLUID:
+            density_rate[i] = density[i] * divergence + zeta_hc * diffusion
+
+
+@nb.njit(cache=True, parallel=True)
+def newtonian_stress(velocity_gradient, kind, n_owned, dynamic_viscosity, extra_stress):
+    """extra_stress = eta_N (L + L^T) (paper eq. 17) for fluid and wall particles."""
+    dim = int(np.sqrt(velocity_gradient.shape[1]) + 0.5)
+    for i in nb.prange(n_owned):
+        if kind[i] != FLUID and kind[i] != WALL:
+            continue
+        for a in range(dim):
+            for b in range(a, dim):
+                extra_stress[i, sym_index(dim, a, b)] = dynamic_viscosity * (
+                    velocity_gradient[i, a * dim + b] + velocity_gradient[i, b * dim + a])
+
+
+@nb.njit(cache=True, parallel=True)
+def momentum_rate(position, velocity, ghost_velocity, density, pressure, extra_stress, mass, kind, start, index,
+                  n_owned, h, box_length, periodic, sound_speed, av_coefficient, av_alpha, av_beta,
+                  laplacian_viscosity, body_force, acceleration):
+    """Acceleration of fluid particles (paper eqs. 16 and 31, artificial viscosity with the corrected sign).
+
+    a_i = sum_j m_j (sigma_i / rho_i^2 + sigma_j / rho_j^2) . grad_i W_ij
+          - chi sum_j m_j Pi_ij grad_i W_ij + g,
+    sigma = -p I + extra_stress. With laplacian_viscosity = eta_N > 0 the solvent viscous force is
+    Morris et al. (1997): sum_j m_j 2 eta_N x_ij . grad_i W_ij / (rho_i rho_j (r^2 + 0.01 h^2)) (u_i - u_j),
+    wall particles taking their ghost velocity (no slip). Pi_ij = (-alpha c mu_ij + beta mu_ij^2) / rho_bar_ij for
+    approaching pairs (u_ij . x_ij < 0), mu_ij = h u_ij . x_ij / (r^2 + (0.1 h)^2).
+    """
+    dim = position.shape[1]
+    w0 = kernel_factor(dim, h)
+    support = 2.0 * h
+    eps2 = 0.01 * h * h
+    three = dim == 3
+    for i in nb.prange(n_owned):
+        for d in range(dim):
+            acceleration[i, d] = 0.0
+        if kind[i] != FLUID:
+            continue
+        inv_rho2_i = 1.0 / (density[i] * density[i])
+        pi_ = pressure[i] * inv_rho2_i
+        sxx_i = extra_stress[i, 0] * inv_rho2_i
+        syy_i = extra_stress[i, 1] * inv_rho2_i
+        if three:
+            szz_i = extra_stress[i, 2] * inv_rho2_i
+            sxy_i = extra_stress[i, 3] * inv_rho2_i
+            sxz_i = extra_stress[i, 4] * inv_rho2_i
+            syz_i = extra_stress[i, 5] * inv_rho2_i
+        else:
+            szz_i = 0.0
+            sxy_i = extra_stress[i, 2] * inv_rho2_i
+            sxz_i = 0.0
+            syz_i = 0.0
+        uix = velocity[i, 0]
+        uiy = velocity[i, 1]
+        uiz = velocity[i, 2] if three else 0.0
+        ax = 0.0
+        ay = 0.0
+        az = 0.0
+        for s in range(start[i], start[i + 1]):
+            j = index[s]
+            kj = kind[j]
+            if kj != FLUID and kj != WALL:
+                continue
+            dx = minimum_image(position[i, 0] - position[j, 0], box_length[0], periodic[0])
+            dy = minimum_image(position[i, 1] - position[j, 1], box_length[1], periodic[1])
+            dz = 0.0
+            if three:
+                dz = minimum_image(position[i, 2] - position[j, 2], box_length[2], periodic[2])
+            r2 = dx * dx + dy * dy + dz * dz
+            r = np.sqrt(r2)
+            if r >= support:
+                continue
+            mf = mass[j] * kernel_gradient_factor(r, h, w0)
+            gx = mf * dx
+            gy = mf * dy
+            gz = mf * dz
+            inv_rho2_j = 1.0 / (density[j] * density[j])
+            pp = pi_ + pressure[j] * inv_rho2_j
+            sxx = sxx_i + extra_stress[j, 0] * inv_rho2_j
+            syy = syy_i + extra_stress[j, 1] * inv_rho2_j
+            if three:
+                szz = szz_i + extra_stress[j, 2] * inv_rho2_j
+                sxy = sxy_i + extra_stress[j, 3] * inv_rho2_j
+                sxz = sxz_i + extra_stress[j, 4] * inv_rho2_j
+                syz = syz_i + extra_stress[j, 5] * inv_rho2_j
+            else:
+                szz = 0.0
+                sxy = sxy_i + extra_stress[j, 2] * inv_rho2_j
+                sxz = 0.0
+                syz = 0.0
+            ax += (sxx - pp) * gx + sxy * gy + sxz * gz
+            ay += sxy * gx + (syy - pp) * gy + syz * gz
+            az += sxz * gx + syz * gy + (szz - pp) * gz
+            if laplacian_viscosity > 0.0:
+                if kj == FLUID:
+                    vjx = velocity[j, 0]
+                    vjy = velocity[j, 1]
+                    vjz = velocity[j, 2] if three else 0.0
+                else:
+                    vjx = ghost_velocity[j, 0]
+                    vjy = ghost_velocity[j, 1]
+                    vjz = ghost_velocity[j, 2] if three else 0.0
+                # x_ij . grad_i W_ij m_j = r^2 mf
+                coef = 2.0 * laplacian_viscosity * r2 * mf / (density[i] * density[j] * (r2 + eps2))
+                ax += coef * (uix - vjx)
+                ay += coef * (uiy - vjy)
+                az += coef * (uiz - vjz)
+            if av_coefficient > 0.0:
+                vdotx = (uix - velocity[j, 0]) * dx + (uiy - velocity[j, 1]) * dy
+                if three:
+                    vdotx += (uiz - velocity[j, 2]) * dz
+                if vdotx < 0.0:
+                    mu = h * vdotx / (r2 + eps2)
+                    visc = (-av_alpha * sound_speed * mu + av_beta * mu * mu) / (0.5 * (density[i] + density[j]))
+                    ax -= av_coefficient * visc * gx
+                    ay -= av_coefficient * visc * gy
+                    az -= av_coefficient * visc * gz
+        acceleration[i, 0] = ax + body_force[0]
+        acceleration[i, 1] = ay + body_force[1]
+        if three:
+            acceleration[i, 2] = az + body_force[2]

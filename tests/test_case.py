@@ -1,0 +1,615 @@
+"""Case files: YAML loading with locations, overrides, validation messages, checks, derived numbers."""
+
+from __future__ import annotations
+
+import copy
+import json
+import math
+import re
+from pathlib import Path
+
+import pytest
+import yaml
+from hypothesis import HealthCheck, given, settings
+from hypothesis import strategies as st
+
+from csph.case.checks import check_case, has_free_surface
+from csph.case.derived import derive
+from csph.case.loader import LoadedCase, load_case, load_case_text, parse_yaml_value
+from csph.case.schema import Case, json_schema
+from csph.errors import CaseError
+
+ROOT = Path(__file__).resolve().parents[1]
+
+# A small valid 2D case: a box tank open at the top, half full of water.
+VALID = {
+    "name": "tank",
+    "dimension": 2,
+    "particles": {"spacing": 0.05, "smoothing_ratio": 1.3},
+    "fluid": {"density": 1000.0, "kinematic_viscosity": 1.0e-6},
+    "equation_of_state": {"form": "linear", "sound_speed": 40.0},
+    "time": {"end": 0.5},
+    "body_force": [0.0, -9.81],
+    "walls": [{"type": "box", "min": [0.0, 0.0], "max": [1.0, 1.0], "open": ["+y"]}],
+    "fluid_blocks": [{"min": [0.0, 0.0], "max": [1.0, 0.5]}],
+    "output": {"every": 0.1},
+}
+
+# The same case written by hand, to know the lines of its values.
+VALID_TEXT = """\
+name: tank
+dimension: 2
+particles:
+  spacing: 0.05
+  smoothing_ratio: 1.3
+fluid:
+  density: 1000.0
+  kinematic_viscosity: 1.0e-6
+equation_of_state:
+  form: linear
+  sound_speed: 40.0
+time:
+  end: 0.5
+body_force: [0.0, -9.81]
+walls:
+  - type: box
+    min: [0.0, 0.0]
+    max: [1.0, 1.0]
+    open: [+y]
+fluid_blocks:
+  - min: [0.0, 0.0]
+    max: [1.0, 0.5]
+output:
+  every: 0.1
+"""
+LINE = {  # line numbers of VALID_TEXT
+    "particles": 3,
+    "spacing": 4,
+    "fluid": 6,
+    "density": 7,
+    "viscosity": 8,
+    "sound_speed": 11,
+    "time": 12,
+    "end": 13,
+    "walls0": 16,
+    "walls0.max": 18,
+    "block0": 21,
+    "block0.max": 22,
+}
+
+
+def dump(data: dict) -> str:
+    return yaml.safe_dump(data, sort_keys=False)
+
+
+def errors_of(text: str, overrides=(), name="case.yaml") -> list[str]:
+    with pytest.raises(CaseError) as info:
+        load_case_text(text, name, overrides)
+    return info.value.messages
+
+
+def case_errors(data: dict, overrides=()) -> list[str]:
+    """Errors from loading, or else from the checks."""
+    try:
+        loaded = load_case_text(dump(data), "case.yaml", overrides)
+    except CaseError as e:
+        return e.messages
+    return check_case(loaded)[0]
+
+
+def edit(text: str, old: str, new: str) -> str:
+    assert text.count(old) == 1, old
+    return text.replace(old, new)
+
+
+def with_(path: str, value) -> dict:
+    """VALID with one dotted path set."""
+    data = copy.deepcopy(VALID)
+    keys = [int(k) if k.isdigit() else k for k in path.split(".")]
+    cur = data
+    for k in keys[:-1]:
+        cur = cur[k]
+    cur[keys[-1]] = value
+    return data
+
+
+# ---------------------------------------------------------------------------------------------
+# loading
+
+
+def test_valid_case_loads_frozen_with_locations(tmp_path):
+    p = tmp_path / "case.yaml"
+    p.write_text(VALID_TEXT)
+    loaded = load_case(p)
+    assert isinstance(loaded, LoadedCase)
+    assert loaded.case == Case.model_validate(VALID)
+    assert loaded.source == p and loaded.overrides == ()
+    assert loaded.data == VALID
+    errors, warnings = check_case(loaded)
+    assert errors == [] and warnings == []
+    with pytest.raises(Exception):
+        loaded.case.particles.spacing = 1.0  # frozen
+    with pytest.raises(Exception):
+        loaded.case = None  # frozen dataclass
+    assert loaded.location(("particles", "spacing")) == f"{p}:{LINE['spacing']}:12"
+    assert loaded.location(("particles",)) == f"{p}:{LINE['particles']}:1"
+    assert loaded.location(("walls", 0, "max")) == f"{p}:{LINE['walls0.max']}:5"
+    assert loaded.location(("walls", 0, "max", 1)).startswith(f"{p}:{LINE['walls0.max']}:")
+    assert loaded.location(("time", "step")) == str(p)  # a default: not in the file
+    assert loaded.location(("time", "step"), nearest=True) == f"{p}:{LINE['time']}:1"
+
+
+def test_yaml_11_float_spellings_are_floats():
+    text = edit(VALID_TEXT, "spacing: 0.05", "spacing: 5e-2")
+    text = edit(text, "end: 0.5", "end: .5")
+    text = edit(text, "sound_speed: 40.0", "sound_speed: 4.0E+1")
+    loaded = load_case_text(text)
+    assert loaded.data["particles"]["spacing"] == 0.05 and isinstance(loaded.data["particles"]["spacing"], float)
+    assert loaded.data["time"]["end"] == 0.5
+    assert loaded.data["equation_of_state"]["sound_speed"] == 40.0
+    for spelling, value in [("1e-3", 1e-3), ("1.0e+5", 1e5), (".5", 0.5), ("-2E3", -2000.0), ("1.", 1.0), ("+.5e1", 5.0)]:
+        got = parse_yaml_value(spelling)
+        assert isinstance(got, float) and got == value, spelling
+    assert parse_yaml_value("12") == 12 and isinstance(parse_yaml_value("12"), int)
+    assert parse_yaml_value("true") is True
+    assert parse_yaml_value("yes") == "yes"  # YAML 1.2: a string
+    assert parse_yaml_value("[+z, -x]") == ["+z", "-x"]
+    assert math.isinf(parse_yaml_value(".inf"))
+    assert yaml.safe_load("x: 1e-3")["x"] == "1e-3"  # PyYAML's own loader is untouched
+
+
+def test_errors_are_all_reported_with_location_path_and_value():
+    text = edit(VALID_TEXT, "spacing: 0.05", "spacing: -0.05")
+    text = edit(text, "density: 1000.0", "density: heavy")
+    text = edit(text, "  end: 0.5", "  end: 0.5\n  ende: 1.0")
+    msgs = errors_of(text)
+    assert len(msgs) == 3, msgs
+    assert msgs[0] == f"case.yaml:{LINE['spacing']}:12: particles.spacing: must be greater than 0 (got -0.05)"
+    assert msgs[1].startswith(f"case.yaml:{LINE['density']}:12: fluid.density: must be a valid number")
+    assert msgs[1].endswith("(got 'heavy')")
+    assert msgs[2].startswith(f"case.yaml:{LINE['end'] + 1}:3: time.ende: unknown key; did you mean 'end'? ")
+    assert "expected one of: end, step, acoustic_factor" in msgs[2]
+
+
+def test_malformed_yaml_gives_the_problem_mark():
+    text = edit(VALID_TEXT, "  density: 1000.0", "  density: [1000.0")
+    (msg,) = errors_of(text)
+    assert re.match(r"case\.yaml:\d+:\d+: malformed YAML: ", msg), msg
+    (msg,) = errors_of("name: a\n\tdimension: 2\n")
+    assert msg.startswith("case.yaml:2:1: malformed YAML: found character '\\t'"), msg
+
+
+@pytest.mark.parametrize(
+    "text, expected",
+    [
+        ("", "case.yaml:1:1: the case file is empty"),
+        ("- a\n- b\n", "case.yaml:1:1: (top level): the case must be a mapping of sections"),
+        ("just a string\n", "(got 'just a string')"),
+    ],
+)
+def test_top_level_must_be_a_mapping(text, expected):
+    (msg,) = errors_of(text)
+    assert expected in msg
+
+
+def test_missing_file_and_folder(tmp_path):
+    with pytest.raises(CaseError, match=r"nope\.yaml: case file not found"):
+        load_case(tmp_path / "nope.yaml")
+    with pytest.raises(CaseError, match="is a folder"):
+        load_case(tmp_path)
+
+
+def test_file_name_as_given(tmp_path, monkeypatch):
+    monkeypatch.chdir(tmp_path)
+    Path("sub").mkdir()
+    Path("sub/my case.yaml").write_text(edit(VALID_TEXT, "end: 0.5", "end: -1"))
+    with pytest.raises(CaseError) as info:
+        load_case("sub/my case.yaml")
+    assert info.value.messages[0].startswith(f"sub/my case.yaml:{LINE['end']}:8: time.end: ")
+
+
+def test_duplicate_key():
+    text = edit(VALID_TEXT, "  end: 0.5", "  end: 0.5\n  end: 0.7")
+    (msg,) = errors_of(text)
+    assert msg == f"case.yaml:{LINE['end'] + 1}:3: time.end: duplicate key (first given on line {LINE['end']})"
+
+
+def test_missing_field_points_at_parent():
+    text = edit(VALID_TEXT, "  kinematic_viscosity: 1.0e-6\n", "")
+    (msg,) = errors_of(text)
+    assert msg.startswith(f"case.yaml:{LINE['fluid']}:1: fluid.kinematic_viscosity: missing required field")
+    assert "[m^2/s]" in msg  # says what is expected
+    msgs = errors_of("name: a\ndimension: 2\n")
+    assert {m.split(": ")[1] for m in msgs} >= {"particles", "fluid", "time", "output", "fluid_blocks"}
+    assert all(m.startswith("case.yaml:1:1: ") for m in msgs)
+
+
+def test_wrong_types():
+    text = edit(VALID_TEXT, "  sound_speed: 40.0", "  sound_speed: [40.0]")
+    text = edit(text, "dimension: 2", "dimension: two")
+    text = edit(text, "particles:\n  spacing: 0.05\n  smoothing_ratio: 1.3", "particles: 0.05")
+    msgs = errors_of(text)
+    assert any(m.startswith("case.yaml:2:12: dimension: must be 2 or 3 (got 'two')") for m in msgs), msgs
+    assert any("particles: must be a mapping with keys from: spacing, smoothing_ratio (got 0.05)" in m for m in msgs)
+    assert any("equation_of_state.sound_speed: must be a valid number" in m and "(got [40.0])" in m for m in msgs)
+
+
+def test_union_tags_are_not_in_paths():
+    text = edit(VALID_TEXT, "    max: [1.0, 1.0]", "    max: [1.0, oops]")
+    (msg,) = errors_of(text)
+    assert msg.startswith(f"case.yaml:{LINE['walls0.max']}:16: walls.0.max.1: must be a valid number"), msg
+    assert "(got 'oops')" in msg
+    text = edit(VALID_TEXT, "  - type: box", "  - type: cylinder")
+    (msg,) = errors_of(text)
+    assert msg == f"case.yaml:{LINE['walls0']}:11: walls.0.type: unknown type; expected one of: box, plane (got 'cylinder')"
+    text = edit(VALID_TEXT, "    open: [+y]", "    open: [+y]\n    height: 2")
+    (msg,) = errors_of(text)
+    assert "walls.0.height: unknown key; expected one of: type, min, max, open (got 2)" in msg
+    text = edit(VALID_TEXT, "    max: [1.0, 0.5]", "    max: [1.0, 0.5]\n    velocity: {type: uniform, value: [1, x]}")
+    (msg,) = errors_of(text)
+    assert ": fluid_blocks.0.velocity.value.1: must be a valid number" in msg
+
+
+def test_box_corners_out_of_order():
+    text = edit(VALID_TEXT, "    max: [1.0, 1.0]", "    max: [1.0, 0.0]")
+    (msg,) = errors_of(text)
+    assert msg.startswith(f"case.yaml:{LINE['walls0']}:5: walls.0: min must be below max on every axis, but on y")
+    assert "(got min=[0.0, 0.0], max=[1.0, 0.0])" in msg
+
+
+@pytest.mark.parametrize(
+    "path, line_key",
+    [
+        ("particles.spacing", "spacing"),
+        ("fluid.density", "density"),
+        ("fluid.kinematic_viscosity", "viscosity"),
+        ("equation_of_state.sound_speed", "sound_speed"),
+    ],
+)
+@pytest.mark.parametrize("value", ["0", "-1.5e-3"])
+def test_non_positive_physical_values(path, line_key, value):
+    section, key = path.split(".")
+    old = {"spacing": "spacing: 0.05", "density": "density: 1000.0", "viscosity": "kinematic_viscosity: 1.0e-6",
+           "sound_speed": "sound_speed: 40.0"}[line_key]
+    text = edit(VALID_TEXT, old, f"{key}: {value}")
+    (msg,) = errors_of(text)
+    assert msg.startswith(f"case.yaml:{LINE[line_key]}:")
+    assert f": {path}: must be greater than 0 (got {parse_yaml_value(value)!r})" in msg
+
+
+def test_inf_and_nan_are_refused():
+    msgs = errors_of(edit(VALID_TEXT, "spacing: 0.05", "spacing: .inf"))
+    assert "particles.spacing: must be a finite number (got inf)" in msgs[0]
+    msgs = errors_of(edit(VALID_TEXT, "body_force: [0.0, -9.81]", "body_force: [.nan, -9.81]"))
+    assert "body_force.0: must be a finite number (got nan)" in msgs[0]
+
+
+# ---------------------------------------------------------------------------------------------
+# --set overrides
+
+
+def test_overrides_apply_before_validation():
+    loaded = load_case_text(
+        VALID_TEXT,
+        overrides=["time.end=1.5", "particles.spacing=1e-2", "walls.0.open=[+y, -x]", "reference.velocity=2",
+                   "time.step=null"],
+    )
+    c = loaded.case
+    assert c.time.end == 1.5 and c.particles.spacing == 0.01 and c.walls[0].open == ["+y", "-x"]
+    assert c.reference.velocity == 2.0 and c.time.step is None
+    assert loaded.overrides[0] == "time.end=1.5"
+    assert loaded.location(("time", "end")) == "--set time.end"
+    assert loaded.location(("walls", 0, "open", 1)) == "--set walls.0.open"
+    assert loaded.location(("walls", 0, "min")) == f"case.yaml:{LINE['walls0'] + 1}:5"  # at its key
+    assert loaded.data["time"]["end"] == 1.5
+
+
+def test_override_errors():
+    msgs = errors_of(VALID_TEXT, ["time.end=-1"])
+    assert msgs == ["--set time.end: must be greater than 0 (got -1)"]
+    (msg,) = errors_of(VALID_TEXT, ["time.ende=1"])
+    assert msg.startswith("--set time.ende: no key 'ende' in time; did you mean 'end'? expected one of: end, step,")
+    (msg,) = errors_of(VALID_TEXT, ["walls.3.min=[0, 0]"])
+    assert msg == "--set walls.3.min: walls has 1 entries, so index 3 does not exist (valid: 0..0)"
+    (msg,) = errors_of(VALID_TEXT, ["walls.0.radius=1"])
+    assert msg == "--set walls.0.radius: no key 'radius' in walls.0; expected one of: type, min, max, open"
+    (msg,) = errors_of(VALID_TEXT, ["time.end.x=1"])
+    assert msg == "--set time.end.x: time.end is a single value; it has no key 'x'"
+    (msg,) = errors_of(VALID_TEXT, ["time.end"])
+    assert "expected dotted.path=value" in msg
+    (msg,) = errors_of(VALID_TEXT, ["time.end=[1,"])
+    assert msg.startswith("--set time.end: malformed YAML value")
+    (msg,) = errors_of(VALID_TEXT, ["particles={spacing: 0.05, ratio: 2}"])
+    assert msg.startswith("--set particles: particles.ratio: unknown key")
+    # several bad overrides: all reported
+    assert len(errors_of(VALID_TEXT, ["time.x=1", "fluid.y=2"])) == 2
+
+
+# ---------------------------------------------------------------------------------------------
+# resolved case
+
+
+def test_resolved_yaml_round_trips():
+    loaded = load_case_text(VALID_TEXT, "cases/tank.yaml", ["time.end=0.25", "walls.0.open=[+y]"])
+    text = loaded.resolved_yaml()
+    assert text.startswith("# Resolved case written by csph ")
+    assert "from cases/tank.yaml" in text.splitlines()[0]
+    assert text.splitlines()[1] == "# overrides: --set time.end=0.25 --set walls.0.open=[+y]"
+    again = load_case_text(text, "resolved.yaml")
+    assert again.case == loaded.case
+    assert "acoustic_factor: 0.25" in text  # defaults are written out
+    # tricky values survive
+    tricky = with_("time.step", 1.0e-5)
+    tricky["description"] = "yes: no # not a comment"
+    tricky["fluid_blocks"][0]["velocity"] = {"type": "linear", "gradient": [[0, 1e-3], [0, 0]]}
+    loaded = load_case_text(dump(tricky))
+    assert load_case_text(loaded.resolved_yaml()).case == loaded.case
+
+
+# ---------------------------------------------------------------------------------------------
+# checks
+
+
+def test_vectors_must_match_dimension():
+    errs = case_errors(with_("body_force", [0.0, 0.0, -9.81]))
+    assert len(errs) == 1
+    assert re.match(r"case\.yaml:\d+:\d+: body_force: has 3 entries but the case is 2D", errs[0]), errs
+    assert "(got [0.0, 0.0, -9.81])" in errs[0]
+    data = with_("walls.0.open", ["+z"])
+    (err,) = case_errors(data)
+    assert "walls.0.open.0: face +z does not exist in 2D; expected one of: -x, +x, -y, +y (got '+z')" in err
+    data = copy.deepcopy(VALID)
+    data["fluid_blocks"][0]["velocity"] = {"type": "linear", "gradient": [[0, 1, 0], [0, 0]], "value": [0, 0]}
+    errs = case_errors(data)
+    assert any("fluid_blocks.0.velocity.gradient.0: has 3 entries" in e for e in errs), errs
+    data["fluid_blocks"][0]["velocity"]["gradient"] = [[0, 1]]
+    errs = case_errors(data)
+    assert any("fluid_blocks.0.velocity.gradient: has 1 rows" in e for e in errs), errs
+
+
+def test_fluid_outside_container():
+    data = with_("fluid_blocks.0", {"min": [2.0, 0.0], "max": [3.0, 0.5]})
+    (err,) = case_errors(data)
+    assert re.match(r"case\.yaml:\d+:\d+: fluid_blocks\.0: fluid outside its container: the block "
+                    r"\[\[2\.0, 0\.0\], \[3\.0, 0\.5\]\] is inside no box wall", err), err
+
+
+def test_fluid_overlapping_wall():
+    text = edit(VALID_TEXT, "    max: [1.0, 0.5]", "    max: [1.2, 0.5]")
+    errs = check_case(load_case_text(text))[0]
+    assert len(errs) == 1
+    assert errs[0].startswith(f"case.yaml:{LINE['block0.max']}:5: fluid_blocks.0.max: fluid overlapping wall walls.0 "
+                              "(face +x at x = 1): the block ends at x = 1.2, past the wall surface; "
+                              "set fluid_blocks.0.max[0] <= 1")
+    assert errs[0].endswith("(got [1.2, 0.5])")
+
+
+def test_fluid_through_open_face_and_touching_walls_is_fine():
+    assert case_errors(with_("fluid_blocks.0.max", [1.0, 1.5])) == []  # above the open top
+    assert case_errors(with_("fluid_blocks.0", {"min": [0.0, 0.0], "max": [1.0, 1.0]})) == []
+
+
+def test_plane_walls():
+    data = copy.deepcopy(VALID)
+    data["walls"] = [{"type": "plane", "point": [0.0, 0.0], "normal": [0, 1]}]
+    assert case_errors(data) == []
+    data["fluid_blocks"][0]["min"] = [0.0, -0.2]
+    (err,) = case_errors(data)
+    assert "fluid_blocks.0.min: fluid overlapping wall walls.0 (plane y = 0)" in err and "y >= 0" in err
+    data["walls"][0]["normal"] = [0, -1]
+    data["fluid_blocks"][0] = {"min": [0.0, 0.5], "max": [1.0, 1.0]}
+    (err,) = case_errors(data)
+    assert "fluid outside its container" in err and "lies behind plane wall walls.0" in err
+    data["walls"][0]["normal"] = [0.5, 0.5]
+    (err,) = case_errors(data)
+    assert "walls.0.normal: normal must be a unit vector along one axis" in err and "(got [0.5, 0.5])" in err
+
+
+def test_domain_and_periodic_axes():
+    data = copy.deepcopy(VALID)
+    data["domain"] = {"min": [0.0, 0.0], "max": [1.0, 1.0], "periodic": [True, False]}
+    (err,) = case_errors(data)
+    assert "walls.0.open: a wall across a periodic axis: the box closes -x, +x but x is periodic" in err
+    assert "add -x, +x to walls.0.open" in err
+    data["walls"][0]["open"] = ["+y", "-x", "+x"]
+    assert case_errors(data) == []
+    data["domain"]["max"] = [0.8, 1.0]
+    errs = case_errors(data)
+    assert any("fluid_blocks.0.max: fluid outside the domain: on x the block ends at 1" in e for e in errs), errs
+    data = copy.deepcopy(VALID)
+    data["walls"] = [{"type": "plane", "point": [0.0, 0.0], "normal": [1, 0]}]
+    data["domain"] = {"min": [0.0, 0.0], "max": [1.0, 1.0], "periodic": [True, False]}
+    (err,) = case_errors(data)
+    assert "walls.0.normal: a wall across a periodic axis" in err
+
+
+def test_overlapping_fluid_blocks():
+    data = copy.deepcopy(VALID)
+    data["fluid_blocks"].append({"min": [0.5, 0.25], "max": [1.0, 0.75]})
+    (err,) = case_errors(data)
+    assert "fluid_blocks.1: fluid blocks 0 and 1 overlap" in err
+    data["fluid_blocks"][1] = {"min": [0.0, 0.5], "max": [1.0, 0.75]}  # touching is fine
+    assert case_errors(data) == []
+
+
+def test_fixed_step_above_limits():
+    # h = 0.065 m, c = 40 m/s: acoustic 0.25 h / c = 4.0625e-4 s binds
+    text = edit(VALID_TEXT, "  end: 0.5", "  end: 0.5\n  step: 1.0e-3")
+    errs = check_case(load_case_text(text))[0]
+    assert len(errs) == 1
+    err = errs[0]
+    assert err.startswith(f"case.yaml:{LINE['end'] + 1}:9: time.step: fixed time step 0.001 s is above the "
+                          "stability limit 0.0004063 s set by the acoustic limit")
+    assert "acoustic 0.25 h/c = 0.0004063 s (binding)" in err
+    assert "viscous 0.125 h^2/nu = " in err and "force 0.25 sqrt(h/|g|) = " in err
+    assert "remove time.step to use the adaptive step, or set time.step <= 0.000406" in err
+    assert err.endswith("(got 0.001)")
+    assert check_case(load_case_text(text, overrides=["time.step=4e-4"]))[0] == []
+    (err,) = check_case(load_case_text(text, overrides=["time.step=5e-4"]))[0]
+    assert err.startswith("--set time.step: fixed time step")
+
+
+def test_mach_warning():
+    loaded = load_case_text(VALID_TEXT, overrides=["equation_of_state.sound_speed=10"])
+    errors, warnings = check_case(loaded)
+    assert errors == []
+    (w,) = warnings
+    d = derive(loaded.case)
+    assert d.mach == pytest.approx(math.sqrt(2 * 9.81 * 0.5) / 10)
+    assert w.startswith("--set equation_of_state.sound_speed: Mach number U/c = 0.313 is above 0.1")
+    assert f"density errors of about Ma^2 = {100 * d.mach ** 2:.2g}%" in w
+    # reference velocity from the case wins
+    errors, warnings = check_case(load_case_text(VALID_TEXT, overrides=["reference.velocity=3"]))
+    assert warnings == []
+    errors, warnings = check_case(load_case_text(VALID_TEXT, overrides=["reference.velocity=5"]))
+    assert len(warnings) == 1 and "(U = 5 m/s from reference.velocity)" in warnings[0]
+
+
+def test_quadratic_eos_free_surface_warning():
+    loaded = load_case_text(VALID_TEXT, overrides=["equation_of_state.form=quadratic"])
+    assert has_free_surface(loaded.case)
+    (w,) = check_case(loaded)[1]
+    assert "equation_of_state.form: the quadratic equation of state carries a background pressure" in w
+    assert "c^2 rho0/2 = 8e+05 Pa" in w and "form: linear or form: tait" in w
+    # a closed box full of fluid has no free surface
+    data = with_("walls.0.open", [])
+    data["fluid_blocks"][0]["max"] = [1.0, 1.0]
+    data["equation_of_state"]["form"] = "quadratic"
+    data["equation_of_state"]["sound_speed"] = 100.0
+    loaded = load_case_text(dump(data))
+    assert not has_free_surface(loaded.case)
+    assert check_case(loaded) == ([], [])
+    # a periodic channel between two plane walls neither
+    data = copy.deepcopy(data)
+    data["walls"] = [{"type": "plane", "point": [0.0, 0.0], "normal": [0, 1]},
+                     {"type": "plane", "point": [0.0, 1.0], "normal": [0, -1]}]
+    data["domain"] = {"min": [0.0, 0.0], "max": [1.0, 1.0], "periodic": [True, False]}
+    assert not has_free_surface(load_case_text(dump(data)).case)
+
+
+# ---------------------------------------------------------------------------------------------
+# derived numbers
+
+
+def test_derived_numbers():
+    d = derive(Case.model_validate(VALID))
+    assert d.dim == 2 and d.d0 == 0.05
+    assert d.h == pytest.approx(0.065) and d.support_radius == pytest.approx(0.13)
+    assert d.dt_acoustic == pytest.approx(0.25 * 0.065 / 40)
+    assert d.dt_viscous == pytest.approx(0.125 * 0.065**2 / 1e-6)
+    assert d.dt_force == pytest.approx(0.25 * math.sqrt(0.065 / 9.81))
+    assert d.dt_binding == "acoustic" and d.dt_limit == d.dt_acoustic
+    u = math.sqrt(2 * 9.81 * 0.5)
+    assert d.reference_velocity == pytest.approx(u)
+    assert d.reference_length == pytest.approx(0.5)
+    assert d.dt == pytest.approx(0.25 * 0.065 / (40 + u)) and not d.dt_fixed
+    assert d.reynolds == pytest.approx(u * 0.5 / 1e-6)
+    assert d.mach == pytest.approx(u / 40)
+    assert d.estimated_steps == math.ceil(0.5 / d.dt)
+    assert d.estimated_fluid_particles == 20 * 10
+
+    data = with_("time.step", 1e-4)
+    data["body_force"] = None
+    data["fluid_blocks"][0]["velocity"] = {"type": "linear", "gradient": [[0, 2.0], [0, 0]], "origin": [0, 0]}
+    data["time"]["max_steps"] = 100
+    d = derive(Case.model_validate(data))
+    assert d.dt_force is None and "force" not in d.limits
+    assert d.dt == 1e-4 and d.dt_fixed and d.estimated_steps == 100
+    assert d.reference_velocity == pytest.approx(1.0)  # 2.0 * y at y = 0.5
+    assert d.reference_velocity_source == "largest initial speed"
+
+
+# ---------------------------------------------------------------------------------------------
+# property: out-of-range numbers are always a CaseError
+
+POSITIVE_FIELDS = [
+    "particles.spacing",
+    "fluid.density",
+    "fluid.kinematic_viscosity",
+    "equation_of_state.sound_speed",
+    "time.end",
+    "output.every",
+]
+
+bad_numbers = st.one_of(
+    st.floats(max_value=0.0, allow_nan=False),
+    st.integers(max_value=0),
+    st.just(float("nan")),
+    st.just(float("inf")),
+    st.just(float("-inf")),
+)
+
+
+@settings(max_examples=60, deadline=None, suppress_health_check=[HealthCheck.too_slow])
+@given(field=st.sampled_from(POSITIVE_FIELDS), value=bad_numbers, via_set=st.booleans())
+def test_out_of_range_positive_fields_always_case_error(field, value, via_set):
+    if via_set:
+        text, overrides = dump(VALID), [f"{field}={yaml.safe_dump(value).splitlines()[0]}"]
+    else:
+        text, overrides = dump(with_(field, value)), []
+    with pytest.raises(CaseError) as info:
+        load_case_text(text, "case.yaml", overrides)
+    msgs = info.value.messages
+    assert len(msgs) == 1 and f"{field}: must be" in msgs[0], msgs
+
+
+@settings(max_examples=60, deadline=None)
+@given(field=st.sampled_from(POSITIVE_FIELDS + ["particles.smoothing_ratio", "time.acoustic_factor"]),
+       value=st.one_of(st.floats(allow_nan=True), st.integers(), st.text(max_size=5), st.none(), st.booleans(),
+                       st.lists(st.floats(allow_nan=False), max_size=3)))
+def test_any_value_gives_case_or_case_error(field, value):
+    """Whatever the value, loading and checking never raise anything but CaseError."""
+    try:
+        loaded = load_case_text(dump(with_(field, value)))
+    except CaseError:
+        return
+    check_case(loaded)
+    derive(loaded.case)
+
+
+# ---------------------------------------------------------------------------------------------
+# schema and reference doc
+
+
+def _shipped_cases() -> list[Path]:
+    return sorted((ROOT / "cases").glob("*.yaml"))
+
+
+def test_json_schema_validates_cases():
+    jsonschema = pytest.importorskip("jsonschema")
+    schema = json_schema()
+    jsonschema.Draft7Validator.check_schema(schema)
+    validator = jsonschema.Draft7Validator(schema)
+    validator.validate(VALID)
+    validator.validate(load_case_text(VALID_TEXT).data)
+    for path in _shipped_cases():
+        validator.validate(load_case(path).data)
+    assert not validator.is_valid(with_("particles.spacing", -1.0))
+    assert not validator.is_valid(with_("walls.0.type", "cylinder"))
+    json.dumps(schema)
+
+
+@pytest.mark.parametrize("path", _shipped_cases(), ids=lambda p: p.name)
+def test_shipped_cases_are_valid(path):
+    loaded = load_case(path)
+    errors, _ = check_case(loaded)
+    assert errors == []
+    assert load_case_text(loaded.resolved_yaml()).case == loaded.case
+
+
+def test_case_reference_doc_is_up_to_date():
+    from csph.case.reference import EXAMPLE, render_reference
+
+    doc = (ROOT / "docs" / "case-reference.md").read_text(encoding="utf-8")
+    assert doc == render_reference(), "run: python scripts/gen_case_reference.py"
+    assert check_case(load_case_text(EXAMPLE)) == ([], [])
+    # every field of every section is documented
+    from pydantic import BaseModel
+
+    import csph.case.schema as schema
+
+    for model in vars(schema).values():
+        if isinstance(model, type) and issubclass(model, BaseModel) and model is not schema.Section:
+            if model.__module__ == schema.__name__:
+                for name in model.model_fields:
+                    assert f"| `{name}` |" in doc, (model.__name__, name)

@@ -1,0 +1,260 @@
+"""The command line: exit codes, messages without tracebacks, nothing written on bad input."""
+
+from __future__ import annotations
+
+import json
+import sys
+import types
+from pathlib import Path
+
+import pytest
+import yaml
+from typer.testing import CliRunner
+
+from csph import __version__
+from csph.cli import app
+from csph.errors import OutputError, SimulationError
+
+from test_case import LINE, VALID, VALID_TEXT, dump, edit, with_
+
+runner = CliRunner()
+
+
+@pytest.fixture
+def case_file(tmp_path):
+    def write(text: str = VALID_TEXT, name: str = "case.yaml") -> Path:
+        p = tmp_path / name
+        p.write_text(text)
+        return p
+
+    return write
+
+
+@pytest.fixture
+def fake_run(monkeypatch):
+    """Stand in for csph.engine.run so these tests never start the engine."""
+    calls = []
+    module = types.ModuleType("csph.engine.run")
+
+    def run_case(loaded, output_dir=None, overwrite=False, progress=True):
+        calls.append({"loaded": loaded, "output_dir": output_dir, "overwrite": overwrite, "progress": progress})
+        if module.raise_ is not None:
+            raise module.raise_
+        out = Path(output_dir) if output_dir is not None else Path("runs") / loaded.case.name
+        out.mkdir(parents=True)
+        (out / "case.yaml").write_text(loaded.resolved_yaml())
+        return out
+
+    module.run_case = run_case
+    module.raise_ = None
+    monkeypatch.setitem(sys.modules, "csph.engine.run", module)
+    return module, calls
+
+
+def invoke(*args):
+    return runner.invoke(app, [str(a) for a in args])
+
+
+def assert_user_error(result, *fragments, code=2):
+    assert result.exit_code == code, (result.exit_code, result.output)
+    assert "Traceback" not in result.output
+    assert result.exception is None or isinstance(result.exception, SystemExit)
+    for f in fragments:
+        assert f in result.stderr, (f, result.stderr)
+
+
+def test_version():
+    result = invoke("--version")
+    assert result.exit_code == 0 and result.stdout.strip() == f"csph {__version__}"
+
+
+def test_help_lists_commands():
+    result = invoke("--help")
+    assert result.exit_code == 0
+    for command in ("validate", "schema", "run", "bench"):
+        assert command in result.stdout
+
+
+def test_validate_prints_summary(case_file):
+    p = case_file()
+    result = invoke("validate", p)
+    assert result.exit_code == 0, result.output
+    out = result.stdout
+    for fragment in ("tank", "2D", "fluid 200", "wall", "inlet reserve 0", "0.05 m", "0.065 m", "acoustic",
+                     "(binding)", "adaptive", "Re = ", "Ma = ", "steps", "memory", "valid"):
+        assert fragment in out, (fragment, out)
+    assert "warning" not in out
+
+
+def test_validate_with_set_and_warnings(case_file):
+    result = invoke("validate", case_file(), "--set", "equation_of_state.sound_speed=10", "--set", "time.step=1e-4")
+    assert result.exit_code == 0, result.output
+    assert "fixed 0.0001 s" in result.stdout
+    assert "warning: --set equation_of_state.sound_speed: Mach number" in result.stdout
+    assert "--set equation_of_state.sound_speed=10" in result.stdout and "--set time.step=1e-4" in result.stdout
+
+
+BAD_INPUTS = {
+    "malformed YAML": (
+        lambda: edit(VALID_TEXT, "  density: 1000.0", "  density: [1000.0"),
+        [":", "malformed YAML"],
+    ),
+    "unknown key": (
+        lambda: edit(VALID_TEXT, "  spacing: 0.05", "  spacing: 0.05\n  spasing: 0.1"),
+        [f"case.yaml:{LINE['spacing'] + 1}:3: particles.spasing: unknown key", "expected one of: spacing", "(got 0.1)"],
+    ),
+    "wrong type": (
+        lambda: edit(VALID_TEXT, "  end: 0.5", "  end: soon"),
+        [f"case.yaml:{LINE['end']}:8: time.end: must be a valid number", "(got 'soon')"],
+    ),
+    "missing field": (
+        lambda: edit(VALID_TEXT, "  density: 1000.0\n", ""),
+        [f"case.yaml:{LINE['fluid']}:1: fluid.density: missing required field", "kg/m^3"],
+    ),
+    "non-positive spacing": (
+        lambda: edit(VALID_TEXT, "spacing: 0.05", "spacing: 0"),
+        [f"case.yaml:{LINE['spacing']}:12: particles.spacing: must be greater than 0 (got 0)"],
+    ),
+    "non-positive density": (
+        lambda: edit(VALID_TEXT, "density: 1000.0", "density: -1000.0"),
+        [f"case.yaml:{LINE['density']}:12: fluid.density: must be greater than 0 (got -1000.0)"],
+    ),
+    "non-positive viscosity": (
+        lambda: edit(VALID_TEXT, "kinematic_viscosity: 1.0e-6", "kinematic_viscosity: -1e-6"),
+        [f"case.yaml:{LINE['viscosity']}:24: fluid.kinematic_viscosity: must be greater than 0 (got -1e-06)"],
+    ),
+    "non-positive sound speed": (
+        lambda: edit(VALID_TEXT, "sound_speed: 40.0", "sound_speed: 0.0"),
+        [f"case.yaml:{LINE['sound_speed']}:16: equation_of_state.sound_speed: must be greater than 0 (got 0.0)"],
+    ),
+    "fluid outside its container": (
+        lambda: edit(VALID_TEXT, "  - min: [0.0, 0.0]\n    max: [1.0, 0.5]", "  - min: [2.0, 0.0]\n    max: [3.0, 0.5]"),
+        [f"case.yaml:{LINE['block0']}:5: fluid_blocks.0: fluid outside its container", "[[2.0, 0.0], [3.0, 0.5]]"],
+    ),
+    "fluid overlapping wall": (
+        lambda: edit(VALID_TEXT, "    max: [1.0, 0.5]", "    max: [1.2, 0.5]"),
+        [f"case.yaml:{LINE['block0.max']}:5: fluid_blocks.0.max: fluid overlapping wall walls.0", "(got [1.2, 0.5])"],
+    ),
+    "fixed step above the limits": (
+        lambda: edit(VALID_TEXT, "  end: 0.5", "  end: 0.5\n  step: 0.01"),
+        [f"case.yaml:{LINE['end'] + 1}:9: time.step: fixed time step 0.01 s is above the stability limit",
+         "remove time.step", "(got 0.01)"],
+    ),
+}
+
+
+@pytest.mark.parametrize("command", ["validate", "run"])
+@pytest.mark.parametrize("kind", list(BAD_INPUTS))
+def test_bad_input_exit_2_no_traceback_no_output(kind, command, case_file, tmp_path, monkeypatch, fake_run):
+    make_text, fragments = BAD_INPUTS[kind]
+    case_file(make_text())
+    monkeypatch.chdir(tmp_path)
+    out = tmp_path / "out"
+    runs = [[command, "case.yaml"]]
+    if command == "run":
+        runs.append([command, "case.yaml", "--output", out, "--overwrite"])
+    for args in runs:
+        result = invoke(*args)
+        assert_user_error(result, *fragments)
+    assert not out.exists() and not (tmp_path / "runs").exists()
+    assert fake_run[1] == []  # the engine was never called
+
+
+@pytest.mark.parametrize("command", ["validate", "run"])
+def test_missing_case_file(command, tmp_path, monkeypatch, fake_run):
+    monkeypatch.chdir(tmp_path)
+    result = invoke(command, "nope.yaml")
+    assert_user_error(result, "nope.yaml: case file not found")
+    assert not (tmp_path / "runs").exists()
+
+
+def test_bad_set_exit_2(case_file, tmp_path, monkeypatch, fake_run):
+    monkeypatch.chdir(tmp_path)
+    result = invoke("run", case_file(), "--set", "time.end=-1", "--set", "time.nope=1")
+    assert_user_error(result, "--set time.end: must be greater than 0 (got -1)", "--set time.nope: no key 'nope'")
+    assert not (tmp_path / "runs").exists()
+
+
+def test_run_calls_engine(case_file, tmp_path, monkeypatch, fake_run):
+    module, calls = fake_run
+    monkeypatch.chdir(tmp_path)
+    p = case_file()
+    result = invoke("run", p, "--set", "time.end=0.25", "--output", tmp_path / "o", "--overwrite", "--no-progress")
+    assert result.exit_code == 0, result.output
+    (call,) = calls
+    assert call["output_dir"] == tmp_path / "o" and call["overwrite"] is True and call["progress"] is False
+    assert call["loaded"].case.time.end == 0.25
+    written = yaml.safe_load((tmp_path / "o" / "case.yaml").read_text())
+    assert written["time"]["end"] == 0.25
+    # defaults: output folder chosen by the engine, progress on, no overwrite
+    result = invoke("run", p)
+    assert result.exit_code == 0, result.output
+    assert calls[1]["output_dir"] is None and calls[1]["overwrite"] is False and calls[1]["progress"] is True
+
+
+def test_run_prints_warnings(case_file, tmp_path, monkeypatch, fake_run):
+    monkeypatch.chdir(tmp_path)
+    result = invoke("run", case_file(), "--set", "equation_of_state.sound_speed=10")
+    assert result.exit_code == 0, result.output
+    assert "warning: --set equation_of_state.sound_speed: Mach number" in result.stderr
+    assert "density errors of about Ma^2 = " in result.stderr
+
+
+@pytest.mark.parametrize("error, code", [(OutputError("runs/tank is not empty; use --overwrite"), 2),
+                                         (SimulationError("non-finite density at step 12"), 3)])
+def test_run_engine_errors(error, code, case_file, tmp_path, monkeypatch, fake_run):
+    module, _ = fake_run
+    module.raise_ = error
+    monkeypatch.chdir(tmp_path)
+    result = invoke("run", case_file())
+    assert_user_error(result, error.message, code=code)
+
+
+def test_schema_is_json_and_validates(case_file):
+    jsonschema = pytest.importorskip("jsonschema")
+    result = invoke("schema")
+    assert result.exit_code == 0
+    schema = json.loads(result.stdout)
+    jsonschema.Draft7Validator.check_schema(schema)
+    jsonschema.Draft7Validator(schema).validate(VALID)
+    assert list(jsonschema.Draft7Validator(schema).iter_errors(with_("fluid.density", 0)))
+    root = Path(__file__).resolve().parents[1]
+    from csph.case.loader import load_case
+
+    for path in sorted((root / "cases").glob("*.yaml")):
+        jsonschema.Draft7Validator(schema).validate(load_case(path).data)
+
+
+def test_bench_passes_options(monkeypatch):
+    calls = []
+    module = types.ModuleType("csph.bench")
+    module.main = lambda **kw: calls.append(kw)
+    monkeypatch.setitem(sys.modules, "csph.bench", module)
+    result = invoke("bench", "--particles", "1000", "--threads", "1,2", "--steps", "5")
+    assert result.exit_code == 0, result.output
+    assert calls == [{"particles": 1000, "threads": [1, 2], "steps": 5}]
+    result = invoke("bench")
+    assert result.exit_code == 0 and calls[-1] == {}
+    result = invoke("bench", "--threads", "one")
+    assert_user_error(result, "--threads: expected a comma-separated list")
+
+
+def test_unexpected_error_is_not_swallowed(case_file, fake_run, tmp_path, monkeypatch):
+    module, _ = fake_run
+    module.raise_ = RuntimeError("a bug")
+    monkeypatch.chdir(tmp_path)
+    result = invoke("run", case_file())
+    assert result.exit_code != 0 and isinstance(result.exception, RuntimeError)
+
+
+def test_validate_all_problems_at_once(case_file):
+    text = edit(VALID_TEXT, "spacing: 0.05", "spacing: -1")
+    text = edit(text, "density: 1000.0", "density: 0")
+    result = invoke("validate", case_file(text))
+    assert_user_error(result, "particles.spacing", "fluid.density")
+    assert len(result.stderr.strip().splitlines()) == 2
+
+
+def test_validate_data_dump_round_trip(case_file):
+    p = case_file(dump(VALID))
+    assert invoke("validate", p).exit_code == 0
