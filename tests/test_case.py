@@ -341,8 +341,10 @@ def test_resolved_yaml_round_trips():
     # tricky values survive
     tricky = with_("time.step", 1.0e-5)
     tricky["description"] = "yes: no # not a comment"
+    tricky["name"] = "1e3"  # a string that YAML 1.2 would read as a number unless quoted
     tricky["fluid_blocks"][0]["velocity"] = {"type": "linear", "gradient": [[0, 1e-3], [0, 0]]}
-    loaded = load_case_text(dump(tricky))
+    loaded = load_case_text(yaml.safe_dump(tricky).replace("name: 1e3", "name: '1e3'"))
+    assert loaded.case.name == "1e3"
     assert load_case_text(loaded.resolved_yaml()).case == loaded.case
 
 
@@ -380,7 +382,7 @@ def test_fluid_overlapping_wall():
     assert len(errs) == 1
     assert errs[0].startswith(f"case.yaml:{LINE['block0.max']}:5: fluid_blocks.0.max: fluid overlapping wall walls.0 "
                               "(face +x at x = 1): the block ends at x = 1.2, past the wall surface; "
-                              "set fluid_blocks.0.max[0] <= 1")
+                              "set fluid_blocks.0.max.0 <= 1")
     assert errs[0].endswith("(got [1.2, 0.5])")
 
 

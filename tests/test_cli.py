@@ -15,7 +15,10 @@ from csph import __version__
 from csph.cli import app
 from csph.errors import OutputError, SimulationError
 
-from test_case import LINE, VALID, VALID_TEXT, dump, edit, with_
+try:  # tests/ is a package
+    from .test_case import LINE, VALID, VALID_TEXT, dump, edit, with_
+except ImportError:  # tests/ holds plain modules
+    from test_case import LINE, VALID, VALID_TEXT, dump, edit, with_
 
 runner = CliRunner()
 
@@ -258,3 +261,10 @@ def test_validate_all_problems_at_once(case_file):
 def test_validate_data_dump_round_trip(case_file):
     p = case_file(dump(VALID))
     assert invoke("validate", p).exit_code == 0
+
+
+def test_validate_without_scene_builder(case_file, monkeypatch):
+    monkeypatch.setitem(sys.modules, "csph.scene.build", None)  # as if the module were not there
+    result = invoke("validate", case_file())
+    assert result.exit_code == 0, result.output
+    assert "fluid about 200" in result.stdout

@@ -36,12 +36,25 @@ def _g(x: float) -> str:
     return f"{x:.4g}"
 
 
+def _c(x: float) -> str:
+    """A coordinate as given (all its digits, no trailing .0)."""
+    return f"{x:.15g}"
+
+
 def _floor_sig(x: float, digits: int = 3) -> float:
     """x rounded down to `digits` significant digits: a suggested maximum that is surely allowed."""
     e = math.floor(math.log10(x)) - (digits - 1)
     m = math.floor(x / 10.0**e) * 10.0**e
     rounded = float(f"{m:.{digits}g}")
     return rounded if rounded <= x else m
+
+
+def _ceil_sig(x: float, digits: int = 3) -> float:
+    """x rounded up to `digits` significant digits: a suggested minimum that surely suffices."""
+    e = math.floor(math.log10(x)) - (digits - 1)
+    m = math.ceil(x / 10.0**e) * 10.0**e
+    rounded = float(f"{m:.{digits}g}")
+    return rounded if rounded >= x else m
 
 
 def _scale(case: Case) -> float:
@@ -196,8 +209,8 @@ def _geometry_errors(loaded: LoadedCase) -> list[str]:
                     errors.append(
                         loaded.problem(
                             bpath + ("min",),
-                            f"fluid outside the domain: on {AXES[a]} the block starts at {_g(b.min[a])} but "
-                            f"domain.min is {_g(dom.min[a])}; set fluid_blocks.{j}.min[{a}] >= {_g(dom.min[a])} "
+                            f"fluid outside the domain: on {AXES[a]} the block starts at {_c(b.min[a])} but "
+                            f"domain.min is {_c(dom.min[a])}; set fluid_blocks.{j}.min.{a} >= {_c(dom.min[a])} "
                             f"or widen the domain",
                             b.min,
                         )
@@ -206,8 +219,8 @@ def _geometry_errors(loaded: LoadedCase) -> list[str]:
                     errors.append(
                         loaded.problem(
                             bpath + ("max",),
-                            f"fluid outside the domain: on {AXES[a]} the block ends at {_g(b.max[a])} but "
-                            f"domain.max is {_g(dom.max[a])}; set fluid_blocks.{j}.max[{a}] <= {_g(dom.max[a])} "
+                            f"fluid outside the domain: on {AXES[a]} the block ends at {_c(b.max[a])} but "
+                            f"domain.max is {_c(dom.max[a])}; set fluid_blocks.{j}.max.{a} <= {_c(dom.max[a])} "
                             f"or widen the domain",
                             b.max,
                         )
@@ -236,10 +249,10 @@ def _geometry_errors(loaded: LoadedCase) -> list[str]:
                         errors.append(
                             loaded.problem(
                                 bpath + (key,),
-                                f"fluid overlapping wall walls.{i} (face {_face(a, side)} at {AXES[a]} = {_g(wall_at)}): "
+                                f"fluid overlapping wall walls.{i} (face {_face(a, side)} at {AXES[a]} = {_c(wall_at)}): "
                                 f"the block {'starts' if side < 0 else 'ends'} at {AXES[a]} = "
-                                f"{_g(b.min[a] if side < 0 else b.max[a])}, past the wall surface; set "
-                                f"fluid_blocks.{j}.{key}[{a}] {bound} {_g(wall_at)}",
+                                f"{_c(b.min[a] if side < 0 else b.max[a])}, past the wall surface; set "
+                                f"fluid_blocks.{j}.{key}.{a} {bound} {_c(wall_at)}",
                                 b.min if side < 0 else b.max,
                             )
                         )
@@ -258,7 +271,7 @@ def _geometry_errors(loaded: LoadedCase) -> list[str]:
             s = 1 if w.normal[a] > 0 else -1
             p = w.point[a]
             near, far = (b.min[a], b.max[a]) if s > 0 else (b.max[a], b.min[a])
-            side = f"{AXES[a]} {'>=' if s > 0 else '<='} {_g(p)}"
+            side = f"{AXES[a]} {'>=' if s > 0 else '<='} {_c(p)}"
             key = "min" if s > 0 else "max"
             if s * (far - p) <= tol:
                 errors.append(
@@ -273,9 +286,9 @@ def _geometry_errors(loaded: LoadedCase) -> list[str]:
                 errors.append(
                     loaded.problem(
                         bpath + (key,),
-                        f"fluid overlapping wall walls.{i} (plane {AXES[a]} = {_g(p)}): the block reaches "
-                        f"{AXES[a]} = {_g(near)}, past the wall surface; the fluid side is {side}, so set "
-                        f"fluid_blocks.{j}.{key}[{a}] {'>=' if s > 0 else '<='} {_g(p)}",
+                        f"fluid overlapping wall walls.{i} (plane {AXES[a]} = {_c(p)}): the block reaches "
+                        f"{AXES[a]} = {_c(near)}, past the wall surface; the fluid side is {side}, so set "
+                        f"fluid_blocks.{j}.{key}.{a} {'>=' if s > 0 else '<='} {_c(p)}",
                         b.min if s > 0 else b.max,
                     )
                 )
@@ -317,7 +330,7 @@ def _time_step_errors(loaded: LoadedCase, derived) -> list[str]:
     return [
         loaded.problem(
             ("time", "step"),
-            f"fixed time step {_g(step)} s is above the stability limit {_g(derived.dt_limit)} s set by the "
+            f"fixed time step {_c(step)} s is above the stability limit {_g(derived.dt_limit)} s set by the "
             f"{derived.dt_binding} limit (h = {_g(derived.h)} m; limits: {', '.join(parts)}); remove time.step to "
             f"use the adaptive step, or set time.step <= {_floor_sig(derived.dt_limit):.3g}",
             step,
@@ -378,7 +391,7 @@ def _warnings(loaded: LoadedCase, derived) -> list[str]:
                 ("equation_of_state", "sound_speed"),
                 f"Mach number U/c = {derived.mach:.3g} is above {MACH_LIMIT} (U = {_g(derived.reference_velocity)} m/s "
                 f"from {derived.reference_velocity_source}); expect density errors of about Ma^2 = "
-                f"{100 * derived.mach ** 2:.2g}%; raise the sound speed to at least {_g(c_needed)} m/s for 1%",
+                f"{100 * derived.mach ** 2:.2g}%; raise the sound speed to at least {_ceil_sig(c_needed):g} m/s for 1%",
                 case.equation_of_state.sound_speed,
             )
         )

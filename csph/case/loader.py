@@ -59,6 +59,15 @@ for _first in "tTfF":
     CaseLoader.yaml_implicit_resolvers.setdefault(_first, []).insert(0, ("tag:yaml.org,2002:bool", _BOOL_12))
 
 
+class _CaseDumper(yaml.SafeDumper):
+    """SafeDumper that also quotes strings YAML 1.2 would read as numbers ('1e3'), so csph reads back what it wrote."""
+
+
+_CaseDumper.yaml_implicit_resolvers = {k: list(v) for k, v in yaml.SafeDumper.yaml_implicit_resolvers.items()}
+for _first in "-+0123456789.":
+    _CaseDumper.yaml_implicit_resolvers.setdefault(_first, []).insert(0, ("tag:yaml.org,2002:float", _FLOAT_12))
+
+
 def parse_yaml_value(text: str) -> Any:
     """A YAML value (as given to --set) read with the case loader: '1e-3' -> 0.001, '[+z]' -> ['+z']."""
     return yaml.load(text, Loader=CaseLoader)
@@ -141,8 +150,9 @@ class LoadedCase:
             header.append("# overrides: " + " ".join(f"--set {o}" for o in self.overrides))
         else:
             header.append("# overrides: none")
-        body = yaml.safe_dump(
+        body = yaml.dump(
             self.case.model_dump(mode="json", exclude_none=True),
+            Dumper=_CaseDumper,
             sort_keys=False,
             default_flow_style=None,
             allow_unicode=True,

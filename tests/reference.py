@@ -1,0 +1,127 @@
+"""Slow, obviously-correct all-pairs numpy references of every pair loop in csph.sph.passes."""
+
+from __future__ import annotations
+
+import numpy as np
+
+FLUID, WALL = 0, 1
+
+
+def wendland(r, h, dim):
+    w0 = 7 / (64 * np.pi * h**2) if dim == 2 else 21 / (256 * np.pi * h**3)
+    q = r / h
+    return np.where(q < 2, w0 * (2 - q) ** 4 * (2 * q + 1), 0.0)
+
+
+def wendland_dwdr(r, h, dim):
+    w0 = 7 / (64 * np.pi * h**2) if dim == 2 else 21 / (256 * np.pi * h**3)
+    q = r / h
+    return np.where(q < 2, -10 * q * w0 / h * (2 - q) ** 3, 0.0)
+
+
+def pairs(position, box_length, periodic):
+    """x_ij (n, n, dim) with minimum image, r_ij (n, n)."""
+    x = position[:, None, :] - position[None, :, :]
+    for d in range(position.shape[1]):
+        if periodic[d]:
+            L = box_length[d]
+            x[..., d] -= L * np.round(x[..., d] / L)
+    r = np.linalg.norm(x, axis=-1)
+    return x, r
+
+
+def grad_w(x, r, h, dim):
+    """grad_i W_ij = x_ij / r dW/dr, zero on the diagonal."""
+    with np.errstate(invalid="ignore", divide="ignore"):
+        g = x * (wendland_dwdr(r, h, dim) / r)[..., None]
+    g[r == 0] = 0.0
+    return g
+
+
+def wall_extrapolation(position, velocity, pressure, density, kind, h, box_length, periodic, rest_pressure,
+                       gravity, hydrostatic):
+    x, r = pairs(position, box_length, periodic)
+    w = np.where((r < 2 * h) & (kind[None, :] == FLUID), 2 * h - r, 0.0)
+    np.fill_diagonal(w, 0.0)
+    p = pressure.copy()
+    ghost = np.zeros_like(velocity)
+    pj = pressure[None, :] + (density[None, :] * (x @ gravity) if hydrostatic else np.zeros_like(r))
+    for i in np.where(kind == WALL)[0]:
+        s = w[i].sum()
+        if s > 0:
+            p[i] = (pj[i] * w[i]).sum() / s
+            ghost[i] = -(w[i][:, None] * velocity).sum(axis=0) / s
+        else:
+            p[i] = rest_pressure
+    return p, ghost
+
+
+def density_gradient(position, density, mass, kind, h, box_length, periodic):
+    dim = position.shape[1]
+    x, r = pairs(position, box_length, periodic)
+    g = grad_w(x, r, h, dim)
+    vol = mass / density
+    out = np.zeros_like(position)
+    for i in np.where(kind == FLUID)[0]:
+        sel = (kind == FLUID) & (r[i] < 2 * h)
+        sel[i] = False
+        M = np.einsum("j,ja,jb->ab", vol[sel], -x[i, sel], g[i, sel])
+        b = np.einsum("j,j,jb->b", vol[sel], density[sel] - density[i], g[i, sel])
+        if abs(np.linalg.det(M)) > 1e-8 * np.prod(np.diag(M)):
+            out[i] = np.linalg.solve(M, b)
+    return out
+
+
+def velocity_gradient_and_density_rate(position, velocity, ghost, density, mass, kind, h, box_length, periodic,
+                                       diffusion_form, zeta, c, density_grad):
+    dim = position.shape[1]
+    x, r = pairs(position, box_length, periodic)
+    g = grad_w(x, r, h, dim)
+    vol = mass / density
+    u_visc = np.where((kind == WALL)[:, None], ghost, velocity)
+    L = np.zeros((len(kind), dim, dim))
+    drho = np.zeros(len(kind))
+    for i in range(len(kind)):
+        if kind[i] not in (FLUID, WALL):
+            continue
+        sel = np.isin(kind, (FLUID, WALL)) & (r[i] < 2 * h)
+        sel[i] = False
+        L[i] = np.einsum("j,ja,jb->ab", vol[sel], u_visc[sel] - u_visc[i], g[i, sel])
+        if kind[i] == FLUID:
+            drho[i] = density[i] * np.einsum("j,ja,ja->", vol[sel], velocity[i] - velocity[sel], g[i, sel])
+            fs = sel & (kind == FLUID)
+            if diffusion_form:
+                diff = density[fs] - density[i]
+                x_ji = -x[i, fs]
+                if diffusion_form == 2:
+                    diff = diff - 0.5 * np.einsum("ja,ja->j", density_grad[i] + density_grad[fs], x_ji)
+                psi = 2 * diff[:, None] * x_ji / (r[i, fs] ** 2)[:, None]
+                drho[i] += zeta * h * c * np.einsum("j,ja,ja->", vol[fs], psi, g[i, fs])
+    return L.reshape(len(kind), dim * dim), drho
+
+
+def momentum_rate(position, velocity, ghost, density, pressure, stress_full, mass, kind, h, box_length, periodic,
+                  c, chi, alpha, beta, eta_laplacian, body_force):
+    """stress_full: (n, dim, dim) extra stress tensors."""
+    dim = position.shape[1]
+    x, r = pairs(position, box_length, periodic)
+    g = grad_w(x, r, h, dim)
+    acc = np.zeros_like(position)
+    eye = np.eye(dim)
+    sigma = -pressure[:, None, None] * eye + stress_full
+    u_visc = np.where((kind == WALL)[:, None], ghost, velocity)
+    for i in np.where(kind == FLUID)[0]:
+        sel = np.isin(kind, (FLUID, WALL)) & (r[i] < 2 * h)
+        sel[i] = False
+        s_term = sigma[i] / density[i] ** 2 + sigma[sel] / (density[sel] ** 2)[:, None, None]
+        a = np.einsum("j,jab,jb->a", mass[sel], s_term, g[i, sel])
+        if eta_laplacian > 0:
+            xdotg = np.einsum("ja,ja->j", x[i, sel], g[i, sel])
+            coef = 2 * eta_laplacian * mass[sel] * xdotg / (density[i] * density[sel] * (r[i, sel] ** 2 + 0.01 * h * h))
+            a += (coef[:, None] * (velocity[i] - u_visc[sel])).sum(axis=0)
+        vdotx = np.einsum("ja,ja->j", velocity[i] - velocity[sel], x[i, sel])
+        mu = h * vdotx / (r[i, sel] ** 2 + 0.01 * h * h)
+        pi = np.where(vdotx < 0, (-alpha * c * mu + beta * mu**2) / (0.5 * (density[i] + density[sel])), 0.0)
+        a -= chi * np.einsum("j,j,ja->a", mass[sel], pi, g[i, sel])
+        acc[i] = a + body_force
+    return acc

@@ -1,0 +1,149 @@
+"""Numba pair loops against the all-pairs numpy references, on jittered particle sets."""
+
+import numpy as np
+import pytest
+
+from csph.physics.kernels import kernel_factor, kernel_value
+from csph.sph import passes
+from csph.sph.neighbours import NeighbourGrid, NeighbourList
+from tests import reference as ref
+
+CASES = [(2, False), (2, True), (3, False), (3, True)]
+
+
+def particle_set(dim, periodic, seed=0):
+    rng = np.random.default_rng(seed)
+    d0 = 0.1
+    n_side = 9
+    k = np.arange(n_side)
+    grid = np.stack(np.meshgrid(*[k] * dim, indexing="ij"), -1).reshape(-1, dim)
+    position = (grid + 0.5) * d0 + rng.uniform(-0.2, 0.2, grid.shape) * d0
+    kind = np.where(grid[:, -1] < 2, 1, 0).astype(np.int8)  # two bottom layers are walls
+    velocity = rng.normal(size=position.shape) * np.where(kind == 0, 1.0, 0.0)[:, None]
+    density = 1000 * (1 + 0.01 * rng.normal(size=len(kind)))
+    mass = 1000 * d0**dim * (1 + 0.05 * rng.uniform(size=len(kind)))
+    pressure = rng.normal(size=len(kind)) * 100
+    h = 1.3 * d0
+    lower = np.zeros(dim)
+    upper = np.full(dim, n_side * d0)
+    per = np.zeros(dim, bool)
+    if periodic:
+        per[0] = True
+    else:
+        lower -= 0.5
+        upper += 0.5
+    grid_ = NeighbourGrid(lower, upper, 2 * h * 1.1, per)
+    nl = NeighbourList(grid_, 2 * h, 0.2 * h)
+    nl.build(position, len(kind))
+    return dict(position=position, velocity=velocity, density=density, mass=mass, kind=kind, pressure=pressure,
+                h=h, nl=nl, box=grid_.box_length, per=per)
+
+
+@pytest.mark.parametrize("dim,periodic", CASES)
+def test_neighbour_list_matches_all_pairs(dim, periodic):
+    s = particle_set(dim, periodic)
+    _, r = ref.pairs(s["position"], s["box"], s["per"])
+    nl = s["nl"]
+    radius = nl.support + nl.skin
+    for i in range(len(s["kind"])):
+        got = sorted(nl.index[nl.start[i]:nl.start[i + 1]].tolist())
+        want = sorted(j for j in np.where(r[i] < radius)[0] if j != i)
+        assert got == want
+
+
+@pytest.mark.parametrize("dim,periodic", CASES)
+def test_wall_extrapolation(dim, periodic):
+    s = particle_set(dim, periodic)
+    g = np.zeros(dim)
+    g[-1] = -9.81
+    for hydro in (False, True):
+        p = s["pressure"].copy()
+        ghost = np.zeros_like(s["velocity"])
+        passes.wall_extrapolation(s["position"], s["velocity"], p, s["density"], s["kind"], s["nl"].start,
+                                  s["nl"].index, len(p), s["h"], s["box"], s["per"], 7.0, g, hydro, ghost)
+        p_ref, ghost_ref = ref.wall_extrapolation(s["position"], s["velocity"], s["pressure"], s["density"],
+                                                  s["kind"], s["h"], s["box"], s["per"], 7.0, g, hydro)
+        np.testing.assert_allclose(p, p_ref, rtol=1e-12, atol=1e-12)
+        np.testing.assert_allclose(ghost, ghost_ref, rtol=1e-12, atol=1e-12)
+
+
+@pytest.mark.parametrize("dim,periodic", CASES)
+def test_density_gradient(dim, periodic):
+    s = particle_set(dim, periodic)
+    out = np.zeros_like(s["position"])
+    passes.density_gradient(s["position"], s["density"], s["mass"], s["kind"], s["nl"].start, s["nl"].index,
+                            len(s["kind"]), s["h"], s["box"], s["per"], out)
+    want = ref.density_gradient(s["position"], s["density"], s["mass"], s["kind"], s["h"], s["box"], s["per"])
+    np.testing.assert_allclose(out, want, rtol=1e-9, atol=1e-9 * np.abs(want).max())
+
+
+def test_density_gradient_exact_for_linear_field():
+    s = particle_set(3, False)
+    slope = np.array([3.0, -2.0, 5.0])
+    density = 1000 + s["position"] @ slope
+    out = np.zeros_like(s["position"])
+    passes.density_gradient(s["position"], density, s["mass"], s["kind"], s["nl"].start, s["nl"].index,
+                            len(density), s["h"], s["box"], s["per"], out)
+    np.testing.assert_allclose(out[s["kind"] == 0], np.broadcast_to(slope, out[s["kind"] == 0].shape), rtol=1e-9)
+
+
+@pytest.mark.parametrize("dim,periodic", CASES)
+@pytest.mark.parametrize("diffusion", [0, 1, 2])
+def test_velocity_gradient_and_density_rate(dim, periodic, diffusion):
+    s = particle_set(dim, periodic)
+    n = len(s["kind"])
+    rng = np.random.default_rng(1)
+    ghost = rng.normal(size=s["velocity"].shape) * (s["kind"] == 1)[:, None]
+    dgrad = rng.normal(size=s["position"].shape) if diffusion == 2 else np.zeros((0, dim))
+    L = np.zeros((n, dim * dim))
+    drho = np.zeros(n)
+    passes.velocity_gradient_and_density_rate(s["position"], s["velocity"], ghost, s["density"], s["mass"],
+                                              s["kind"], s["nl"].start, s["nl"].index, n, s["h"], s["box"],
+                                              s["per"], diffusion, 0.1, 30.0, dgrad, True, L, drho)
+    L_ref, drho_ref = ref.velocity_gradient_and_density_rate(
+        s["position"], s["velocity"], ghost, s["density"], s["mass"], s["kind"], s["h"], s["box"], s["per"],
+        diffusion, 0.1, 30.0, dgrad if diffusion == 2 else None)
+    np.testing.assert_allclose(L, L_ref, rtol=1e-9, atol=1e-9 * np.abs(L_ref).max())
+    np.testing.assert_allclose(drho, drho_ref, rtol=1e-9, atol=1e-9 * np.abs(drho_ref).max())
+
+
+@pytest.mark.parametrize("dim,periodic", CASES)
+@pytest.mark.parametrize("laplacian", [0.0, 0.5])
+def test_momentum_rate(dim, periodic, laplacian):
+    s = particle_set(dim, periodic)
+    n = len(s["kind"])
+    rng = np.random.default_rng(2)
+    ghost = rng.normal(size=s["velocity"].shape) * (s["kind"] == 1)[:, None]
+    nsym = 3 if dim == 2 else 6
+    stress = rng.normal(size=(n, nsym)) * 10
+    full = np.zeros((n, dim, dim))
+    for a in range(dim):
+        for b in range(dim):
+            full[:, a, b] = stress[:, passes.sym_index(dim, a, b)]
+    body = np.arange(1.0, dim + 1)
+    acc = np.zeros((n, dim))
+    passes.momentum_rate(s["position"], s["velocity"], ghost, s["density"], s["pressure"], stress, s["mass"],
+                         s["kind"], s["nl"].start, s["nl"].index, n, s["h"], s["box"], s["per"], 30.0, 0.1, 1.0,
+                         0.5, laplacian, body, acc)
+    want = ref.momentum_rate(s["position"], s["velocity"], ghost, s["density"], s["pressure"], full, s["mass"],
+                             s["kind"], s["h"], s["box"], s["per"], 30.0, 0.1, 1.0, 0.5, laplacian, body)
+    np.testing.assert_allclose(acc, want, rtol=1e-9, atol=1e-9 * np.abs(want).max())
+
+
+@pytest.mark.parametrize("dim", [2, 3])
+def test_kernel_normalisation(dim):
+    """The Wendland quintic integrates to one over its support (midpoint rule on a fine grid)."""
+    h = 1.0
+    n = 400 if dim == 2 else 120
+    x = (np.arange(n) + 0.5) / n * 4 - 2
+    grids = np.meshgrid(*[x] * dim, indexing="ij")
+    r = np.sqrt(sum(g**2 for g in grids))
+    w0 = kernel_factor(dim, h)
+    total = np.vectorize(lambda rr: kernel_value(rr, h, w0))(r.ravel()).sum() * (4 / n) ** dim
+    assert abs(total - 1) < 2e-3 if dim == 3 else abs(total - 1) < 2e-4
+    # and the analytic radial integral, independently of any grid
+    from scipy.integrate import quad
+
+    area = 2 * np.pi if dim == 2 else 4 * np.pi
+    radial, _ = quad(lambda rr: kernel_value(rr, h, w0) * area * rr ** (dim - 1), 0, 2)
+    assert abs(radial - 1) < 1e-12
