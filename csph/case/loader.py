@@ -371,7 +371,7 @@ def _model_keys(model: type[BaseModel]) -> list[str]:
 def _map_loc(loc: tuple) -> tuple[tuple, bool, type[BaseModel] | None]:
     """A pydantic error location as the YAML path, dropping the tags pydantic inserts for unions.
 
-    Returns (path, whether union tags were dropped, the model holding the last key).
+    Returns (path, whether member tags of a scalar union were dropped, the model holding the last key).
     """
     out: list = []
     kind: tuple = ("model", Case)
@@ -380,8 +380,7 @@ def _map_loc(loc: tuple) -> tuple[tuple, bool, type[BaseModel] | None]:
     for el in loc:
         if kind[0] == "union":
             if isinstance(el, str) and el in kind[1]:
-                kind = ("model", kind[1][el])
-                dropped = True
+                kind = ("model", kind[1][el])  # the tag of a discriminated union: not a YAML key
                 continue
             kind = ("unknown",)
         if kind[0] == "model":

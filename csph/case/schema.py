@@ -189,10 +189,19 @@ class WallParticles(Section):
     """Virtual wall particles (paper 3.5.1)."""
 
     layers: int | Literal["auto"] = Field(
-        2,
-        description="Layers of wall particles; the paper uses 2. 'auto' uses enough layers to fill the kernel support.",
+        "auto",
+        description="Layers of wall particles; the paper uses 2. 'auto' (default) uses enough layers to fill the kernel support of the first fluid layer.",
     )
-    spacing_across: float = Field(0.5, gt=0, le=1, description="Spacing between layers, in units of d0 [-].")
+    spacing_across: float = Field(
+        1.0,
+        gt=0,
+        le=1,
+        description=(
+            "Spacing between layers, in units of d0 [-]. The paper's 0.5 breaks the lattice symmetry of the "
+            "kernel sums at the wall, which pushes fluid through the wall under load (docs/method.md); 1.0 "
+            "continues the fluid lattice into the wall."
+        ),
+    )
     hydrostatic_correction: bool = Field(
         False, description="Add rho_f g.(x_w - x_f) to the extrapolated wall pressure (Adami et al. 2012)."
     )

@@ -88,6 +88,12 @@ def _block_particles(case: Case, block, notes: list[str]):
         vel[:, 1] = -v.amplitude * np.cos(k * x) * np.sin(k * y)
     rho0 = case.fluid.density
     density = np.full(len(pos), rho0)
+    eos = case.equation_of_state
+    code = EOS_CODES[eos.form]
+    if isinstance(v, TaylorGreenVelocity):
+        # the vortex's own pressure p = rho U^2 / 4 (cos 2kx + cos 2ky), so no acoustic wave starts
+        p = _rest_pressure(case) + rho0 * v.amplitude**2 / 4 * (np.cos(2 * k * x) + np.cos(2 * k * y))
+        density = density_of_pressure(code, p, rho0, eos.sound_speed, eos.background_pressure, eos.tait_exponent)
     if block.hydrostatic:
         g = _body_force(case)
         gnorm = float(np.linalg.norm(g))
@@ -96,8 +102,6 @@ def _block_particles(case: Case, block, notes: list[str]):
             height = pos @ up
             corners = _grid([np.array([block.min[a], block.max[a]]) for a in range(dim)])
             surface = block.surface if block.surface is not None else float((corners @ up).max())
-            eos = case.equation_of_state
-            code = EOS_CODES[eos.form]
             p0 = _rest_pressure(case)
             p = p0 + rho0 * gnorm * np.maximum(surface - height, 0.0)
             density = density_of_pressure(code, p, rho0, eos.sound_speed, eos.background_pressure, eos.tait_exponent)

@@ -1,0 +1,20 @@
+# Hydrostatic tank (VALIDATION.md 8): a water column at rest must stay at rest,
+# with pressure rho0 g (H - z). 2D, 1 m wide, 0.5 m deep.
+name: hydrostatic
+description: Water at rest in an open tank; pressure follows rho0 g (H - z).
+dimension: 2
+particles: {spacing: 0.02, smoothing_ratio: 1.5}
+fluid: {density: 1000.0, kinematic_viscosity: 1.0e-2}
+equation_of_state: {form: linear, sound_speed: 20.0}
+scheme:
+  # delta-SPH: the Molteni-Colagrossi term drifts under hydrostatic load (PAPER-NOTES)
+  density_diffusion: {form: delta_sph, coefficient: 0.1}
+  artificial_viscosity: {coefficient: 0.1, alpha: 1.0}
+time: {end: 10.0}
+body_force: [0.0, -9.81]
+walls:
+  - {type: box, min: [0.0, 0.0], max: [1.0, 0.8], open: [+y]}
+wall_particles: {layers: auto, spacing_across: 1.0, hydrostatic_correction: true}
+fluid_blocks:
+  - {min: [0.0, 0.0], max: [1.0, 0.5], hydrostatic: true}
+output: {every: 1.0, diagnostics_every: 0.1}

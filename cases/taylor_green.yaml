@@ -1,0 +1,18 @@
+# 2D Taylor-Green vortex in a periodic unit square (VALIDATION.md 6): the velocity
+# decays as exp(-8 pi^2 nu t / L^2). Re = U L / nu = 100.
+name: taylor_green
+dimension: 2
+particles: {spacing: 0.02, smoothing_ratio: 1.5}
+fluid: {density: 1000.0, kinematic_viscosity: 0.01}
+equation_of_state: {form: quadratic, sound_speed: 10.0}
+scheme:
+  artificial_viscosity: {coefficient: 0.0}
+  density_diffusion: {form: delta_sph, coefficient: 0.1}
+time: {end: 1.0}
+domain: {min: [0.0, 0.0], max: [1.0, 1.0], periodic: [true, true]}
+fluid_blocks:
+  - min: [0.0, 0.0]
+    max: [1.0, 1.0]
+    velocity: {type: taylor_green, amplitude: 1.0}
+output: {every: 0.1, diagnostics_every: 0.02}
+reference: {velocity: 1.0, length: 1.0}
