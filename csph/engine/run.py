@@ -9,7 +9,7 @@ from pathlib import Path
 from csph import __version__
 from csph.engine.simulation import Simulation
 from csph.io.diagnostics import DiagnosticsWriter, measure
-from csph.io.output import prepare_output_dir
+from csph.io.output import check_output_dir, prepare_output_dir
 from csph.io.progress import Progress
 from csph.io.snapshots import snapshot_name, write_snapshot
 
@@ -21,9 +21,33 @@ def _output_times(end: float, every: float):
     return times
 
 
+def _output_schedule(end: float, snapshot_every: float, diagnostics_every: float) -> list[tuple[float, bool]]:
+    """(time, write a snapshot) for every output time after t = 0, in order.
+
+    Snapshot and diagnostics times that differ only by rounding (0.1 * 3 and 0.02 * 15)
+    are one output time, so diagnostics.csv gets one row per output time, not two.
+    """
+    events = sorted([(t, True) for t in _output_times(end, snapshot_every)]
+                    + [(t, False) for t in _output_times(end, diagnostics_every)])
+    tol = 1e-9 * min(snapshot_every, diagnostics_every, end)
+    schedule: list[tuple[float, bool]] = []
+    for t, snap in events:
+        if schedule and t - schedule[-1][0] <= tol:
+            schedule[-1] = (max(t, schedule[-1][0]), snap or schedule[-1][1])
+        else:
+            schedule.append((t, snap))
+    return schedule
+
+
 def run_case(loaded, output_dir: Path | None = None, overwrite: bool = False, progress: bool = True) -> Path:
     case = loaded.case
     out = Path(output_dir) if output_dir is not None else Path("runs") / case.name
+    # refuse a non-empty folder before the set-up and compilation, but create it only after them,
+    # so that a case the engine cannot start leaves no folder behind
+    check_output_dir(out, overwrite)
+    wall0 = _time.perf_counter()
+    sim = Simulation(case)
+    setup_s = _time.perf_counter() - wall0
     out = prepare_output_dir(out, overwrite)
     (out / "case.yaml").write_text(loaded.resolved_yaml())
     log = logging.getLogger(f"csph.run.{id(out)}")
@@ -32,10 +56,7 @@ def run_case(loaded, output_dir: Path | None = None, overwrite: bool = False, pr
     handler.setFormatter(logging.Formatter("%(asctime)s %(levelname)s %(message)s"))
     log.addHandler(handler)
     log.info("csph %s, case %s from %s", __version__, case.name, loaded.source)
-    wall0 = _time.perf_counter()
     try:
-        sim = Simulation(case)
-        setup_s = _time.perf_counter() - wall0
         log.info("particles: %s; set-up and compilation %.2f s", sim.scene.counts, setup_s)
         for note in sim.scene.notes:
             log.warning(note)
@@ -49,24 +70,28 @@ def run_case(loaded, output_dir: Path | None = None, overwrite: bool = False, pr
             row.update(measure(sim.state, sim.options.rest_density))
             diag.write(row)
             if snapshot:
-                write_snapshot(out / "snapshots" / snapshot_name(snap_index), sim.state, sim.time,
-                               sim.step_count, sim.dt, case.name)
+                name = snapshot_name(snap_index)
+                write_snapshot(out / "snapshots" / name, sim.state, sim.time, sim.step_count, sim.dt, case.name)
+                log.info("snapshot %s: step %d, t = %.6g s", name, sim.step_count, sim.time)
                 snap_index += 1
 
         write_outputs(True)
-        snap_times = _output_times(case.time.end, case.output.every)
-        diag_every = case.output.diagnostics_every or case.output.every
-        diag_times = _output_times(case.time.end, diag_every)
-        targets = sorted(set(snap_times) | set(diag_times))
-        snap_set = set(snap_times)
+        schedule = _output_schedule(case.time.end, case.output.every,
+                                    case.output.diagnostics_every or case.output.every)
+        max_steps = sim.options.max_steps
         bar = Progress(case.time.end, sim.particle_count, enabled=progress)
         loop0 = _time.perf_counter()
         step0 = sim.step_count
         try:
-            for t in targets:
+            for t, snapshot in schedule:
                 sim.advance_to(t, on_step=lambda s: bar.update(s.step_count, s.time, s.dt))
-                write_outputs(t in snap_set)
-                if sim.options.max_steps is not None and sim.step_count >= sim.options.max_steps:
+                stopped = max_steps is not None and sim.step_count >= max_steps
+                # a run cut short by time.max_steps ends with a snapshot of its last state
+                write_outputs(snapshot or stopped)
+                if stopped:
+                    if sim.time < case.time.end * (1 - 1e-12):
+                        log.info("stopped by time.max_steps = %d at t = %.6g s, before the end time %.6g s",
+                                 max_steps, sim.time, case.time.end)
                     break
             bar.update(sim.step_count, sim.time, sim.dt, force=True)
         finally:

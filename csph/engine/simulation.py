@@ -9,7 +9,7 @@ from csph.engine.integrator import PredictorCorrector
 from csph.engine.options import options_from_case
 from csph.engine.state import ParticleState
 from csph.engine.system import System
-from csph.errors import SimulationError
+from csph.errors import CaseError, SimulationError
 from csph.scene.build import build_scene
 
 
@@ -21,7 +21,10 @@ class Simulation:
         sc = self.scene
         self.state = ParticleState(sc.position, sc.velocity, sc.density, sc.mass, sc.kind,
                                    np.arange(len(sc.kind), dtype=np.int64))
-        self.system = System(self.options, self.state, sc.lower, sc.upper, sc.periodic)
+        try:
+            self.system = System(self.options, self.state, sc.lower, sc.upper, sc.periodic)
+        except ValueError as e:
+            raise CaseError([f"domain.periodic: {e}."]) from None
         self.integrator = PredictorCorrector(self.system)
         self.time = 0.0
         self.step_count = 0

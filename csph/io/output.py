@@ -8,17 +8,23 @@ from pathlib import Path
 from csph.errors import OutputError
 
 
-def prepare_output_dir(path: Path, overwrite: bool) -> Path:
-    """Create `path` (and `snapshots/`), refusing a non-empty folder unless `overwrite`."""
+def check_output_dir(path: Path, overwrite: bool) -> None:
+    """Raise OutputError if `path` cannot be used as the run folder; touches nothing."""
     path = Path(path)
     if path.exists() and not path.is_dir():
         raise OutputError(f"output: {path} exists and is not a folder; choose another with --output DIR.")
+    if path.is_dir() and any(path.iterdir()) and not overwrite:
+        raise OutputError(
+            f"output: the folder {path} is not empty; its earlier results are kept. "
+            "Pass --overwrite to replace them, or choose another folder with --output DIR."
+        )
+
+
+def prepare_output_dir(path: Path, overwrite: bool) -> Path:
+    """Create `path` (and `snapshots/`), refusing a non-empty folder unless `overwrite`, which empties it."""
+    path = Path(path)
+    check_output_dir(path, overwrite)
     if path.is_dir() and any(path.iterdir()):
-        if not overwrite:
-            raise OutputError(
-                f"output: the folder {path} is not empty; its earlier results are kept. "
-                "Pass --overwrite to replace them, or choose another folder with --output DIR."
-            )
         for child in path.iterdir():
             if child.is_dir() and not child.is_symlink():
                 shutil.rmtree(child)

@@ -38,6 +38,7 @@ def write_snapshot(path: Path, state, time: float, step: int, dt: float, case_na
         f.attrs["csph_version"] = __version__
         f.attrs["case"] = case_name
         f.attrs["time_unit"] = "s"
+        f.attrs["dt_unit"] = "s"
         g = f.create_group("particles")
         for name, (unit, description) in SNAPSHOT_FIELDS.items():
             data = getattr(state, name)[:n]

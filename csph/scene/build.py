@@ -105,8 +105,10 @@ def _block_particles(case: Case, block, notes: list[str]):
             p0 = _rest_pressure(case)
             p = p0 + rho0 * gnorm * np.maximum(surface - height, 0.0)
             density = density_of_pressure(code, p, rho0, eos.sound_speed, eos.background_pressure, eos.tait_exponent)
-    # lattice volume d0^dim holds the particle's mass at its initial density
-    mass = density * d0**dim
+    # every particle carries the mass of its lattice cell at the reference density; a start with
+    # pressure sets only the density. (Masses from the initial density would advect a frozen
+    # copy of the initial pressure field with the particles.)
+    mass = np.full(len(pos), rho0 * d0**dim)
     return pos, vel, density, mass
 
 

@@ -1,0 +1,108 @@
+"""`csph bench`: throughput of the step loop on a 3D box of fluid with walls.
+
+Particle-steps per second count every particle, fluid and wall, times the steps of the
+timed loop (compilation and set-up excluded), as PySPH and DualSPHysics report theirs.
+Each step evaluates the right-hand side twice (predictor-corrector).
+"""
+
+from __future__ import annotations
+
+import json
+import os
+import subprocess
+import sys
+import time
+
+from csph.case.schema import Case
+
+
+def bench_case(particles: int) -> Case:
+    """A closed 3D box, fluid at rest with hydrostatic pressure filling its lower 80%, h = 1.3 d0."""
+    # fluid block n x n x 0.8 n cells; choose n so that the fluid has about `particles` particles
+    n = max(6, round((particles / 0.8) ** (1 / 3)))
+    d0 = 1.0 / n
+    return Case.model_validate(dict(
+        name="bench", dimension=3,
+        particles=dict(spacing=d0, smoothing_ratio=1.3),
+        fluid=dict(density=1000.0, kinematic_viscosity=1e-6),
+        equation_of_state=dict(form="tait", sound_speed=30.0),
+        scheme=dict(density_diffusion=dict(form="molteni_colagrossi", coefficient=0.1),
+                    artificial_viscosity=dict(coefficient=0.1, alpha=0.2)),
+        time=dict(end=1.0), body_force=[0.0, 0.0, -9.81],
+        walls=[dict(type="box", min=[0, 0, 0], max=[1.0, 1.0, 1.0])],
+        fluid_blocks=[dict(min=[0, 0, 0], max=[1.0, 1.0, 0.8 * n * d0], hydrostatic=True)],
+        output=dict(every=1.0),
+    ))
+
+
+def _measure(particles: int, steps: int) -> dict:
+    """Run in this process (its thread count fixed by NUMBA_NUM_THREADS)."""
+    import numba
+
+    t0 = time.perf_counter()
+    from csph.engine.simulation import Simulation
+
+    case = bench_case(particles)
+    sim = Simulation(case)
+    sim.step()  # everything compiled and warm
+    setup = time.perf_counter() - t0
+    t1 = time.perf_counter()
+    for _ in range(steps):
+        sim.step()
+    loop = time.perf_counter() - t1
+    n = sim.particle_count
+    nl = sim.system.neighbours
+    return {
+        "threads": numba.get_num_threads(),
+        "particles": n,
+        "fluid": sim.scene.counts["fluid"],
+        "steps": steps,
+        "loop_seconds": loop,
+        "particle_steps_per_second": n * steps / loop,
+        "neighbours_per_particle": nl.pairs / n,
+        "bytes_per_particle": (sim.state.nbytes() + nl.index.nbytes + nl.start.nbytes
+                               + (nl.reference_position.nbytes if nl.reference_position is not None else 0)) / n,
+        "startup_seconds": setup,
+        "neighbour_builds": nl.builds,
+    }
+
+
+def main(particles: int = 100_000, threads: list[int] | None = None, steps: int = 20) -> list[dict]:
+    """Measure each thread count in a fresh process: cold start (compile) and warm start (cache)."""
+    from rich.console import Console
+    from rich.table import Table
+
+    import tempfile
+
+    threads = threads or [1, 2]
+    results = []
+    with tempfile.TemporaryDirectory() as cache:
+        # cold start: an empty numba cache, so every kernel compiles
+        env = dict(os.environ, NUMBA_NUM_THREADS=str(threads[0]), NUMBA_CACHE_DIR=cache)
+        code = f"import json, csph.bench as b; print(json.dumps(b._measure({particles}, 1)))"
+        out = subprocess.run([sys.executable, "-c", code], env=env, capture_output=True, text=True, check=True)
+        cold = json.loads(out.stdout.strip().splitlines()[-1])["startup_seconds"]
+    for k, nt in enumerate(threads):
+        env = dict(os.environ, NUMBA_NUM_THREADS=str(nt))
+        code = f"import json, csph.bench as b; print(json.dumps(b._measure({particles}, {steps})))"
+        out = subprocess.run([sys.executable, "-c", code], env=env, capture_output=True, text=True, check=True)
+        results.append(json.loads(out.stdout.strip().splitlines()[-1]))
+    table = Table(title=f"csph bench: 3D box with walls, Newtonian TSPH, h = 1.3 d0, float64, {steps} steps")
+    for col in ("threads", "particles (fluid)", "particle-steps/s", "per thread", "neighbours/particle",
+                "bytes/particle", "start-up s"):
+        table.add_column(col, justify="right")
+    for r in results:
+        table.add_row(str(r["threads"]), f"{r['particles']} ({r['fluid']})", f"{r['particle_steps_per_second']:.3g}",
+                      f"{r['particle_steps_per_second'] / r['threads']:.3g}", f"{r['neighbours_per_particle']:.1f}",
+                      f"{r['bytes_per_particle']:.0f}", f"{r['startup_seconds']:.1f}")
+    Console().print(table)
+    print(f"start-up (set-up, compilation or cache load, first step): cold {cold:.1f} s with an empty numba "
+          f"cache; the table's figures are warm (cache loaded)")
+    for r in results:
+        r["cold_startup_seconds"] = cold
+    print(json.dumps(results))
+    return results
+
+
+if __name__ == "__main__":
+    main()

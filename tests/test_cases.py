@@ -1,0 +1,107 @@
+"""Every shipped case in cases/*.yaml validates and runs a few steps at coarse resolution.
+
+A new case file is picked up by the glob; give it an entry in COARSE (the `--set`
+overrides that make it small) or test_every_case_has_coarse_overrides fails.
+"""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import numpy as np
+import pytest
+from typer.testing import CliRunner
+
+from csph.case.loader import load_case
+from csph.cli import app
+from csph.io.diagnostics import read_diagnostics
+from csph.io.snapshots import read_snapshot
+
+ROOT = Path(__file__).resolve().parents[1]
+CASES = sorted((ROOT / "cases").glob("*.yaml"))
+STEPS = 3
+MAX_PARTICLES = 2500  # keeps every coarse run a second or two
+
+# By case file name: overrides that make the case coarse. A periodic axis must stay
+# at least three neighbour-search radii long (about 3 * 2.2 * smoothing_ratio * spacing).
+COARSE: dict[str, list[str]] = {
+    # 3 x 3 x 6 fluid particles in the 3D box; the walls are most of the 2,000 particles
+    "quickstart": [f"particles.spacing={0.2 / 3!r}"],
+    # column 10 x 20 particles (4x coarser)
+    "dam_break": ["particles.spacing=5.715e-3"],
+    # 20 x 10 particles
+    "hydrostatic": ["particles.spacing=0.05"],
+    # 20 particles across; the periodic length 3e-4 m is only 6 spacings at 5e-5 m, too short for the
+    # neighbour search, so the channel is made 6e-4 m long (the flow does not depend on that length)
+    "poiseuille_newtonian": ["particles.spacing=5e-5", "domain.max=[6.0e-4, 1.0e-3]",
+                             "fluid_blocks.0.max=[6.0e-4, 1.0e-3]"],
+    # 20 x 20 particles in the periodic unit square
+    "taylor_green": ["particles.spacing=0.05"],
+}
+
+runner = CliRunner()
+
+
+def invoke(*args):
+    return runner.invoke(app, [str(a) for a in args])
+
+
+def set_args(overrides):
+    return [a for o in overrides for a in ("--set", o)]
+
+
+def coarse(path: Path) -> list[str]:
+    if path.stem not in COARSE:
+        pytest.fail(f"{path.relative_to(ROOT)} has no entry in COARSE in tests/test_cases.py: add the --set "
+                    f"overrides (a coarser particles.spacing) that run it with at most {MAX_PARTICLES} particles",
+                    pytrace=False)
+    return COARSE[path.stem]
+
+
+def test_cases_are_shipped():
+    names = {p.stem for p in CASES}
+    assert {"quickstart", "dam_break", "hydrostatic", "poiseuille_newtonian", "taylor_green"} <= names
+
+
+def test_every_case_has_coarse_overrides():
+    names = {p.stem for p in CASES}
+    missing = sorted(names - set(COARSE))
+    stale = sorted(set(COARSE) - names)
+    assert not missing, f"cases without an entry in COARSE (tests/test_cases.py): {missing}"
+    assert not stale, f"entries in COARSE without a case file in cases/: {stale}"
+
+
+@pytest.mark.parametrize("path", CASES, ids=lambda p: p.stem)
+def test_case_validates(path):
+    result = invoke("validate", path)
+    assert result.exit_code == 0, result.output
+    assert f"{path}: valid" in result.stdout
+    assert load_case(path).case.name == path.stem, "a shipped case's name should be its file name"
+
+
+@pytest.mark.parametrize("path", CASES, ids=lambda p: p.stem)
+def test_case_runs_coarse(path, tmp_path):
+    overrides = coarse(path) + [f"time.max_steps={STEPS}"]
+    out = tmp_path / path.stem
+    result = invoke("run", path, *set_args(overrides), "--output", out)
+    assert result.exit_code == 0, (result.output, result.exception)
+    assert result.exception is None
+
+    d = read_diagnostics(out / "diagnostics.csv")
+    assert d["step"][0] == 0 and d["step"][-1] == STEPS
+    assert 0 < d["time"][-1] < load_case(path).case.time.end
+    for name, column in d.items():
+        assert np.all(np.isfinite(column)), name
+    assert np.all(d["n_fluid"] == d["n_fluid"][0]) and d["n_fluid"][0] > 0
+
+    snapshots = sorted((out / "snapshots").glob("snapshot_*.h5"))
+    assert len(snapshots) >= 2  # t = 0 and the last step
+    first, last = read_snapshot(snapshots[0]), read_snapshot(snapshots[-1])
+    n = len(first["id"])
+    assert n <= MAX_PARTICLES, f"{path.stem}: {n} particles at the coarse spacing; make COARSE coarser"
+    assert last["step"] == STEPS and np.array_equal(np.sort(last["id"]), np.arange(n))
+    assert np.all(np.isfinite(last["position"])) and np.all(np.isfinite(last["velocity"]))
+
+    written = load_case(out / "case.yaml")
+    assert written.case == load_case(path, tuple(overrides)).case
+    assert "ERROR" not in (out / "run.log").read_text()

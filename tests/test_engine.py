@@ -1,0 +1,116 @@
+"""Conservation and integrator properties of the serial engine."""
+
+import numpy as np
+import pytest
+from hypothesis import given, settings, strategies as st
+
+from csph.case.schema import Case
+from csph.engine.simulation import Simulation
+from csph.io.diagnostics import measure
+from csph.sph import passes
+from csph.sph.neighbours import NeighbourGrid, NeighbourList
+
+
+def periodic_box_case(dim=3, n=10, **time):
+    d0 = 1.0 / n
+    return Case.model_validate(dict(
+        name="box", dimension=dim, particles=dict(spacing=d0, smoothing_ratio=1.3),
+        fluid=dict(density=1000.0, kinematic_viscosity=1e-3),
+        equation_of_state=dict(form="linear", sound_speed=20.0, background_pressure=2000.0),
+        scheme=dict(artificial_viscosity=dict(coefficient=0.1)),
+        time=dict(end=1.0, **time), domain=dict(min=[0.0] * dim, max=[1.0] * dim, periodic=[True] * dim),
+        fluid_blocks=[dict(min=[0.0] * dim, max=[1.0] * dim,
+                           velocity=dict(type="uniform", value=[0.3] + [0.0] * (dim - 1)))],
+        output=dict(every=1.0),
+    ))
+
+
+def randomise(sim, seed=0, amplitude=0.5):
+    rng = np.random.default_rng(seed)
+    s = sim.state
+    s.velocity += amplitude * rng.normal(size=s.velocity.shape)
+    s.position += 0.1 * sim.options.spacing * rng.uniform(-1, 1, size=s.position.shape)
+    sim.system.evaluate()
+    sim.integrator._measure()
+
+
+def test_momentum_conserved_with_tsph_and_no_walls():
+    sim = Simulation(periodic_box_case())
+    randomise(sim)
+    p0 = measure(sim.state, 1000.0)
+    scale = float(np.sum(sim.state.mass * np.linalg.norm(sim.state.velocity, axis=1)))
+    for _ in range(20):
+        sim.step()
+    p1 = measure(sim.state, 1000.0)
+    for c in ("momentum_x", "momentum_y", "momentum_z"):
+        assert abs(p1[c] - p0[c]) < 1e-12 * scale, c
+    # and the flow did change, so the test is not vacuous
+    assert abs(p1["kinetic_energy"] - p0["kinetic_energy"]) > 1e-6 * p0["kinetic_energy"]
+
+
+def test_mass_and_particles_conserved():
+    sim = Simulation(periodic_box_case(dim=2, n=16))
+    randomise(sim)
+    m0, ids0 = sim.state.mass.sum(), sim.state.id.copy()
+    for _ in range(20):
+        sim.step()
+    assert sim.state.mass.sum() == m0
+    assert np.array_equal(np.sort(sim.state.id), np.sort(ids0))
+    # continuity: total density change integrates the (antisymmetric) pair fluxes of equal volumes
+    assert np.all(np.isfinite(sim.state.density))
+
+
+@settings(max_examples=25, deadline=None)
+@given(seed=st.integers(0, 10_000), dim=st.sampled_from([2, 3]), alpha=st.floats(0.01, 2.0),
+       beta=st.floats(0.0, 2.0))
+def test_artificial_viscosity_never_adds_kinetic_energy(seed, dim, alpha, beta):
+    """With only artificial viscosity acting, the power sum_i m_i u_i . a_i is never positive."""
+    rng = np.random.default_rng(seed)
+    n_side = 9
+    k = np.arange(n_side)
+    grid = np.stack(np.meshgrid(*[k] * dim, indexing="ij"), -1).reshape(-1, dim)
+    d0 = 0.1
+    pos = (grid + 0.5) * d0 + rng.uniform(-0.3, 0.3, grid.shape) * d0
+    n = len(pos)
+    vel = rng.normal(size=pos.shape)
+    rho = 1000 * (1 + 0.01 * rng.normal(size=n))
+    mass = np.full(n, 1000 * d0**dim)
+    kind = np.zeros(n, np.int8)
+    h = 1.3 * d0
+    per = np.ones(dim, bool)
+    g = NeighbourGrid(np.zeros(dim), np.full(dim, n_side * d0), 2.2 * h, per)
+    nl = NeighbourList(g, 2 * h, 0.2 * h)
+    nl.build(pos, n)
+    acc = np.zeros_like(pos)
+    stress = np.zeros((n, 3 if dim == 2 else 6))
+    passes.momentum_rate(pos, vel, np.zeros_like(vel), rho, np.zeros(n), stress, mass, kind, nl.start, nl.index, n,
+                         h, g.box_length, per, 10.0, 1.0, alpha, beta, 0.0, np.zeros(dim), acc)
+    power = float(np.sum(mass[:, None] * vel * acc))
+    assert np.abs(acc).max() > 0
+    assert power <= 1e-12 * float(np.sum(mass[:, None] * np.abs(vel * acc)))
+
+
+def test_predictor_corrector_is_second_order_in_time():
+    """Fixed steps dt, dt/2, dt/4 against dt/16 on a smooth periodic flow: error ratio near 4."""
+    def final_state(dt):
+        case = periodic_box_case(dim=2, n=12, step=dt)
+        sim = Simulation(case)
+        rng = np.random.default_rng(3)
+        s = sim.state
+        x = s.position
+        s.velocity[:, 0] = 0.3 + 0.2 * np.sin(2 * np.pi * x[:, 1])
+        s.velocity[:, 1] = 0.2 * np.sin(2 * np.pi * x[:, 0])
+        sim.system.evaluate()
+        sim.integrator._measure()
+        del rng
+        sim.advance_to(0.02)
+        return s.position.copy(), s.velocity.copy()
+
+    dt0 = 2e-3
+    ref_x, ref_v = final_state(dt0 / 16)
+    errors = []
+    for f in (1, 2, 4):
+        x, v = final_state(dt0 / f)
+        errors.append(np.abs(v - ref_v).max())
+    orders = np.log2(np.array(errors[:-1]) / np.array(errors[1:]))
+    assert np.all(orders > 1.8), (errors, orders)

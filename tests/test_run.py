@@ -1,0 +1,306 @@
+"""`csph run` end to end on a tiny 2D tank: the run folder as docs/output-format.md describes it."""
+
+from __future__ import annotations
+
+import re
+from pathlib import Path
+
+import h5py
+import numpy as np
+import pytest
+from typer.testing import CliRunner
+
+from csph.case.loader import load_case
+from csph.cli import app
+from csph.io.diagnostics import read_diagnostics
+
+ROOT = Path(__file__).resolve().parents[1]
+OUTPUT_DOC = ROOT / "docs" / "output-format.md"
+
+# A water layer in an open box: 2D, 0.025 m spacing, some 250 particles, a handful of steps.
+TINY = """\
+name: tiny
+dimension: 2
+particles: {spacing: 0.025, smoothing_ratio: 1.3}
+fluid: {density: 1000.0, kinematic_viscosity: 1.0e-6}
+equation_of_state: {form: linear, sound_speed: 20.0}
+time: {end: 2.0e-3}
+body_force: [0.0, -9.81]
+walls:
+  - {type: box, min: [0.0, 0.0], max: [0.4, 0.3], open: [+y]}
+fluid_blocks:
+  - {min: [0.0, 0.0], max: [0.4, 0.125], hydrostatic: true}
+output: {every: 1.0e-3, diagnostics_every: 5.0e-4}
+"""
+SNAPSHOT_TIMES = [0.0, 1.0e-3, 2.0e-3]
+DIAGNOSTICS_TIMES = [0.0, 5.0e-4, 1.0e-3, 1.5e-3, 2.0e-3]
+PROGRESS_LINE = re.compile(r"^step \d+ +t = \S+ / \S+ s +dt = ", re.M)
+
+runner = CliRunner()
+
+
+def invoke(*args):
+    return runner.invoke(app, [str(a) for a in args])
+
+
+def assert_ok(result):
+    assert result.exit_code == 0, (result.exit_code, result.output, result.exception)
+    assert result.exception is None
+
+
+# ---------------------------------------------------------------------------------------------
+# what docs/output-format.md promises, read from the document itself
+
+
+def _doc_table_rows(prefix: str) -> list[list[str]]:
+    rows = []
+    for line in OUTPUT_DOC.read_text().splitlines():
+        if line.startswith(prefix):
+            rows.append([cell.strip().strip("`") for cell in line.strip().strip("|").split("|")])
+    return rows
+
+
+def documented_datasets() -> dict[str, tuple[str, str, str]]:
+    """{name: (dtype, shape, unit)} from the datasets table."""
+    return {row[0].removeprefix("/particles/"): (row[1], row[2], row[3])
+            for row in _doc_table_rows("| `/particles/")}
+
+
+def documented_header() -> list[str]:
+    text = OUTPUT_DOC.read_text()
+    match = re.search(r"The header line is\s*```\n(.*?)\n```", text, re.S)
+    assert match, "docs/output-format.md lost the diagnostics header block"
+    return match.group(1).strip().split(",")
+
+
+def documented_columns() -> list[str]:
+    return [row[0] for row in _doc_table_rows("| `") if row[0] and row[1] in {"-", "s", "J", "m/s", "kg m/s"}]
+
+
+FILE_ATTRIBUTES = {"time": float, "step": int, "dt": float, "time_unit": str, "dt_unit": str, "dimension": int,
+                   "case": str, "csph_version": str}
+
+
+def test_documented_layout_is_complete():
+    datasets = documented_datasets()
+    assert set(datasets) == {"id", "kind", "position", "velocity", "density", "pressure", "mass"}
+    header = documented_header()
+    assert [h.split(" [")[0] for h in header] == [c.split(" [")[0] for c in documented_columns()]
+    for needed in ("step", "time [s]", "dt [s]", "n_fluid", "n_wall", "n_inlet_reserve", "kinetic_energy [J]",
+                   "max_speed [m/s]", "max_density_error"):
+        assert needed in header
+
+
+# ---------------------------------------------------------------------------------------------
+# one run shared by the read-only checks
+
+
+@pytest.fixture(scope="module")
+def case_path(tmp_path_factory) -> Path:
+    path = tmp_path_factory.mktemp("case") / "tiny.yaml"
+    path.write_text(TINY)
+    return path
+
+
+@pytest.fixture(scope="module")
+def run_dir(case_path, tmp_path_factory):
+    out = tmp_path_factory.mktemp("runs") / "tiny-run"
+    result = invoke("run", case_path, "--output", out)
+    assert_ok(result)
+    return out, result
+
+
+def test_exit_zero_and_summary(run_dir):
+    out, result = run_dir
+    assert "finished:" in result.stdout and str(out) in result.stdout
+    assert sorted(p.name for p in out.iterdir()) == ["case.yaml", "diagnostics.csv", "run.log", "snapshots"]
+
+
+def test_plain_progress_lines_when_not_a_terminal(run_dir):
+    _, result = run_dir
+    lines = PROGRESS_LINE.findall(result.stderr)
+    assert lines, result.stderr
+    assert "particles" in result.stderr and "steps/s" in result.stderr and "ETA" in result.stderr
+    assert "\x1b[" not in result.output  # no terminal control codes
+
+
+def test_no_progress_prints_no_progress_lines(case_path, tmp_path):
+    result = invoke("run", case_path, "--output", tmp_path / "out", "--no-progress", "--set", "time.max_steps=1")
+    assert_ok(result)
+    assert not PROGRESS_LINE.search(result.output)
+
+
+def test_case_yaml_loads_back_equal(run_dir, case_path):
+    out, _ = run_dir
+    written = load_case(out / "case.yaml")
+    assert written.case == load_case(case_path).case
+    assert "# overrides: none" in (out / "case.yaml").read_text()
+
+
+def test_case_yaml_carries_overrides(case_path, tmp_path):
+    sets = ("time.max_steps=2", "fluid.kinematic_viscosity=2e-6")
+    args = [a for s in sets for a in ("--set", s)]
+    out = tmp_path / "out"
+    assert_ok(invoke("run", case_path, "--output", out, *args))
+    written = load_case(out / "case.yaml")
+    assert written.case == load_case(case_path, sets).case
+    assert written.case.fluid.kinematic_viscosity == 2e-6
+    assert "--set time.max_steps=2" in (out / "case.yaml").read_text()
+
+
+def test_diagnostics_columns_and_rows(run_dir):
+    out, _ = run_dir
+    header = (out / "diagnostics.csv").read_text().splitlines()[0].split(",")
+    assert header == documented_header()
+    d = read_diagnostics(out / "diagnostics.csv")
+    np.testing.assert_allclose(d["time"], DIAGNOSTICS_TIMES, rtol=1e-9, atol=1e-15)
+    assert d["step"][0] == 0 and np.all(np.diff(d["step"]) >= 1)
+    assert np.all(d["dt"] > 0)
+    assert np.all(d["n_fluid"] == d["n_fluid"][0]) and d["n_fluid"][0] > 0
+    assert np.all(d["n_wall"] > 0) and np.all(d["n_inlet_reserve"] == 0)
+    assert d["kinetic_energy"][0] == 0.0 and np.all(d["kinetic_energy"][1:] > 0)  # released from rest under gravity
+    assert np.all(d["max_speed"] >= 0) and np.all(d["max_density_error"] < 0.05)
+    assert np.all(d["momentum_z"] == 0.0)  # 2D
+    assert np.all(np.diff(d["wall_seconds"]) >= 0)
+
+
+def test_snapshots_layout(run_dir):
+    out, _ = run_dir
+    files = sorted((out / "snapshots").iterdir())
+    assert [f.name for f in files] == [f"snapshot_{k:06d}.h5" for k in range(len(SNAPSHOT_TIMES))]
+    documented = documented_datasets()
+    diag = read_diagnostics(out / "diagnostics.csv")
+    n_total = None
+    for path, t_expected in zip(files, SNAPSHOT_TIMES):
+        with h5py.File(path, "r") as f:
+            for name, kind in FILE_ATTRIBUTES.items():
+                assert name in f.attrs, (path.name, name)
+                value = f.attrs[name]
+                assert isinstance(value.item() if isinstance(value, np.generic) else value, kind), (name, value)
+            assert f.attrs["time_unit"] == "s" and f.attrs["dt_unit"] == "s"
+            assert f.attrs["dimension"] == 2 and f.attrs["case"] == "tiny"
+            assert f.attrs["time"] == pytest.approx(t_expected, rel=1e-9, abs=1e-15)
+            assert f.attrs["dt"] > 0
+            row = int(np.argmin(np.abs(diag["time"] - f.attrs["time"])))
+            assert diag["step"][row] == f.attrs["step"]
+
+            g = f["particles"]
+            assert set(g) == set(documented)
+            n = g["id"].shape[0]
+            n_total = n if n_total is None else n_total
+            assert n == n_total
+            for name, (dtype, shape, unit) in documented.items():
+                ds = g[name]
+                assert ds.dtype == np.dtype(dtype), (name, ds.dtype)
+                assert ds.shape == ((n,) if shape == "(N,)" else (n, 2)), (name, ds.shape, shape)
+                assert ds.attrs["unit"] == unit, (name, ds.attrs["unit"])
+                assert ds.attrs["description"]
+            ids = g["id"][...]
+            kind = g["kind"][...]
+            assert np.array_equal(np.sort(ids), np.arange(n))
+            assert set(np.unique(kind)) <= {0, 1, 2}
+            assert np.count_nonzero(kind == 0) == diag["n_fluid"][row]
+            assert np.count_nonzero(kind == 1) == diag["n_wall"][row]
+            assert np.all(g["mass"][...] > 0) and np.all(g["density"][...] > 0)
+            assert np.all(np.isfinite(g["position"][...])) and np.all(np.isfinite(g["pressure"][...]))
+            walls = kind == 1
+            assert np.all(g["velocity"][...][walls] == 0.0)
+    assert 150 <= n_total <= 400
+
+
+def test_run_log(run_dir):
+    out, _ = run_dir
+    log = (out / "run.log").read_text()
+    assert "case tiny" in log and "finished:" in log
+    assert log.count("snapshot_0") == len(SNAPSHOT_TIMES)
+    assert "ERROR" not in log
+
+
+def test_max_steps_ends_with_a_snapshot(case_path, tmp_path):
+    out = tmp_path / "out"
+    assert_ok(invoke("run", case_path, "--output", out, "--set", "time.max_steps=2"))
+    d = read_diagnostics(out / "diagnostics.csv")
+    assert d["step"][-1] == 2 and d["time"][-1] < 2.0e-3
+    last = sorted((out / "snapshots").iterdir())[-1]
+    with h5py.File(last, "r") as f:
+        assert f.attrs["step"] == 2 and f.attrs["time"] == pytest.approx(d["time"][-1])
+    assert "time.max_steps = 2" in (out / "run.log").read_text()
+
+
+# ---------------------------------------------------------------------------------------------
+# the output folder is never overwritten by surprise
+
+
+def _fingerprint(folder: Path) -> dict[str, tuple[bytes, int]]:
+    return {str(p.relative_to(folder)): (p.read_bytes(), p.stat().st_mtime_ns)
+            for p in sorted(folder.rglob("*")) if p.is_file()}
+
+
+def test_refuses_non_empty_folder_and_keeps_it(case_path, tmp_path):
+    out = tmp_path / "out"
+    assert_ok(invoke("run", case_path, "--output", out, "--set", "time.max_steps=1"))
+    before = _fingerprint(out)
+    assert "case.yaml" in before and "diagnostics.csv" in before
+    result = invoke("run", case_path, "--output", out)
+    assert result.exit_code == 2, result.output
+    assert "Traceback" not in result.output
+    assert "not empty" in result.stderr and "--overwrite" in result.stderr and str(out) in result.stderr
+    assert _fingerprint(out) == before
+
+
+def test_refuses_a_folder_holding_any_file(case_path, tmp_path):
+    out = tmp_path / "out"
+    out.mkdir()
+    (out / "notes.txt").write_text("mine")
+    result = invoke("run", case_path, "--output", out)
+    assert result.exit_code == 2
+    assert sorted(p.name for p in out.iterdir()) == ["notes.txt"]
+
+
+def test_runs_into_an_empty_existing_folder(case_path, tmp_path):
+    out = tmp_path / "out"
+    out.mkdir()
+    assert_ok(invoke("run", case_path, "--output", out, "--set", "time.max_steps=1"))
+    assert (out / "case.yaml").is_file()
+
+
+def test_overwrite_replaces(case_path, tmp_path):
+    out = tmp_path / "out"
+    assert_ok(invoke("run", case_path, "--output", out, "--set", "time.max_steps=2"))
+    (out / "stale.txt").write_text("from an earlier run")
+    (out / "snapshots" / "snapshot_000099.h5").write_bytes(b"not a snapshot")
+    result = invoke("run", case_path, "--output", out, "--overwrite", "--set", "time.end=1e-3")
+    assert_ok(result)
+    assert not (out / "stale.txt").exists()
+    assert sorted(p.name for p in (out / "snapshots").iterdir()) == ["snapshot_000000.h5", "snapshot_000001.h5"]
+    assert load_case(out / "case.yaml").case.time.end == 1e-3
+    assert load_case(out / "case.yaml").case.time.max_steps is None
+    d = read_diagnostics(out / "diagnostics.csv")
+    assert d["time"][-1] == pytest.approx(1e-3)
+
+
+def test_default_output_folder(case_path, tmp_path, monkeypatch):
+    monkeypatch.chdir(tmp_path)
+    assert_ok(invoke("run", case_path, "--set", "time.max_steps=1"))
+    assert (tmp_path / "runs" / "tiny" / "case.yaml").is_file()
+    assert (tmp_path / "runs" / "tiny" / "snapshots" / "snapshot_000000.h5").is_file()
+
+
+def test_engine_failure_at_set_up_leaves_no_folder(case_path, tmp_path, monkeypatch):
+    import csph.engine.run as run_module
+    from csph.errors import SimulationError
+
+    def broken(case):
+        raise SimulationError("the state became non-finite at step 0")
+
+    monkeypatch.setattr(run_module, "Simulation", broken)
+    out = tmp_path / "out"
+    result = invoke("run", case_path, "--output", out)
+    assert result.exit_code == 3 and "non-finite" in result.stderr
+    assert not out.exists()
+
+    out.mkdir()
+    (out / "case.yaml").write_text("kept")
+    result = invoke("run", case_path, "--output", out, "--overwrite")
+    assert result.exit_code == 3
+    assert [p.name for p in out.iterdir()] == ["case.yaml"] and (out / "case.yaml").read_text() == "kept"
