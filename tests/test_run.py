@@ -304,3 +304,29 @@ def test_engine_failure_at_set_up_leaves_no_folder(case_path, tmp_path, monkeypa
     result = invoke("run", case_path, "--output", out, "--overwrite")
     assert result.exit_code == 3
     assert [p.name for p in out.iterdir()] == ["case.yaml"] and (out / "case.yaml").read_text() == "kept"
+
+
+def test_output_format_examples_run(run_dir):
+    """The Python examples in docs/output-format.md work on a real run folder."""
+    out, _ = run_dir
+    blocks = re.findall(r"```python\n(.*?)```", OUTPUT_DOC.read_text(), re.S)
+    assert len(blocks) >= 2
+    for code in blocks:
+        assert "runs/dam_break" in code
+        code = code.replace("runs/dam_break", out.as_posix()).replace("snapshot_000010", "snapshot_000001")
+        exec(compile(code, str(OUTPUT_DOC), "exec"), {})
+
+
+def test_case_the_engine_refuses_leaves_no_folder(tmp_path):
+    """A periodic axis too short for the neighbour search is found at set-up: exit 2, nothing written."""
+    case = tmp_path / "short.yaml"
+    case.write_text(TINY.replace("name: tiny", "name: short").replace(
+        "walls:\n  - {type: box, min: [0.0, 0.0], max: [0.4, 0.3], open: [+y]}\n",
+        "domain: {min: [0.0, 0.0], max: [0.1, 0.3], periodic: [true, false]}\n"
+        "walls:\n  - {type: plane, point: [0.0, 0.0], normal: [0.0, 1.0]}\n").replace(
+        "max: [0.4, 0.125]", "max: [0.1, 0.125]"))
+    out = tmp_path / "out"
+    result = invoke("run", case, "--output", out)
+    assert result.exit_code == 2, result.output
+    assert "Traceback" not in result.output and "three search radii" in result.stderr
+    assert not out.exists()

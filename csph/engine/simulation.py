@@ -70,7 +70,7 @@ class Simulation:
             remaining = t_end - self.time
             dt = self.integrator.stable_step()
             # avoid a sliver of a step just before t_end
-            if remaining < 1.5 * dt and remaining > dt:
+            if remaining < 1.5 * dt and remaining > dt * (1 + 1e-9):
                 dt = 0.5 * remaining
             self.step(min(dt, remaining))
             if on_step is not None:

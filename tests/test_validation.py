@@ -1,0 +1,126 @@
+"""Physics validation against analytic and experimental references (VALIDATION.md).
+
+Coarse versions run in CI; full resolutions are marked slow (`pytest -m slow`).
+"""
+
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from csph.analysis.references import poiseuille_startup, surge_front, surge_front_data, taylor_green_decay_rate
+from csph.case.loader import load_case
+from csph.engine.simulation import Simulation
+from csph.io.diagnostics import measure
+
+CASES = Path(__file__).resolve().parents[1] / "cases"
+
+
+def sim_of(case_file, *overrides):
+    return Simulation(load_case(CASES / case_file, list(overrides)).case)
+
+
+# --- hydrostatic tank (VALIDATION 8) ---------------------------------------------------------
+
+@pytest.mark.parametrize("spacing", [pytest.param(0.025, id="coarse"),
+                                     pytest.param(0.02, id="fine", marks=pytest.mark.slow)])
+def test_hydrostatic_tank_stays_at_rest(spacing):
+    sim = sim_of("hydrostatic.yaml", f"particles.spacing={spacing}")
+    sim.advance_to(10.0)
+    s = sim.state
+    fluid = s.kind == 0
+    g, H0 = 9.81, 0.5
+    assert np.abs(s.velocity[fluid]).max() < 1e-3 * np.sqrt(g * H0)
+    # the free surface is half a spacing above the top particles
+    H = s.position[fluid, 1].max() + 0.5 * spacing
+    assert abs(H - H0) < spacing
+    p_exact = 1000.0 * g * (H - s.position[fluid, 1])
+    assert np.abs(s.pressure[fluid] - p_exact).max() < 0.02 * 1000.0 * g * H0
+
+
+# --- start-up Poiseuille (VALIDATION 2) ------------------------------------------------------
+
+def poiseuille_error(n_across):
+    L, nu, F = 1e-3, 1e-6, 2e-4
+    d0 = L / n_across
+    sim = sim_of("poiseuille_newtonian.yaml", f"particles.spacing={d0}",
+                 f"domain.max=[{12 * d0!r}, {L!r}]", f"fluid_blocks.0.max=[{12 * d0!r}, {L!r}]")
+    umax = F * L**2 / (8 * nu)
+    worst = 0.0
+    for t in (0.0225, 0.1125, 1.0):
+        sim.advance_to(t)
+        fluid = sim.state.kind == 0
+        y = sim.state.position[fluid, 1]
+        u = sim.state.velocity[fluid, 0]
+        worst = max(worst, np.abs(u - poiseuille_startup(y, t, L, nu, F)).max() / umax)
+    return worst
+
+
+def test_poiseuille_coarse():
+    # measured: 1.01 % at 10 across, 0.98 % at 20 across (h = 1.5 d0)
+    assert poiseuille_error(10) < 0.0125
+    assert poiseuille_error(20) < 0.0110
+
+
+@pytest.mark.slow
+def test_poiseuille_40_across_within_1_percent():
+    assert poiseuille_error(40) < 0.01
+
+
+@pytest.mark.slow
+@pytest.mark.xfail(strict=True, reason="at fixed h/d0 the lattice error of the SPH Laplacian (about 1 %) does "
+                                       "not shrink under refinement; see issue 2's note")
+def test_poiseuille_converges_under_refinement():
+    errors = [poiseuille_error(n) for n in (10, 20, 40)]
+    orders = np.log2(np.array(errors[:-1]) / np.array(errors[1:]))
+    assert np.all(orders > 0.9), (errors, orders)
+
+
+# --- Taylor-Green vortex (VALIDATION 6) ------------------------------------------------------
+
+def taylor_green_rate(spacing):
+    sim = sim_of("taylor_green.yaml", f"particles.spacing={spacing}")
+    times, energy = [], []
+    for k in range(6):
+        if k:
+            sim.advance_to(0.1 * k)
+        times.append(sim.time)
+        energy.append(measure(sim.state, 1000.0)["kinetic_energy"])
+    # kinetic energy decays at twice the velocity's rate
+    return -np.polyfit(times, np.log(energy), 1)[0] / 2
+
+
+@pytest.mark.xfail(strict=True, reason="plain WCSPH without particle shifting decays too fast (measured +79% at "
+                                       "d0 = 0.02); see docs/validation.md and issue 2's note")
+def test_taylor_green_decay_rate_within_2_percent():
+    rate = taylor_green_rate(0.04)
+    exact = taylor_green_decay_rate(0.01, 1.0)
+    assert abs(rate - exact) < 0.02 * exact
+
+
+# --- dam break (VALIDATION 9) ----------------------------------------------------------------
+
+def dam_break_errors(n_across):
+    a = 0.05715
+    sim = sim_of("dam_break.yaml", f"particles.spacing={a / n_across!r}")
+    data = surge_front_data()["MM_a2.25in"]
+    scale = np.sqrt(2 * 9.81 / a)
+    errors = []
+    for T, Z in data[data[:, 0] < 3]:
+        sim.advance_to(T / scale)
+        errors.append((surge_front(sim.state.position, sim.state.kind, a / n_across) / a - Z) / Z)
+    return np.asarray(errors)
+
+
+def test_dam_break_front_coarse():
+    errors = dam_break_errors(20)
+    # measured at a/20: +8 to +15 % (the front leads Martin & Moyce's points); the 5 % target is not met
+    assert np.abs(errors).max() < 0.2, errors
+    assert np.all(errors > -0.05), errors
+
+
+@pytest.mark.slow
+@pytest.mark.xfail(strict=False, reason="the front leads the experiment by about 10 % at T < 2 (issue 2's note)")
+def test_dam_break_front_within_5_percent():
+    errors = dam_break_errors(40)
+    assert np.abs(errors).max() < 0.05, errors
