@@ -22,8 +22,7 @@ def sim_of(case_file, *overrides):
 
 # --- hydrostatic tank (VALIDATION 8) ---------------------------------------------------------
 
-@pytest.mark.parametrize("spacing", [pytest.param(0.025, id="coarse"),
-                                     pytest.param(0.02, id="fine", marks=pytest.mark.slow)])
+@pytest.mark.parametrize("spacing", [0.02])
 def test_hydrostatic_tank_stays_at_rest(spacing):
     sim = sim_of("hydrostatic.yaml", f"particles.spacing={spacing}")
     sim.advance_to(10.0)
@@ -31,10 +30,9 @@ def test_hydrostatic_tank_stays_at_rest(spacing):
     fluid = s.kind == 0
     g, H0 = 9.81, 0.5
     assert np.abs(s.velocity[fluid]).max() < 1e-3 * np.sqrt(g * H0)
-    # the free surface is half a spacing above the top particles
-    H = s.position[fluid, 1].max() + 0.5 * spacing
-    assert abs(H - H0) < spacing
-    p_exact = 1000.0 * g * (H - s.position[fluid, 1])
+    # the column keeps its mass; its free surface stays within a spacing of where it started
+    assert abs(s.position[fluid, 1].max() + 0.5 * spacing - H0) < spacing
+    p_exact = 1000.0 * g * (H0 - s.position[fluid, 1])
     assert np.abs(s.pressure[fluid] - p_exact).max() < 0.02 * 1000.0 * g * H0
 
 

@@ -426,6 +426,16 @@ def check_case(loaded: LoadedCase) -> tuple[list[str], list[str]]:
         return errors, []  # geometry needs consistent vectors
     errors += _periodic_errors(loaded)
     errors += _geometry_errors(loaded)
-    derived = derive(loaded.case)
-    errors += _time_step_errors(loaded, derived)
-    return errors, _warnings(loaded, derived)
+    try:
+        derived = derive(loaded.case)
+        errors += _time_step_errors(loaded, derived)
+        return errors, _warnings(loaded, derived)
+    except (OverflowError, ZeroDivisionError) as e:
+        c = loaded.case
+        errors.append(
+            f"{loaded.name}: the case's numbers are out of the range csph can compute with ({e}): "
+            f"particles.spacing = {c.particles.spacing!r}, equation_of_state.sound_speed = "
+            f"{c.equation_of_state.sound_speed!r}, fluid.kinematic_viscosity = {c.fluid.kinematic_viscosity!r}, "
+            f"time.end = {c.time.end!r}; give values in SI units of a physical scale."
+        )
+        return errors, []

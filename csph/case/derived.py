@@ -164,7 +164,11 @@ def derive(case: Case) -> Derived:
         dt = t.step
     else:
         dt = min(t.acoustic_factor * h / (c + u), dt_v, dt_f if dt_f is not None else math.inf)
-    steps = max(1, math.ceil(t.end / dt * (1 - 1e-12)))
+    try:
+        steps = max(1, math.ceil(t.end / dt * (1 - 1e-12)))
+    except (OverflowError, ZeroDivisionError, ValueError):
+        # a step that underflows to zero or a span of steps beyond counting: report it as unbounded
+        steps = math.inf
     if t.max_steps is not None:
         steps = min(steps, t.max_steps)
     return Derived(
