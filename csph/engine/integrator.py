@@ -42,14 +42,18 @@ def advance(position, velocity, density, position_start, velocity_start, density
         density[i] = density_start[i] + dt * density_rate[i]
 
 
-@nb.njit(cache=True, parallel=True)
+@nb.njit(cache=True)
 def fluid_extremes(velocity, acceleration, density, kind, n, rest_density):
-    """(max |u|, max |a|, max |rho - rho0| / rho0, all finite) over fluid particles."""
+    """(max |u|, max |a|, max |rho - rho0| / rho0, all finite) over fluid particles.
+
+    A serial pass: it allocates nothing and costs O(n), small beside the pair loops.
+    """
     dim = velocity.shape[1]
-    u2 = np.zeros(n)
-    a2 = np.zeros(n)
-    drho = np.zeros(n)
-    for i in nb.prange(n):
+    u2max = 0.0
+    a2max = 0.0
+    emax = 0.0
+    finite = True
+    for i in range(n):
         if kind[i] != FLUID:
             continue
         su = 0.0
@@ -57,14 +61,13 @@ def fluid_extremes(velocity, acceleration, density, kind, n, rest_density):
         for d in range(dim):
             su += velocity[i, d] * velocity[i, d]
             sa += acceleration[i, d] * acceleration[i, d]
-        u2[i] = su
-        a2[i] = sa
-        drho[i] = abs(density[i] - rest_density) / rest_density
-    umax = math.sqrt(u2.max()) if n > 0 else 0.0
-    amax = math.sqrt(a2.max()) if n > 0 else 0.0
-    emax = drho.max() if n > 0 else 0.0
-    finite = np.isfinite(umax) and np.isfinite(amax) and np.isfinite(emax)
-    return umax, amax, emax, finite
+        e = abs(density[i] - rest_density) / rest_density
+        if not (np.isfinite(su) and np.isfinite(sa) and np.isfinite(e)):
+            finite = False
+        u2max = max(u2max, su)
+        a2max = max(a2max, sa)
+        emax = max(emax, e)
+    return math.sqrt(u2max), math.sqrt(a2max), emax, finite
 
 
 class PredictorCorrector:
@@ -72,7 +75,6 @@ class PredictorCorrector:
 
     def __init__(self, system):
         self.system = system
-        s = system.state
         self.lower = system.grid.lower
         self.umax = 0.0
         self.amax = 0.0
@@ -119,5 +121,3 @@ class PredictorCorrector:
         sys.evaluate()
         self._measure()
 
-
-__all__ = ["PredictorCorrector", "advance", "save_start", "fluid_extremes"]

@@ -6,8 +6,9 @@ import numpy as np
 
 from csph.sph.passes import FLUID, WALL
 
-# state + work arrays in 3D float64, counted in tests/test_engine.py against the real allocation
-BYTES_PER_PARTICLE = 600
+# state, work arrays and neighbour list per particle in 3D float64 with h = 1.3 d0, as measured by
+# `csph bench` (730 bytes); `csph validate` uses it to estimate a run's memory
+BYTES_PER_PARTICLE = 730
 
 
 class ParticleState:

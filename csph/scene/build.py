@@ -8,7 +8,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from csph.case.schema import BoxWall, Case, LinearVelocity, PlaneWall, TaylorGreenVelocity, UniformVelocity
-from csph.physics.eos import EOS_CODES, density_of_pressure
+from csph.physics.eos import EOS_CODES, density_of_pressure, rest_pressure
 from csph.sph.passes import FLUID, WALL
 
 AXES = "xyz"
@@ -113,8 +113,6 @@ def _block_particles(case: Case, block, notes: list[str]):
 
 
 def _rest_pressure(case: Case) -> float:
-    from csph.physics.eos import rest_pressure
-
     eos = case.equation_of_state
     return rest_pressure(EOS_CODES[eos.form], case.fluid.density, eos.sound_speed,
                          eos.background_pressure, eos.tait_exponent)

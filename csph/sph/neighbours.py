@@ -170,7 +170,9 @@ class NeighbourList:
         _gather(position, n_owned, radius, cell_coord, g.n_cells, cell_start, order,
                 g.box_length, g.periodic, start, self.index, False)
         self.start = start
-        self.reference_position = position.copy()
+        if self.reference_position is None or self.reference_position.shape != position.shape:
+            self.reference_position = np.empty_like(position)
+        np.copyto(self.reference_position, position)
         self.builds += 1
 
     def needs_rebuild(self, position) -> bool:
@@ -190,14 +192,15 @@ class NeighbourList:
         return int(self.start[-1])
 
 
-@nb.njit(cache=True, parallel=True)
+@nb.njit(cache=True)
 def _max_displacement(position, reference, box_length, periodic):
+    """Largest distance any particle moved from `reference` (serial, no allocation)."""
     n, dim = position.shape
-    worst = np.zeros(n)
-    for i in nb.prange(n):
+    worst = 0.0
+    for i in range(n):
         r2 = 0.0
         for d in range(dim):
             dx = minimum_image(position[i, d] - reference[i, d], box_length[d], periodic[d])
             r2 += dx * dx
-        worst[i] = r2
-    return np.sqrt(worst.max()) if n > 0 else 0.0
+        worst = max(worst, r2)
+    return np.sqrt(worst)

@@ -41,6 +41,17 @@ def sym_index(dim, a, b):
     return 5
 
 
+@nb.njit(cache=True, inline="always")
+def pair_vector(position, i, j, box_length, periodic, dim):
+    """x_ij = x_i - x_j (minimum image on periodic axes) as (dx, dy, dz, r^2); dz = 0 in 2D."""
+    dx = minimum_image(position[i, 0] - position[j, 0], box_length[0], periodic[0])
+    dy = minimum_image(position[i, 1] - position[j, 1], box_length[1], periodic[1])
+    dz = 0.0
+    if dim == 3:
+        dz = minimum_image(position[i, 2] - position[j, 2], box_length[2], periodic[2])
+    return dx, dy, dz, dx * dx + dy * dy + dz * dz
+
+
 @nb.njit(cache=True, parallel=True)
 def wall_extrapolation(position, velocity, pressure, density, kind, start, index, n_owned, h,
                        box_length, periodic, rest_pressure, gravity, hydrostatic, ghost_velocity):
@@ -66,12 +77,7 @@ def wall_extrapolation(position, velocity, pressure, density, kind, start, index
             j = index[s]
             if kind[j] != FLUID:
                 continue
-            r2 = 0.0
-            gdotx = 0.0
-            for d in range(dim):
-                dx = minimum_image(position[i, d] - position[j, d], box_length[d], periodic[d])
-                r2 += dx * dx
-                gdotx += gravity[d] * dx
+            dx, dy, dz, r2 = pair_vector(position, i, j, box_length, periodic, dim)
             r = np.sqrt(r2)
             if r >= support:
                 continue
@@ -79,6 +85,9 @@ def wall_extrapolation(position, velocity, pressure, density, kind, start, index
             weight_sum += w
             pj = pressure[j]
             if hydrostatic:
+                gdotx = gravity[0] * dx + gravity[1] * dy
+                if dim == 3:
+                    gdotx += gravity[2] * dz
                 pj += density[j] * gdotx
             p_sum += pj * w
             ux += velocity[j, 0] * w
@@ -125,12 +134,8 @@ def density_gradient(position, density, mass, kind, start, index, n_owned, h, bo
             j = index[s]
             if kind[j] != FLUID:
                 continue
-            dx = minimum_image(position[i, 0] - position[j, 0], box_length[0], periodic[0])
-            dy = minimum_image(position[i, 1] - position[j, 1], box_length[1], periodic[1])
-            dz = 0.0
-            if dim == 3:
-                dz = minimum_image(position[i, 2] - position[j, 2], box_length[2], periodic[2])
-            r = np.sqrt(dx * dx + dy * dy + dz * dz)
+            dx, dy, dz, r2 = pair_vector(position, i, j, box_length, periodic, dim)
+            r = np.sqrt(r2)
             if r >= support:
                 continue
             f = kernel_gradient_factor(r, h, w0) * mass[j] / density[j]
@@ -218,12 +223,7 @@ def velocity_gradient_and_density_rate(position, velocity, ghost_velocity, densi
             kj = kind[j]
             if kj != FLUID and kj != WALL:
                 continue
-            dx = minimum_image(position[i, 0] - position[j, 0], box_length[0], periodic[0])
-            dy = minimum_image(position[i, 1] - position[j, 1], box_length[1], periodic[1])
-            dz = 0.0
-            if dim == 3:
-                dz = minimum_image(position[i, 2] - position[j, 2], box_length[2], periodic[2])
-            r2 = dx * dx + dy * dy + dz * dz
+            dx, dy, dz, r2 = pair_vector(position, i, j, box_length, periodic, dim)
             r = np.sqrt(r2)
             if r >= support:
                 continue
@@ -352,12 +352,7 @@ def momentum_rate(position, velocity, ghost_velocity, density, pressure, extra_s
             kj = kind[j]
             if kj != FLUID and kj != WALL:
                 continue
-            dx = minimum_image(position[i, 0] - position[j, 0], box_length[0], periodic[0])
-            dy = minimum_image(position[i, 1] - position[j, 1], box_length[1], periodic[1])
-            dz = 0.0
-            if three:
-                dz = minimum_image(position[i, 2] - position[j, 2], box_length[2], periodic[2])
-            r2 = dx * dx + dy * dy + dz * dz
+            dx, dy, dz, r2 = pair_vector(position, i, j, box_length, periodic, dim)
             r = np.sqrt(r2)
             if r >= support:
                 continue
