@@ -60,8 +60,7 @@ def _measure(particles: int, steps: int) -> dict:
         "loop_seconds": loop,
         "particle_steps_per_second": n * steps / loop,
         "neighbours_per_particle": nl.pairs / n,
-        "bytes_per_particle": (sim.state.nbytes() + nl.index.nbytes + nl.start.nbytes
-                               + (nl.reference_position.nbytes if nl.reference_position is not None else 0)) / n,
+        "bytes_per_particle": (sim.state.nbytes() + nl.nbytes()) / n,
         "startup_seconds": setup,
         "neighbour_builds": nl.builds,
     }

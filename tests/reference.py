@@ -44,7 +44,8 @@ def wall_extrapolation(position, velocity, pressure, density, kind, h, box_lengt
     w = np.where((r < 2 * h) & (kind[None, :] == FLUID), 2 * h - r, 0.0)
     np.fill_diagonal(w, 0.0)
     p = pressure.copy()
-    ghost = np.zeros_like(velocity)
+    # the velocity the viscous terms see: a fluid particle's own, a wall particle's ghost velocity
+    ghost = np.where((kind == FLUID)[:, None], velocity, 0.0)
     pj = pressure[None, :] + (density[None, :] * (x @ gravity) if hydrostatic else np.zeros_like(r))
     for i in np.where(kind == WALL)[0]:
         s = w[i].sum()

@@ -1,14 +1,20 @@
 """Conservation and integrator properties of the serial engine."""
 
+from pathlib import Path
+
 import numpy as np
 import pytest
 from hypothesis import given, settings, strategies as st
 
+from csph.case.loader import load_case
 from csph.case.schema import Case
 from csph.engine.simulation import Simulation
 from csph.io.diagnostics import measure
 from csph.sph import passes
 from csph.sph.neighbours import NeighbourGrid, NeighbourList
+
+CASES = Path(__file__).resolve().parent.parent / "cases"
+COARSE_DAM = ["particles.spacing=5.715e-3"]
 
 
 def periodic_box_case(dim=3, n=10, **time):
@@ -80,7 +86,7 @@ def test_artificial_viscosity_never_adds_kinetic_energy(seed, dim, alpha, beta):
     per = np.ones(dim, bool)
     g = NeighbourGrid(np.zeros(dim), np.full(dim, n_side * d0), 2.2 * h, per)
     nl = NeighbourList(g, 2 * h, 0.2 * h)
-    nl.build(pos, n)
+    nl.build(pos, kind, n)
     acc = np.zeros_like(pos)
     stress = np.zeros((n, 3 if dim == 2 else 6))
     passes.momentum_rate(pos, vel, np.zeros_like(vel), rho, np.zeros(n), stress, mass, kind, nl.start, nl.index, n,
@@ -114,3 +120,24 @@ def test_predictor_corrector_is_second_order_in_time():
         errors.append(np.abs(v - ref_v).max())
     orders = np.log2(np.array(errors[:-1]) / np.array(errors[1:]))
     assert np.all(orders > 1.8), (errors, orders)
+
+
+def test_spatial_sorting_does_not_change_the_result(monkeypatch):
+    """Sorting particles by cell at each rebuild only reorders them: the same particles (by id)
+    end in the same places as without sorting, to round-off."""
+    from csph.engine.state import ParticleState
+
+    def run():
+        case = load_case(CASES / "dam_break.yaml", [*COARSE_DAM, "time.end=0.02"]).case
+        sim = Simulation(case)
+        sim.advance_to(case.time.end)
+        order = np.argsort(sim.state.id)
+        reordered = bool(np.any(np.diff(sim.state.id) < 0))
+        return sim.system.neighbours.builds, reordered, sim.state.position[order], sim.state.velocity[order]
+
+    builds, reordered, x_sorted, u_sorted = run()
+    monkeypatch.setattr(ParticleState, "permute", lambda self, order: None)
+    _, still_in_order, x_plain, u_plain = run()
+    assert builds > 2 and reordered and not still_in_order
+    np.testing.assert_allclose(x_sorted, x_plain, rtol=0, atol=1e-9)
+    np.testing.assert_allclose(u_sorted, u_plain, rtol=0, atol=1e-7 * np.abs(u_plain).max())

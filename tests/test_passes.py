@@ -34,7 +34,7 @@ def particle_set(dim, periodic, seed=0):
         upper += 0.5
     grid_ = NeighbourGrid(lower, upper, 2 * h * 1.1, per)
     nl = NeighbourList(grid_, 2 * h, 0.2 * h)
-    nl.build(position, len(kind))
+    nl.build(position, kind, len(kind))
     return dict(position=position, velocity=velocity, density=density, mass=mass, kind=kind, pressure=pressure,
                 h=h, nl=nl, box=grid_.box_length, per=per)
 
@@ -147,3 +147,80 @@ def test_kernel_normalisation(dim):
     area = 2 * np.pi if dim == 2 else 4 * np.pi
     radial, _ = quad(lambda rr: kernel_value(rr, h, w0) * area * rr ** (dim - 1), 0, 2)
     assert abs(radial - 1) < 1e-12
+
+
+# (dim, periodic, diffusion form, artificial viscosity, Laplacian viscosity): the variants the shipped
+# cases compile, plus the inviscid and diffusion-free ones
+FUSED_VARIANTS = [
+    (2, True, 1, True, True),
+    (2, False, 2, True, True),
+    (3, False, 1, True, True),
+    (3, True, 2, False, True),
+    (2, False, 0, True, False),
+]
+
+
+@pytest.mark.parametrize("dim,periodic,diffusion,av,laplacian", FUSED_VARIANTS)
+def test_fused_fluid_rates(dim, periodic, diffusion, av, laplacian):
+    """The fused Newtonian loop gives the density rate and acceleration of the separate references."""
+    from csph.sph.fluid_rates import fluid_rates_kernel
+
+    s = particle_set(dim, periodic)
+    n = len(s["kind"])
+    rng = np.random.default_rng(3)
+    # fluid rows of the no-slip velocity are the fluid's own velocity (as wall_extrapolation writes them)
+    ghost = rng.normal(size=s["velocity"].shape) * (s["kind"] == 1)[:, None]
+    no_slip = np.where((s["kind"] == 1)[:, None], ghost, s["velocity"])
+    dgrad = rng.normal(size=s["position"].shape) if diffusion == 2 else np.zeros((0, dim))
+    eta = 0.5 if laplacian else 0.0
+    chi = 0.1 if av else 0.0
+    body = np.arange(1.0, dim + 1)
+    per = s["per"]
+    extent = np.full(dim, 0.9)  # n_side * d0 of particle_set
+    period = np.where(per, extent, 0.0)
+    inverse = np.where(per, 1 / extent, 0.0)
+    drho = np.zeros(n)
+    acc = np.zeros((n, dim))
+    kernel = fluid_rates_kernel(dim, diffusion, av, laplacian, periodic)
+    kernel(s["position"], s["velocity"], no_slip, s["density"], s["pressure"], s["mass"], s["kind"], dgrad,
+           s["nl"].start, s["nl"].index, n, s["h"], period, inverse, 0.1, 30.0, chi, 1.0, 0.5, eta, body, drho, acc)
+    _, drho_ref = ref.velocity_gradient_and_density_rate(
+        s["position"], s["velocity"], ghost, s["density"], s["mass"], s["kind"], s["h"], s["box"], per,
+        diffusion, 0.1, 30.0, dgrad if diffusion == 2 else None)
+    acc_ref = ref.momentum_rate(s["position"], s["velocity"], ghost, s["density"], s["pressure"],
+                                np.zeros((n, dim, dim)), s["mass"], s["kind"], s["h"], s["box"], per, 30.0, chi,
+                                1.0, 0.5, eta, body)
+    fluid = s["kind"] == 0
+    np.testing.assert_allclose(drho, drho_ref, rtol=1e-9, atol=1e-9 * np.abs(drho_ref).max())
+    np.testing.assert_allclose(acc[fluid], acc_ref[fluid], rtol=1e-9, atol=1e-9 * np.abs(acc_ref).max())
+    assert np.all(acc[~fluid] == 0) and np.all(drho[~fluid] == 0)
+
+
+@pytest.mark.parametrize("dim", [2, 3])
+def test_neighbour_list_skips_reserve_particles(dim):
+    """Inlet-reserve particles are inert: no neighbours of their own and nobody's neighbour."""
+    s = particle_set(dim, False)
+    kind = s["kind"].copy()
+    kind[::7] = 2
+    nl = s["nl"]
+    nl.build(s["position"], kind, len(kind))
+    _, r = ref.pairs(s["position"], s["box"], s["per"])
+    radius = nl.support + nl.skin
+    for i in range(len(kind)):
+        got = sorted(nl.index[nl.start[i]:nl.start[i + 1]].tolist())
+        want = [] if kind[i] == 2 else sorted(j for j in np.where(r[i] < radius)[0] if j != i and kind[j] != 2)
+        assert got == want
+
+
+def test_spatial_order_sorts_by_cell_and_keeps_every_particle():
+    s = particle_set(3, True)
+    kind = s["kind"].copy()
+    kind[5] = 2
+    nl = s["nl"]
+    order = nl.spatial_order(s["position"], kind, len(kind))
+    assert sorted(order.tolist()) == list(range(len(kind)))
+    assert order[-1] == 5  # reserves last
+    g = nl.grid
+    cell = np.floor((s["position"][order[:-1]] - g.lower) / g.cell_size).astype(int) % g.n_cells
+    linear = cell[:, 0] + g.n_cells[0] * (cell[:, 1] + g.n_cells[1] * cell[:, 2])
+    assert np.all(np.diff(linear) >= 0)

@@ -14,6 +14,10 @@ BYTES_PER_PARTICLE = 730
 class ParticleState:
     """Every per-particle array of a run. Rates and work arrays live beside the state."""
 
+    # work arrays that every evaluation writes before it reads them: a permutation need not carry them
+    RECOMPUTED = frozenset({"no_slip_velocity", "velocity_gradient", "extra_stress", "density_rate",
+                            "acceleration", "density_gradient"})
+
     def __init__(self, position, velocity, density, mass, kind, ids, pressure=None):
         n, dim = position.shape
         self.dim = dim
@@ -27,7 +31,7 @@ class ParticleState:
         self.pressure = np.zeros(n) if pressure is None else np.ascontiguousarray(pressure, dtype=np.float64)
         nsym = 3 if dim == 2 else 6
         # work arrays, allocated once
-        self.ghost_velocity = np.zeros((n, dim))
+        self.no_slip_velocity = np.zeros((n, dim))
         self.velocity_gradient = np.zeros((n, dim * dim))
         self.extra_stress = np.zeros((n, nsym))
         self.density_rate = np.zeros(n)
@@ -49,6 +53,18 @@ class ParticleState:
     @property
     def wall(self) -> np.ndarray:
         return self.kind[: self.n_owned] == WALL
+
+    def permute(self, order):
+        """Reorder the owned particles: row k takes the old row order[k] in every per-particle array.
+
+        Global ids travel with their particles, so output stays identifiable by id.
+        """
+        n_owned = self.n_owned
+        for name, array in vars(self).items():
+            if name in self.RECOMPUTED:
+                continue
+            if isinstance(array, np.ndarray) and array.ndim >= 1 and array.shape[0] == self.n:
+                array[:n_owned] = array[order]
 
     def enable_density_gradient(self):
         self.density_gradient = np.zeros((self.n, self.dim))

@@ -9,6 +9,7 @@ from csph.engine.state import ParticleState
 from csph.parallel.serial import SerialCommunicator
 from csph.physics.eos import rest_pressure, update_pressure
 from csph.sph import passes
+from csph.sph.fluid_rates import fluid_rates_kernel
 from csph.sph.neighbours import NeighbourGrid, NeighbourList
 from csph.sph.passes import DIFFUSION_DELTA, FLUID
 
@@ -32,6 +33,10 @@ class System:
             state.enable_density_gradient()
         # paper eq. (17): solvent stress from the velocity gradient; else Morris's Laplacian form
         self.stress_viscosity = options.viscous_form == "stress"
+        if not self.stress_viscosity:
+            # Morris's Laplacian needs no velocity gradient: one fused loop gives both rates
+            self.fluid_rates = fluid_rates_kernel(state.dim, options.diffusion_form, options.av_coefficient > 0,
+                                                  options.dynamic_viscosity > 0, bool(np.any(self.periodic)))
         self.evaluations = 0
 
     def evaluate(self):
@@ -39,30 +44,46 @@ class System:
         o = self.options
         s = self.state
         n = s.n_owned
-        self.neighbours.update(s.position, n)
         nl = self.neighbours
+        if nl.needs_rebuild(s.position, n):
+            # keep neighbours close in memory: sort the particles by cell before each rebuild
+            s.permute(nl.spatial_order(s.position, s.kind, n))
+            nl.build(s.position, s.kind, n)
         update_pressure(o.eos_form, s.density, s.pressure, s.kind, FLUID, o.rest_density, o.sound_speed,
                         o.background_pressure, o.tait_exponent, n)
         self.comm.exchange_halo(s, ("position", "velocity", "density", "pressure"))
         if self.has_walls:
             passes.wall_extrapolation(s.position, s.velocity, s.pressure, s.density, s.kind, nl.start, nl.index, n,
                                       o.h, self.box_length, self.periodic, self.rest_pressure, self.body_force,
-                                      o.hydrostatic_wall, s.ghost_velocity)
-            self.comm.exchange_halo(s, ("pressure", "ghost_velocity"))
+                                      o.hydrostatic_wall, s.no_slip_velocity)
+            self.comm.exchange_halo(s, ("pressure", "no_slip_velocity"))
         if o.diffusion_form == DIFFUSION_DELTA:
             passes.density_gradient(s.position, s.density, s.mass, s.kind, nl.start, nl.index, n, o.h,
                                     self.box_length, self.periodic, s.density_gradient)
             self.comm.exchange_halo(s, ("density_gradient",))
-        passes.velocity_gradient_and_density_rate(
-            s.position, s.velocity, s.ghost_velocity, s.density, s.mass, s.kind, nl.start, nl.index, n, o.h,
-            self.box_length, self.periodic, o.diffusion_form, o.diffusion_coefficient, o.sound_speed,
-            s.density_gradient, self.stress_viscosity, s.velocity_gradient, s.density_rate)
         if self.stress_viscosity:
-            passes.newtonian_stress(s.velocity_gradient, s.kind, n, o.dynamic_viscosity, s.extra_stress)
-            self.comm.exchange_halo(s, ("extra_stress",))
-        passes.momentum_rate(s.position, s.velocity, s.ghost_velocity, s.density, s.pressure, s.extra_stress,
-                             s.mass, s.kind, nl.start, nl.index, n, o.h, self.box_length, self.periodic,
-                             o.sound_speed, o.av_coefficient, o.av_alpha, o.av_beta,
-                             0.0 if self.stress_viscosity else o.dynamic_viscosity, self.body_force,
-                             s.acceleration)
+            self._stress_form_rates()
+        else:
+            self.fluid_rates(s.position, s.velocity, s.no_slip_velocity if self.has_walls else s.velocity,
+                             s.density, s.pressure, s.mass, s.kind, s.density_gradient, nl.start, nl.index, n,
+                             o.h, self.grid.period, self.grid.inverse_period, o.diffusion_coefficient,
+                             o.sound_speed, o.av_coefficient, o.av_alpha, o.av_beta, o.dynamic_viscosity,
+                             self.body_force, s.density_rate, s.acceleration)
         self.evaluations += 1
+
+    def _stress_form_rates(self):
+        """Paper eq. (17): velocity gradient, solvent stress eta_N (L + L^T), then its divergence."""
+        o = self.options
+        s = self.state
+        n = s.n_owned
+        nl = self.neighbours
+        passes.velocity_gradient_and_density_rate(
+            s.position, s.velocity, s.no_slip_velocity, s.density, s.mass, s.kind, nl.start, nl.index, n, o.h,
+            self.box_length, self.periodic, o.diffusion_form, o.diffusion_coefficient, o.sound_speed,
+            s.density_gradient, True, s.velocity_gradient, s.density_rate)
+        passes.newtonian_stress(s.velocity_gradient, s.kind, n, o.dynamic_viscosity, s.extra_stress)
+        self.comm.exchange_halo(s, ("extra_stress",))
+        passes.momentum_rate(s.position, s.velocity, s.no_slip_velocity, s.density, s.pressure, s.extra_stress,
+                             s.mass, s.kind, nl.start, nl.index, n, o.h, self.box_length, self.periodic,
+                             o.sound_speed, o.av_coefficient, o.av_alpha, o.av_beta, 0.0, self.body_force,
+                             s.acceleration)

@@ -1,11 +1,23 @@
 """Cell-linked-list neighbour search with optional periodic axes.
 
-Particles are binned into cells at least as wide as the search radius; each
-particle's neighbours are gathered from the 3^dim surrounding cells into a
-compressed list (`start`, `index`): the neighbours of i are
-index[start[i]:start[i+1]], i itself excluded. The list is built for the
-first `n_owned` particles and may point at any particle, halo copies included,
-so pair loops read halos but write only owned particles.
+Particles are binned into cells at least as wide as the search radius and
+counting-sorted by cell (x fastest). The neighbours of each particle are
+gathered into a compressed list (`start`, `index`): the neighbours of i are
+index[start[i]:start[i+1]], i itself excluded. The search runs cell by cell:
+the particles of the 3^dim cells around a cell are copied once into contiguous
+buffers, shifted onto the nearest periodic image, and every particle of the
+cell is tested against them in a loop with no indirection and no minimum image,
+which the compiler vectorises (a count pass sizes the list, a fill pass writes it).
+The list is built for the first `n_owned` particles and may point at any
+particle, halo copies included, so pair loops read halos but write only owned
+particles.
+
+Inlet-reserve particles (kind 2) are inert: they are neither binned nor given
+neighbours, so the pair loops never meet them.
+
+`spatial_order` gives the permutation that sorts the owned particles by cell;
+the engine applies it to the particle state before each rebuild so that
+neighbours are close in memory (as DualSPHysics and PySPH do).
 
 The search radius is the kernel support plus a skin; the list stays valid
 while no particle has moved more than half the skin since it was built
@@ -16,6 +28,8 @@ from __future__ import annotations
 
 import numba as nb
 import numpy as np
+
+from csph.sph.kinds import RESERVE
 
 
 @nb.njit(cache=True, inline="always")
@@ -28,97 +42,189 @@ def minimum_image(dx: float, length: float, periodic: bool) -> float:
     return dx
 
 
-@nb.njit(cache=True)
-def _bin_particles(position, lower, cell_size, n_cells, periodic):
-    """Cell coordinates of every particle (clamped into the grid) and the count outside it."""
-    n, dim = position.shape
-    cell_coord = np.empty((n, dim), dtype=np.int64)
+@nb.njit(cache=True, parallel=True)
+def _bin_particles(position, kind, n, lower, cell_size, n_cells, periodic, cell):
+    """Linear cell index (x fastest) of the first n particles, clamped into the grid; reserve
+    particles get cell -1. Returns how many particles lay outside the grid."""
+    dim = position.shape[1]
     outside = 0
-    for i in range(n):
-        out = False
+    for i in nb.prange(n):
+        if kind[i] == RESERVE:
+            cell[i] = -1
+            continue
+        out = 0
+        c = 0
+        stride = 1
         for d in range(dim):
-            c = int(np.floor((position[i, d] - lower[d]) / cell_size[d]))
+            cd = int(np.floor((position[i, d] - lower[d]) / cell_size[d]))
             if periodic[d]:
-                c = c % n_cells[d]
-            elif c < 0:
-                c = 0
-                out = True
-            elif c >= n_cells[d]:
-                c = n_cells[d] - 1
-                out = True
-            cell_coord[i, d] = c
-        if out:
-            outside += 1
-    return cell_coord, outside
+                cd = cd % n_cells[d]
+            elif cd < 0:
+                cd = 0
+                out = 1
+            elif cd >= n_cells[d]:
+                cd = n_cells[d] - 1
+                out = 1
+            c += cd * stride
+            stride *= n_cells[d]
+        cell[i] = c
+        outside += out
+    return outside
 
 
 @nb.njit(cache=True)
-def _sort_by_cell(cell_coord, n_cells):
-    n, dim = cell_coord.shape
-    total = 1
-    for d in range(dim):
-        total *= n_cells[d]
-    cell = np.empty(n, dtype=np.int64)
+def _counting_sort(cell, n, total_cells):
+    """Stable order of the first n particles by cell (reserves, cell -1, last) and the start of each cell."""
+    cell_start = np.zeros(total_cells + 1, dtype=np.int64)
+    reserves = 0
     for i in range(n):
-        c = 0
-        for d in range(dim - 1, -1, -1):
-            c = c * n_cells[d] + cell_coord[i, d]
-        cell[i] = c
-    cell_start = np.zeros(total + 1, dtype=np.int64)
-    for i in range(n):
-        cell_start[cell[i] + 1] += 1
-    for c in range(total):
+        if cell[i] < 0:
+            reserves += 1
+        else:
+            cell_start[cell[i] + 1] += 1
+    for c in range(total_cells):
         cell_start[c + 1] += cell_start[c]
     fill = cell_start[:-1].copy()
     order = np.empty(n, dtype=np.int64)
+    tail = n - reserves
     for i in range(n):
-        order[fill[cell[i]]] = i
-        fill[cell[i]] += 1
+        c = cell[i]
+        if c < 0:
+            order[tail] = i
+            tail += 1
+        else:
+            order[fill[c]] = i
+            fill[c] += 1
     return cell_start, order
 
 
+@nb.njit(cache=True, inline="always")
+def _collect_candidates(position, c, dim, n_cells, cell_start, order, periodic, period, cx_buf, cy_buf, cz_buf,
+                        j_buf):
+    """Copy the particles of the 3^dim cells around cell c into contiguous buffers, each shifted by
+    the period it needs to be the nearest image of a particle in c. Returns their number.
+
+    Each x-row of three cells is one contiguous range of the sorted order unless it wraps round a
+    periodic x axis; the buffers make the distance loops contiguous (and so vectorisable) and
+    remove the minimum image from them.
+    """
+    nx = n_cells[0]
+    ny = n_cells[1]
+    nz = n_cells[2] if dim == 3 else 1
+    ix = c % nx
+    iy = (c // nx) % ny
+    iz = c // (nx * ny) if dim == 3 else 0
+    m = 0
+    for oz in range(3 if dim == 3 else 1):
+        cz = iz + oz - 1 if dim == 3 else 0
+        shift_z = 0.0
+        if dim == 3:
+            if cz < 0 or cz >= nz:
+                if not periodic[2]:
+                    continue
+                shift_z = period[2] if cz >= nz else -period[2]
+                cz = cz % nz
+        for oy in range(3):
+            cy = iy + oy - 1
+            shift_y = 0.0
+            if cy < 0 or cy >= ny:
+                if not periodic[1]:
+                    continue
+                shift_y = period[1] if cy >= ny else -period[1]
+                cy = cy % ny
+            row = (cz * ny + cy) * nx
+            for ox in range(3):
+                cxx = ix + ox - 1
+                shift_x = 0.0
+                if cxx < 0 or cxx >= nx:
+                    if not periodic[0]:
+                        continue
+                    shift_x = period[0] if cxx >= nx else -period[0]
+                    cxx = cxx % nx
+                # a cell wrapped from below lies at the high end: its image is x_j - L (and x_j + L from above)
+                for s in range(cell_start[row + cxx], cell_start[row + cxx + 1]):
+                    j = order[s]
+                    cx_buf[m] = position[j, 0] + shift_x
+                    cy_buf[m] = position[j, 1] + shift_y
+                    if dim == 3:
+                        cz_buf[m] = position[j, 2] + shift_z
+                    j_buf[m] = j
+                    m += 1
+    return m
+
+
 @nb.njit(cache=True, parallel=True)
-def _gather(position, n_owned, radius, cell_coord, n_cells, cell_start, order, box_length, periodic, start, index, count_only):
+def _count(position, n_owned, radius, n_cells, cell_start, order, periodic, period, max_candidates, n_chunks,
+           counts):
+    """Number of neighbours (within radius, self excluded) of every owned particle."""
     dim = position.shape[1]
     r2max = radius * radius
-    offsets = 3 ** dim
-    counts = np.zeros(n_owned, dtype=np.int64)
-    for i in nb.prange(n_owned):
-        k = 0
-        pos_out = start[i]
-        for o in range(offsets):
-            # decode the offset o into (-1, 0, 1) per axis and find the neighbouring cell
-            code = o
-            c = 0
-            valid = True
-            stride = 1
-            for d in range(dim):
-                off = code % 3 - 1
-                code //= 3
-                cd = cell_coord[i, d] + off
-                if periodic[d]:
-                    cd = cd % n_cells[d]
-                elif cd < 0 or cd >= n_cells[d]:
-                    valid = False
-                    break
-                c += cd * stride
-                stride *= n_cells[d]
-            if not valid:
+    total_cells = cell_start.shape[0] - 1
+    per_chunk = (total_cells + n_chunks - 1) // n_chunks
+    for chunk in nb.prange(n_chunks):
+        cx_buf = np.empty(max_candidates)
+        cy_buf = np.empty(max_candidates)
+        cz_buf = np.zeros(max_candidates)
+        j_buf = np.empty(max_candidates, dtype=np.int64)
+        for c in range(chunk * per_chunk, min(total_cells, (chunk + 1) * per_chunk)):
+            if cell_start[c] == cell_start[c + 1]:
                 continue
+            m = _collect_candidates(position, c, dim, n_cells, cell_start, order, periodic, period,
+                                    cx_buf, cy_buf, cz_buf, j_buf)
             for s in range(cell_start[c], cell_start[c + 1]):
-                j = order[s]
-                if j == i:
+                i = order[s]
+                if i >= n_owned:
                     continue
-                r2 = 0.0
-                for d in range(dim):
-                    dx = minimum_image(position[i, d] - position[j, d], box_length[d], periodic[d])
-                    r2 += dx * dx
-                if r2 < r2max:
-                    if not count_only:
-                        index[pos_out + k] = j
-                    k += 1
-        counts[i] = k
-    return counts
+                xi = position[i, 0]
+                yi = position[i, 1]
+                zi = position[i, 2] if dim == 3 else 0.0
+                k = 0
+                for q in range(m):
+                    dx = xi - cx_buf[q]
+                    dy = yi - cy_buf[q]
+                    dz = zi - cz_buf[q]
+                    k += 1 if dx * dx + dy * dy + dz * dz < r2max else 0
+                counts[i] = k - 1  # i itself is among the candidates, at distance 0
+
+
+@nb.njit(cache=True, parallel=True)
+def _fill(position, n_owned, radius, n_cells, cell_start, order, periodic, period, max_candidates, n_chunks,
+          start, index):
+    """Write the neighbours of every owned particle into index[start[i]:start[i+1]]."""
+    dim = position.shape[1]
+    r2max = radius * radius
+    total_cells = cell_start.shape[0] - 1
+    per_chunk = (total_cells + n_chunks - 1) // n_chunks
+    for chunk in nb.prange(n_chunks):
+        cx_buf = np.empty(max_candidates)
+        cy_buf = np.empty(max_candidates)
+        cz_buf = np.zeros(max_candidates)
+        j_buf = np.empty(max_candidates, dtype=np.int64)
+        r2_buf = np.empty(max_candidates)
+        for c in range(chunk * per_chunk, min(total_cells, (chunk + 1) * per_chunk)):
+            if cell_start[c] == cell_start[c + 1]:
+                continue
+            m = _collect_candidates(position, c, dim, n_cells, cell_start, order, periodic, period,
+                                    cx_buf, cy_buf, cz_buf, j_buf)
+            for s in range(cell_start[c], cell_start[c + 1]):
+                i = order[s]
+                if i >= n_owned:
+                    continue
+                xi = position[i, 0]
+                yi = position[i, 1]
+                zi = position[i, 2] if dim == 3 else 0.0
+                # distances first (a vectorised loop), then the compaction
+                for q in range(m):
+                    dx = xi - cx_buf[q]
+                    dy = yi - cy_buf[q]
+                    dz = zi - cz_buf[q]
+                    r2_buf[q] = dx * dx + dy * dy + dz * dz
+                out = start[i]
+                for q in range(m):
+                    j = j_buf[q]
+                    if r2_buf[q] < r2max and j != i:
+                        index[out] = j
+                        out += 1
 
 
 class NeighbourGrid:
@@ -138,8 +244,13 @@ class NeighbourGrid:
                     f"({3 * self.radius:.6g} m); make the domain longer along it or the spacing finer"
                 )
         self.n_cells = n_cells
+        self.total_cells = int(np.prod(n_cells))
         self.cell_size = extent / n_cells
         self.box_length = np.where(self.periodic, extent, np.inf)
+        # branch-free minimum image for the pair loops: dx -= period * rint(dx * inverse_period),
+        # with period 0 on open axes
+        self.period = np.where(self.periodic, extent, 0.0)
+        self.inverse_period = np.where(self.periodic, 1.0 / extent, 0.0)
 
 
 class NeighbourList:
@@ -154,42 +265,69 @@ class NeighbourList:
         self.reference_position = None
         self.outside = 0
         self.builds = 0
+        self._cell = np.zeros(0, dtype=np.int64)
+        self._counts = np.zeros(0, dtype=np.int64)
 
-    def build(self, position, n_owned):
+    def _bin(self, position, kind, n):
         g = self.grid
-        cell_coord, self.outside = _bin_particles(position, g.lower, g.cell_size, g.n_cells, g.periodic)
-        cell_start, order = _sort_by_cell(cell_coord, g.n_cells)
+        if self._cell.shape[0] < position.shape[0]:
+            self._cell = np.empty(position.shape[0], dtype=np.int64)
+        self.outside = _bin_particles(position, kind, n, g.lower, g.cell_size, g.n_cells, g.periodic, self._cell)
+        return _counting_sort(self._cell, n, g.total_cells)
+
+    def spatial_order(self, position, kind, n_owned) -> np.ndarray:
+        """Permutation that sorts the first n_owned particles by cell (reserves last)."""
+        return self._bin(position, kind, n_owned)[1]
+
+    def build(self, position, kind, n_owned):
+        g = self.grid
+        n = position.shape[0]
+        cell_start, order = self._bin(position, kind, n)
         radius = self.support + self.skin
         start = np.zeros(n_owned + 1, dtype=np.int64)
-        counts = _gather(position, n_owned, radius, cell_coord, g.n_cells, cell_start, order,
-                         g.box_length, g.periodic, start, self.index, True)
+        if self._counts.shape[0] < n_owned:
+            self._counts = np.empty(n_owned, dtype=np.int64)
+        counts = self._counts[:n_owned]
+        counts[:] = 0  # reserves are in no cell and keep no neighbours
+        per_cell = int(np.max(np.diff(cell_start))) if g.total_cells else 0
+        max_candidates = max(1, 3 ** position.shape[1] * per_cell)
+        n_chunks = min(g.total_cells, 16 * nb.get_num_threads())
+        _count(position, n_owned, radius, g.n_cells, cell_start, order, g.periodic, g.period, max_candidates,
+               n_chunks, counts)
         np.cumsum(counts, out=start[1:])
         total = int(start[-1])
         if self.index.shape[0] < total:
             self.index = np.empty(int(total * 1.2) + 16, dtype=np.int32)
-        _gather(position, n_owned, radius, cell_coord, g.n_cells, cell_start, order,
-                g.box_length, g.periodic, start, self.index, False)
+        _fill(position, n_owned, radius, g.n_cells, cell_start, order, g.periodic, g.period, max_candidates,
+              n_chunks, start, self.index)
         self.start = start
         if self.reference_position is None or self.reference_position.shape != position.shape:
             self.reference_position = np.empty_like(position)
         np.copyto(self.reference_position, position)
         self.builds += 1
 
-    def needs_rebuild(self, position) -> bool:
-        if self.reference_position is None or self.reference_position.shape != position.shape:
+    def needs_rebuild(self, position, n_owned) -> bool:
+        if (self.reference_position is None or self.reference_position.shape != position.shape
+                or self.start.shape[0] != n_owned + 1):
             return True
         return _max_displacement(position, self.reference_position, self.grid.box_length,
                                  self.grid.periodic) > 0.5 * self.skin
 
-    def update(self, position, n_owned) -> bool:
-        if self.needs_rebuild(position) or self.start.shape[0] != n_owned + 1:
-            self.build(position, n_owned)
+    def update(self, position, kind, n_owned) -> bool:
+        if self.needs_rebuild(position, n_owned):
+            self.build(position, kind, n_owned)
             return True
         return False
 
     @property
     def pairs(self) -> int:
         return int(self.start[-1])
+
+    def nbytes(self) -> int:
+        arrays = [self.start, self.index, self._cell, self._counts]
+        if self.reference_position is not None:
+            arrays.append(self.reference_position)
+        return sum(a.nbytes for a in arrays)
 
 
 @nb.njit(cache=True)

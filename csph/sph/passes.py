@@ -17,9 +17,7 @@ import numpy as np
 from csph.physics.kernels import kernel_factor, kernel_gradient_factor
 from csph.sph.neighbours import minimum_image
 
-FLUID = 0
-WALL = 1
-RESERVE = 2
+from csph.sph.kinds import FLUID, RESERVE, WALL  # noqa: F401  (re-exported)
 
 DIFFUSION_NONE = 0
 DIFFUSION_MOLTENI = 1
@@ -54,8 +52,9 @@ def pair_vector(position, i, j, box_length, periodic, dim):
 
 @nb.njit(cache=True, parallel=True)
 def wall_extrapolation(position, velocity, pressure, density, kind, start, index, n_owned, h,
-                       box_length, periodic, rest_pressure, gravity, hydrostatic, ghost_velocity):
-    """Wall pressure by paper eq. (35) and the no-slip ghost velocity of each wall particle.
+                       box_length, periodic, rest_pressure, gravity, hydrostatic, no_slip_velocity):
+    """Wall pressure by paper eq. (35), and the velocity the viscous terms see (`no_slip_velocity`):
+    the ghost velocity for wall particles, the particle's own velocity for fluid.
 
     p_w = sum_f p_f w_wf / sum_f w_wf with w = 2h - r over fluid neighbours f only;
     with `hydrostatic`, rho_f g.(x_w - x_f) is added to p_f (Adami et al. 2012).
@@ -67,6 +66,9 @@ def wall_extrapolation(position, velocity, pressure, density, kind, start, index
     support = 2.0 * h
     for i in nb.prange(n_owned):
         if kind[i] != WALL:
+            # fluid particles see their own velocity in the viscous terms
+            for d in range(dim):
+                no_slip_velocity[i, d] = velocity[i, d] if kind[i] == FLUID else 0.0
             continue
         weight_sum = 0.0
         p_sum = 0.0
@@ -96,14 +98,14 @@ def wall_extrapolation(position, velocity, pressure, density, kind, start, index
                 uz += velocity[j, 2] * w
         if weight_sum > 0.0:
             pressure[i] = p_sum / weight_sum
-            ghost_velocity[i, 0] = -ux / weight_sum
-            ghost_velocity[i, 1] = -uy / weight_sum
+            no_slip_velocity[i, 0] = -ux / weight_sum
+            no_slip_velocity[i, 1] = -uy / weight_sum
             if dim == 3:
-                ghost_velocity[i, 2] = -uz / weight_sum
+                no_slip_velocity[i, 2] = -uz / weight_sum
         else:
             pressure[i] = rest_pressure
             for d in range(dim):
-                ghost_velocity[i, d] = 0.0
+                no_slip_velocity[i, d] = 0.0
 
 
 @nb.njit(cache=True, parallel=True)
@@ -172,7 +174,7 @@ def density_gradient(position, density, mass, kind, start, index, n_owned, h, bo
 
 
 @nb.njit(cache=True, parallel=True)
-def velocity_gradient_and_density_rate(position, velocity, ghost_velocity, density, mass, kind, start, index,
+def velocity_gradient_and_density_rate(position, velocity, no_slip_velocity, density, mass, kind, start, index,
                                        n_owned, h, box_length, periodic, diffusion_form, diffusion_coefficient,
                                        sound_speed, density_grad, need_gradient, velocity_gradient, density_rate):
     """Velocity gradient (paper eq. 27, TSPH) of fluid and wall particles, and the density rate
@@ -204,9 +206,9 @@ def velocity_gradient_and_density_rate(position, velocity, ghost_velocity, densi
             uiy = velocity[i, 1]
             uiz = velocity[i, 2] if dim == 3 else 0.0
         else:
-            uix = ghost_velocity[i, 0]
-            uiy = ghost_velocity[i, 1]
-            uiz = ghost_velocity[i, 2] if dim == 3 else 0.0
+            uix = no_slip_velocity[i, 0]
+            uiy = no_slip_velocity[i, 1]
+            uiz = no_slip_velocity[i, 2] if dim == 3 else 0.0
         k00 = 0.0
         k01 = 0.0
         k02 = 0.0
@@ -237,9 +239,9 @@ def velocity_gradient_and_density_rate(position, velocity, ghost_velocity, densi
                     ujy = velocity[j, 1]
                     ujz = velocity[j, 2] if dim == 3 else 0.0
                 else:
-                    ujx = ghost_velocity[j, 0]
-                    ujy = ghost_velocity[j, 1]
-                    ujz = ghost_velocity[j, 2] if dim == 3 else 0.0
+                    ujx = no_slip_velocity[j, 0]
+                    ujy = no_slip_velocity[j, 1]
+                    ujz = no_slip_velocity[j, 2] if dim == 3 else 0.0
                 dux = ujx - uix
                 duy = ujy - uiy
                 duz = ujz - uiz
@@ -305,7 +307,7 @@ def newtonian_stress(velocity_gradient, kind, n_owned, dynamic_viscosity, extra_
 
 
 @nb.njit(cache=True, parallel=True)
-def momentum_rate(position, velocity, ghost_velocity, density, pressure, extra_stress, mass, kind, start, index,
+def momentum_rate(position, velocity, no_slip_velocity, density, pressure, extra_stress, mass, kind, start, index,
                   n_owned, h, box_length, periodic, sound_speed, av_coefficient, av_alpha, av_beta,
                   laplacian_viscosity, body_force, acceleration):
     """Acceleration of fluid particles (paper eqs. 16 and 31, artificial viscosity with the corrected sign).
@@ -383,9 +385,9 @@ def momentum_rate(position, velocity, ghost_velocity, density, pressure, extra_s
                     vjy = velocity[j, 1]
                     vjz = velocity[j, 2] if three else 0.0
                 else:
-                    vjx = ghost_velocity[j, 0]
-                    vjy = ghost_velocity[j, 1]
-                    vjz = ghost_velocity[j, 2] if three else 0.0
+                    vjx = no_slip_velocity[j, 0]
+                    vjy = no_slip_velocity[j, 1]
+                    vjz = no_slip_velocity[j, 2] if three else 0.0
                 # x_ij . grad_i W_ij m_j = r^2 mf
                 coef = 2.0 * laplacian_viscosity * r2 * mf / (density[i] * density[j] * (r2 + eps2))
                 ax += coef * (uix - vjx)
