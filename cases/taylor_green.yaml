@@ -4,10 +4,14 @@ name: taylor_green
 dimension: 2
 particles: {spacing: 0.02, smoothing_ratio: 1.5}
 fluid: {density: 1000.0, kinematic_viscosity: 0.01}
-equation_of_state: {form: quadratic, sound_speed: 10.0}
+# linear EOS without background pressure: the quadratic form's rest pressure c^2 rho0 / 2 acts as a
+# large background pressure, whose discretisation noise swamps the vortex (docs/validation.md)
+equation_of_state: {form: linear, sound_speed: 10.0}
 scheme:
   artificial_viscosity: {coefficient: 0.0}
   density_diffusion: {form: delta_sph, coefficient: 0.1}
+  # without shifting the particles streak and clump within 0.2 s and the vortex decays 2.5x too fast
+  particle_shifting: {form: fickian, coefficient: 4.0}
 time: {end: 1.0}
 domain: {min: [0.0, 0.0], max: [1.0, 1.0], periodic: [true, true]}
 fluid_blocks:

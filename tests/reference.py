@@ -126,3 +126,26 @@ def momentum_rate(position, velocity, ghost, density, pressure, stress_full, mas
         a -= chi * np.einsum("j,j,ja->a", mass[sel], pi, g[i, sel])
         acc[i] = a + body_force
     return acc
+
+
+def shifting_displacement(position, density, mass, kind, h, spacing, box_length, periodic, diffusivity,
+                          anticlumping, max_shift):
+    """Fickian shift -D sum_j V_j (1 + R (W_ij / W(d0))^4) grad_i W_ij for fluid particles with a full
+    kernel support (position divergence >= dim - 0.5), capped at max_shift."""
+    dim = position.shape[1]
+    x, r = pairs(position, box_length, periodic)
+    g = grad_w(x, r, h, dim)
+    w = wendland(r, h, dim) / wendland(np.array(spacing), h, dim)
+    vol = mass / density
+    shift = np.zeros_like(position)
+    for i in np.where(kind == FLUID)[0]:
+        sel = np.isin(kind, (FLUID, WALL)) & (r[i] < 2 * h)
+        sel[i] = False
+        grad_c = np.einsum("j,j,ja->a", vol[sel], 1 + anticlumping * w[i, sel] ** 4, g[i, sel])
+        divergence = -np.einsum("j,ja,ja->", vol[sel], x[i, sel], g[i, sel])
+        if divergence < dim - 0.5:
+            continue
+        s = -diffusivity * grad_c
+        length = np.linalg.norm(s)
+        shift[i] = s if length <= max_shift else s * max_shift / length
+    return shift

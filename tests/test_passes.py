@@ -224,3 +224,24 @@ def test_spatial_order_sorts_by_cell_and_keeps_every_particle():
     cell = np.floor((s["position"][order[:-1]] - g.lower) / g.cell_size).astype(int) % g.n_cells
     linear = cell[:, 0] + g.n_cells[0] * (cell[:, 1] + g.n_cells[1] * cell[:, 2])
     assert np.all(np.diff(linear) >= 0)
+
+
+@pytest.mark.parametrize("dim,periodic", CASES)
+def test_shifting_displacement(dim, periodic):
+    from csph.sph.shifting import shifting_displacement
+
+    s = particle_set(dim, periodic)
+    n = len(s["kind"])
+    extent = np.full(dim, 0.9)
+    period = np.where(s["per"], extent, 0.0)
+    inverse = np.where(s["per"], 1 / extent, 0.0)
+    d0 = 0.1
+    # the cap binds for some particles and not for others
+    for max_shift in (1.0, 0.002):
+        shift = np.zeros((n, dim))
+        shifting_displacement(s["position"], s["density"], s["mass"], s["kind"], s["nl"].start, s["nl"].index, n,
+                              s["h"], d0, period, inverse, 1e-3, 0.2, max_shift, shift)
+        want = ref.shifting_displacement(s["position"], s["density"], s["mass"], s["kind"], s["h"], d0, s["box"],
+                                         s["per"], 1e-3, 0.2, max_shift)
+        assert np.abs(want).max() > 0 and np.any(np.all(want == 0, axis=1) & (s["kind"] == 0))
+        np.testing.assert_allclose(shift, want, rtol=1e-9, atol=1e-9 * np.abs(want).max())

@@ -87,6 +87,24 @@ class ArtificialViscosity(Section):
     beta: float = Field(0.0, ge=0, description="Quadratic coefficient beta_I [-].")
 
 
+class ParticleShifting(Section):
+    """Fickian particle shifting after each step (Lind et al. 2012; Sun et al. 2017; docs/method.md)."""
+
+    form: Literal["none", "fickian"] = Field(
+        "none",
+        description=(
+            "none, or fickian: move fluid particles down the concentration gradient, "
+            "delta_r = -A h U dt grad C (U the largest fluid speed), to undo the streaks and clumps that "
+            "plain WCSPH particles form in shear. Particles at a free surface are not shifted."
+        ),
+    )
+    coefficient: float = Field(4.0, gt=0, le=20, description="Coefficient A [-] of the shifting diffusivity A h U dt.")
+    anticlumping: float = Field(0.2, ge=0, le=1, description="Anti-clumping weight R [-] (Monaghan 2000) in grad C.")
+    max_per_step: float = Field(
+        0.1, gt=0, le=0.5, description="Largest shift of a particle in one step, as a fraction of the spacing d0 [-]."
+    )
+
+
 class Scheme(Section):
     """Discretisation choices."""
 
@@ -104,6 +122,9 @@ class Scheme(Section):
     )
     artificial_viscosity: ArtificialViscosity = Field(
         default_factory=ArtificialViscosity, description="Monaghan artificial viscosity."
+    )
+    particle_shifting: ParticleShifting = Field(
+        default_factory=ParticleShifting, description="Particle shifting after each step (off by default)."
     )
 
 

@@ -118,6 +118,8 @@ class PredictorCorrector:
         sys.evaluate()
         advance(s.position, s.velocity, s.density, s.position_start, s.velocity_start, s.density_start,
                 s.acceleration, s.density_rate, s.kind, n, dt, self.lower, g.box_length, g.periodic)
+        if sys.shifting:
+            sys.shift_particles(dt, self.umax)
         sys.evaluate()
         self._measure()
 

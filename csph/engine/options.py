@@ -42,6 +42,9 @@ class Options:
     end_time: float
     max_steps: int | None
     skin: float
+    shifting_coefficient: float  # 0 when shifting is off
+    shifting_anticlumping: float
+    shifting_max: float  # [m]
 
     @property
     def support(self) -> float:
@@ -95,4 +98,7 @@ def options_from_case(case: Case) -> Options:
         end_time=case.time.end,
         max_steps=case.time.max_steps,
         skin=0.1 * 2.0 * h,
+        shifting_coefficient=sch.particle_shifting.coefficient if sch.particle_shifting.form == "fickian" else 0.0,
+        shifting_anticlumping=sch.particle_shifting.anticlumping,
+        shifting_max=sch.particle_shifting.max_per_step * d0,
     )

@@ -16,7 +16,7 @@ class ParticleState:
 
     # work arrays that every evaluation writes before it reads them: a permutation need not carry them
     RECOMPUTED = frozenset({"no_slip_velocity", "velocity_gradient", "extra_stress", "density_rate",
-                            "acceleration", "density_gradient"})
+                            "acceleration", "density_gradient", "shift"})
 
     def __init__(self, position, velocity, density, mass, kind, ids, pressure=None):
         n, dim = position.shape
@@ -37,6 +37,7 @@ class ParticleState:
         self.density_rate = np.zeros(n)
         self.acceleration = np.zeros((n, dim))
         self.density_gradient = np.zeros((0, dim))
+        self.shift = np.zeros((0, dim))
         # integrator copies of the state at the start of the step
         self.position_start = np.empty_like(self.position)
         self.velocity_start = np.empty_like(self.velocity)
@@ -65,6 +66,9 @@ class ParticleState:
                 continue
             if isinstance(array, np.ndarray) and array.ndim >= 1 and array.shape[0] == self.n:
                 array[:n_owned] = array[order]
+
+    def enable_shifting(self):
+        self.shift = np.zeros((self.n, self.dim))
 
     def enable_density_gradient(self):
         self.density_gradient = np.zeros((self.n, self.dim))

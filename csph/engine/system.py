@@ -12,6 +12,7 @@ from csph.sph import passes
 from csph.sph.fluid_rates import fluid_rates_kernel
 from csph.sph.neighbours import NeighbourGrid, NeighbourList
 from csph.sph.passes import DIFFUSION_DELTA, FLUID
+from csph.sph.shifting import apply_shift, shifting_displacement
 
 
 class System:
@@ -37,18 +38,38 @@ class System:
             # Morris's Laplacian needs no velocity gradient: one fused loop gives both rates
             self.fluid_rates = fluid_rates_kernel(state.dim, options.diffusion_form, options.av_coefficient > 0,
                                                   options.dynamic_viscosity > 0, bool(np.any(self.periodic)))
+        self.shifting = options.shifting_coefficient > 0
+        if self.shifting:
+            state.enable_shifting()
         self.evaluations = 0
+
+    def refresh_neighbours(self) -> NeighbourList:
+        """The neighbour list, rebuilt if particles moved too far since it was built."""
+        s = self.state
+        nl = self.neighbours
+        if nl.needs_rebuild(s.position, s.n_owned):
+            # keep neighbours close in memory: sort the particles by cell before each rebuild
+            s.permute(nl.spatial_order(s.position, s.kind, s.n_owned))
+            nl.build(s.position, s.kind, s.n_owned)
+        return nl
+
+    def shift_particles(self, dt: float, speed: float):
+        """Fickian particle shifting after a step of size dt whose largest fluid speed was `speed`."""
+        o = self.options
+        s = self.state
+        nl = self.refresh_neighbours()
+        self.comm.exchange_halo(s, ("position",))
+        shifting_displacement(s.position, s.density, s.mass, s.kind, nl.start, nl.index, s.n_owned, o.h, o.spacing,
+                              self.grid.period, self.grid.inverse_period, o.shifting_coefficient * o.h * speed * dt,
+                              o.shifting_anticlumping, o.shifting_max, s.shift)
+        apply_shift(s.position, s.shift, s.kind, s.n_owned, self.grid.lower, self.grid.box_length, self.periodic)
 
     def evaluate(self):
         """Rates (acceleration, density_rate) of the current state."""
         o = self.options
         s = self.state
         n = s.n_owned
-        nl = self.neighbours
-        if nl.needs_rebuild(s.position, n):
-            # keep neighbours close in memory: sort the particles by cell before each rebuild
-            s.permute(nl.spatial_order(s.position, s.kind, n))
-            nl.build(s.position, s.kind, n)
+        nl = self.refresh_neighbours()
         update_pressure(o.eos_form, s.density, s.pressure, s.kind, FLUID, o.rest_density, o.sound_speed,
                         o.background_pressure, o.tait_exponent, n)
         self.comm.exchange_halo(s, ("position", "velocity", "density", "pressure"))
