@@ -118,7 +118,7 @@ def momentum_rate(position, velocity, ghost, density, pressure, stress_full, mas
         a = np.einsum("j,jab,jb->a", mass[sel], s_term, g[i, sel])
         if eta_laplacian > 0:
             xdotg = np.einsum("ja,ja->j", x[i, sel], g[i, sel])
-            coef = 2 * eta_laplacian * mass[sel] * xdotg / (density[i] * density[sel] * (r[i, sel] ** 2 + 0.01 * h * h))
+            coef = 2 * eta_laplacian * mass[sel] * xdotg / (density[i] * density[sel] * r[i, sel] ** 2)
             a += (coef[:, None] * (velocity[i] - u_visc[sel])).sum(axis=0)
         vdotx = np.einsum("ja,ja->j", velocity[i] - velocity[sel], x[i, sel])
         mu = h * vdotx / (r[i, sel] ** 2 + 0.01 * h * h)

@@ -147,7 +147,7 @@ def fluid_rates_kernel(dim: int, diffusion_form: int, artificial_viscosity: bool
                     az += along * dz
                 if with_viscosity:
                     # Morris et al. (1997), walls through their ghost velocity
-                    coef = two_eta * r2 * mass_f * inv_r2e / (rho_i * rho_j)
+                    coef = two_eta * mass_f / (rho_i * rho_j)
                     ax += coef * (uix - no_slip_velocity[j, 0])
                     ay += coef * (uiy - no_slip_velocity[j, 1])
                     if three:

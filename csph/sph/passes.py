@@ -389,7 +389,7 @@ def momentum_rate(position, velocity, no_slip_velocity, density, pressure, extra
                     vjy = no_slip_velocity[j, 1]
                     vjz = no_slip_velocity[j, 2] if three else 0.0
                 # x_ij . grad_i W_ij m_j = r^2 mf
-                coef = 2.0 * laplacian_viscosity * r2 * mf / (density[i] * density[j] * (r2 + eps2))
+                coef = 2.0 * laplacian_viscosity * mf / (density[i] * density[j])
                 ax += coef * (uix - vjx)
                 ay += coef * (uiy - vjy)
                 az += coef * (uiz - vjz)
