@@ -219,7 +219,7 @@ def run(
         _err(f"warning: {w}")
     from csph.engine.run import run_case
 
-    run_case(loaded, output_dir=output, overwrite=overwrite, progress=progress)
+    run_case(loaded, output_dir=output, overwrite=overwrite, progress=progress, warnings=warnings)
 
 
 def _parse_threads(text: str) -> list[int]:

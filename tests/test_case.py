@@ -425,6 +425,21 @@ def test_domain_and_periodic_axes():
     assert "walls.0.normal: a wall across a periodic axis" in err
 
 
+def test_short_periodic_axis_is_a_case_error():
+    """A periodic axis needs three neighbour-search cells (3 x 2.2 h); shorter ones are refused up front."""
+    data = copy.deepcopy(VALID)
+    data["walls"][0]["open"] = ["+y", "-x", "+x"]
+    data["domain"] = {"min": [0.0, 0.0], "max": [0.4, 1.0], "periodic": [True, False]}
+    data["fluid_blocks"][0]["max"] = [0.4, 0.5]
+    (err,) = case_errors(data)
+    # h = 1.3 x 0.05 = 0.065 m, three radii 3 x 2.2 h = 0.429 m
+    assert "domain.max: periodic axis x is 0.4 m long, shorter than three neighbour-search radii" in err, err
+    assert "at least 0.429 m long along x" in err
+    data["domain"]["max"] = [0.43, 1.0]
+    data["fluid_blocks"][0]["max"] = [0.43, 0.5]
+    assert case_errors(data) == []
+
+
 def test_overlapping_fluid_blocks():
     data = copy.deepcopy(VALID)
     data["fluid_blocks"].append({"min": [0.5, 0.25], "max": [1.0, 0.75]})

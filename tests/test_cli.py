@@ -39,8 +39,9 @@ def fake_run(monkeypatch):
     calls = []
     module = types.ModuleType("csph.engine.run")
 
-    def run_case(loaded, output_dir=None, overwrite=False, progress=True):
-        calls.append({"loaded": loaded, "output_dir": output_dir, "overwrite": overwrite, "progress": progress})
+    def run_case(loaded, output_dir=None, overwrite=False, progress=True, warnings=None):
+        calls.append({"loaded": loaded, "output_dir": output_dir, "overwrite": overwrite, "progress": progress,
+                      "warnings": warnings})
         if module.raise_ is not None:
             raise module.raise_
         out = Path(output_dir) if output_dir is not None else Path("runs") / loaded.case.name
@@ -201,6 +202,9 @@ def test_run_prints_warnings(case_file, tmp_path, monkeypatch, fake_run):
     assert result.exit_code == 0, result.output
     assert "warning: --set equation_of_state.sound_speed: Mach number" in result.stderr
     assert "density errors of about Ma^2 = " in result.stderr
+    # and hands them to the run, which writes them into run.log
+    (warning,) = fake_run[1][0]["warnings"]
+    assert "Mach number" in warning
 
 
 @pytest.mark.parametrize("error, code", [(OutputError("runs/tank is not empty; use --overwrite"), 2),

@@ -216,6 +216,15 @@ def test_run_log(run_dir):
     assert "ERROR" not in log
 
 
+def test_case_warnings_go_into_the_log(case_path, tmp_path):
+    from csph.case.loader import load_case
+    from csph.engine.run import run_case
+
+    out = run_case(load_case(case_path, ["time.max_steps=1"]), tmp_path / "out", progress=False,
+                   warnings=["equation_of_state.sound_speed: Mach number 0.3 (test)"])
+    assert "WARNING equation_of_state.sound_speed: Mach number 0.3 (test)" in (out / "run.log").read_text()
+
+
 def test_max_steps_ends_with_a_snapshot(case_path, tmp_path):
     out = tmp_path / "out"
     assert_ok(invoke("run", case_path, "--output", out, "--set", "time.max_steps=2"))
@@ -318,7 +327,7 @@ def test_output_format_examples_run(run_dir):
 
 
 def test_case_the_engine_refuses_leaves_no_folder(tmp_path):
-    """A periodic axis too short for the neighbour search is found at set-up: exit 2, nothing written."""
+    """A periodic axis too short for the neighbour search is refused by the case checks: exit 2, nothing written."""
     case = tmp_path / "short.yaml"
     case.write_text(TINY.replace("name: tiny", "name: short").replace(
         "walls:\n  - {type: box, min: [0.0, 0.0], max: [0.4, 0.3], open: [+y]}\n",
@@ -328,5 +337,5 @@ def test_case_the_engine_refuses_leaves_no_folder(tmp_path):
     out = tmp_path / "out"
     result = invoke("run", case, "--output", out)
     assert result.exit_code == 2, result.output
-    assert "Traceback" not in result.output and "three search radii" in result.stderr
+    assert "Traceback" not in result.output and "shorter than three neighbour-search radii" in result.stderr
     assert not out.exists()

@@ -26,6 +26,7 @@ import math
 from csph.case.derived import derive
 from csph.case.loader import LoadedCase, format_value
 from csph.case.schema import AXES, BoxWall, Case, LinearVelocity, PlaneWall, UniformVelocity
+from csph.sph.search import search_radius
 
 __all__ = ["check_case", "has_free_surface"]
 
@@ -161,6 +162,20 @@ def _periodic_errors(loaded: LoadedCase) -> list[str]:
     case = loaded.case
     errors = []
     periodic = _periodic_axes(case)
+    h = case.particles.smoothing_ratio * case.particles.spacing
+    radius = search_radius(h)
+    for a in periodic:
+        length = case.domain.max[a] - case.domain.min[a]
+        if length < 3 * radius:
+            errors.append(
+                loaded.problem(
+                    ("domain", "max"),
+                    f"periodic axis {AXES[a]} is {_g(length)} m long, shorter than three neighbour-search radii "
+                    f"(3 x 2.2 h = {_g(3 * radius)} m with h = {_g(h)} m); make the domain at least "
+                    f"{_g(3 * radius)} m long along {AXES[a]}, or the spacing finer",
+                    case.domain.max,
+                )
+            )
     for i, w in enumerate(case.walls):
         if isinstance(w, BoxWall):
             closed = [_face(a, s) for a in periodic for s in (-1, 1) if _face(a, s) not in w.open]

@@ -10,6 +10,8 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from csph.sph.search import SKIN_FRACTION
+
 from csph.case.schema import Case
 from csph.physics.eos import EOS_CODES
 from csph.sph.passes import DIFFUSION_CODES
@@ -97,7 +99,7 @@ def options_from_case(case: Case) -> Options:
         force_factor=case.time.force_factor,
         end_time=case.time.end,
         max_steps=case.time.max_steps,
-        skin=0.1 * 2.0 * h,
+        skin=SKIN_FRACTION * 2.0 * h,
         shifting_coefficient=sch.particle_shifting.coefficient if sch.particle_shifting.form == "fickian" else 0.0,
         shifting_anticlumping=sch.particle_shifting.anticlumping,
         shifting_max=sch.particle_shifting.max_per_step * d0,

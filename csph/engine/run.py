@@ -39,7 +39,9 @@ def _output_schedule(end: float, snapshot_every: float, diagnostics_every: float
     return schedule
 
 
-def run_case(loaded, output_dir: Path | None = None, overwrite: bool = False, progress: bool = True) -> Path:
+def run_case(loaded, output_dir: Path | None = None, overwrite: bool = False, progress: bool = True,
+             warnings: list[str] | None = None) -> Path:
+    """Run a loaded case into its output folder; `warnings` from the case checks go into the log."""
     case = loaded.case
     out = Path(output_dir) if output_dir is not None else Path("runs") / case.name
     # refuse a non-empty folder before the set-up and compilation, but create it only after them,
@@ -58,6 +60,8 @@ def run_case(loaded, output_dir: Path | None = None, overwrite: bool = False, pr
     log.info("csph %s, case %s from %s", __version__, case.name, loaded.source)
     try:
         log.info("particles: %s; set-up and compilation %.2f s", sim.scene.counts, setup_s)
+        for warning in warnings or []:
+            log.warning(warning)
         for note in sim.scene.notes:
             log.warning(note)
         diag = DiagnosticsWriter(out / "diagnostics.csv")

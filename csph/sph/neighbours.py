@@ -30,6 +30,7 @@ import numba as nb
 import numpy as np
 
 from csph.sph.kinds import RESERVE
+from csph.sph.search import SKIN_FRACTION, search_radius  # noqa: F401  (re-exported)
 
 
 @nb.njit(cache=True, inline="always")
