@@ -52,6 +52,15 @@ def _measure(particles: int, steps: int) -> dict:
     loop = time.perf_counter() - t1
     n = sim.particle_count
     nl = sim.system.neighbours
+    # one neighbour-list rebuild (sort by cell, count, fill): the fluid here is at rest, so the timed
+    # loop rebuilds rarely; a flowing case rebuilds every few steps (see neighbour_builds in a run)
+    st = sim.state
+    t2 = time.perf_counter()
+    rebuilds = 3
+    for _ in range(rebuilds):
+        st.permute(nl.spatial_order(st.position, st.kind, st.n_owned))
+        nl.build(st.position, st.kind, st.n_owned)
+    rebuild = (time.perf_counter() - t2) / rebuilds
     return {
         "threads": numba.get_num_threads(),
         "particles": n,
@@ -62,7 +71,9 @@ def _measure(particles: int, steps: int) -> dict:
         "neighbours_per_particle": nl.pairs / n,
         "bytes_per_particle": (sim.state.nbytes() + nl.nbytes()) / n,
         "startup_seconds": setup,
-        "neighbour_builds": nl.builds,
+        "neighbour_builds": nl.builds - rebuilds,
+        "rebuild_seconds": rebuild,
+        "evaluation_seconds": loop / steps / 2,
     }
 
 
@@ -88,15 +99,18 @@ def main(particles: int = 100_000, threads: list[int] | None = None, steps: int 
         results.append(json.loads(out.stdout.strip().splitlines()[-1]))
     table = Table(title=f"csph bench: 3D box with walls, Newtonian TSPH, h = 1.3 d0, float64, {steps} steps")
     for col in ("threads", "particles (fluid)", "particle-steps/s", "per thread", "neighbours/particle",
-                "bytes/particle", "start-up s"):
+                "bytes/particle", "rebuild / evaluation", "start-up s"):
         table.add_column(col, justify="right")
     for r in results:
         table.add_row(str(r["threads"]), f"{r['particles']} ({r['fluid']})", f"{r['particle_steps_per_second']:.3g}",
                       f"{r['particle_steps_per_second'] / r['threads']:.3g}", f"{r['neighbours_per_particle']:.1f}",
-                      f"{r['bytes_per_particle']:.0f}", f"{r['startup_seconds']:.1f}")
+                      f"{r['bytes_per_particle']:.0f}",
+                      f"{r['rebuild_seconds'] * 1e3:.0f} / {r['evaluation_seconds'] * 1e3:.0f} ms",
+                      f"{r['startup_seconds']:.1f}")
     Console().print(table)
     print(f"start-up (set-up, compilation or cache load, first step): cold {cold:.1f} s with an empty numba "
-          f"cache; the table's figures are warm (cache loaded)")
+          f"cache; the table's figures are warm (cache loaded). A step is two evaluations; a neighbour-list "
+          f"rebuild (sort by cell and search) comes every few steps in a flowing case, rarely in this resting box")
     for r in results:
         r["cold_startup_seconds"] = cold
     print(json.dumps(results))

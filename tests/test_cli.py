@@ -272,3 +272,15 @@ def test_validate_without_scene_builder(case_file, monkeypatch):
     result = invoke("validate", case_file())
     assert result.exit_code == 0, result.output
     assert "fluid about 200" in result.stdout
+
+
+def test_bench_measures_a_small_box():
+    """The bench's own measurement on a small box: counts, neighbours and memory are what they should be."""
+    import csph.bench as bench
+
+    r = bench._measure(2000, 2)
+    assert r["fluid"] == pytest.approx(2000, rel=0.3) and r["particles"] > r["fluid"]
+    # h = 1.3 d0 in 3D: a full search sphere (radius 2.2 h = 2.86 d0) holds about 98 lattice neighbours
+    assert 40 < r["neighbours_per_particle"] < 98
+    assert r["bytes_per_particle"] < 1024
+    assert r["particle_steps_per_second"] > 0 and r["rebuild_seconds"] > 0 and r["evaluation_seconds"] > 0
