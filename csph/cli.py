@@ -222,6 +222,74 @@ def run(
     run_case(loaded, output_dir=output, overwrite=overwrite, progress=progress, warnings=warnings)
 
 
+def _parse_rates(text: str) -> tuple[float, float, int]:
+    try:
+        lo, hi, n = text.split(":")
+        lo, hi, n = float(lo), float(hi), int(n)
+    except ValueError:
+        lo, hi, n = 0.0, 0.0, 0
+    if not (0 < lo < hi and n >= 2):
+        raise CsphError(f"--rates: expected MIN:MAX:COUNT with 0 < MIN < MAX [1/s] and COUNT >= 2, like 0.1:1000:17 "
+                        f"(got {text!r})")
+    return lo, hi, n
+
+
+@app.command()
+@_user_errors
+def rheometry(
+    case: CaseArgument,
+    set_: SetOption = None,
+    output: Annotated[
+        Optional[Path],
+        typer.Option("--output", "-o", help="Output folder [default: runs/<case name>-rheometry].", show_default=False),
+    ] = None,
+    rates: Annotated[
+        Optional[str],
+        typer.Option("--rates", help="Rates of the steady sweeps, MIN:MAX:COUNT in 1/s, log-spaced "
+                                     "[default: 0.01 to 100 per longest relaxation time, 17 rates].",
+                     show_default=False),
+    ] = None,
+    overwrite: Annotated[bool, typer.Option("--overwrite", help="Write into a non-empty output folder.")] = False,
+) -> None:
+    """Drive the case's fluid model through homogeneous shear and extension (a virtual rheometer).
+
+    Writes steady sweeps (eta, Psi1, Psi2, eta_E, eta_P) and start-up curves as CSV and PNG, from the
+    same stress-rate code the simulations run."""
+    import numpy as np
+
+    from csph.io.output import check_output_dir, prepare_output_dir
+
+    loaded, warnings = _load_checked(case, set_)
+    for w in warnings:
+        _err(f"warning: {w}")
+    c = loaded.case
+    if c.fluid.model == "newtonian":
+        raise CsphError(f"{loaded.source}: fluid.model is newtonian; rheometry needs a viscoelastic model "
+                        f"(oldroyd_b or xpp) with its modes.")
+    sweep_rates = None
+    if rates is not None:
+        lo, hi, n = _parse_rates(rates)
+        sweep_rates = np.logspace(np.log10(lo), np.log10(hi), n)
+    out = Path(output) if output is not None else Path("runs") / f"{c.name}-rheometry"
+    check_output_dir(out, overwrite)
+    from csph.rheometry import run_rheometry
+
+    out = prepare_output_dir(out, overwrite, subfolders=())
+    (out / "case.yaml").write_text(loaded.resolved_yaml())
+    result = run_rheometry(c, out, sweep_rates)
+    from rich.console import Console
+    from rich.table import Table
+
+    table = Table(title=f"{c.name}: {c.fluid.model}, steady material functions")
+    for col in ("rate 1/s", "eta Pa s", "Psi1 Pa s^2", "Psi2 Pa s^2", "eta_E Pa s", "eta_P Pa s"):
+        table.add_column(col, justify="right")
+    for sh, un, pl in zip(result["shear"], result["uniaxial"], result["planar"]):
+        table.add_row(f"{sh['rate']:.3g}", f"{sh['eta']:.4g}", f"{sh['psi1']:.4g}", f"{sh['psi2']:.4g}",
+                      f"{un['eta_E']:.4g}", f"{pl['eta_P']:.4g}")
+    Console().print(table)
+    print(f"rheometry written to {out} (steady_*.csv, startup_*.csv, steady.png, startup.png)")
+
+
 def _parse_threads(text: str) -> list[int]:
     try:
         values = [int(t) for t in text.replace(" ", "").split(",") if t]

@@ -630,3 +630,56 @@ def test_case_reference_doc_is_up_to_date():
             if model.__module__ == schema.__name__:
                 for name in model.model_fields:
                     assert f"| `{name}` |" in doc, (model.__name__, name)
+
+
+VISCOELASTIC = {"model": "xpp", "density": 1000.0, "kinematic_viscosity": 0.01, "solvent_ratio": 0.3,
+                "modes": [{"relaxation_time": 0.01, "share": 1.0, "stretch_ratio": 0.5, "arms": 2, "anisotropy": 0.1}]}
+
+
+def test_viscoelastic_fluid_checks():
+    data = copy.deepcopy(VALID)
+    data["fluid"] = copy.deepcopy(VISCOELASTIC)
+    assert case_errors(data) == []
+    # XPP parameters on an Oldroyd-B fluid
+    data["fluid"]["model"] = "oldroyd_b"
+    errs = case_errors(data)
+    assert any("fluid.modes.0.stretch_ratio: stretch_ratio is an XPP parameter but fluid.model is oldroyd_b" in e
+               for e in errs), errs
+    # viscoelastic parameters on a Newtonian fluid
+    data["fluid"]["model"] = "newtonian"
+    errs = case_errors(data)
+    assert any("fluid.solvent_ratio: solvent_ratio is a viscoelastic parameter" in e for e in errs), errs
+    # shares must sum to 1; share or modulus, not both
+    data["fluid"] = copy.deepcopy(VISCOELASTIC)
+    data["fluid"]["modes"].append(dict(data["fluid"]["modes"][0], relaxation_time=0.1, share=0.5))
+    (err,) = case_errors(data)
+    assert "fluid.modes: the modes' shares of the polymer viscosity sum to 1.5, not 1" in err
+    data["fluid"]["modes"][1]["modulus"] = 10.0
+    (err,) = case_errors(data)
+    assert "fluid.modes.1: give exactly one of share" in err
+    # moduli must give the polymer viscosity: (1 - 0.3) 1000 0.01 = 7 Pa s
+    data["fluid"]["modes"] = [dict(VISCOELASTIC["modes"][0], share=None, modulus=500.0)]
+    (err,) = case_errors(data)
+    assert "sum(G0 lambda0b) = 5 Pa s, but (1 - solvent_ratio) density kinematic_viscosity = 7 Pa s" in err
+    data["fluid"]["modes"][0]["modulus"] = 700.0
+    assert case_errors(data) == []
+
+
+@pytest.mark.parametrize("field,value,expected", [
+    (("solvent_ratio",), 1.0, "less than 1"),
+    (("solvent_ratio",), -0.1, "greater than or equal to 0"),
+    (("modes", 0, "relaxation_time"), 0.0, "greater than 0"),
+    (("modes", 0, "arms"), -2, "greater than 0"),
+    (("modes", 0, "anisotropy"), 1.5, "less than or equal to 1"),
+    (("modes", 0, "stretch_ratio"), 2.0, "less than or equal to 1"),
+])
+def test_viscoelastic_parameter_ranges(field, value, expected):
+    data = copy.deepcopy(VALID)
+    data["fluid"] = copy.deepcopy(VISCOELASTIC)
+    node = data["fluid"]
+    for key in field[:-1]:
+        node = node[key]
+    node[field[-1]] = value
+    errs = case_errors(data)
+    path = "fluid." + ".".join(str(k) for k in field)
+    assert any(path in e and expected in e for e in errs), errs

@@ -37,6 +37,11 @@ COARSE: dict[str, list[str]] = {
                              "fluid_blocks.0.max=[6.0e-4, 1.0e-3]"],
     # 20 x 20 particles in the periodic unit square
     "taylor_green": ["particles.spacing=0.05"],
+    # 10 across, channel 12 spacings long
+    "poiseuille_oldroyd_b": ["particles.spacing=1e-4", "domain.max=[1.2e-3, 1.0e-3]",
+                             "fluid_blocks.0.max=[1.2e-3, 1.0e-3]"],
+    # 10 x 10 particles of the two-mode XPP melt
+    "xpp_melt": ["particles.spacing=0.005"],
 }
 
 runner = CliRunner()

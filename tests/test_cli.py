@@ -284,3 +284,27 @@ def test_bench_measures_a_small_box():
     assert 40 < r["neighbours_per_particle"] < 98
     assert r["bytes_per_particle"] < 1024
     assert r["particle_steps_per_second"] > 0 and r["rebuild_seconds"] > 0 and r["evaluation_seconds"] > 0
+
+
+def test_rheometry_writes_sweeps_and_plots(tmp_path):
+    case = Path(__file__).resolve().parent.parent / "cases" / "xpp_melt.yaml"
+    out = tmp_path / "rh"
+    result = invoke("rheometry", case, "--output", out, "--rates", "1:100:3")
+    assert result.exit_code == 0, result.output
+    names = sorted(p.name for p in out.iterdir())
+    assert names == ["case.yaml", "startup.png", "startup_planar.csv", "startup_shear.csv", "startup_uniaxial.csv",
+                     "steady.png", "steady_planar.csv", "steady_shear.csv", "steady_uniaxial.csv"]
+    rows = (out / "steady_shear.csv").read_text().splitlines()
+    assert rows[0] == "rate,eta,psi1,psi2" and len(rows) == 4
+    # near the zero-shear limit eta0 = rho0 nu0 = 11 Pa s at the lowest rate (1/s, Wi = 0.1 for the slow mode)
+    assert float(rows[1].split(",")[1]) == pytest.approx(11.0, rel=5e-3)  # 10.977: slight thinning at Wi 0.1
+    # a second run refuses the folder, and --rates is checked
+    assert invoke("rheometry", case, "--output", out).exit_code == 2
+    bad = invoke("rheometry", case, "--output", tmp_path / "x", "--rates", "10:1:3")
+    assert bad.exit_code == 2 and "--rates: expected MIN:MAX:COUNT" in bad.stderr
+
+
+def test_rheometry_refuses_a_newtonian_case(case_file, tmp_path):
+    result = invoke("rheometry", case_file(), "--output", tmp_path / "rh")
+    assert result.exit_code == 2 and "fluid.model is newtonian" in result.stderr
+    assert not (tmp_path / "rh").exists()

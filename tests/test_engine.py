@@ -141,3 +141,51 @@ def test_spatial_sorting_does_not_change_the_result(monkeypatch):
     assert builds > 2 and reordered and not still_in_order
     np.testing.assert_allclose(x_sorted, x_plain, rtol=0, atol=1e-9)
     np.testing.assert_allclose(u_sorted, u_plain, rtol=0, atol=1e-7 * np.abs(u_plain).max())
+
+
+def test_wall_polymer_stress_is_the_shepard_average_of_eq_35():
+    from csph.sph.polymer import wall_polymer_stress
+    from tests.test_passes import particle_set
+
+    s = particle_set(2, False)
+    n = len(s["kind"])
+    rng = np.random.default_rng(5)
+    tau = rng.normal(size=(n, 2, 4))
+    fluid_tau = tau.copy()
+    wall_polymer_stress(s["position"], tau, s["kind"], s["nl"].start, s["nl"].index, n, s["h"], np.zeros(2),
+                        np.zeros(2))
+    r = np.linalg.norm(s["position"][:, None] - s["position"][None], axis=-1)
+    w = np.where((r < 2 * s["h"]) & (s["kind"][None, :] == 0), 2 * s["h"] - r, 0.0)
+    np.fill_diagonal(w, 0.0)
+    for i in np.where(s["kind"] == 1)[0]:
+        want = np.einsum("j,jmc->mc", w[i], fluid_tau) / w[i].sum() if w[i].sum() > 0 else 0.0
+        np.testing.assert_allclose(tau[i], want, rtol=1e-12, atol=1e-12)
+    fluid = s["kind"] == 0
+    np.testing.assert_array_equal(tau[fluid], fluid_tau[fluid])
+
+
+def test_conformation_check_finds_the_bad_particle():
+    from csph.sph.polymer import conformation_check
+
+    n, g0, lam = 5, 100.0, 0.2
+    params = np.array([[g0, lam, 1.0, 0.0, 0.0]])
+    tau = np.zeros((n, 1, 4))
+    L = np.zeros((n, 4))
+    kind = np.zeros(n, np.int8)
+    assert conformation_check(tau, params, L, kind, n)[0] == -1
+    tau[3, 0, 1] = -1.5 * g0  # c_yy = 1 + tau_yy / G0 < 0
+    L[3, 1] = 10.0  # du/dy = 10 1/s: Wi = lam sqrt(2 D:D) = 0.2 * 10
+    i, mode, wi = conformation_check(tau, params, L, kind, n)
+    assert (i, mode) == (3, 0) and wi == pytest.approx(2.0)
+    kind[3] = 1  # walls are not checked
+    assert conformation_check(tau, params, L, kind, n)[0] == -1
+
+
+def test_newtonian_runs_carry_no_polymer_stress():
+    sim = Simulation(load_case(CASES / "dam_break.yaml", COARSE_DAM).case)
+    assert sim.state.polymer_stress is None and not hasattr(sim.state, "polymer_stress_rate")
+    ve = Simulation(load_case(CASES / "xpp_melt.yaml", []).case)
+    assert ve.state.polymer_stress.shape == (ve.state.n, 2, 4)
+    ve.step()
+    fluid = ve.state.kind == 0
+    assert np.abs(ve.state.polymer_stress[fluid]).max() > 0

@@ -127,3 +127,45 @@ def test_dam_break_front_coarse():
 def test_dam_break_front_within_5_percent():
     errors = dam_break_errors(40)
     assert np.abs(errors).max() < 0.05, errors
+
+
+# --- Oldroyd-B start-up Poiseuille (VALIDATION 3) ----------------------------------------------
+
+def oldroyd_b_poiseuille_error(n_across, beta0, elasticity):
+    """Worst |u - u_exact| / u_max over 20 times spanning the transient (first overshoot included)."""
+    from csph.analysis.references import oldroyd_b_poiseuille_startup
+
+    L, nu, F = 1e-3, 1e-6, 2e-4
+    lam = elasticity * L**2 / nu
+    d0 = L / n_across
+    sim = sim_of("poiseuille_oldroyd_b.yaml", f"particles.spacing={d0}", f"domain.max=[{12 * d0!r}, {L!r}]",
+                 f"fluid_blocks.0.max=[{12 * d0!r}, {L!r}]", f"fluid.solvent_ratio={beta0}",
+                 f"fluid.modes.0.relaxation_time={lam}")
+    umax = F * L**2 / (8 * nu)
+    t_end = max(1.0, 4 * lam)
+    worst = 0.0
+    for t in np.linspace(t_end / 20, t_end, 20):
+        sim.advance_to(t)
+        fluid = sim.state.kind == 0
+        y = sim.state.position[fluid, 1]
+        u = sim.state.velocity[fluid, 0]
+        worst = max(worst, np.abs(u - oldroyd_b_poiseuille_startup(y, t, L, nu, beta0, lam, F)).max() / umax)
+    return worst
+
+
+@pytest.mark.parametrize("beta0,elasticity", [
+    # measured at 20 across (TSPH): 1.15 % and 1.19 %
+    (0.3, 0.1), (0.5, 0.5),
+])
+def test_oldroyd_b_poiseuille_coarse(beta0, elasticity):
+    assert oldroyd_b_poiseuille_error(20, beta0, elasticity) < 0.02
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize("beta0,elasticity", [
+    # measured at 40 across (TSPH): 0.84 %, 1.02 %; the strongly elastic corner 2.51 %
+    (0.3, 0.1), (0.1, 0.02),
+    pytest.param(0.1, 0.5, marks=pytest.mark.xfail(strict=True, reason="measured 2.51 % at 40 across (TSPH)")),
+])
+def test_oldroyd_b_poiseuille_within_2_percent(beta0, elasticity):
+    assert oldroyd_b_poiseuille_error(40, beta0, elasticity) < 0.02

@@ -158,6 +158,77 @@ def _dimension_errors(loaded: LoadedCase) -> list[str]:
     return errors
 
 
+XPP_FIELDS = ("stretch_ratio", "arms", "anisotropy")
+
+
+def _fluid_errors(loaded: LoadedCase) -> list[str]:
+    """Consistency of the constitutive model and its modes."""
+    fluid = loaded.case.fluid
+    errors = []
+    if fluid.model == "newtonian":
+        for name in ("solvent_ratio", "modes"):
+            value = getattr(fluid, name)
+            if value is not None:
+                errors.append(loaded.problem(
+                    ("fluid", name),
+                    f"{name} is a viscoelastic parameter but fluid.model is newtonian; remove it, or set "
+                    f"fluid.model to oldroyd_b or xpp",
+                    value if name == "solvent_ratio" else f"{len(value)} mode(s)",
+                ))
+        return errors
+    if fluid.solvent_ratio is None:
+        errors.append(loaded.problem(
+            ("fluid",), f"fluid.model {fluid.model} needs fluid.solvent_ratio, the solvent share beta0 = eta_s / eta0 "
+            f"in [0, 1) (0 for UCM)"))
+    if not fluid.modes:
+        errors.append(loaded.problem(
+            ("fluid",), f"fluid.model {fluid.model} needs fluid.modes, a list of one or more polymer modes, e.g. "
+            f"modes: [{{relaxation_time: 0.01, share: 1.0}}]"))
+        return errors
+    for k, mode in enumerate(fluid.modes):
+        path = ("fluid", "modes", k)
+        if (mode.share is None) == (mode.modulus is None):
+            errors.append(loaded.problem(
+                path, "give exactly one of share (of the polymer viscosity) and modulus G0 [Pa]",
+                {"share": mode.share, "modulus": mode.modulus}))
+        if fluid.model == "oldroyd_b":
+            for name in XPP_FIELDS:
+                if getattr(mode, name) is not None:
+                    errors.append(loaded.problem(
+                        path + (name,), f"{name} is an XPP parameter but fluid.model is oldroyd_b; remove it, or "
+                        f"set fluid.model to xpp", getattr(mode, name)))
+        else:
+            missing = [name for name in XPP_FIELDS if getattr(mode, name) is None]
+            if missing:
+                errors.append(loaded.problem(
+                    path, f"an XPP mode needs {', '.join(missing)} (stretch_ratio r = lambda0s/lambda0b in (0, 1], "
+                    f"arms q > 0, anisotropy alpha in [0, 1])"))
+    if errors:
+        return errors
+    by_share = [m.share is not None for m in fluid.modes]
+    if any(by_share) and not all(by_share):
+        errors.append(loaded.problem(
+            ("fluid", "modes"), "give every mode a share, or every mode a modulus, not a mix",
+            [("share" if b else "modulus") for b in by_share]))
+    elif all(by_share):
+        total = sum(m.share for m in fluid.modes)
+        if abs(total - 1.0) > 1e-9:
+            errors.append(loaded.problem(
+                ("fluid", "modes"), f"the modes' shares of the polymer viscosity sum to {_g(total)}, not 1",
+                [m.share for m in fluid.modes]))
+    elif fluid.solvent_ratio is not None:
+        eta_p = (1.0 - fluid.solvent_ratio) * fluid.density * fluid.kinematic_viscosity
+        from_modes = sum(m.modulus * m.relaxation_time for m in fluid.modes)
+        if abs(from_modes - eta_p) > 1e-6 * eta_p:
+            errors.append(loaded.problem(
+                ("fluid", "modes"),
+                f"the modes give a polymer viscosity sum(G0 lambda0b) = {_g(from_modes)} Pa s, but "
+                f"(1 - solvent_ratio) density kinematic_viscosity = {_g(eta_p)} Pa s; make them agree, or give "
+                f"shares instead of moduli",
+                [m.modulus for m in fluid.modes]))
+    return errors
+
+
 def _periodic_errors(loaded: LoadedCase) -> list[str]:
     case = loaded.case
     errors = []
@@ -439,6 +510,7 @@ def check_case(loaded: LoadedCase) -> tuple[list[str], list[str]]:
     errors = _dimension_errors(loaded)
     if errors:
         return errors, []  # geometry needs consistent vectors
+    errors += _fluid_errors(loaded)
     errors += _periodic_errors(loaded)
     errors += _geometry_errors(loaded)
     try:

@@ -45,12 +45,49 @@ class Particles(Section):
     )
 
 
+class PolymerMode(Section):
+    """One relaxation mode of the polymer stress (docs/models.md)."""
+
+    relaxation_time: float = Field(
+        gt=0, description="Backbone (orientation) relaxation time lambda0b [s]; Oldroyd-B's lambda."
+    )
+    share: float | None = Field(
+        None, gt=0, le=1,
+        description="Share of the polymer viscosity eta_p = (1 - beta0) rho0 nu0 carried by this mode [-]; "
+                    "give share or modulus, the same for every mode; shares sum to 1.",
+    )
+    modulus: float | None = Field(
+        None, gt=0, description="Modulus G0 [Pa]; the mode's viscosity is G0 lambda0b; give share or modulus."
+    )
+    stretch_ratio: float | None = Field(
+        None, gt=0, le=1, description="XPP only: r = lambda0s / lambda0b, stretch over orientation relaxation time [-]."
+    )
+    arms: float | None = Field(None, gt=0, description="XPP only: number of arms q of the pom-pom molecule [-]; nu = 2/q.")
+    anisotropy: float | None = Field(
+        None, ge=0, le=1, description="XPP only: anisotropy parameter alpha [-] (0 <= alpha <= 1; typically 0.1 to 0.3)."
+    )
+
+
 class Fluid(Section):
     """The fluid's material."""
 
-    model: Literal["newtonian"] = Field("newtonian", description="Constitutive model.")
+    model: Literal["newtonian", "oldroyd_b", "xpp"] = Field(
+        "newtonian",
+        description="Constitutive model: newtonian, oldroyd_b (UCM with solvent_ratio 0) or xpp (eXtended Pom-Pom); "
+                    "docs/models.md.",
+    )
     density: float = Field(gt=0, description="Reference density rho0 [kg/m^3].")
-    kinematic_viscosity: float = Field(gt=0, description="Total kinematic viscosity nu0 = eta/rho0 [m^2/s].")
+    kinematic_viscosity: float = Field(
+        gt=0, description="Total (zero-shear) kinematic viscosity nu0 = eta0/rho0, solvent and polymer [m^2/s]."
+    )
+    solvent_ratio: float | None = Field(
+        None, ge=0, lt=1,
+        description="Viscoelastic models: solvent share beta0 = eta_s / eta0 [-] (0 gives UCM). "
+                    "Not used by newtonian.",
+    )
+    modes: list[PolymerMode] | None = Field(
+        None, description="Viscoelastic models: the polymer modes, one or more. Not used by newtonian."
+    )
 
 
 class EquationOfState(Section):

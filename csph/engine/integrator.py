@@ -42,6 +42,29 @@ def advance(position, velocity, density, position_start, velocity_start, density
         density[i] = density_start[i] + dt * density_rate[i]
 
 
+@nb.njit(cache=True, parallel=True)
+def save_polymer_start(polymer_stress, polymer_stress_start, n):
+    modes = polymer_stress.shape[1]
+    comps = polymer_stress.shape[2]
+    for i in nb.prange(n):
+        for m in range(modes):
+            for c in range(comps):
+                polymer_stress_start[i, m, c] = polymer_stress[i, m, c]
+
+
+@nb.njit(cache=True, parallel=True)
+def advance_polymer(polymer_stress, polymer_stress_start, polymer_stress_rate, kind, n, dt):
+    """tau = tau0 + dt dtau/dt for fluid particles (wall particles take theirs from the fluid, eq. 35)."""
+    modes = polymer_stress.shape[1]
+    comps = polymer_stress.shape[2]
+    for i in nb.prange(n):
+        if kind[i] != FLUID:
+            continue
+        for m in range(modes):
+            for c in range(comps):
+                polymer_stress[i, m, c] = polymer_stress_start[i, m, c] + dt * polymer_stress_rate[i, m, c]
+
+
 @nb.njit(cache=True)
 def fluid_extremes(velocity, acceleration, density, kind, n, rest_density):
     """(max |u|, max |a|, max |rho - rho0| / rho0, all finite) over fluid particles.
@@ -98,6 +121,9 @@ class PredictorCorrector:
         }
         if self.amax > 0:
             limits["force"] = o.force_factor * math.sqrt(o.h / self.amax)
+        relaxation = o.relaxation_limit()
+        if relaxation is not None:
+            limits["relaxation"] = relaxation
         return limits
 
     def stable_step(self) -> float:
@@ -112,12 +138,19 @@ class PredictorCorrector:
         s = sys.state
         n = s.n_owned
         g = sys.grid
+        polymer = sys.options.viscoelastic
         save_start(s.position, s.velocity, s.density, s.position_start, s.velocity_start, s.density_start, n)
+        if polymer:
+            save_polymer_start(s.polymer_stress, s.polymer_stress_start, n)
         advance(s.position, s.velocity, s.density, s.position_start, s.velocity_start, s.density_start,
                 s.acceleration, s.density_rate, s.kind, n, 0.5 * dt, self.lower, g.box_length, g.periodic)
+        if polymer:
+            advance_polymer(s.polymer_stress, s.polymer_stress_start, s.polymer_stress_rate, s.kind, n, 0.5 * dt)
         sys.evaluate()
         advance(s.position, s.velocity, s.density, s.position_start, s.velocity_start, s.density_start,
                 s.acceleration, s.density_rate, s.kind, n, dt, self.lower, g.box_length, g.periodic)
+        if polymer:
+            advance_polymer(s.polymer_stress, s.polymer_stress_start, s.polymer_stress_rate, s.kind, n, dt)
         if sys.shifting:
             sys.shift_particles(dt, self.umax)
         sys.evaluate()

@@ -10,11 +10,11 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from csph.sph.search import SKIN_FRACTION
-
 from csph.case.schema import Case
 from csph.physics.eos import EOS_CODES
+from csph.physics.rheology import MODEL_CODES, XPP, mode_parameters
 from csph.sph.passes import DIFFUSION_CODES
+from csph.sph.search import SKIN_FRACTION
 
 
 @dataclass(frozen=True)
@@ -23,8 +23,8 @@ class Options:
     spacing: float
     h: float
     rest_density: float
-    kinematic_viscosity: float
-    dynamic_viscosity: float
+    kinematic_viscosity: float  # total nu0 (solvent and polymer): the viscous step limit
+    dynamic_viscosity: float  # the solvent's: rho0 nu0 for Newtonian, beta0 rho0 nu0 for viscoelastic
     eos_form: int
     sound_speed: float
     background_pressure: float
@@ -44,6 +44,8 @@ class Options:
     end_time: float
     max_steps: int | None
     skin: float
+    polymer_model: int  # 0 Newtonian, else rheology.OLDROYD_B or rheology.XPP
+    mode_parameters: np.ndarray | None  # (modes, 5) rows (G0, lambda0b, r, nu, alpha)
     shifting_coefficient: float  # 0 when shifting is off
     shifting_anticlumping: float
     shifting_max: float  # [m]
@@ -51,6 +53,19 @@ class Options:
     @property
     def support(self) -> float:
         return 2.0 * self.h
+
+    def relaxation_limit(self) -> float | None:
+        """0.25 of the shortest polymer relaxation time (lambda0s = r lambda0b for XPP): the stress
+        update is explicit, so a step must resolve the fastest relaxation."""
+        if not self.polymer_model:
+            return None
+        p = self.mode_parameters
+        times = p[:, 1] * (p[:, 2] if self.polymer_model == XPP else 1.0)
+        return 0.25 * float(times.min())
+
+    @property
+    def viscoelastic(self) -> bool:
+        return self.polymer_model != 0
 
     @property
     def body_force_array(self) -> np.ndarray:
@@ -62,6 +77,9 @@ class Options:
             "acoustic": self.acoustic_factor * self.h / self.sound_speed,
             "viscous": self.viscous_factor * self.h**2 / self.kinematic_viscosity,
         }
+        relaxation = self.relaxation_limit()
+        if relaxation is not None:
+            limits["relaxation"] = relaxation
         g = float(np.linalg.norm(self.body_force_array))
         if g > 0:
             limits["force"] = self.force_factor * math.sqrt(self.h / g)
@@ -80,7 +98,8 @@ def options_from_case(case: Case) -> Options:
         h=h,
         rest_density=case.fluid.density,
         kinematic_viscosity=case.fluid.kinematic_viscosity,
-        dynamic_viscosity=case.fluid.density * case.fluid.kinematic_viscosity,
+        dynamic_viscosity=case.fluid.density * case.fluid.kinematic_viscosity
+        * (1.0 if case.fluid.model == "newtonian" else case.fluid.solvent_ratio),
         eos_form=EOS_CODES[eos.form],
         sound_speed=eos.sound_speed,
         background_pressure=eos.background_pressure,
@@ -100,6 +119,8 @@ def options_from_case(case: Case) -> Options:
         end_time=case.time.end,
         max_steps=case.time.max_steps,
         skin=SKIN_FRACTION * 2.0 * h,
+        polymer_model=MODEL_CODES.get(case.fluid.model, 0),
+        mode_parameters=None if case.fluid.model == "newtonian" else mode_parameters(case.fluid),
         shifting_coefficient=sch.particle_shifting.coefficient if sch.particle_shifting.form == "fickian" else 0.0,
         shifting_anticlumping=sch.particle_shifting.anticlumping,
         shifting_max=sch.particle_shifting.max_per_step * d0,

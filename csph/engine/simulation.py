@@ -11,6 +11,11 @@ from csph.engine.state import ParticleState
 from csph.engine.system import System
 from csph.errors import CaseError, SimulationError
 from csph.scene.build import build_scene
+from csph.sph.polymer import conformation_check
+
+
+def _fmt_point(x) -> str:
+    return "(" + ", ".join(f"{v:.4g}" for v in x) + ") m"
 
 
 class Simulation:
@@ -38,6 +43,18 @@ class Simulation:
                 f"the state became non-finite at step {self.step_count}, t = {self.time:.6g} s "
                 f"(dt = {self.dt:.3g} s; limits {self._limits_text()}). Reduce the time step or check the case."
             )
+        if self.options.viscoelastic:
+            s = self.state
+            i, mode, wi = conformation_check(s.polymer_stress, self.options.mode_parameters, s.velocity_gradient,
+                                             s.kind, s.n_owned)
+            if i >= 0:
+                raise SimulationError(
+                    f"the polymer conformation lost positive-definiteness at step {self.step_count}, "
+                    f"t = {self.time:.6g} s: particle id {int(s.id[i])} at {_fmt_point(s.position[i])}, mode {mode}, "
+                    f"local Weissenberg number {wi:.3g} (dt = {self.dt:.3g} s; limits {self._limits_text()}). "
+                    "The flow is too elastic for this resolution and step: refine the spacing, shorten the "
+                    "step (time.step) or add solvent viscosity."
+                )
         outside = self.system.neighbours.outside
         if outside:
             raise SimulationError(

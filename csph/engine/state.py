@@ -16,7 +16,7 @@ class ParticleState:
 
     # work arrays that every evaluation writes before it reads them: a permutation need not carry them
     RECOMPUTED = frozenset({"no_slip_velocity", "velocity_gradient", "extra_stress", "density_rate",
-                            "acceleration", "density_gradient", "shift"})
+                            "acceleration", "density_gradient", "shift", "polymer_stress_rate"})
 
     def __init__(self, position, velocity, density, mass, kind, ids, pressure=None):
         n, dim = position.shape
@@ -38,6 +38,7 @@ class ParticleState:
         self.acceleration = np.zeros((n, dim))
         self.density_gradient = np.zeros((0, dim))
         self.shift = np.zeros((0, dim))
+        self.polymer_stress = None  # viscoelastic runs only (enable_polymer)
         # integrator copies of the state at the start of the step
         self.position_start = np.empty_like(self.position)
         self.velocity_start = np.empty_like(self.velocity)
@@ -66,6 +67,12 @@ class ParticleState:
                 continue
             if isinstance(array, np.ndarray) and array.ndim >= 1 and array.shape[0] == self.n:
                 array[:n_owned] = array[order]
+
+    def enable_polymer(self, modes: int, components: int):
+        """Polymer stress per mode, its copy at the start of the step and its rate."""
+        self.polymer_stress = np.zeros((self.n, modes, components))
+        self.polymer_stress_start = np.zeros_like(self.polymer_stress)
+        self.polymer_stress_rate = np.zeros_like(self.polymer_stress)
 
     def enable_shifting(self):
         self.shift = np.zeros((self.n, self.dim))

@@ -8,7 +8,8 @@ from csph.engine.options import Options
 from csph.engine.state import ParticleState
 from csph.parallel.serial import SerialCommunicator
 from csph.physics.eos import rest_pressure, update_pressure
-from csph.sph import passes
+from csph.physics.rheology import stress_components
+from csph.sph import passes, polymer
 from csph.sph.fluid_rates import fluid_rates_kernel
 from csph.sph.neighbours import NeighbourGrid, NeighbourList
 from csph.sph.passes import DIFFUSION_DELTA, FLUID
@@ -34,7 +35,9 @@ class System:
             state.enable_density_gradient()
         # paper eq. (17): solvent stress from the velocity gradient; else Morris's Laplacian form
         self.stress_viscosity = options.viscous_form == "stress"
-        if not self.stress_viscosity:
+        if options.viscoelastic:
+            state.enable_polymer(options.mode_parameters.shape[0], stress_components(state.dim))
+        elif not self.stress_viscosity:
             # Morris's Laplacian needs no velocity gradient: one fused loop gives both rates
             self.fluid_rates = fluid_rates_kernel(state.dim, options.diffusion_form, options.av_coefficient > 0,
                                                   options.dynamic_viscosity > 0, bool(np.any(self.periodic)))
@@ -82,7 +85,9 @@ class System:
             passes.density_gradient(s.position, s.density, s.mass, s.kind, nl.start, nl.index, n, o.h,
                                     self.box_length, self.periodic, s.density_gradient)
             self.comm.exchange_halo(s, ("density_gradient",))
-        if self.stress_viscosity:
+        if o.viscoelastic:
+            self._viscoelastic_rates()
+        elif self.stress_viscosity:
             self._stress_form_rates()
         else:
             self.fluid_rates(s.position, s.velocity, s.no_slip_velocity if self.has_walls else s.velocity,
@@ -107,4 +112,29 @@ class System:
         passes.momentum_rate(s.position, s.velocity, s.no_slip_velocity, s.density, s.pressure, s.extra_stress,
                              s.mass, s.kind, nl.start, nl.index, n, o.h, self.box_length, self.periodic,
                              o.sound_speed, o.av_coefficient, o.av_alpha, o.av_beta, 0.0, self.body_force,
+                             s.acceleration)
+
+    def _viscoelastic_rates(self):
+        """Velocity gradient (27), polymer stress rates (18), walls' polymer stress (35), then momentum (16)
+        with sigma = -p I + solvent stress + sum of the modes."""
+        o = self.options
+        s = self.state
+        n = s.n_owned
+        nl = self.neighbours
+        passes.velocity_gradient_and_density_rate(
+            s.position, s.velocity, s.no_slip_velocity, s.density, s.mass, s.kind, nl.start, nl.index, n, o.h,
+            self.box_length, self.periodic, o.diffusion_form, o.diffusion_coefficient, o.sound_speed,
+            s.density_gradient, True, s.velocity_gradient, s.density_rate)
+        if self.has_walls:
+            polymer.wall_polymer_stress(s.position, s.polymer_stress, s.kind, nl.start, nl.index, n, o.h,
+                                        self.grid.period, self.grid.inverse_period)
+        polymer.polymer_stress_rates(o.polymer_model, s.velocity_gradient, s.polymer_stress, o.mode_parameters,
+                                     s.kind, n, s.polymer_stress_rate)
+        polymer.total_extra_stress(s.polymer_stress, s.velocity_gradient,
+                                   o.dynamic_viscosity if self.stress_viscosity else 0.0, s.kind, n, s.extra_stress)
+        self.comm.exchange_halo(s, ("extra_stress",))
+        passes.momentum_rate(s.position, s.velocity, s.no_slip_velocity, s.density, s.pressure, s.extra_stress,
+                             s.mass, s.kind, nl.start, nl.index, n, o.h, self.box_length, self.periodic,
+                             o.sound_speed, o.av_coefficient, o.av_alpha, o.av_beta,
+                             0.0 if self.stress_viscosity else o.dynamic_viscosity, self.body_force,
                              s.acceleration)

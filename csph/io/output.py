@@ -20,8 +20,8 @@ def check_output_dir(path: Path, overwrite: bool) -> None:
         )
 
 
-def prepare_output_dir(path: Path, overwrite: bool) -> Path:
-    """Create `path` (and `snapshots/`), refusing a non-empty folder unless `overwrite`, which empties it."""
+def prepare_output_dir(path: Path, overwrite: bool, subfolders: tuple[str, ...] = ("snapshots",)) -> Path:
+    """Create `path` (and its subfolders), refusing a non-empty folder unless `overwrite`, which empties it."""
     path = Path(path)
     check_output_dir(path, overwrite)
     if path.is_dir() and any(path.iterdir()):
@@ -31,7 +31,9 @@ def prepare_output_dir(path: Path, overwrite: bool) -> Path:
             else:
                 child.unlink()
     try:
-        (path / "snapshots").mkdir(parents=True, exist_ok=True)
+        path.mkdir(parents=True, exist_ok=True)
+        for sub in subfolders:
+            (path / sub).mkdir(exist_ok=True)
     except OSError as e:
         raise OutputError(f"output: cannot create {path}: {e.strerror}; choose another folder with --output DIR.")
     return path

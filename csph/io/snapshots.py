@@ -21,6 +21,13 @@ SNAPSHOT_FIELDS = {
 }
 
 
+# written when the run carries them
+OPTIONAL_FIELDS = {
+    "polymer_stress": ("Pa", "polymer stress per mode, (particles, modes, components): 3D (xx, yy, zz, xy, xz, yz), "
+                             "2D (xx, yy, xy, zz)"),
+}
+
+
 def snapshot_name(index: int) -> str:
     return f"snapshot_{index:06d}.h5"
 
@@ -40,7 +47,9 @@ def write_snapshot(path: Path, state, time: float, step: int, dt: float, case_na
         f.attrs["time_unit"] = "s"
         f.attrs["dt_unit"] = "s"
         g = f.create_group("particles")
-        for name, (unit, description) in SNAPSHOT_FIELDS.items():
+        fields = dict(SNAPSHOT_FIELDS)
+        fields.update({k: v for k, v in OPTIONAL_FIELDS.items() if getattr(state, k, None) is not None})
+        for name, (unit, description) in fields.items():
             data = getattr(state, name)[:n]
             ds = g.create_dataset(name, data=data)
             ds.attrs["unit"] = unit

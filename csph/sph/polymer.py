@@ -1,0 +1,134 @@
+"""Polymer-stress passes of the viscoelastic models: point-wise rates, wall values, the total stress.
+
+The stress of each mode lives in `polymer_stress[i, mode, :]` in the storage of
+csph.physics.rheology (3D: xx, yy, zz, xy, xz, yz; 2D: xx, yy, xy, zz). Its rate is the model's
+point-wise rate from the particle's velocity gradient (paper eq. 18 with the corrected 19).
+Wall particles take their polymer stress from their fluid neighbours with the weights of eq. (35).
+"""
+
+from __future__ import annotations
+
+import math
+
+import numba as nb
+import numpy as np
+
+from csph.physics.rheology import mode_stress_rate
+from csph.sph.kinds import FLUID, WALL
+
+
+@nb.njit(cache=True, parallel=True)
+def polymer_stress_rates(model, velocity_gradient, polymer_stress, params, kind, n_owned, polymer_stress_rate):
+    """d(tau)/dt of every mode of every fluid particle."""
+    dim = int(math.sqrt(velocity_gradient.shape[1]) + 0.5)
+    modes = polymer_stress.shape[1]
+    for i in nb.prange(n_owned):
+        if kind[i] != FLUID:
+            continue
+        for m in range(modes):
+            mode_stress_rate(model, dim, velocity_gradient[i], polymer_stress[i, m], params[m],
+                             polymer_stress_rate[i, m])
+
+
+@nb.njit(cache=True, parallel=True)
+def wall_polymer_stress(position, polymer_stress, kind, start, index, n_owned, h, period, inverse_period):
+    """Polymer stress of wall particles: sum_f tau_f (2h - r) / sum_f (2h - r) over fluid neighbours
+    (paper eq. 35); zero for a wall particle without fluid neighbours (the rest state)."""
+    dim = position.shape[1]
+    modes = polymer_stress.shape[1]
+    comps = polymer_stress.shape[2]
+    support = 2.0 * h
+    for i in nb.prange(n_owned):
+        if kind[i] != WALL:
+            continue
+        for m in range(modes):
+            for c in range(comps):
+                polymer_stress[i, m, c] = 0.0
+        weight_sum = 0.0
+        for s in range(start[i], start[i + 1]):
+            j = index[s]
+            if kind[j] != FLUID:
+                continue
+            r2 = 0.0
+            for d in range(dim):
+                dx = position[i, d] - position[j, d]
+                dx -= period[d] * np.rint(dx * inverse_period[d])
+                r2 += dx * dx
+            w = support - math.sqrt(r2)
+            if w <= 0.0:
+                continue
+            weight_sum += w
+            for m in range(modes):
+                for c in range(comps):
+                    polymer_stress[i, m, c] += w * polymer_stress[j, m, c]
+        if weight_sum > 0.0:
+            for m in range(modes):
+                for c in range(comps):
+                    polymer_stress[i, m, c] /= weight_sum
+
+
+@nb.njit(cache=True, parallel=True)
+def total_extra_stress(polymer_stress, velocity_gradient, solvent_viscosity, kind, n_owned, extra_stress):
+    """extra_stress = sum over modes of the polymer stress (in-plane components), plus the solvent's
+    eta_s (L + L^T) when solvent_viscosity > 0 (the paper's eq. 17 form), for fluid and wall particles."""
+    modes = polymer_stress.shape[1]
+    nsym = extra_stress.shape[1]
+    dim = 2 if nsym == 3 else 3
+    for i in nb.prange(n_owned):
+        for c in range(nsym):
+            extra_stress[i, c] = 0.0
+        if kind[i] != FLUID and kind[i] != WALL:
+            continue
+        for m in range(modes):
+            for c in range(nsym):  # 2D: (xx, yy, xy) are the first three of (xx, yy, xy, zz)
+                extra_stress[i, c] += polymer_stress[i, m, c]
+        if solvent_viscosity > 0.0:
+            L = velocity_gradient[i]
+            if dim == 2:
+                extra_stress[i, 0] += 2.0 * solvent_viscosity * L[0]
+                extra_stress[i, 1] += 2.0 * solvent_viscosity * L[3]
+                extra_stress[i, 2] += solvent_viscosity * (L[1] + L[2])
+            else:
+                extra_stress[i, 0] += 2.0 * solvent_viscosity * L[0]
+                extra_stress[i, 1] += 2.0 * solvent_viscosity * L[4]
+                extra_stress[i, 2] += 2.0 * solvent_viscosity * L[8]
+                extra_stress[i, 3] += solvent_viscosity * (L[1] + L[3])
+                extra_stress[i, 4] += solvent_viscosity * (L[2] + L[6])
+                extra_stress[i, 5] += solvent_viscosity * (L[5] + L[7])
+
+
+@nb.njit(cache=True)
+def conformation_check(polymer_stress, params, velocity_gradient, kind, n_owned):
+    """First fluid particle whose conformation I + tau/G0 of some mode is not positive definite:
+    (particle, mode, local Weissenberg number lambda0b sqrt(2 D:D)), or (-1, -1, 0)."""
+    dim = int(math.sqrt(velocity_gradient.shape[1]) + 0.5)
+    modes = polymer_stress.shape[1]
+    for i in range(n_owned):
+        if kind[i] != FLUID:
+            continue
+        for m in range(modes):
+            g = params[m, 0]
+            t = polymer_stress[i, m]
+            if dim == 3:
+                xx, yy, zz, xy, xz, yz = t[0], t[1], t[2], t[3], t[4], t[5]
+            else:
+                xx, yy, xy, zz = t[0], t[1], t[2], t[3]
+                xz = 0.0
+                yz = 0.0
+            a = 1.0 + xx / g
+            b = 1.0 + yy / g
+            c = 1.0 + zz / g
+            d = xy / g
+            e = xz / g
+            f = yz / g
+            minor2 = a * b - d * d
+            det = a * (b * c - f * f) - d * (d * c - f * e) + e * (d * f - b * e)
+            if not (a > 0.0 and minor2 > 0.0 and det > 0.0):
+                L = velocity_gradient[i]
+                s2 = 0.0
+                for p in range(dim):
+                    for q in range(dim):
+                        dpq = 0.5 * (L[p * dim + q] + L[q * dim + p])
+                        s2 += dpq * dpq
+                return i, m, params[m, 1] * math.sqrt(2.0 * s2)
+    return -1, -1, 0.0
