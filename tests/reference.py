@@ -73,11 +73,25 @@ def density_gradient(position, density, mass, kind, h, box_length, periodic):
     return out
 
 
-def velocity_gradient_and_density_rate(position, velocity, ghost, density, mass, kind, h, box_length, periodic,
-                                       diffusion_form, zeta, c, density_grad):
+def corrected_gradients(position, h, box_length, periodic, correction, corrected):
+    """S_ij: grad_i W_ij, or A_i^{-1} x_ji W_ij where corrected[i] (paper eq. 28)."""
     dim = position.shape[1]
     x, r = pairs(position, box_length, periodic)
     g = grad_w(x, r, h, dim)
+    if correction is not None:
+        w = wendland(r, h, dim)
+        for i in np.where(corrected)[0]:
+            g[i] = np.einsum("ab,jb->ja", correction[i], -x[i]) * w[i][:, None]
+            g[i, i] = 0.0
+    return g
+
+
+def velocity_gradient_and_density_rate(position, velocity, ghost, density, mass, kind, h, box_length, periodic,
+                                       diffusion_form, zeta, c, density_grad, correction=None, corrected=None):
+    dim = position.shape[1]
+    x, r = pairs(position, box_length, periodic)
+    g_plain = grad_w(x, r, h, dim)
+    g = corrected_gradients(position, h, box_length, periodic, correction, corrected)
     vol = mass / density
     u_visc = np.where((kind == WALL)[:, None], ghost, velocity)
     L = np.zeros((len(kind), dim, dim))
@@ -97,16 +111,17 @@ def velocity_gradient_and_density_rate(position, velocity, ghost, density, mass,
                 if diffusion_form == 2:
                     diff = diff - 0.5 * np.einsum("ja,ja->j", density_grad[i] + density_grad[fs], x_ji)
                 psi = 2 * diff[:, None] * x_ji / (r[i, fs] ** 2)[:, None]
-                drho[i] += zeta * h * c * np.einsum("j,ja,ja->", vol[fs], psi, g[i, fs])
+                drho[i] += zeta * h * c * np.einsum("j,ja,ja->", vol[fs], psi, g_plain[i, fs])
     return L.reshape(len(kind), dim * dim), drho
 
 
 def momentum_rate(position, velocity, ghost, density, pressure, stress_full, mass, kind, h, box_length, periodic,
-                  c, chi, alpha, beta, eta_laplacian, body_force):
+                  c, chi, alpha, beta, eta_laplacian, body_force, correction=None, corrected=None):
     """stress_full: (n, dim, dim) extra stress tensors."""
     dim = position.shape[1]
     x, r = pairs(position, box_length, periodic)
     g = grad_w(x, r, h, dim)
+    s_grad = corrected_gradients(position, h, box_length, periodic, correction, corrected)
     acc = np.zeros_like(position)
     eye = np.eye(dim)
     sigma = -pressure[:, None, None] * eye + stress_full
@@ -115,7 +130,7 @@ def momentum_rate(position, velocity, ghost, density, pressure, stress_full, mas
         sel = np.isin(kind, (FLUID, WALL)) & (r[i] < 2 * h)
         sel[i] = False
         s_term = sigma[i] / density[i] ** 2 + sigma[sel] / (density[sel] ** 2)[:, None, None]
-        a = np.einsum("j,jab,jb->a", mass[sel], s_term, g[i, sel])
+        a = np.einsum("j,jab,jb->a", mass[sel], s_term, s_grad[i, sel])
         if eta_laplacian > 0:
             xdotg = np.einsum("ja,ja->j", x[i, sel], g[i, sel])
             coef = 2 * eta_laplacian * mass[sel] * xdotg / (density[i] * density[sel] * r[i, sel] ** 2)
@@ -149,3 +164,25 @@ def shifting_displacement(position, density, mass, kind, h, spacing, box_length,
         length = np.linalg.norm(s)
         shift[i] = s if length <= max_shift else s * max_shift / length
     return shift
+
+
+def correction_matrices(position, density, mass, kind, h, box_length, periodic):
+    """A_i^{-1} with A_i = sum_j V_j x_ji x_ji^T W_ij over fluid and wall neighbours, the kernel sums
+    sum_j V_j W_ij (the particle itself included) and whether a wall particle is within the support."""
+    dim = position.shape[1]
+    x, r = pairs(position, box_length, periodic)
+    w = wendland(r, h, dim)
+    vol = mass / density
+    n = len(kind)
+    inv = np.zeros((n, dim, dim))
+    shepard = np.zeros(n)
+    wall_near = np.zeros(n, bool)
+    for i in np.where(kind == FLUID)[0]:
+        sel = np.isin(kind, (FLUID, WALL)) & (r[i] < 2 * h)
+        shepard[i] = (vol[sel] * w[i, sel]).sum()  # includes j = i
+        sel[i] = False
+        wall_near[i] = np.any(sel & (kind == WALL))
+        x_ji = -x[i, sel]
+        A = np.einsum("j,ja,jb->ab", vol[sel] * w[i, sel], x_ji, x_ji)
+        inv[i] = np.linalg.inv(A)
+    return inv, shepard, wall_near

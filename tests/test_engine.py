@@ -90,7 +90,8 @@ def test_artificial_viscosity_never_adds_kinetic_energy(seed, dim, alpha, beta):
     acc = np.zeros_like(pos)
     stress = np.zeros((n, 3 if dim == 2 else 6))
     passes.momentum_rate(pos, vel, np.zeros_like(vel), rho, np.zeros(n), stress, mass, kind, nl.start, nl.index, n,
-                         h, g.box_length, per, 10.0, 1.0, alpha, beta, 0.0, np.zeros(dim), acc)
+                         h, g.box_length, per, 10.0, 1.0, alpha, beta, 0.0, np.zeros(dim), np.zeros((0, dim * dim)),
+                         np.zeros(0, bool), acc)
     power = float(np.sum(mass[:, None] * vel * acc))
     assert np.abs(acc).max() > 0
     assert power <= 1e-12 * float(np.sum(mass[:, None] * np.abs(vel * acc)))

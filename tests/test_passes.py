@@ -99,7 +99,8 @@ def test_velocity_gradient_and_density_rate(dim, periodic, diffusion):
     drho = np.zeros(n)
     passes.velocity_gradient_and_density_rate(s["position"], s["velocity"], ghost, s["density"], s["mass"],
                                               s["kind"], s["nl"].start, s["nl"].index, n, s["h"], s["box"],
-                                              s["per"], diffusion, 0.1, 30.0, dgrad, True, L, drho)
+                                              s["per"], diffusion, 0.1, 30.0, dgrad, True, np.zeros((0, dim * dim)),
+                                              np.zeros(0, bool), L, drho)
     L_ref, drho_ref = ref.velocity_gradient_and_density_rate(
         s["position"], s["velocity"], ghost, s["density"], s["mass"], s["kind"], s["h"], s["box"], s["per"],
         diffusion, 0.1, 30.0, dgrad if diffusion == 2 else None)
@@ -124,7 +125,7 @@ def test_momentum_rate(dim, periodic, laplacian):
     acc = np.zeros((n, dim))
     passes.momentum_rate(s["position"], s["velocity"], ghost, s["density"], s["pressure"], stress, s["mass"],
                          s["kind"], s["nl"].start, s["nl"].index, n, s["h"], s["box"], s["per"], 30.0, 0.1, 1.0,
-                         0.5, laplacian, body, acc)
+                         0.5, laplacian, body, np.zeros((0, dim * dim)), np.zeros(0, bool), acc)
     want = ref.momentum_rate(s["position"], s["velocity"], ghost, s["density"], s["pressure"], full, s["mass"],
                              s["kind"], s["h"], s["box"], s["per"], 30.0, 0.1, 1.0, 0.5, laplacian, body)
     np.testing.assert_allclose(acc, want, rtol=1e-9, atol=1e-9 * np.abs(want).max())
@@ -245,3 +246,129 @@ def test_shifting_displacement(dim, periodic):
                                          s["per"], 1e-3, 0.2, max_shift)
         assert np.abs(want).max() > 0 and np.any(np.all(want == 0, axis=1) & (s["kind"] == 0))
         np.testing.assert_allclose(shift, want, rtol=1e-9, atol=1e-9 * np.abs(want).max())
+
+
+# --- kernel-gradient correction (paper eq. 24) and CSPH (28) -----------------------------------
+
+def corrections(s, mode, completeness=0.95, conditioning=0.0, walls_are_boundary=True):
+    from csph.sph.correction import correction_matrices
+
+    n, dim = s["position"].shape
+    extent = np.full(dim, 0.9)
+    period = np.where(s["per"], extent, 0.0)
+    inverse = np.where(s["per"], 1 / extent, 0.0)
+    correction = np.zeros((n, dim * dim))
+    corrected = np.zeros(n, bool)
+    correction_matrices(s["position"], s["density"], s["mass"], s["kind"], s["nl"].start, s["nl"].index, n, s["h"],
+                        period, inverse, mode, completeness, conditioning, walls_are_boundary, correction, corrected)
+    return correction, corrected
+
+
+@pytest.mark.parametrize("dim,periodic", CASES)
+def test_correction_matrices_and_the_csph_criterion(dim, periodic):
+    from csph.sph.correction import GRADIENT_CSPH, GRADIENT_KGC
+
+    s = particle_set(dim, periodic)
+    inv, shepard, wall_near = ref.correction_matrices(s["position"], s["density"], s["mass"], s["kind"], s["h"],
+                                                      s["box"], s["per"])
+    fluid = s["kind"] == 0
+    correction, corrected = corrections(s, GRADIENT_KGC)
+    assert np.array_equal(corrected, fluid)
+    np.testing.assert_allclose(correction[fluid].reshape(-1, dim, dim), inv[fluid], rtol=1e-9,
+                               atol=1e-9 * np.abs(inv).max())
+    _, interior = corrections(s, GRADIENT_CSPH)
+    assert np.array_equal(interior, fluid & (shepard >= 0.95) & ~wall_near)
+    assert 0 < interior.sum() < fluid.sum()  # the set has a free top surface and a wall below
+    _, interior_walls_ok = corrections(s, GRADIENT_CSPH, walls_are_boundary=False)
+    assert np.array_equal(interior_walls_ok, fluid & (shepard >= 0.95))
+
+
+@pytest.mark.parametrize("dim,periodic", CASES)
+def test_corrected_passes_match_the_references(dim, periodic):
+    from csph.sph.correction import GRADIENT_CSPH
+
+    s = particle_set(dim, periodic)
+    n = len(s["kind"])
+    correction, corrected = corrections(s, GRADIENT_CSPH, walls_are_boundary=False)
+    rng = np.random.default_rng(7)
+    ghost = rng.normal(size=s["velocity"].shape) * (s["kind"] == 1)[:, None]
+    L = np.zeros((n, dim * dim))
+    drho = np.zeros(n)
+    passes.velocity_gradient_and_density_rate(s["position"], s["velocity"], ghost, s["density"], s["mass"],
+                                              s["kind"], s["nl"].start, s["nl"].index, n, s["h"], s["box"],
+                                              s["per"], 1, 0.1, 30.0, np.zeros((0, dim)), True, correction,
+                                              corrected, L, drho)
+    A = correction.reshape(n, dim, dim)
+    L_ref, drho_ref = ref.velocity_gradient_and_density_rate(
+        s["position"], s["velocity"], ghost, s["density"], s["mass"], s["kind"], s["h"], s["box"], s["per"],
+        1, 0.1, 30.0, None, A, corrected)
+    np.testing.assert_allclose(L, L_ref, rtol=1e-9, atol=1e-9 * np.abs(L_ref).max())
+    np.testing.assert_allclose(drho, drho_ref, rtol=1e-9, atol=1e-9 * np.abs(drho_ref).max())
+    nsym = 3 if dim == 2 else 6
+    stress = rng.normal(size=(n, nsym)) * 10
+    full = np.zeros((n, dim, dim))
+    for a in range(dim):
+        for b in range(dim):
+            full[:, a, b] = stress[:, passes.sym_index(dim, a, b)]
+    acc = np.zeros((n, dim))
+    body = np.arange(1.0, dim + 1)
+    passes.momentum_rate(s["position"], s["velocity"], ghost, s["density"], s["pressure"], stress, s["mass"],
+                         s["kind"], s["nl"].start, s["nl"].index, n, s["h"], s["box"], s["per"], 30.0, 0.1, 1.0,
+                         0.5, 0.5, body, correction, corrected, acc)
+    want = ref.momentum_rate(s["position"], s["velocity"], ghost, s["density"], s["pressure"], full, s["mass"],
+                             s["kind"], s["h"], s["box"], s["per"], 30.0, 0.1, 1.0, 0.5, 0.5, body, A, corrected)
+    np.testing.assert_allclose(acc, want, rtol=1e-9, atol=1e-9 * np.abs(want).max())
+
+
+@pytest.mark.parametrize("dim", [2, 3])
+def test_kgc_gradient_of_a_linear_field_is_exact_where_tsph_is_not(dim):
+    """VALIDATION 1: on a jittered set with a free surface, KGC reproduces grad u of a linear u to round-off;
+    TSPH does not (its error is printed and must be large)."""
+    from csph.sph.correction import GRADIENT_KGC
+
+    s = particle_set(dim, False)
+    n = len(s["kind"])
+    rng = np.random.default_rng(11)
+    B = rng.normal(size=(dim, dim))
+    u = s["position"] @ B.T + 0.3  # u_a = B_ab x_b + const, for every particle (walls included)
+    errors = {}
+    for name in ("tsph", "kgc"):
+        if name == "kgc":
+            correction, corrected = corrections(s, GRADIENT_KGC)
+        else:
+            correction, corrected = np.zeros((0, dim * dim)), np.zeros(0, bool)
+        L = np.zeros((n, dim * dim))
+        passes.velocity_gradient_and_density_rate(s["position"], u, u, s["density"], s["mass"], s["kind"],
+                                                  s["nl"].start, s["nl"].index, n, s["h"], s["box"], s["per"], 0,
+                                                  0.0, 30.0, np.zeros((0, dim)), True, correction, corrected, L,
+                                                  np.zeros(n))
+        fluid = s["kind"] == 0
+        errors[name] = np.abs(L[fluid] - B.ravel()).max() / np.abs(B).max()
+    print(f"{dim}D linear-field gradient error, max over fluid / max |B|: TSPH {errors['tsph']:.3g}, "
+          f"KGC {errors['kgc']:.3g}")
+    assert errors["kgc"] < 1e-12
+    assert errors["tsph"] > 0.05
+
+
+def test_momentum_is_conserved_by_tsph_and_not_by_the_corrected_gradient():
+    """PAPER-NOTES: the corrected momentum equation is not antisymmetric in i, j."""
+    from csph.sph.correction import GRADIENT_KGC
+
+    s = particle_set(2, True)
+    s["kind"][:] = 0  # all fluid, periodic in x, open in y: no external force
+    n = len(s["kind"])
+    s["nl"].build(s["position"], s["kind"], n)
+    results = {}
+    for name in ("tsph", "kgc"):
+        if name == "kgc":
+            correction, corrected = corrections(s, GRADIENT_KGC)
+        else:
+            correction, corrected = np.zeros((0, 4)), np.zeros(0, bool)
+        acc = np.zeros((n, 2))
+        passes.momentum_rate(s["position"], s["velocity"], s["velocity"], s["density"], s["pressure"],
+                             np.zeros((n, 3)), s["mass"], s["kind"], s["nl"].start, s["nl"].index, n, s["h"], s["box"],
+                             s["per"], 30.0, 0.1, 1.0, 0.5, 0.5, np.zeros(2), correction, corrected, acc)
+        force = s["mass"][:, None] * acc
+        results[name] = np.abs(force.sum(axis=0)).max() / np.abs(force).sum()
+    assert results["tsph"] < 1e-14
+    assert results["kgc"] > 1e-6

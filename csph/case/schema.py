@@ -142,10 +142,39 @@ class ParticleShifting(Section):
     )
 
 
+class CsphCriterion(Section):
+    """The interior/boundary criterion of the corrected schemes (csph.sph.correction)."""
+
+    completeness: float = Field(
+        0.95, ge=0.5, le=0.99,
+        description="csph: a particle is interior only if its kernel sum sum_j V_j W_ij (itself included) is at "
+                    "least this [-] (about 1 inside the fluid, about 0.5 on a free surface).",
+    )
+    walls_are_boundary: bool = Field(
+        True, description="csph: a particle with a wall particle within its support uses plain SPH."
+    )
+    conditioning: float = Field(
+        0.1, ge=0, le=0.9,
+        description="kgc and csph: the correction is used only if det(A) >= conditioning * prod(diag A) [-]; "
+                    "otherwise that particle falls back to plain SPH.",
+    )
+
+
 class Scheme(Section):
     """Discretisation choices."""
 
-    gradient: Literal["tsph"] = Field("tsph", description="Kernel gradient: tsph (plain SPH).")
+    gradient: Literal["tsph", "kgc", "csph"] = Field(
+        "tsph",
+        description=(
+            "Kernel gradient in continuity, momentum and the velocity gradient: tsph (plain SPH), kgc (the "
+            "corrected gradient of paper eq. 24 wherever its matrix is well conditioned) or csph (paper eq. 28: "
+            "corrected for interior particles, plain near free surfaces and walls; see scheme.csph)."
+        ),
+    )
+    csph: CsphCriterion = Field(
+        default_factory=CsphCriterion,
+        description="Which particles count as interior for gradient: csph, and when the correction is refused.",
+    )
     viscous_form: Literal["morris", "stress"] = Field(
         "morris",
         description=(

@@ -13,6 +13,7 @@ import numpy as np
 from csph.case.schema import Case
 from csph.physics.eos import EOS_CODES
 from csph.physics.rheology import MODEL_CODES, XPP, mode_parameters
+from csph.sph.correction import GRADIENT_CODES
 from csph.sph.passes import DIFFUSION_CODES
 from csph.sph.search import SKIN_FRACTION
 
@@ -44,6 +45,10 @@ class Options:
     end_time: float
     max_steps: int | None
     skin: float
+    gradient_mode: int  # csph.sph.correction.GRADIENT_*
+    csph_completeness: float
+    csph_walls_are_boundary: bool
+    csph_conditioning: float
     polymer_model: int  # 0 Newtonian, else rheology.OLDROYD_B or rheology.XPP
     mode_parameters: np.ndarray | None  # (modes, 5) rows (G0, lambda0b, r, nu, alpha)
     shifting_coefficient: float  # 0 when shifting is off
@@ -119,6 +124,10 @@ def options_from_case(case: Case) -> Options:
         end_time=case.time.end,
         max_steps=case.time.max_steps,
         skin=SKIN_FRACTION * 2.0 * h,
+        gradient_mode=GRADIENT_CODES[sch.gradient],
+        csph_completeness=sch.csph.completeness,
+        csph_walls_are_boundary=sch.csph.walls_are_boundary,
+        csph_conditioning=sch.csph.conditioning,
         polymer_model=MODEL_CODES.get(case.fluid.model, 0),
         mode_parameters=None if case.fluid.model == "newtonian" else mode_parameters(case.fluid),
         shifting_coefficient=sch.particle_shifting.coefficient if sch.particle_shifting.form == "fickian" else 0.0,

@@ -16,7 +16,7 @@ class ParticleState:
 
     # work arrays that every evaluation writes before it reads them: a permutation need not carry them
     RECOMPUTED = frozenset({"no_slip_velocity", "velocity_gradient", "extra_stress", "density_rate",
-                            "acceleration", "density_gradient", "shift", "polymer_stress_rate"})
+                            "acceleration", "density_gradient", "shift", "polymer_stress_rate", "correction", "corrected"})
 
     def __init__(self, position, velocity, density, mass, kind, ids, pressure=None):
         n, dim = position.shape
@@ -39,6 +39,8 @@ class ParticleState:
         self.density_gradient = np.zeros((0, dim))
         self.shift = np.zeros((0, dim))
         self.polymer_stress = None  # viscoelastic runs only (enable_polymer)
+        self.correction = np.zeros((0, dim * dim))  # KGC/CSPH runs only (enable_correction)
+        self.corrected = np.zeros(0, dtype=np.bool_)
         # integrator copies of the state at the start of the step
         self.position_start = np.empty_like(self.position)
         self.velocity_start = np.empty_like(self.velocity)
@@ -73,6 +75,10 @@ class ParticleState:
         self.polymer_stress = np.zeros((self.n, modes, components))
         self.polymer_stress_start = np.zeros_like(self.polymer_stress)
         self.polymer_stress_rate = np.zeros_like(self.polymer_stress)
+
+    def enable_correction(self):
+        self.correction = np.zeros((self.n, self.dim * self.dim))
+        self.corrected = np.zeros(self.n, dtype=np.bool_)
 
     def enable_shifting(self):
         self.shift = np.zeros((self.n, self.dim))

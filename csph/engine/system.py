@@ -10,6 +10,7 @@ from csph.parallel.serial import SerialCommunicator
 from csph.physics.eos import rest_pressure, update_pressure
 from csph.physics.rheology import stress_components
 from csph.sph import passes, polymer
+from csph.sph.correction import GRADIENT_TSPH, correction_matrices
 from csph.sph.fluid_rates import fluid_rates_kernel
 from csph.sph.neighbours import NeighbourGrid, NeighbourList
 from csph.sph.passes import DIFFUSION_DELTA, FLUID
@@ -35,9 +36,14 @@ class System:
             state.enable_density_gradient()
         # paper eq. (17): solvent stress from the velocity gradient; else Morris's Laplacian form
         self.stress_viscosity = options.viscous_form == "stress"
+        self.corrected_gradient = options.gradient_mode != GRADIENT_TSPH
+        if self.corrected_gradient:
+            state.enable_correction()
+        # the fused loop is the Newtonian TSPH path with Morris viscosity; everything else uses the separate passes
+        self.fused = not (options.viscoelastic or self.stress_viscosity or self.corrected_gradient)
         if options.viscoelastic:
             state.enable_polymer(options.mode_parameters.shape[0], stress_components(state.dim))
-        elif not self.stress_viscosity:
+        if self.fused:
             # Morris's Laplacian needs no velocity gradient: one fused loop gives both rates
             self.fluid_rates = fluid_rates_kernel(state.dim, options.diffusion_form, options.av_coefficient > 0,
                                                   options.dynamic_viscosity > 0, bool(np.any(self.periodic)))
@@ -85,10 +91,14 @@ class System:
             passes.density_gradient(s.position, s.density, s.mass, s.kind, nl.start, nl.index, n, o.h,
                                     self.box_length, self.periodic, s.density_gradient)
             self.comm.exchange_halo(s, ("density_gradient",))
+        if self.corrected_gradient:
+            correction_matrices(s.position, s.density, s.mass, s.kind, nl.start, nl.index, n, o.h, self.grid.period,
+                                self.grid.inverse_period, o.gradient_mode, o.csph_completeness, o.csph_conditioning,
+                                o.csph_walls_are_boundary, s.correction, s.corrected)
         if o.viscoelastic:
             self._viscoelastic_rates()
-        elif self.stress_viscosity:
-            self._stress_form_rates()
+        elif not self.fused:
+            self._separate_pass_rates()
         else:
             self.fluid_rates(s.position, s.velocity, s.no_slip_velocity if self.has_walls else s.velocity,
                              s.density, s.pressure, s.mass, s.kind, s.density_gradient, nl.start, nl.index, n,
@@ -97,8 +107,10 @@ class System:
                              self.body_force, s.density_rate, s.acceleration)
         self.evaluations += 1
 
-    def _stress_form_rates(self):
-        """Paper eq. (17): velocity gradient, solvent stress eta_N (L + L^T), then its divergence."""
+    def _separate_pass_rates(self):
+        """Newtonian rates by separate passes: the velocity gradient (when the stress form needs it) and
+        density rate, then momentum; with the stress form (paper eq. 17) the solvent stress is
+        eta_N (L + L^T), else the viscous force is Morris's."""
         o = self.options
         s = self.state
         n = s.n_owned
@@ -106,13 +118,16 @@ class System:
         passes.velocity_gradient_and_density_rate(
             s.position, s.velocity, s.no_slip_velocity, s.density, s.mass, s.kind, nl.start, nl.index, n, o.h,
             self.box_length, self.periodic, o.diffusion_form, o.diffusion_coefficient, o.sound_speed,
-            s.density_gradient, True, s.velocity_gradient, s.density_rate)
-        passes.newtonian_stress(s.velocity_gradient, s.kind, n, o.dynamic_viscosity, s.extra_stress)
-        self.comm.exchange_halo(s, ("extra_stress",))
+            s.density_gradient, self.stress_viscosity, s.correction, s.corrected, s.velocity_gradient,
+            s.density_rate)
+        if self.stress_viscosity:
+            passes.newtonian_stress(s.velocity_gradient, s.kind, n, o.dynamic_viscosity, s.extra_stress)
+            self.comm.exchange_halo(s, ("extra_stress",))
         passes.momentum_rate(s.position, s.velocity, s.no_slip_velocity, s.density, s.pressure, s.extra_stress,
                              s.mass, s.kind, nl.start, nl.index, n, o.h, self.box_length, self.periodic,
-                             o.sound_speed, o.av_coefficient, o.av_alpha, o.av_beta, 0.0, self.body_force,
-                             s.acceleration)
+                             o.sound_speed, o.av_coefficient, o.av_alpha, o.av_beta,
+                             0.0 if self.stress_viscosity else o.dynamic_viscosity, self.body_force,
+                             s.correction, s.corrected, s.acceleration)
 
     def _viscoelastic_rates(self):
         """Velocity gradient (27), polymer stress rates (18), walls' polymer stress (35), then momentum (16)
@@ -124,7 +139,7 @@ class System:
         passes.velocity_gradient_and_density_rate(
             s.position, s.velocity, s.no_slip_velocity, s.density, s.mass, s.kind, nl.start, nl.index, n, o.h,
             self.box_length, self.periodic, o.diffusion_form, o.diffusion_coefficient, o.sound_speed,
-            s.density_gradient, True, s.velocity_gradient, s.density_rate)
+            s.density_gradient, True, s.correction, s.corrected, s.velocity_gradient, s.density_rate)
         if self.has_walls:
             polymer.wall_polymer_stress(s.position, s.polymer_stress, s.kind, nl.start, nl.index, n, o.h,
                                         self.grid.period, self.grid.inverse_period)
@@ -137,4 +152,4 @@ class System:
                              s.mass, s.kind, nl.start, nl.index, n, o.h, self.box_length, self.periodic,
                              o.sound_speed, o.av_coefficient, o.av_alpha, o.av_beta,
                              0.0 if self.stress_viscosity else o.dynamic_viscosity, self.body_force,
-                             s.acceleration)
+                             s.correction, s.corrected, s.acceleration)

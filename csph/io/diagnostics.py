@@ -11,7 +11,7 @@ from csph.sph.passes import FLUID, RESERVE, WALL
 
 COLUMNS = [
     ("step", "1"), ("time", "s"), ("dt", "s"), ("n_fluid", "1"), ("n_wall", "1"), ("n_inlet_reserve", "1"),
-    ("kinetic_energy", "J"), ("max_speed", "m/s"), ("max_density_error", "1"), ("momentum_x", "kg m/s"),
+    ("n_fluid_corrected", "1"), ("kinetic_energy", "J"), ("max_speed", "m/s"), ("max_density_error", "1"), ("momentum_x", "kg m/s"),
     ("momentum_y", "kg m/s"), ("momentum_z", "kg m/s"), ("wall_seconds", "s"),
 ]
 
@@ -29,6 +29,8 @@ def measure(state, rest_density: float) -> dict:
         "n_fluid": int(fluid.sum()),
         "n_wall": int((kind == WALL).sum()),
         "n_inlet_reserve": int((kind == RESERVE).sum()),
+        # fluid particles on the corrected (KGC) gradient branch; the rest use plain SPH
+        "n_fluid_corrected": int(np.count_nonzero(state.corrected[:n] & fluid)) if len(state.corrected) else 0,
         "kinetic_energy": float(0.5 * (m * speed2).sum()),
         "max_speed": float(np.sqrt(speed2.max())) if len(speed2) else 0.0,
         "max_density_error": float(np.abs(rho / rest_density - 1).max()) if len(rho) else 0.0,

@@ -14,7 +14,7 @@ from __future__ import annotations
 import numba as nb
 import numpy as np
 
-from csph.physics.kernels import kernel_factor, kernel_gradient_factor
+from csph.physics.kernels import kernel_factor, kernel_gradient_factor, kernel_value
 from csph.sph.neighbours import minimum_image
 
 from csph.sph.kinds import FLUID, RESERVE, WALL  # noqa: F401  (re-exported)
@@ -48,6 +48,16 @@ def pair_vector(position, i, j, box_length, periodic, dim):
     if dim == 3:
         dz = minimum_image(position[i, 2] - position[j, 2], box_length[2], periodic[2])
     return dx, dy, dz, dx * dx + dy * dy + dz * dz
+
+
+@nb.njit(cache=True, inline="always")
+def corrected_gradient(correction, i, dim, x, y, z, scale):
+    """scale * A_i^{-1} (x, y, z), A_i^{-1} stored row-major in correction[i]."""
+    c = correction[i]
+    if dim == 3:
+        return (scale * (c[0] * x + c[1] * y + c[2] * z), scale * (c[3] * x + c[4] * y + c[5] * z),
+                scale * (c[6] * x + c[7] * y + c[8] * z))
+    return scale * (c[0] * x + c[1] * y), scale * (c[2] * x + c[3] * y), 0.0
 
 
 @nb.njit(cache=True, parallel=True)
@@ -176,7 +186,8 @@ def density_gradient(position, density, mass, kind, start, index, n_owned, h, bo
 @nb.njit(cache=True, parallel=True)
 def velocity_gradient_and_density_rate(position, velocity, no_slip_velocity, density, mass, kind, start, index,
                                        n_owned, h, box_length, periodic, diffusion_form, diffusion_coefficient,
-                                       sound_speed, density_grad, need_gradient, velocity_gradient, density_rate):
+                                       sound_speed, density_grad, need_gradient, correction, corrected,
+                                       velocity_gradient, density_rate):
     """Velocity gradient (paper eq. 27, TSPH) of fluid and wall particles, and the density rate
     of fluid particles: continuity (15) plus density diffusion (30).
 
@@ -186,13 +197,20 @@ def velocity_gradient_and_density_rate(position, velocity, no_slip_velocity, den
     over fluid neighbours, psi_ij = 2 (rho_j - rho_i) x_ji / r^2 (Molteni & Colagrossi) or, for
     delta-SPH, rho_j - rho_i replaced by rho_j - rho_i - (g_i + g_j) . x_ji / 2 with the
     renormalised density gradients g.
+
+    Where corrected[i] (KGC / CSPH, csph.sph.correction), grad_i W_ij in the velocity gradient and
+    the continuity term is replaced by the corrected A_i^{-1} x_ji W_ij (paper eqs. 23-24, 28), with
+    A_i^{-1} in correction[i] (row-major); the diffusion term keeps the plain gradient (eq. 30).
+    An empty `correction` means plain SPH everywhere.
     """
     dim = position.shape[1]
     w0 = kernel_factor(dim, h)
     support = 2.0 * h
     zeta_hc = diffusion_coefficient * h * sound_speed
+    kgc = correction.shape[0] > 0
     for i in nb.prange(n_owned):
         ki = kind[i]
+        corrected_i = kgc and corrected[i]
         density_rate[i] = 0.0
         if not need_gradient and ki != FLUID:
             continue
@@ -230,9 +248,13 @@ def velocity_gradient_and_density_rate(position, velocity, no_slip_velocity, den
             if r >= support:
                 continue
             vf = kernel_gradient_factor(r, h, w0) * mass[j] / density[j]
-            gx = vf * dx
-            gy = vf * dy
-            gz = vf * dz
+            if corrected_i:
+                gx, gy, gz = corrected_gradient(correction, i, dim, -dx, -dy, -dz,
+                                                kernel_value(r, h, w0) * mass[j] / density[j])
+            else:
+                gx = vf * dx
+                gy = vf * dy
+                gz = vf * dz
             if need_gradient:
                 if kj == FLUID:
                     ujx = velocity[j, 0]
@@ -309,7 +331,7 @@ def newtonian_stress(velocity_gradient, kind, n_owned, dynamic_viscosity, extra_
 @nb.njit(cache=True, parallel=True)
 def momentum_rate(position, velocity, no_slip_velocity, density, pressure, extra_stress, mass, kind, start, index,
                   n_owned, h, box_length, periodic, sound_speed, av_coefficient, av_alpha, av_beta,
-                  laplacian_viscosity, body_force, acceleration):
+                  laplacian_viscosity, body_force, correction, corrected, acceleration):
     """Acceleration of fluid particles (paper eqs. 16 and 31, artificial viscosity with the corrected sign).
 
     a_i = sum_j m_j (sigma_i / rho_i^2 + sigma_j / rho_j^2) . grad_i W_ij
@@ -318,15 +340,19 @@ def momentum_rate(position, velocity, no_slip_velocity, density, pressure, extra
     Morris et al. (1997): sum_j m_j 2 eta_N x_ij . grad_i W_ij / (rho_i rho_j (r^2 + 0.01 h^2)) (u_i - u_j),
     wall particles taking their ghost velocity (no slip). Pi_ij = (-alpha c mu_ij + beta mu_ij^2) / rho_bar_ij for
     approaching pairs (u_ij . x_ij < 0), mu_ij = h u_ij . x_ij / (r^2 + (0.1 h)^2).
+    Where corrected[i], the stress term uses the corrected gradient A_i^{-1} x_ji W_ij (paper eqs. 22,
+    26, 28); viscosity and artificial viscosity keep the plain one (eq. 31).
     """
     dim = position.shape[1]
     w0 = kernel_factor(dim, h)
     support = 2.0 * h
     eps2 = 0.01 * h * h
     three = dim == 3
+    kgc = correction.shape[0] > 0
     for i in nb.prange(n_owned):
         for d in range(dim):
             acceleration[i, d] = 0.0
+        corrected_i = kgc and corrected[i]
         if kind[i] != FLUID:
             continue
         inv_rho2_i = 1.0 / (density[i] * density[i])
@@ -362,6 +388,12 @@ def momentum_rate(position, velocity, no_slip_velocity, density, pressure, extra
             gx = mf * dx
             gy = mf * dy
             gz = mf * dz
+            if corrected_i:
+                sx, sy, sz = corrected_gradient(correction, i, dim, -dx, -dy, -dz, mass[j] * kernel_value(r, h, w0))
+            else:
+                sx = gx
+                sy = gy
+                sz = gz
             inv_rho2_j = 1.0 / (density[j] * density[j])
             pp = pi_ + pressure[j] * inv_rho2_j
             sxx = sxx_i + extra_stress[j, 0] * inv_rho2_j
@@ -376,9 +408,9 @@ def momentum_rate(position, velocity, no_slip_velocity, density, pressure, extra
                 sxy = sxy_i + extra_stress[j, 2] * inv_rho2_j
                 sxz = 0.0
                 syz = 0.0
-            ax += (sxx - pp) * gx + sxy * gy + sxz * gz
-            ay += sxy * gx + (syy - pp) * gy + syz * gz
-            az += sxz * gx + syz * gy + (szz - pp) * gz
+            ax += (sxx - pp) * sx + sxy * sy + sxz * sz
+            ay += sxy * sx + (syy - pp) * sy + syz * sz
+            az += sxz * sx + syz * sy + (szz - pp) * sz
             if laplacian_viscosity > 0.0:
                 if kj == FLUID:
                     vjx = velocity[j, 0]

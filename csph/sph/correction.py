@@ -1,0 +1,105 @@
+"""Kernel-gradient correction without kernel derivative (paper eq. 24) and the CSPH branch choice (28).
+
+A_i = sum_j V_j x_ji x_ji^T W_ij over fluid and wall neighbours (x_ji = x_j - x_i); the corrected
+gradient A_i^{-1} x_ji W_ij reproduces the gradient of any linear field exactly, whatever the
+particle disorder. `correction_matrices` stores A_i^{-1} (row-major) and marks which particles use
+it:
+
+- scheme.gradient = kgc: every fluid particle whose A_i is well conditioned;
+- scheme.gradient = csph: only interior fluid particles, i.e. well conditioned, with a kernel
+  completeness sum_j V_j W_ij + V_i W(0) of at least `completeness`, and, with `walls_are_boundary`,
+  no wall particle within the support. The rest (free surface, walls) keep plain SPH.
+
+Well conditioned: det(A_i) >= `conditioning` * prod(diag A_i) (a Hadamard ratio, 1 for a diagonal
+A, 0 for a singular one); an ill-conditioned or singular A_i falls back to plain SPH.
+"""
+
+from __future__ import annotations
+
+import numba as nb
+import numpy as np
+
+from csph.physics.kernels import kernel_factor, kernel_value
+from csph.sph.kinds import FLUID, WALL
+
+GRADIENT_TSPH = 0
+GRADIENT_KGC = 1
+GRADIENT_CSPH = 2
+GRADIENT_CODES = {"tsph": GRADIENT_TSPH, "kgc": GRADIENT_KGC, "csph": GRADIENT_CSPH}
+
+
+@nb.njit(cache=True, parallel=True)
+def correction_matrices(position, density, mass, kind, start, index, n_owned, h, period, inverse_period, mode,
+                        completeness, conditioning, walls_are_boundary, correction, corrected):
+    """Fill correction[i] = A_i^{-1} and corrected[i] for the first n_owned particles."""
+    dim = position.shape[1]
+    w0 = kernel_factor(dim, h)
+    support = 2.0 * h
+    for i in nb.prange(n_owned):
+        corrected[i] = False
+        for c in range(dim * dim):
+            correction[i, c] = 0.0
+        if kind[i] != FLUID:
+            continue
+        a00 = 0.0
+        a01 = 0.0
+        a02 = 0.0
+        a11 = 0.0
+        a12 = 0.0
+        a22 = 0.0
+        shepard = mass[i] / density[i] * kernel_value(0.0, h, w0)  # the particle itself
+        wall_near = False
+        for s in range(start[i], start[i + 1]):
+            j = index[s]
+            dx = position[j, 0] - position[i, 0]
+            dx -= period[0] * np.rint(dx * inverse_period[0])
+            dy = position[j, 1] - position[i, 1]
+            dy -= period[1] * np.rint(dy * inverse_period[1])
+            dz = 0.0
+            if dim == 3:
+                dz = position[j, 2] - position[i, 2]
+                dz -= period[2] * np.rint(dz * inverse_period[2])
+            r = np.sqrt(dx * dx + dy * dy + dz * dz)
+            if r >= support:
+                continue
+            vw = mass[j] / density[j] * kernel_value(r, h, w0)
+            shepard += vw
+            if kind[j] == WALL:
+                wall_near = True
+            a00 += vw * dx * dx
+            a01 += vw * dx * dy
+            a11 += vw * dy * dy
+            a02 += vw * dx * dz
+            a12 += vw * dy * dz
+            a22 += vw * dz * dz
+        if mode == GRADIENT_CSPH and (shepard < completeness or (walls_are_boundary and wall_near)):
+            continue
+        if dim == 2:
+            det = a00 * a11 - a01 * a01
+            scale = a00 * a11
+            if scale > 0.0 and det >= conditioning * scale:
+                correction[i, 0] = a11 / det
+                correction[i, 1] = -a01 / det
+                correction[i, 2] = -a01 / det
+                correction[i, 3] = a00 / det
+                corrected[i] = True
+        else:
+            c00 = a11 * a22 - a12 * a12
+            c01 = a02 * a12 - a01 * a22
+            c02 = a01 * a12 - a02 * a11
+            det = a00 * c00 + a01 * c01 + a02 * c02
+            scale = a00 * a11 * a22
+            if scale > 0.0 and det >= conditioning * scale:
+                c11 = a00 * a22 - a02 * a02
+                c12 = a01 * a02 - a00 * a12
+                c22 = a00 * a11 - a01 * a01
+                correction[i, 0] = c00 / det
+                correction[i, 1] = c01 / det
+                correction[i, 2] = c02 / det
+                correction[i, 3] = c01 / det
+                correction[i, 4] = c11 / det
+                correction[i, 5] = c12 / det
+                correction[i, 6] = c02 / det
+                correction[i, 7] = c12 / det
+                correction[i, 8] = c22 / det
+                corrected[i] = True
