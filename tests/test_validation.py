@@ -131,7 +131,7 @@ def test_dam_break_front_within_5_percent():
 
 # --- Oldroyd-B start-up Poiseuille (VALIDATION 3) ----------------------------------------------
 
-def oldroyd_b_poiseuille_error(n_across, beta0, elasticity):
+def oldroyd_b_poiseuille_error(n_across, beta0, elasticity, gradient="tsph"):
     """Worst |u - u_exact| / u_max over 20 times spanning the transient (first overshoot included)."""
     from csph.analysis.references import oldroyd_b_poiseuille_startup
 
@@ -140,7 +140,7 @@ def oldroyd_b_poiseuille_error(n_across, beta0, elasticity):
     d0 = L / n_across
     sim = sim_of("poiseuille_oldroyd_b.yaml", f"particles.spacing={d0}", f"domain.max=[{12 * d0!r}, {L!r}]",
                  f"fluid_blocks.0.max=[{12 * d0!r}, {L!r}]", f"fluid.solvent_ratio={beta0}",
-                 f"fluid.modes.0.relaxation_time={lam}")
+                 f"fluid.modes.0.relaxation_time={lam}", f"scheme.gradient={gradient}")
     umax = F * L**2 / (8 * nu)
     t_end = max(1.0, 4 * lam)
     worst = 0.0
@@ -153,19 +153,21 @@ def oldroyd_b_poiseuille_error(n_across, beta0, elasticity):
     return worst
 
 
-@pytest.mark.parametrize("beta0,elasticity", [
-    # measured at 20 across (TSPH): 1.15 % and 1.19 %
-    (0.3, 0.1), (0.5, 0.5),
+@pytest.mark.parametrize("beta0,elasticity,gradient", [
+    # measured at 20 across: 1.15 % (TSPH), 1.11 % (CSPH); 0.92 % (CSPH)
+    (0.3, 0.1, "tsph"), (0.3, 0.1, "csph"), (0.5, 0.5, "csph"),
 ])
-def test_oldroyd_b_poiseuille_coarse(beta0, elasticity):
-    assert oldroyd_b_poiseuille_error(20, beta0, elasticity) < 0.02
+def test_oldroyd_b_poiseuille_coarse(beta0, elasticity, gradient):
+    assert oldroyd_b_poiseuille_error(20, beta0, elasticity, gradient) < 0.02
 
 
 @pytest.mark.slow
-@pytest.mark.parametrize("beta0,elasticity", [
-    # measured at 40 across (TSPH): 0.84 %, 1.02 %; the strongly elastic corner 2.51 %
-    (0.3, 0.1), (0.1, 0.02),
-    pytest.param(0.1, 0.5, marks=pytest.mark.xfail(strict=True, reason="measured 2.51 % at 40 across (TSPH)")),
+@pytest.mark.parametrize("beta0,elasticity,gradient", [
+    # measured at 40 across: CSPH 0.36 %, 0.70 %, 0.69 %; TSPH 0.84 %, 1.02 %, 2.51 %
+    (0.3, 0.1, "csph"), (0.1, 0.02, "csph"), (0.1, 0.5, "csph"),
+    (0.3, 0.1, "tsph"), (0.1, 0.02, "tsph"),
+    pytest.param(0.1, 0.5, "tsph", marks=pytest.mark.xfail(strict=True, reason="TSPH: measured 2.51 % at 40 across; "
+                                                                            "CSPH meets it (0.69 %)")),
 ])
-def test_oldroyd_b_poiseuille_within_2_percent(beta0, elasticity):
-    assert oldroyd_b_poiseuille_error(40, beta0, elasticity) < 0.02
+def test_oldroyd_b_poiseuille_within_2_percent(beta0, elasticity, gradient):
+    assert oldroyd_b_poiseuille_error(40, beta0, elasticity, gradient) < 0.02
