@@ -171,3 +171,51 @@ def test_oldroyd_b_poiseuille_coarse(beta0, elasticity, gradient):
 ])
 def test_oldroyd_b_poiseuille_within_2_percent(beta0, elasticity, gradient):
     assert oldroyd_b_poiseuille_error(40, beta0, elasticity, gradient) < 0.02
+
+
+# --- elliptical drop (VALIDATION 5) ----------------------------------------------------------
+
+def drop_errors(case_file, spacing, gradient):
+    """(relative errors of the semi-axes against the ellipsoid ODE at the case's end time, surface roughness)."""
+    from csph.analysis.references import drop_semi_axes, drop_surface_roughness, ellipsoid_drop
+
+    sim = sim_of(case_file, f"particles.spacing={spacing}", f"scheme.gradient={gradient}")
+    block = sim.case.fluid_blocks[0]
+    rates = np.diag(np.asarray(block.velocity.gradient))
+    fluid = sim.state.kind == 0
+    # the ODE starts from the lattice drop's own second-moment axes (0.3 % off the nominal radius at 20 across)
+    start = drop_semi_axes(sim.state.position[fluid], sim.state.mass[fluid])
+    sim.advance_to(sim.case.time.end)
+    fluid = sim.state.kind == 0
+    got = drop_semi_axes(sim.state.position[fluid], sim.state.mass[fluid])
+    want = ellipsoid_drop(start, rates, sim.case.time.end)
+    roughness = drop_surface_roughness(sim.state.position[fluid], sim.state.mass[fluid], spacing)
+    return (got - want) / want, roughness
+
+
+@pytest.mark.parametrize("spacing,gradient,major_error", [
+    # measured semi-major / semi-minor axis errors: TSPH 40 across +0.92 % / +10.6 %; CSPH 20 across -0.15 % / -1.1 %
+    (0.025, "tsph", 0.01), (0.05, "csph", 0.01),
+])
+def test_2d_drop_semi_major_axis_within_1_percent(spacing, gradient, major_error):
+    errors, roughness = drop_errors("drop_2d.yaml", spacing, gradient)
+    print(f"2D drop, d0 = {spacing}, {gradient}: axis errors {errors}, surface roughness {roughness:.3f} d0")
+    assert abs(errors[1]) < major_error
+    if gradient == "csph":
+        assert abs(errors[0]) < 0.02  # the minor axis too, which TSPH misses by 10 %
+
+
+def test_3d_stretching_drop_tsph_within_2_percent():
+    # measured at d0 = 0.05 (10 across the radius, 4224 particles): major +1.09 %, minor +24 %
+    errors, roughness = drop_errors("drop_stretch.yaml", 0.05, "tsph")
+    print(f"3D drop, tsph: axis errors {errors}, surface roughness {roughness:.3f} d0")
+    assert abs(errors[2]) < 0.02
+
+
+@pytest.mark.slow
+@pytest.mark.xfail(strict=True, raises=Exception,
+                   reason="3D CSPH drop blows up at d0 = 0.05 (particles leave the region at t = 0.0069 s); "
+                          "see issue 3's note")
+def test_3d_stretching_drop_csph_within_2_percent():
+    errors, _ = drop_errors("drop_stretch.yaml", 0.05, "csph")
+    assert np.all(np.abs(errors) < 0.02)

@@ -71,3 +71,62 @@ def oldroyd_b_poiseuille_startup(y, t, L, nu0, beta0, lam, F, density=1000.0, te
         x = np.linalg.solve(A, (expm.real - np.eye(2)) @ c)
         u += x[0] * np.sin(k * y)
     return u
+
+
+def ellipsoid_drop(semi_axes, rates, t, steps=20000):
+    """Semi-axes a_i(t) of a free inviscid drop with the linear velocity u_i = A_i x_i (Monaghan 1994;
+    VALIDATION.md 5): dA_i/dt = -A_i^2 + Lam / a_i^2, da_i/dt = A_i a_i, Lam = sum A_j^2 / sum a_j^-2
+    (sum A_i = 0 and the volume are kept). Classical RK4 with `steps` steps."""
+    a = np.asarray(semi_axes, dtype=float).copy()
+    A = np.asarray(rates, dtype=float).copy()
+
+    def rhs(a, A):
+        lam = (A**2).sum() / (a**-2.0).sum()
+        return A * a, -(A**2) + lam / a**2
+
+    h = t / steps
+    for _ in range(steps):
+        k1 = rhs(a, A)
+        k2 = rhs(a + 0.5 * h * k1[0], A + 0.5 * h * k1[1])
+        k3 = rhs(a + 0.5 * h * k2[0], A + 0.5 * h * k2[1])
+        k4 = rhs(a + h * k3[0], A + h * k3[1])
+        a = a + h / 6 * (k1[0] + 2 * k2[0] + 2 * k3[0] + k4[0])
+        A = A + h / 6 * (k1[1] + 2 * k2[1] + 2 * k3[1] + k4[1])
+    return a
+
+
+def drop_semi_axes(position, mass):
+    """Semi-axes of a uniform ellipse (2D) or ellipsoid (3D) from the particles' second moments about
+    their centre of mass: <x_i^2> = a_i^2 / 4 in 2D and a_i^2 / 5 in 3D (principal axes along x, y, z)."""
+    dim = position.shape[1]
+    centre = (mass[:, None] * position).sum(axis=0) / mass.sum()
+    second = (mass[:, None] * (position - centre) ** 2).sum(axis=0) / mass.sum()
+    return np.sqrt((dim + 2) * second)
+
+
+def drop_surface_roughness(position, mass, spacing, sectors=72):
+    """Roughness of a drop's surface in particle spacings: the RMS over angular sectors of how far
+    the outermost particle of each sector lies off the moment-fitted ellipse (2D) or ellipsoid (3D),
+    measured along the radius in units of d0. A smooth surface on a lattice gives about 0.3."""
+    dim = position.shape[1]
+    centre = (mass[:, None] * position).sum(axis=0) / mass.sum()
+    axes = drop_semi_axes(position, mass)
+    x = position - centre
+    rho = np.sqrt(((x / axes) ** 2).sum(axis=1))  # 1 on the fitted surface
+    radius = np.linalg.norm(x, axis=1)
+    if dim == 2:
+        sector = np.floor((np.arctan2(x[:, 1], x[:, 0]) + np.pi) / (2 * np.pi) * sectors).astype(int) % sectors
+    else:
+        n_theta = max(2, sectors // 6)
+        cos_t = np.clip(x[:, 2] / np.maximum(radius, 1e-300), -1, 1)
+        it = np.minimum(((cos_t + 1) / 2 * n_theta).astype(int), n_theta - 1)
+        ip = np.floor((np.arctan2(x[:, 1], x[:, 0]) + np.pi) / (2 * np.pi) * (sectors // n_theta * 2)).astype(int)
+        sector = it * (sectors // n_theta * 2) + ip
+    off = []
+    for s in np.unique(sector):
+        k = np.where(sector == s)[0]
+        j = k[np.argmax(rho[k])]
+        # distance off the surface along the radius: (rho - 1) * radius / rho
+        off.append((rho[j] - 1) * radius[j] / rho[j] / spacing)
+    off = np.asarray(off)
+    return float(np.sqrt(((off - off.mean()) ** 2).mean()))

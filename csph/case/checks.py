@@ -229,6 +229,42 @@ def _fluid_errors(loaded: LoadedCase) -> list[str]:
     return errors
 
 
+def _drop_errors(loaded: LoadedCase) -> list[str]:
+    """drop_pressure needs an ellipsoid with a diagonal, divergence-free linear velocity about its centre."""
+    errors = []
+    for j, b in enumerate(loaded.case.fluid_blocks):
+        if not b.drop_pressure:
+            continue
+        path = ("fluid_blocks", j, "drop_pressure")
+        v = b.velocity
+        if b.type != "ellipsoid":
+            errors.append(loaded.problem(path, "drop_pressure needs type: ellipsoid", b.type))
+            continue
+        if not isinstance(v, LinearVelocity):
+            errors.append(loaded.problem(path, "drop_pressure needs a linear velocity u_i = A_i (x_i - c_i), "
+                                               "e.g. velocity: {type: linear, gradient: [[-100, 0], [0, 100]], "
+                                               "origin: <the centre>}"))
+            continue
+        dim = len(v.gradient)
+        off = max(abs(v.gradient[a][c]) for a in range(dim) for c in range(dim) if a != c)
+        trace = sum(v.gradient[a][a] for a in range(dim))
+        scale = max(abs(v.gradient[a][a]) for a in range(dim)) or 1.0
+        gpath = ("fluid_blocks", j, "velocity", "gradient")
+        if off > 1e-12 * scale:
+            errors.append(loaded.problem(gpath, "drop_pressure needs a diagonal velocity gradient", v.gradient))
+        elif abs(trace) > 1e-9 * scale:
+            errors.append(loaded.problem(gpath, f"drop_pressure needs a divergence-free field: the diagonal sums to "
+                                                f"{_g(trace)} 1/s, not 0", v.gradient))
+        centre = [0.5 * (lo + hi) for lo, hi in zip(b.min, b.max)]
+        origin = v.origin if v.origin is not None else [0.0] * dim
+        if any(abs(o - c) > 1e-9 * max(1.0, abs(c)) for o, c in zip(origin, centre)) or (
+                v.value is not None and any(abs(x) > 0 for x in v.value)):
+            errors.append(loaded.problem(("fluid_blocks", j, "velocity", "origin"),
+                                         f"drop_pressure needs the velocity to vanish at the ellipsoid's centre "
+                                         f"{format_value(centre)}: set origin to it and no value", origin))
+    return errors
+
+
 def _periodic_errors(loaded: LoadedCase) -> list[str]:
     case = loaded.case
     errors = []
@@ -511,6 +547,7 @@ def check_case(loaded: LoadedCase) -> tuple[list[str], list[str]]:
     if errors:
         return errors, []  # geometry needs consistent vectors
     errors += _fluid_errors(loaded)
+    errors += _drop_errors(loaded)
     errors += _periodic_errors(loaded)
     errors += _geometry_errors(loaded)
     try:

@@ -334,10 +334,23 @@ InitialVelocity = Annotated[
 class FluidBlock(Section):
     """A block of fluid particles on a lattice."""
 
-    type: Literal["box"] = Field("box", description="'box' (the only block shape so far).")
-    min: Vector = Field(description="Lower corner [m].")
-    max: Vector = Field(description="Upper corner [m].")
+    type: Literal["box", "ellipsoid"] = Field(
+        "box",
+        description="box: the lattice fills [min, max]; ellipsoid: only the lattice points inside the ellipse "
+                    "(2D) or ellipsoid (3D) inscribed in [min, max] (a disc or sphere when the box is a square or cube).",
+    )
+    min: Vector = Field(description="Lower corner [m] (of the bounding box for an ellipsoid).")
+    max: Vector = Field(description="Upper corner [m] (of the bounding box for an ellipsoid).")
     velocity: InitialVelocity | None = Field(None, description="Initial velocity field; default at rest.")
+    drop_pressure: bool = Field(
+        False,
+        description=(
+            "ellipsoid with a linear velocity u_i = A_i (x_i - c_i) (diagonal gradient, trace 0, origin at the "
+            "centre c): start with the pressure that keeps that field an exact solution of the free drop, "
+            "p = rho0 Lam / 2 (1 - sum_i (x_i - c_i)^2 / a_i^2), Lam = sum A_i^2 / sum a_i^-2 (Monaghan 1994; "
+            "PAPER-NOTES), which vanishes on the surface."
+        ),
+    )
     hydrostatic: bool = Field(
         False, description="Start with hydrostatic pressure rho0 |g| (surface - depth) and the matching density."
     )

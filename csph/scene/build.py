@@ -71,6 +71,12 @@ def _block_particles(case: Case, block, notes: list[str]):
             )
         axes.append(pts)
     pos = _grid(axes)
+    lo = np.asarray(block.min, dtype=float)
+    hi = np.asarray(block.max, dtype=float)
+    centre = 0.5 * (lo + hi)
+    semi_axes = 0.5 * (hi - lo)
+    if block.type == "ellipsoid":
+        pos = pos[(((pos - centre) / semi_axes) ** 2).sum(axis=1) <= 1.0]
     vel = np.zeros_like(pos)
     v = block.velocity
     if isinstance(v, UniformVelocity):
@@ -93,6 +99,12 @@ def _block_particles(case: Case, block, notes: list[str]):
     if isinstance(v, TaylorGreenVelocity):
         # the vortex's own pressure p = rho U^2 / 4 (cos 2kx + cos 2ky), so no acoustic wave starts
         p = _rest_pressure(case) + rho0 * v.amplitude**2 / 4 * (np.cos(2 * k * x) + np.cos(2 * k * y))
+        density = density_of_pressure(code, p, rho0, eos.sound_speed, eos.background_pressure, eos.tait_exponent)
+    if block.drop_pressure:
+        # u_i = A_i (x_i - c_i): Du_i/dt = (dA_i/dt + A_i^2) x_i = Lam x_i / a_i^2 keeps the drop an ellipsoid
+        rates = np.diag(np.asarray(v.gradient, dtype=float))
+        lam = float((rates**2).sum() / (semi_axes**-2.0).sum())
+        p = _rest_pressure(case) + 0.5 * rho0 * lam * np.maximum(1.0 - (((pos - centre) / semi_axes) ** 2).sum(axis=1), 0.0)
         density = density_of_pressure(code, p, rho0, eos.sound_speed, eos.background_pressure, eos.tait_exponent)
     if block.hydrostatic:
         g = _body_force(case)
