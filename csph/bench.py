@@ -16,17 +16,23 @@ import time
 from csph.case.schema import Case
 
 
-def bench_case(particles: int) -> Case:
-    """A closed 3D box, fluid at rest with hydrostatic pressure filling its lower 80%, h = 1.3 d0."""
+# one XPP mode with the paper's jet parameters (beta0 = 0.3, r = 0.8, alpha = 0.1, lambda0b = 0.01 s)
+XPP_FLUID = dict(model="xpp", solvent_ratio=0.3,
+                 modes=[dict(relaxation_time=0.01, share=1.0, stretch_ratio=0.8, arms=2, anisotropy=0.1)])
+
+
+def bench_case(particles: int, model: str = "newtonian", gradient: str = "tsph") -> Case:
+    """A closed 3D box, fluid at rest with hydrostatic pressure filling its lower 80%, h = 1.3 d0;
+    Newtonian or one XPP mode, with the plain (tsph) or a corrected (kgc, csph) gradient."""
     # fluid block n x n x 0.8 n cells; choose n so that the fluid has about `particles` particles
     n = max(6, round((particles / 0.8) ** (1 / 3)))
     d0 = 1.0 / n
     return Case.model_validate(dict(
         name="bench", dimension=3,
         particles=dict(spacing=d0, smoothing_ratio=1.3),
-        fluid=dict(density=1000.0, kinematic_viscosity=1e-6),
+        fluid=dict(density=1000.0, kinematic_viscosity=1e-6, **(XPP_FLUID if model == "xpp" else {})),
         equation_of_state=dict(form="tait", sound_speed=30.0),
-        scheme=dict(density_diffusion=dict(form="molteni_colagrossi", coefficient=0.1),
+        scheme=dict(gradient=gradient, density_diffusion=dict(form="molteni_colagrossi", coefficient=0.1),
                     artificial_viscosity=dict(coefficient=0.1, alpha=0.2)),
         time=dict(end=1.0), body_force=[0.0, 0.0, -9.81],
         walls=[dict(type="box", min=[0, 0, 0], max=[1.0, 1.0, 1.0])],
@@ -35,14 +41,14 @@ def bench_case(particles: int) -> Case:
     ))
 
 
-def _measure(particles: int, steps: int) -> dict:
+def _measure(particles: int, steps: int, model: str = "newtonian", gradient: str = "tsph") -> dict:
     """Run in this process (its thread count fixed by NUMBA_NUM_THREADS)."""
     import numba
 
     t0 = time.perf_counter()
     from csph.engine.simulation import Simulation
 
-    case = bench_case(particles)
+    case = bench_case(particles, model, gradient)
     sim = Simulation(case)
     sim.step()  # everything compiled and warm
     setup = time.perf_counter() - t0
@@ -77,7 +83,8 @@ def _measure(particles: int, steps: int) -> dict:
     }
 
 
-def main(particles: int = 100_000, threads: list[int] | None = None, steps: int = 20) -> list[dict]:
+def main(particles: int = 100_000, threads: list[int] | None = None, steps: int = 20, model: str = "newtonian",
+         gradient: str = "tsph") -> list[dict]:
     """Measure each thread count in a fresh process: cold start (compile) and warm start (cache)."""
     from rich.console import Console
     from rich.table import Table
@@ -89,15 +96,16 @@ def main(particles: int = 100_000, threads: list[int] | None = None, steps: int 
     with tempfile.TemporaryDirectory() as cache:
         # cold start: an empty numba cache, so every kernel compiles
         env = dict(os.environ, NUMBA_NUM_THREADS=str(threads[0]), NUMBA_CACHE_DIR=cache)
-        code = f"import json, csph.bench as b; print(json.dumps(b._measure({particles}, 1)))"
+        code = f"import json, csph.bench as b; print(json.dumps(b._measure({particles}, 1, {model!r}, {gradient!r})))"
         out = subprocess.run([sys.executable, "-c", code], env=env, capture_output=True, text=True, check=True)
         cold = json.loads(out.stdout.strip().splitlines()[-1])["startup_seconds"]
     for k, nt in enumerate(threads):
         env = dict(os.environ, NUMBA_NUM_THREADS=str(nt))
-        code = f"import json, csph.bench as b; print(json.dumps(b._measure({particles}, {steps})))"
+        code = f"import json, csph.bench as b; print(json.dumps(b._measure({particles}, {steps}, {model!r}, {gradient!r})))"
         out = subprocess.run([sys.executable, "-c", code], env=env, capture_output=True, text=True, check=True)
         results.append(json.loads(out.stdout.strip().splitlines()[-1]))
-    table = Table(title=f"csph bench: 3D box with walls, Newtonian TSPH, h = 1.3 d0, float64, {steps} steps")
+    label = ("Newtonian" if model == "newtonian" else "XPP (1 mode)") + " " + gradient.upper()
+    table = Table(title=f"csph bench: 3D box with walls, {label}, h = 1.3 d0, float64, {steps} steps")
     for col in ("threads", "particles (fluid)", "particle-steps/s", "per thread", "neighbours/particle",
                 "bytes/particle", "rebuild / evaluation", "start-up s"):
         table.add_column(col, justify="right")

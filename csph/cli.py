@@ -310,9 +310,15 @@ def bench(
         Optional[str], typer.Option("--threads", metavar="LIST", help="Thread counts, e.g. 1,2.", show_default=False)
     ] = None,
     steps: Annotated[Optional[int], typer.Option("--steps", min=1, help="Timed steps.", show_default=False)] = None,
+    model: Annotated[str, typer.Option("--model", help="newtonian or xpp (one mode).")] = "newtonian",
+    gradient: Annotated[str, typer.Option("--gradient", help="tsph, kgc or csph.")] = "tsph",
 ) -> None:
     """Time the step loop of a 3D box with walls (particle-steps per second)."""
-    kwargs: dict = {}
+    if model not in ("newtonian", "xpp"):
+        raise CsphError(f"--model: expected newtonian or xpp (got {model!r})")
+    if gradient not in ("tsph", "kgc", "csph"):
+        raise CsphError(f"--gradient: expected tsph, kgc or csph (got {gradient!r})")
+    kwargs: dict = {"model": model, "gradient": gradient}
     if particles is not None:
         kwargs["particles"] = particles
     if threads is not None:

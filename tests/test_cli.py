@@ -239,11 +239,14 @@ def test_bench_passes_options(monkeypatch):
     monkeypatch.setitem(sys.modules, "csph.bench", module)
     result = invoke("bench", "--particles", "1000", "--threads", "1,2", "--steps", "5")
     assert result.exit_code == 0, result.output
-    assert calls == [{"particles": 1000, "threads": [1, 2], "steps": 5}]
+    assert calls == [{"particles": 1000, "threads": [1, 2], "steps": 5, "model": "newtonian", "gradient": "tsph"}]
     result = invoke("bench")
-    assert result.exit_code == 0 and calls[-1] == {}
+    assert result.exit_code == 0 and calls[-1] == {"model": "newtonian", "gradient": "tsph"}
+    result = invoke("bench", "--model", "xpp", "--gradient", "csph")
+    assert result.exit_code == 0 and calls[-1] == {"model": "xpp", "gradient": "csph"}
     result = invoke("bench", "--threads", "one")
     assert_user_error(result, "--threads: expected a comma-separated list")
+    assert_user_error(invoke("bench", "--model", "giesekus"), "--model: expected newtonian or xpp")
 
 
 def test_unexpected_error_is_not_swallowed(case_file, fake_run, tmp_path, monkeypatch):
@@ -278,7 +281,7 @@ def test_bench_measures_a_small_box():
     """The bench's own measurement on a small box: counts, neighbours and memory are what they should be."""
     import csph.bench as bench
 
-    r = bench._measure(2000, 2)
+    r = bench._measure(2000, 2, "xpp", "csph")
     assert r["fluid"] == pytest.approx(2000, rel=0.3) and r["particles"] > r["fluid"]
     # h = 1.3 d0 in 3D: a full search sphere (radius 2.2 h = 2.86 d0) holds about 98 lattice neighbours
     assert 40 < r["neighbours_per_particle"] < 98
