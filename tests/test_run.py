@@ -339,3 +339,15 @@ def test_case_the_engine_refuses_leaves_no_folder(tmp_path):
     assert result.exit_code == 2, result.output
     assert "Traceback" not in result.output and "shorter than three neighbour-search radii" in result.stderr
     assert not out.exists()
+
+
+def test_csph_criterion_that_leaves_no_interior_particle_is_a_case_error(tmp_path):
+    """A fluid layer two particles deep on a wall has no interior particle under walls_are_boundary."""
+    case = tmp_path / "thin.yaml"
+    case.write_text(TINY.replace("name: tiny", "name: thin").replace("max: [0.4, 0.125]", "max: [0.4, 0.05]")
+                    + "scheme: {gradient: csph}\n")
+    out = tmp_path / "out"
+    result = invoke("run", case, "--output", out)
+    assert result.exit_code == 2, result.output
+    assert "scheme.csph: with scheme.gradient = csph no fluid particle passes the interior criterion" in result.stderr
+    assert "Traceback" not in result.output and not out.exists()

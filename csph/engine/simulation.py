@@ -31,10 +31,29 @@ class Simulation:
         except ValueError as e:
             raise CaseError([f"domain.periodic: {e}."]) from None
         self.integrator = PredictorCorrector(self.system)
+        self._check_gradient_branches()
         self.time = 0.0
         self.step_count = 0
         self.dt = self.integrator.stable_step()
         self._check()
+
+    def _check_gradient_branches(self):
+        """A corrected scheme whose criterion leaves no fluid particle interior would run plain SPH
+        under another name: refuse it."""
+        o = self.options
+        s = self.state
+        if o.gradient_mode == 0:
+            return
+        fluid = s.kind[: s.n_owned] == 0
+        if fluid.any() and not np.any(s.corrected[: s.n_owned] & fluid):
+            c = self.case.scheme
+            raise CaseError([
+                f"scheme.csph: with scheme.gradient = {c.gradient} no fluid particle passes the interior criterion "
+                f"at the start (completeness {c.csph.completeness}, walls_are_boundary "
+                f"{str(c.csph.walls_are_boundary).lower()}, conditioning {c.csph.conditioning}), so every "
+                f"particle would use plain SPH; lower scheme.csph.completeness, set walls_are_boundary: false, "
+                f"or use scheme.gradient: tsph."
+            ])
 
     def _check(self):
         it = self.integrator
