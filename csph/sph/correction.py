@@ -20,6 +20,7 @@ import numba as nb
 import numpy as np
 
 from csph.physics.kernels import kernel_factor, kernel_value
+from csph.sph.compile import FASTMATH
 from csph.sph.kinds import FLUID, WALL
 
 GRADIENT_TSPH = 0
@@ -28,13 +29,12 @@ GRADIENT_CSPH = 2
 GRADIENT_CODES = {"tsph": GRADIENT_TSPH, "kgc": GRADIENT_KGC, "csph": GRADIENT_CSPH}
 
 
-@nb.njit(cache=True, parallel=True)
+@nb.njit(cache=True, parallel=True, fastmath=FASTMATH)
 def correction_matrices(position, density, mass, kind, start, index, n_owned, h, period, inverse_period, mode,
                         completeness, conditioning, walls_are_boundary, correction, corrected):
     """Fill correction[i] = A_i^{-1} and corrected[i] for the first n_owned particles."""
     dim = position.shape[1]
     w0 = kernel_factor(dim, h)
-    support = 2.0 * h
     for i in nb.prange(n_owned):
         corrected[i] = False
         for c in range(dim * dim):
@@ -59,13 +59,11 @@ def correction_matrices(position, density, mass, kind, start, index, n_owned, h,
             if dim == 3:
                 dz = position[j, 2] - position[i, 2]
                 dz -= period[2] * np.rint(dz * inverse_period[2])
-            r = np.sqrt(dx * dx + dy * dy + dz * dz)
-            if r >= support:
-                continue
-            vw = mass[j] / density[j] * kernel_value(r, h, w0)
+            q = np.sqrt(dx * dx + dy * dy + dz * dz) / h
+            t = max(2.0 - q, 0.0)
+            vw = mass[j] / density[j] * w0 * t * t * t * t * (2.0 * q + 1.0)  # V_j W_ij, zero beyond 2h
             shepard += vw
-            if kind[j] == WALL:
-                wall_near = True
+            wall_near = wall_near or (kind[j] == WALL and t > 0.0)
             a00 += vw * dx * dx
             a01 += vw * dx * dy
             a11 += vw * dy * dy

@@ -30,11 +30,9 @@ import functools
 import numba as nb
 import numpy as np
 
+from csph.sph.compile import FASTMATH
 from csph.sph.kinds import FLUID
 from csph.sph.passes import DIFFUSION_DELTA, DIFFUSION_NONE
-
-# reorder and fuse floating-point operations, but keep NaN and infinity semantics
-FASTMATH = {"reassoc", "contract", "nsz", "arcp"}
 
 
 @functools.lru_cache(maxsize=None)

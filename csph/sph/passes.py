@@ -15,14 +15,12 @@ import numba as nb
 import numpy as np
 
 from csph.physics.kernels import kernel_factor, kernel_gradient_factor, kernel_value
-from csph.sph.neighbours import minimum_image
-
+from csph.sph.gradient_rates import (  # noqa: F401  (re-exported)
+    DIFFUSION_CODES, DIFFUSION_DELTA, DIFFUSION_MOLTENI, DIFFUSION_NONE, gradient_rates_kernel)
 from csph.sph.kinds import FLUID, RESERVE, WALL  # noqa: F401  (re-exported)
+from csph.sph.neighbours import minimum_image
+from csph.sph.stress_momentum import stress_momentum_kernel
 
-DIFFUSION_NONE = 0
-DIFFUSION_MOLTENI = 1
-DIFFUSION_DELTA = 2
-DIFFUSION_CODES = {"none": DIFFUSION_NONE, "molteni_colagrossi": DIFFUSION_MOLTENI, "delta_sph": DIFFUSION_DELTA}
 
 
 @nb.njit(cache=True, inline="always")
@@ -183,7 +181,6 @@ def density_gradient(position, density, mass, kind, start, index, n_owned, h, bo
                 gradient[i, 2] = (c02 * b0 + c12 * b1 + c22 * b2) / det
 
 
-@nb.njit(cache=True, parallel=True)
 def velocity_gradient_and_density_rate(position, velocity, no_slip_velocity, density, mass, kind, start, index,
                                        n_owned, h, box_length, periodic, diffusion_form, diffusion_coefficient,
                                        sound_speed, density_grad, need_gradient, correction, corrected,
@@ -203,116 +200,13 @@ def velocity_gradient_and_density_rate(position, velocity, no_slip_velocity, den
     A_i^{-1} in correction[i] (row-major); the diffusion term keeps the plain gradient (eq. 30).
     An empty `correction` means plain SPH everywhere.
     """
-    dim = position.shape[1]
-    w0 = kernel_factor(dim, h)
-    support = 2.0 * h
-    zeta_hc = diffusion_coefficient * h * sound_speed
-    kgc = correction.shape[0] > 0
-    for i in nb.prange(n_owned):
-        ki = kind[i]
-        corrected_i = kgc and corrected[i]
-        density_rate[i] = 0.0
-        if not need_gradient and ki != FLUID:
-            continue
-        if need_gradient:
-            for a in range(dim * dim):
-                velocity_gradient[i, a] = 0.0
-        if ki != FLUID and ki != WALL:
-            continue
-        if ki == FLUID:
-            uix = velocity[i, 0]
-            uiy = velocity[i, 1]
-            uiz = velocity[i, 2] if dim == 3 else 0.0
-        else:
-            uix = no_slip_velocity[i, 0]
-            uiy = no_slip_velocity[i, 1]
-            uiz = no_slip_velocity[i, 2] if dim == 3 else 0.0
-        k00 = 0.0
-        k01 = 0.0
-        k02 = 0.0
-        k10 = 0.0
-        k11 = 0.0
-        k12 = 0.0
-        k20 = 0.0
-        k21 = 0.0
-        k22 = 0.0
-        divergence = 0.0
-        diffusion = 0.0
-        for s in range(start[i], start[i + 1]):
-            j = index[s]
-            kj = kind[j]
-            if kj != FLUID and kj != WALL:
-                continue
-            dx, dy, dz, r2 = pair_vector(position, i, j, box_length, periodic, dim)
-            r = np.sqrt(r2)
-            if r >= support:
-                continue
-            vf = kernel_gradient_factor(r, h, w0) * mass[j] / density[j]
-            if corrected_i:
-                gx, gy, gz = corrected_gradient(correction, i, dim, -dx, -dy, -dz,
-                                                kernel_value(r, h, w0) * mass[j] / density[j])
-            else:
-                gx = vf * dx
-                gy = vf * dy
-                gz = vf * dz
-            if need_gradient:
-                if kj == FLUID:
-                    ujx = velocity[j, 0]
-                    ujy = velocity[j, 1]
-                    ujz = velocity[j, 2] if dim == 3 else 0.0
-                else:
-                    ujx = no_slip_velocity[j, 0]
-                    ujy = no_slip_velocity[j, 1]
-                    ujz = no_slip_velocity[j, 2] if dim == 3 else 0.0
-                dux = ujx - uix
-                duy = ujy - uiy
-                duz = ujz - uiz
-                k00 += dux * gx
-                k01 += dux * gy
-                k10 += duy * gx
-                k11 += duy * gy
-                if dim == 3:
-                    k02 += dux * gz
-                    k12 += duy * gz
-                    k20 += duz * gx
-                    k21 += duz * gy
-                    k22 += duz * gz
-            if ki == FLUID:
-                # continuity with the particles' own velocities (walls at rest)
-                if dim == 3:
-                    divergence += (velocity[i, 0] - velocity[j, 0]) * gx + (velocity[i, 1] - velocity[j, 1]) * gy \
-                        + (velocity[i, 2] - velocity[j, 2]) * gz
-                else:
-                    divergence += (velocity[i, 0] - velocity[j, 0]) * gx + (velocity[i, 1] - velocity[j, 1]) * gy
-                if diffusion_form != DIFFUSION_NONE and kj == FLUID:
-                    drho = density[j] - density[i]
-                    if diffusion_form == DIFFUSION_DELTA:
-                        proj = (density_grad[i, 0] + density_grad[j, 0]) * dx + \
-                            (density_grad[i, 1] + density_grad[j, 1]) * dy
-                        if dim == 3:
-                            proj += (density_grad[i, 2] + density_grad[j, 2]) * dz
-                        drho += 0.5 * proj
-                    # psi_ij . grad_i W_ij V_j = -2 drho F V_j
-                    diffusion -= 2.0 * drho * vf
-        if not need_gradient:
-            pass
-        elif dim == 2:
-            velocity_gradient[i, 0] = k00
-            velocity_gradient[i, 1] = k01
-            velocity_gradient[i, 2] = k10
-            velocity_gradient[i, 3] = k11
-        else:
-            velocity_gradient[i, 0] = k00
-            velocity_gradient[i, 1] = k01
-            velocity_gradient[i, 2] = k02
-            velocity_gradient[i, 3] = k10
-            velocity_gradient[i, 4] = k11
-            velocity_gradient[i, 5] = k12
-            velocity_gradient[i, 6] = k20
-            velocity_gradient[i, 7] = k21
-            velocity_gradient[i, 8] = k22
-        if ki == FLUID:
-            density_rate[i] = density[i] * divergence + zeta_hc * diffusion
+    period = np.where(periodic, box_length, 0.0)
+    inverse_period = np.where(periodic, 1.0 / np.where(periodic, box_length, 1.0), 0.0)
+    kernel = gradient_rates_kernel(position.shape[1], bool(need_gradient), correction.shape[0] > 0,
+                                   int(diffusion_form), bool(np.any(periodic)))
+    kernel(position, velocity, no_slip_velocity, density, mass, kind, start, index, n_owned, h, period,
+           inverse_period, diffusion_coefficient, sound_speed, density_grad, correction, corrected,
+           velocity_gradient, density_rate)
 
 
 @nb.njit(cache=True, parallel=True)
@@ -328,7 +222,6 @@ def newtonian_stress(velocity_gradient, kind, n_owned, dynamic_viscosity, extra_
                     velocity_gradient[i, a * dim + b] + velocity_gradient[i, b * dim + a])
 
 
-@nb.njit(cache=True, parallel=True)
 def momentum_rate(position, velocity, no_slip_velocity, density, pressure, extra_stress, mass, kind, start, index,
                   n_owned, h, box_length, periodic, sound_speed, av_coefficient, av_alpha, av_beta,
                   laplacian_viscosity, body_force, correction, corrected, acceleration):
@@ -343,99 +236,10 @@ def momentum_rate(position, velocity, no_slip_velocity, density, pressure, extra
     Where corrected[i], the stress term uses the corrected gradient A_i^{-1} x_ji W_ij (paper eqs. 22,
     26, 28); viscosity and artificial viscosity keep the plain one (eq. 31).
     """
-    dim = position.shape[1]
-    w0 = kernel_factor(dim, h)
-    support = 2.0 * h
-    eps2 = 0.01 * h * h
-    three = dim == 3
-    kgc = correction.shape[0] > 0
-    for i in nb.prange(n_owned):
-        for d in range(dim):
-            acceleration[i, d] = 0.0
-        corrected_i = kgc and corrected[i]
-        if kind[i] != FLUID:
-            continue
-        inv_rho2_i = 1.0 / (density[i] * density[i])
-        pi_ = pressure[i] * inv_rho2_i
-        sxx_i = extra_stress[i, 0] * inv_rho2_i
-        syy_i = extra_stress[i, 1] * inv_rho2_i
-        if three:
-            szz_i = extra_stress[i, 2] * inv_rho2_i
-            sxy_i = extra_stress[i, 3] * inv_rho2_i
-            sxz_i = extra_stress[i, 4] * inv_rho2_i
-            syz_i = extra_stress[i, 5] * inv_rho2_i
-        else:
-            szz_i = 0.0
-            sxy_i = extra_stress[i, 2] * inv_rho2_i
-            sxz_i = 0.0
-            syz_i = 0.0
-        uix = velocity[i, 0]
-        uiy = velocity[i, 1]
-        uiz = velocity[i, 2] if three else 0.0
-        ax = 0.0
-        ay = 0.0
-        az = 0.0
-        for s in range(start[i], start[i + 1]):
-            j = index[s]
-            kj = kind[j]
-            if kj != FLUID and kj != WALL:
-                continue
-            dx, dy, dz, r2 = pair_vector(position, i, j, box_length, periodic, dim)
-            r = np.sqrt(r2)
-            if r >= support:
-                continue
-            mf = mass[j] * kernel_gradient_factor(r, h, w0)
-            gx = mf * dx
-            gy = mf * dy
-            gz = mf * dz
-            if corrected_i:
-                sx, sy, sz = corrected_gradient(correction, i, dim, -dx, -dy, -dz, mass[j] * kernel_value(r, h, w0))
-            else:
-                sx = gx
-                sy = gy
-                sz = gz
-            inv_rho2_j = 1.0 / (density[j] * density[j])
-            pp = pi_ + pressure[j] * inv_rho2_j
-            sxx = sxx_i + extra_stress[j, 0] * inv_rho2_j
-            syy = syy_i + extra_stress[j, 1] * inv_rho2_j
-            if three:
-                szz = szz_i + extra_stress[j, 2] * inv_rho2_j
-                sxy = sxy_i + extra_stress[j, 3] * inv_rho2_j
-                sxz = sxz_i + extra_stress[j, 4] * inv_rho2_j
-                syz = syz_i + extra_stress[j, 5] * inv_rho2_j
-            else:
-                szz = 0.0
-                sxy = sxy_i + extra_stress[j, 2] * inv_rho2_j
-                sxz = 0.0
-                syz = 0.0
-            ax += (sxx - pp) * sx + sxy * sy + sxz * sz
-            ay += sxy * sx + (syy - pp) * sy + syz * sz
-            az += sxz * sx + syz * sy + (szz - pp) * sz
-            if laplacian_viscosity > 0.0:
-                if kj == FLUID:
-                    vjx = velocity[j, 0]
-                    vjy = velocity[j, 1]
-                    vjz = velocity[j, 2] if three else 0.0
-                else:
-                    vjx = no_slip_velocity[j, 0]
-                    vjy = no_slip_velocity[j, 1]
-                    vjz = no_slip_velocity[j, 2] if three else 0.0
-                # x_ij . grad_i W_ij m_j = r^2 mf
-                coef = 2.0 * laplacian_viscosity * mf / (density[i] * density[j])
-                ax += coef * (uix - vjx)
-                ay += coef * (uiy - vjy)
-                az += coef * (uiz - vjz)
-            if av_coefficient > 0.0:
-                vdotx = (uix - velocity[j, 0]) * dx + (uiy - velocity[j, 1]) * dy
-                if three:
-                    vdotx += (uiz - velocity[j, 2]) * dz
-                if vdotx < 0.0:
-                    mu = h * vdotx / (r2 + eps2)
-                    visc = (-av_alpha * sound_speed * mu + av_beta * mu * mu) / (0.5 * (density[i] + density[j]))
-                    ax -= av_coefficient * visc * gx
-                    ay -= av_coefficient * visc * gy
-                    az -= av_coefficient * visc * gz
-        acceleration[i, 0] = ax + body_force[0]
-        acceleration[i, 1] = ay + body_force[1]
-        if three:
-            acceleration[i, 2] = az + body_force[2]
+    period = np.where(periodic, box_length, 0.0)
+    inverse_period = np.where(periodic, 1.0 / np.where(periodic, box_length, 1.0), 0.0)
+    kernel = stress_momentum_kernel(position.shape[1], correction.shape[0] > 0, av_coefficient > 0,
+                                    laplacian_viscosity > 0, bool(np.any(periodic)))
+    kernel(position, velocity, no_slip_velocity, density, pressure, extra_stress, mass, kind, start, index, n_owned,
+           h, period, inverse_period, sound_speed, av_coefficient, av_alpha, av_beta, laplacian_viscosity, body_force,
+           correction, corrected, acceleration)

@@ -23,7 +23,7 @@ import numba as nb
 import numpy as np
 
 from csph.physics.kernels import kernel_factor
-from csph.sph.fluid_rates import FASTMATH
+from csph.sph.compile import FASTMATH
 from csph.sph.kinds import FLUID
 
 

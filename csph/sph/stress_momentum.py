@@ -1,0 +1,164 @@
+"""Momentum with an extra stress (paper eqs. 16, 22, 26, 28, 31), compiled per option set.
+
+The loop of `csph.sph.passes.momentum_rate`, written branch-free like `csph.sph.fluid_rates`
+(clamped kernel, min(u.x, 0) artificial viscosity, rint minimum image) and specialised on the
+dimension, the corrected gradient, the artificial and Morris viscosities and periodicity, so that
+the compiler vectorises it. Neighbour lists never hold inlet-reserve particles, so every neighbour
+is fluid or wall.
+"""
+
+from __future__ import annotations
+
+import functools
+
+import numba as nb
+import numpy as np
+
+from csph.sph.compile import FASTMATH
+from csph.sph.kinds import FLUID, WALL
+
+
+@functools.lru_cache(maxsize=None)
+def stress_momentum_kernel(dim: int, corrected_gradient: bool, artificial_viscosity: bool, laplacian_viscosity: bool,
+                           periodic: bool):
+    """Signature: (position, velocity, no_slip_velocity, density, pressure, extra_stress, mass, kind, start,
+    index, n_owned, h, period, inverse_period, sound_speed, av_coefficient, av_alpha, av_beta, viscosity,
+    body_force, correction, corrected, acceleration)."""
+    if dim not in (2, 3):
+        raise ValueError(f"dimension must be 2 or 3, not {dim}")
+    three = dim == 3
+    kgc = bool(corrected_gradient)
+    with_av = bool(artificial_viscosity)
+    with_viscosity = bool(laplacian_viscosity)
+    with_period = bool(periodic)
+    w0_numerator = 21.0 / (256.0 * np.pi) if three else 7.0 / (64.0 * np.pi)
+
+    @nb.njit(cache=True, parallel=True, fastmath=FASTMATH)
+    def stress_momentum(position, velocity, no_slip_velocity, density, pressure, extra_stress, mass, kind, start,
+                        index, n_owned, h, period, inverse_period, sound_speed, av_coefficient, av_alpha, av_beta,
+                        viscosity, body_force, correction, corrected, acceleration):
+        w0 = w0_numerator / (h * h * h) if three else w0_numerator / (h * h)
+        f_scale = -10.0 * w0 / (h * h)
+        inv_h = 1.0 / h
+        eps2 = 0.01 * h * h
+        two_eta = 2.0 * viscosity
+        av_linear = av_coefficient * av_alpha * sound_speed * h
+        av_quadratic = av_coefficient * av_beta * h * h
+        lx = period[0]
+        ly = period[1]
+        lz = period[2] if three else 0.0
+        qx = inverse_period[0]
+        qy = inverse_period[1]
+        qz = inverse_period[2] if three else 0.0
+        for i in nb.prange(n_owned):
+            if kind[i] != FLUID:
+                for d in range(dim):
+                    acceleration[i, d] = 0.0
+                continue
+            rho_i = density[i]
+            inv_rho2_i = 1.0 / (rho_i * rho_i)
+            p_i = pressure[i] * inv_rho2_i
+            sxx_i = extra_stress[i, 0] * inv_rho2_i
+            syy_i = extra_stress[i, 1] * inv_rho2_i
+            if three:
+                szz_i = extra_stress[i, 2] * inv_rho2_i
+                sxy_i = extra_stress[i, 3] * inv_rho2_i
+                sxz_i = extra_stress[i, 4] * inv_rho2_i
+                syz_i = extra_stress[i, 5] * inv_rho2_i
+            else:
+                szz_i = 0.0
+                sxy_i = extra_stress[i, 2] * inv_rho2_i
+                sxz_i = 0.0
+                syz_i = 0.0
+            use_correction = False
+            c0 = c1 = c2 = c3 = c4 = c5 = c6 = c7 = c8 = 0.0
+            if kgc:
+                use_correction = corrected[i]
+                c0 = correction[i, 0]
+                c1 = correction[i, 1]
+                c2 = correction[i, 2]
+                c3 = correction[i, 3]
+                if three:
+                    c4 = correction[i, 4]
+                    c5 = correction[i, 5]
+                    c6 = correction[i, 6]
+                    c7 = correction[i, 7]
+                    c8 = correction[i, 8]
+            xi = position[i, 0]
+            yi = position[i, 1]
+            zi = position[i, 2] if three else 0.0
+            uix = velocity[i, 0]
+            uiy = velocity[i, 1]
+            uiz = velocity[i, 2] if three else 0.0
+            ax = 0.0
+            ay = 0.0
+            az = 0.0
+            for s in range(start[i], start[i + 1]):
+                j = index[s]
+                dx = xi - position[j, 0]
+                dy = yi - position[j, 1]
+                dz = zi - position[j, 2] if three else 0.0
+                if with_period:
+                    dx -= lx * np.rint(dx * qx)
+                    dy -= ly * np.rint(dy * qy)
+                    if three:
+                        dz -= lz * np.rint(dz * qz)
+                r2 = dx * dx + dy * dy + dz * dz
+                q = np.sqrt(r2) * inv_h
+                t = max(2.0 - q, 0.0)
+                mass_f = mass[j] * (f_scale * t * t * t)  # m_j F(r): m_j grad_i W_ij = mass_f x_ij
+                # S_ij: the plain m_j grad_i W_ij, or m_j A_i^{-1} x_ji W_ij on the corrected branch
+                sx = mass_f * dx
+                sy = mass_f * dy
+                sz = mass_f * dz
+                if kgc:
+                    if use_correction:
+                        mw = mass[j] * w0 * t * t * t * t * (2.0 * q + 1.0)
+                        if three:
+                            sx = -mw * (c0 * dx + c1 * dy + c2 * dz)
+                            sy = -mw * (c3 * dx + c4 * dy + c5 * dz)
+                            sz = -mw * (c6 * dx + c7 * dy + c8 * dz)
+                        else:
+                            sx = -mw * (c0 * dx + c1 * dy)
+                            sy = -mw * (c2 * dx + c3 * dy)
+                rho_j = density[j]
+                inv_rho2_j = 1.0 / (rho_j * rho_j)
+                pp = p_i + pressure[j] * inv_rho2_j
+                sxx = sxx_i + extra_stress[j, 0] * inv_rho2_j - pp
+                syy = syy_i + extra_stress[j, 1] * inv_rho2_j - pp
+                if three:
+                    szz = szz_i + extra_stress[j, 2] * inv_rho2_j - pp
+                    sxy = sxy_i + extra_stress[j, 3] * inv_rho2_j
+                    sxz = sxz_i + extra_stress[j, 4] * inv_rho2_j
+                    syz = syz_i + extra_stress[j, 5] * inv_rho2_j
+                    ax += sxx * sx + sxy * sy + sxz * sz
+                    ay += sxy * sx + syy * sy + syz * sz
+                    az += sxz * sx + syz * sy + szz * sz
+                else:
+                    sxy = sxy_i + extra_stress[j, 2] * inv_rho2_j
+                    ax += sxx * sx + sxy * sy
+                    ay += sxy * sx + syy * sy
+                dux = uix - velocity[j, 0]
+                duy = uiy - velocity[j, 1]
+                duz = uiz - velocity[j, 2] if three else 0.0
+                if with_av:
+                    mu = min(dux * dx + duy * dy + duz * dz, 0.0) / (r2 + eps2)
+                    along = (av_linear * mu - av_quadratic * mu * mu) * 2.0 / (rho_i + rho_j) * mass_f
+                    ax += along * dx
+                    ay += along * dy
+                    if three:
+                        az += along * dz
+                if with_viscosity:
+                    # Morris et al. (1997); a wall neighbour enters with its ghost velocity (no slip)
+                    wall = 1.0 if kind[j] == WALL else 0.0
+                    coef = two_eta * mass_f / (rho_i * rho_j)
+                    ax += coef * (dux - wall * (no_slip_velocity[j, 0] - velocity[j, 0]))
+                    ay += coef * (duy - wall * (no_slip_velocity[j, 1] - velocity[j, 1]))
+                    if three:
+                        az += coef * (duz - wall * (no_slip_velocity[j, 2] - velocity[j, 2]))
+            acceleration[i, 0] = ax + body_force[0]
+            acceleration[i, 1] = ay + body_force[1]
+            if three:
+                acceleration[i, 2] = az + body_force[2]
+
+    return stress_momentum
