@@ -32,6 +32,7 @@ import numpy as np
 
 from csph.sph.compile import FASTMATH
 from csph.sph.kinds import FLUID
+from csph.sph.pair_geometry import pair_offset
 from csph.sph.passes import DIFFUSION_DELTA, DIFFUSION_NONE
 
 
@@ -71,21 +72,12 @@ def fluid_rates_kernel(dim: int, diffusion_form: int, artificial_viscosity: bool
         # chi Pi_ij = (-chi alpha c h mu' + chi beta h^2 mu'^2) / rho_bar, mu' = min(u_ij . x_ij, 0) / (r^2 + eps^2)
         av_linear = av_coefficient * av_alpha * sound_speed * h
         av_quadratic = av_coefficient * av_beta * h * h
-        lx = period[0]
-        ly = period[1]
-        lz = period[2] if three else 0.0
-        qx = inverse_period[0]
-        qy = inverse_period[1]
-        qz = inverse_period[2] if three else 0.0
         for i in nb.prange(n_owned):
             if kind[i] != FLUID:
                 density_rate[i] = 0.0
                 for d in range(dim):
                     acceleration[i, d] = 0.0
                 continue
-            xi = position[i, 0]
-            yi = position[i, 1]
-            zi = position[i, 2] if three else 0.0
             uix = velocity[i, 0]
             uiy = velocity[i, 1]
             uiz = velocity[i, 2] if three else 0.0
@@ -105,14 +97,7 @@ def fluid_rates_kernel(dim: int, diffusion_form: int, artificial_viscosity: bool
             az = 0.0
             for s in range(start[i], start[i + 1]):
                 j = index[s]
-                dx = xi - position[j, 0]
-                dy = yi - position[j, 1]
-                dz = zi - position[j, 2] if three else 0.0
-                if with_period:
-                    dx -= lx * np.rint(dx * qx)
-                    dy -= ly * np.rint(dy * qy)
-                    if three:
-                        dz -= lz * np.rint(dz * qz)
+                dx, dy, dz = pair_offset(position, i, j, three, with_period, period, inverse_period)
                 r2 = dx * dx + dy * dy + dz * dz
                 t = max(2.0 - np.sqrt(r2) * inv_h, 0.0)
                 rho_j = density[j]

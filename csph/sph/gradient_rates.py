@@ -17,6 +17,7 @@ import numpy as np
 
 from csph.sph.compile import FASTMATH
 from csph.sph.kinds import FLUID, WALL
+from csph.sph.pair_geometry import corrected_vector, load_correction, pair_offset
 
 DIFFUSION_NONE = 0
 DIFFUSION_MOLTENI = 1
@@ -48,12 +49,6 @@ def gradient_rates_kernel(dim: int, need_gradient: bool, corrected_gradient: boo
         f_scale = -10.0 * w0 / (h * h)
         inv_h = 1.0 / h
         two_zeta_hc = 2.0 * diffusion_coefficient * h * sound_speed
-        lx = period[0]
-        ly = period[1]
-        lz = period[2] if three else 0.0
-        qx = inverse_period[0]
-        qy = inverse_period[1]
-        qz = inverse_period[2] if three else 0.0
         for i in nb.prange(n_owned):
             ki = kind[i]
             density_rate[i] = 0.0
@@ -66,20 +61,7 @@ def gradient_rates_kernel(dim: int, need_gradient: bool, corrected_gradient: boo
             use_correction = False
             c0 = c1 = c2 = c3 = c4 = c5 = c6 = c7 = c8 = 0.0
             if kgc and fluid_i:
-                use_correction = corrected[i]
-                c0 = correction[i, 0]
-                c1 = correction[i, 1]
-                c2 = correction[i, 2]
-                c3 = correction[i, 3]
-                if three:
-                    c4 = correction[i, 4]
-                    c5 = correction[i, 5]
-                    c6 = correction[i, 6]
-                    c7 = correction[i, 7]
-                    c8 = correction[i, 8]
-            xi = position[i, 0]
-            yi = position[i, 1]
-            zi = position[i, 2] if three else 0.0
+                use_correction, c0, c1, c2, c3, c4, c5, c6, c7, c8 = load_correction(correction, corrected, i, three)
             # own velocity (continuity) and the velocity the gradient sees (ghost velocity for a wall)
             uix = velocity[i, 0]
             uiy = velocity[i, 1]
@@ -100,14 +82,7 @@ def gradient_rates_kernel(dim: int, need_gradient: bool, corrected_gradient: boo
             diffusion = 0.0
             for s in range(start[i], start[i + 1]):
                 j = index[s]
-                dx = xi - position[j, 0]
-                dy = yi - position[j, 1]
-                dz = zi - position[j, 2] if three else 0.0
-                if with_period:
-                    dx -= lx * np.rint(dx * qx)
-                    dy -= ly * np.rint(dy * qy)
-                    if three:
-                        dz -= lz * np.rint(dz * qz)
+                dx, dy, dz = pair_offset(position, i, j, three, with_period, period, inverse_period)
                 r2 = dx * dx + dy * dy + dz * dz
                 q = np.sqrt(r2) * inv_h
                 t = max(2.0 - q, 0.0)
@@ -118,14 +93,8 @@ def gradient_rates_kernel(dim: int, need_gradient: bool, corrected_gradient: boo
                 gz = volume_f * dz
                 if kgc:
                     if use_correction:
-                        vw = volume * w0 * t * t * t * t * (2.0 * q + 1.0)
-                        if three:
-                            gx = -vw * (c0 * dx + c1 * dy + c2 * dz)
-                            gy = -vw * (c3 * dx + c4 * dy + c5 * dz)
-                            gz = -vw * (c6 * dx + c7 * dy + c8 * dz)
-                        else:
-                            gx = -vw * (c0 * dx + c1 * dy)
-                            gy = -vw * (c2 * dx + c3 * dy)
+                        gx, gy, gz = corrected_vector(three, c0, c1, c2, c3, c4, c5, c6, c7, c8,
+                                                      volume * w0 * t * t * t * t * (2.0 * q + 1.0), dx, dy, dz)
                 wall_j = 1.0 if kind[j] == WALL else 0.0
                 if gradient:
                     # u_j - u_i with walls at their ghost velocity (no slip)

@@ -16,6 +16,7 @@ import numpy as np
 
 from csph.sph.compile import FASTMATH
 from csph.sph.kinds import FLUID, WALL
+from csph.sph.pair_geometry import corrected_vector, load_correction, pair_offset
 
 
 @functools.lru_cache(maxsize=None)
@@ -44,12 +45,6 @@ def stress_momentum_kernel(dim: int, corrected_gradient: bool, artificial_viscos
         two_eta = 2.0 * viscosity
         av_linear = av_coefficient * av_alpha * sound_speed * h
         av_quadratic = av_coefficient * av_beta * h * h
-        lx = period[0]
-        ly = period[1]
-        lz = period[2] if three else 0.0
-        qx = inverse_period[0]
-        qy = inverse_period[1]
-        qz = inverse_period[2] if three else 0.0
         for i in nb.prange(n_owned):
             if kind[i] != FLUID:
                 for d in range(dim):
@@ -73,20 +68,7 @@ def stress_momentum_kernel(dim: int, corrected_gradient: bool, artificial_viscos
             use_correction = False
             c0 = c1 = c2 = c3 = c4 = c5 = c6 = c7 = c8 = 0.0
             if kgc:
-                use_correction = corrected[i]
-                c0 = correction[i, 0]
-                c1 = correction[i, 1]
-                c2 = correction[i, 2]
-                c3 = correction[i, 3]
-                if three:
-                    c4 = correction[i, 4]
-                    c5 = correction[i, 5]
-                    c6 = correction[i, 6]
-                    c7 = correction[i, 7]
-                    c8 = correction[i, 8]
-            xi = position[i, 0]
-            yi = position[i, 1]
-            zi = position[i, 2] if three else 0.0
+                use_correction, c0, c1, c2, c3, c4, c5, c6, c7, c8 = load_correction(correction, corrected, i, three)
             uix = velocity[i, 0]
             uiy = velocity[i, 1]
             uiz = velocity[i, 2] if three else 0.0
@@ -95,14 +77,7 @@ def stress_momentum_kernel(dim: int, corrected_gradient: bool, artificial_viscos
             az = 0.0
             for s in range(start[i], start[i + 1]):
                 j = index[s]
-                dx = xi - position[j, 0]
-                dy = yi - position[j, 1]
-                dz = zi - position[j, 2] if three else 0.0
-                if with_period:
-                    dx -= lx * np.rint(dx * qx)
-                    dy -= ly * np.rint(dy * qy)
-                    if three:
-                        dz -= lz * np.rint(dz * qz)
+                dx, dy, dz = pair_offset(position, i, j, three, with_period, period, inverse_period)
                 r2 = dx * dx + dy * dy + dz * dz
                 q = np.sqrt(r2) * inv_h
                 t = max(2.0 - q, 0.0)
@@ -113,14 +88,8 @@ def stress_momentum_kernel(dim: int, corrected_gradient: bool, artificial_viscos
                 sz = mass_f * dz
                 if kgc:
                     if use_correction:
-                        mw = mass[j] * w0 * t * t * t * t * (2.0 * q + 1.0)
-                        if three:
-                            sx = -mw * (c0 * dx + c1 * dy + c2 * dz)
-                            sy = -mw * (c3 * dx + c4 * dy + c5 * dz)
-                            sz = -mw * (c6 * dx + c7 * dy + c8 * dz)
-                        else:
-                            sx = -mw * (c0 * dx + c1 * dy)
-                            sy = -mw * (c2 * dx + c3 * dy)
+                        sx, sy, sz = corrected_vector(three, c0, c1, c2, c3, c4, c5, c6, c7, c8,
+                                                      mass[j] * w0 * t * t * t * t * (2.0 * q + 1.0), dx, dy, dz)
                 rho_j = density[j]
                 inv_rho2_j = 1.0 / (rho_j * rho_j)
                 pp = p_i + pressure[j] * inv_rho2_j

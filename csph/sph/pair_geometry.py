@@ -1,0 +1,44 @@
+"""Inline pieces the compiled pair loops share: the pair offset and the correction matrix of a particle."""
+
+from __future__ import annotations
+
+import numba as nb
+import numpy as np
+
+
+@nb.njit(cache=True, inline="always")
+def pair_offset(position, i, j, three, with_period, period, inverse_period):
+    """x_ij = x_i - x_j as (dx, dy, dz), dz = 0 in 2D; on periodic axes the nearest image, branch-free:
+    dx -= L rint(dx / L) with L = period[d] (0 on open axes, where it changes nothing)."""
+    dx = position[i, 0] - position[j, 0]
+    dy = position[i, 1] - position[j, 1]
+    dz = position[i, 2] - position[j, 2] if three else 0.0
+    if with_period:
+        dx -= period[0] * np.rint(dx * inverse_period[0])
+        dy -= period[1] * np.rint(dy * inverse_period[1])
+        if three:
+            dz -= period[2] * np.rint(dz * inverse_period[2])
+    return dx, dy, dz
+
+
+@nb.njit(cache=True, inline="always")
+def load_correction(correction, corrected, i, three):
+    """(uses the corrected gradient, A_i^{-1} row-major as 9 numbers; the last five are 0 in 2D)."""
+    c4 = c5 = c6 = c7 = c8 = 0.0
+    if three:
+        c4 = correction[i, 4]
+        c5 = correction[i, 5]
+        c6 = correction[i, 6]
+        c7 = correction[i, 7]
+        c8 = correction[i, 8]
+    return (corrected[i], correction[i, 0], correction[i, 1], correction[i, 2], correction[i, 3], c4, c5, c6, c7,
+            c8)
+
+
+@nb.njit(cache=True, inline="always")
+def corrected_vector(three, c0, c1, c2, c3, c4, c5, c6, c7, c8, scale, dx, dy, dz):
+    """scale A_i^{-1} x_ji with x_ji = -(dx, dy, dz)."""
+    if three:
+        return (-scale * (c0 * dx + c1 * dy + c2 * dz), -scale * (c3 * dx + c4 * dy + c5 * dz),
+                -scale * (c6 * dx + c7 * dy + c8 * dz))
+    return -scale * (c0 * dx + c1 * dy), -scale * (c2 * dx + c3 * dy), 0.0
