@@ -175,11 +175,11 @@ def test_oldroyd_b_poiseuille_within_2_percent(beta0, elasticity, gradient):
 
 # --- elliptical drop (VALIDATION 5) ----------------------------------------------------------
 
-def drop_errors(case_file, spacing, gradient):
+def drop_errors(case_file, spacing, gradient, *overrides):
     """(relative errors of the semi-axes against the ellipsoid ODE at the case's end time, surface roughness)."""
     from csph.analysis.references import drop_semi_axes, drop_surface_roughness, ellipsoid_drop
 
-    sim = sim_of(case_file, f"particles.spacing={spacing}", f"scheme.gradient={gradient}")
+    sim = sim_of(case_file, f"particles.spacing={spacing}", f"scheme.gradient={gradient}", *overrides)
     block = sim.case.fluid_blocks[0]
     rates = np.diag(np.asarray(block.velocity.gradient))
     fluid = sim.state.kind == 0
@@ -205,17 +205,21 @@ def test_2d_drop_semi_major_axis_within_1_percent(spacing, gradient, major_error
         assert abs(errors[0]) < 0.02  # the minor axis too, which TSPH misses by 10 %
 
 
-def test_3d_stretching_drop_tsph_within_2_percent():
-    # measured at d0 = 0.05 (10 across the radius, 4224 particles): major +1.09 %, minor +24 %
-    errors, roughness = drop_errors("drop_stretch.yaml", 0.05, "tsph")
-    print(f"3D drop, tsph: axis errors {errors}, surface roughness {roughness:.3f} d0")
+@pytest.mark.parametrize("gradient,shifting", [
+    # measured at d0 = 0.05 (10 across the radius, 4224 particles), major / minor axis:
+    # TSPH +1.09 % / +24 %; CSPH with Fickian shifting +0.80 % / +2.9 % (TSPH with shifting +0.84 % / +3.2 %)
+    ("tsph", "none"), ("csph", "fickian"),
+])
+def test_3d_stretching_drop_semi_major_axis_within_2_percent(gradient, shifting):
+    errors, roughness = drop_errors("drop_stretch.yaml", 0.05, gradient, f"scheme.particle_shifting.form={shifting}")
+    print(f"3D drop, {gradient}, shifting {shifting}: axis errors {errors}, surface roughness {roughness:.3f} d0")
     assert abs(errors[2]) < 0.02
 
 
 @pytest.mark.slow
 @pytest.mark.xfail(strict=True, raises=Exception,
-                   reason="3D CSPH drop blows up at d0 = 0.05 (particles leave the region at t = 0.0069 s); "
-                          "see issue 3's note")
-def test_3d_stretching_drop_csph_within_2_percent():
+                   reason="3D CSPH drop without particle shifting blows up at d0 = 0.05 (particles leave the region "
+                          "at t = 0.0069 s); with shifting it is stable; see issue 3's note")
+def test_3d_stretching_drop_csph_without_shifting():
     errors, _ = drop_errors("drop_stretch.yaml", 0.05, "csph")
     assert np.all(np.abs(errors) < 0.02)
