@@ -12,7 +12,7 @@ fluid:
   modes:
     - {relaxation_time: 0.01, share: 0.7, stretch_ratio: 0.8, arms: 2, anisotropy: 0.1}
     - {relaxation_time: 0.1, share: 0.3, stretch_ratio: 0.3, arms: 5, anisotropy: 0.1}
-equation_of_state: {form: linear, sound_speed: 8.0}
+equation_of_state: {form: linear, sound_speed: 10.0}
 scheme:
   density_diffusion: {form: delta_sph, coefficient: 0.1}
 time: {end: 0.1}

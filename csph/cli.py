@@ -87,12 +87,17 @@ def _load_checked(case: Path, sets: Optional[list[str]]):
     return loaded, warnings
 
 
-def _bytes_per_particle() -> int:
-    try:
-        from csph.engine.state import BYTES_PER_PARTICLE
-    except ImportError:
-        return 600
-    return int(BYTES_PER_PARTICLE)
+def _bytes_per_particle(case) -> int:
+    """Measured Newtonian figure plus what a viscoelastic or corrected run adds per particle."""
+    from csph.engine.state import BYTES_PER_PARTICLE
+
+    extra = 0
+    if case.fluid.model != "newtonian" and case.fluid.modes:
+        components = 4 if case.dimension == 2 else 6
+        extra += 3 * len(case.fluid.modes) * components * 8  # stress, its start copy and its rate
+    if case.scheme.gradient != "tsph":
+        extra += case.dimension**2 * 8 + 1  # A^-1 and the branch flag
+    return int(BYTES_PER_PARTICLE) + extra
 
 
 def _human_bytes(n: float) -> str:
@@ -160,6 +165,20 @@ def validate(case: CaseArgument, set_: SetOption = None) -> None:
     else:
         total = d.estimated_fluid_particles
         row("particles", f"fluid about {total:,} (walls not counted: the scene builder is not available)")
+    f = c.fluid
+    if f.model == "newtonian":
+        row("fluid", f"newtonian, rho0 = {_s(f.density)} kg/m^3, nu0 = {_s(f.kinematic_viscosity)} m^2/s")
+    else:
+        from csph.physics.rheology import mode_parameters
+
+        params = mode_parameters(f)
+        modes = "; ".join(f"G0 {_s(p[0])} Pa, lambda0b {_s(p[1])} s" + (
+            f", r {_s(p[2])}, q {_s(2 / p[3])}, alpha {_s(p[4])}" if f.model == "xpp" else "") for p in params)
+        row("fluid", f"{f.model}, rho0 = {_s(f.density)} kg/m^3, nu0 = {_s(f.kinematic_viscosity)} m^2/s, "
+            f"beta0 = {_s(f.solvent_ratio)}; {len(params)} mode(s): {modes}")
+    sch = c.scheme
+    row("scheme", f"gradient {sch.gradient}, viscosity {sch.viscous_form}, diffusion {sch.density_diffusion.form}, "
+        f"artificial viscosity {_s(sch.artificial_viscosity.coefficient)}, shifting {sch.particle_shifting.form}")
     row("spacing d0", f"{_s(d.d0)} m")
     row("smoothing h", f"{_s(d.h)} m (h/d0 = {_s(c.particles.smoothing_ratio)}), support 2h = {_s(d.support_radius)} m")
     limits = ", ".join(
@@ -178,7 +197,9 @@ def validate(case: CaseArgument, set_: SetOption = None) -> None:
         f"L = {_s(d.reference_length)} m ({d.reference_length_source})")
     row("Reynolds", f"Re = U L / nu = {d.reynolds:.4g}")
     row("Mach", f"Ma = U / c = {d.mach:.3g}")
-    bpp = _bytes_per_particle()
+    if d.weissenberg is not None:
+        row("Weissenberg", f"Wi = lambda0b U / L = {d.weissenberg:.3g} (longest mode)")
+    bpp = _bytes_per_particle(c)
     row("memory", f"about {_human_bytes(total * bpp)} ({bpp} B per particle)")
 
     console = Console(highlight=False, soft_wrap=False)

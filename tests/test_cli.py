@@ -90,6 +90,19 @@ def test_validate_prints_summary(case_file):
     assert "warning" not in out
 
 
+def test_validate_summarises_a_viscoelastic_case():
+    case = Path(__file__).resolve().parent.parent / "cases" / "poiseuille_oldroyd_b.yaml"
+    result = invoke("validate", case, "--set", "scheme.gradient=csph")
+    assert result.exit_code == 0, result.output
+    out = " ".join(result.stdout.split())
+    assert "oldroyd_b, rho0 = 1000 kg/m^3, nu0 = 1e-06 m^2/s, beta0 = 0.3; 1 mode(s): G0 0.007 Pa, lambda0b 0.1 s" in out
+    assert "gradient csph" in out and "relaxation 0.025 s" in out
+    # Wi = lambda U / L = 0.1 s * 2.5e-5 m/s / 1e-3 m
+    assert "Wi = lambda0b U / L = 0.0025" in out
+    # 765 B + 3 arrays of 4 components + A^-1 (2 x 2) and a flag
+    assert f"({765 + 96 + 33} B per particle)" in out
+
+
 def test_validate_with_set_and_warnings(case_file):
     result = invoke("validate", case_file(), "--set", "equation_of_state.sound_speed=10", "--set", "time.step=1e-4")
     assert result.exit_code == 0, result.output

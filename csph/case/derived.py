@@ -50,6 +50,7 @@ class Derived:
     dt_acoustic: float  # acoustic_factor h / c [s]
     dt_viscous: float  # viscous_factor h^2 / nu [s]
     dt_force: float | None  # force_factor sqrt(h / g) [s]; None without a body force
+    dt_relaxation: float | None  # 0.25 of the shortest polymer relaxation time [s]; None for Newtonian
     dt_limit: float  # the smallest limit [s]
     dt_binding: str  # "acoustic" | "viscous" | "force"
     dt_fixed: bool  # time.step was given
@@ -62,6 +63,7 @@ class Derived:
     mach: float  # U / c
     estimated_steps: int  # ceil(end / dt), at most time.max_steps
     estimated_fluid_particles: int  # from the block lattices
+    weissenberg: float | None = None  # lambda_max U / L; None for Newtonian
 
     @property
     def limits(self) -> dict[str, float]:
@@ -69,6 +71,8 @@ class Derived:
         out = {"acoustic": self.dt_acoustic, "viscous": self.dt_viscous}
         if self.dt_force is not None:
             out["force"] = self.dt_force
+        if self.dt_relaxation is not None:
+            out["relaxation"] = self.dt_relaxation
         return out
 
 
@@ -158,12 +162,22 @@ def derive(case: Case) -> Derived:
     limits = {"acoustic": dt_a, "viscous": dt_v}
     if dt_f is not None:
         limits["force"] = dt_f
+    dt_r = None
+    wi = None
+    if case.fluid.model != "newtonian" and case.fluid.modes:
+        # as the engine's relaxation limit (csph.engine.options.Options.relaxation_limit)
+        times = [m.relaxation_time * (m.stretch_ratio if case.fluid.model == "xpp" and m.stretch_ratio else 1.0)
+                 for m in case.fluid.modes]
+        dt_r = 0.25 * min(times)
+        limits["relaxation"] = dt_r
+        wi = max(m.relaxation_time for m in case.fluid.modes) * u / length
     binding = min(limits, key=limits.__getitem__)
     dt_limit = limits[binding]
     if t.step is not None:
         dt = t.step
     else:
-        dt = min(t.acoustic_factor * h / (c + u), dt_v, dt_f if dt_f is not None else math.inf)
+        dt = min(t.acoustic_factor * h / (c + u), dt_v, dt_f if dt_f is not None else math.inf,
+                 dt_r if dt_r is not None else math.inf)
     try:
         steps = max(1, math.ceil(t.end / dt * (1 - 1e-12)))
     except (OverflowError, ZeroDivisionError, ValueError):
@@ -182,6 +196,7 @@ def derive(case: Case) -> Derived:
         dt_acoustic=dt_a,
         dt_viscous=dt_v,
         dt_force=dt_f,
+        dt_relaxation=dt_r,
         dt_limit=dt_limit,
         dt_binding=binding,
         dt_fixed=t.step is not None,
@@ -194,4 +209,5 @@ def derive(case: Case) -> Derived:
         mach=u / c,
         estimated_steps=steps,
         estimated_fluid_particles=sum(lattice_count(b, d0) for b in case.fluid_blocks),
+        weissenberg=wi,
     )

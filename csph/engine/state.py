@@ -6,9 +6,9 @@ import numpy as np
 
 from csph.sph.passes import FLUID, WALL
 
-# state, work arrays and neighbour list per particle in 3D float64 with h = 1.3 d0, as measured by
-# `csph bench` (730 bytes); `csph validate` uses it to estimate a run's memory
-BYTES_PER_PARTICLE = 730
+# state, work arrays and neighbour list per particle of a Newtonian run in 3D float64 with h = 1.3 d0, as
+# measured by `csph bench` (765 bytes); `csph validate` adds the viscoelastic and corrected-gradient arrays
+BYTES_PER_PARTICLE = 765
 
 
 class ParticleState:
