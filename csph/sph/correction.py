@@ -16,12 +16,15 @@ A, 0 for a singular one); an ill-conditioned or singular A_i falls back to plain
 
 from __future__ import annotations
 
+import functools
+
 import numba as nb
 import numpy as np
 
 from csph.physics.kernels import kernel_factor, kernel_value
 from csph.sph.compile import FASTMATH
 from csph.sph.kinds import FLUID, WALL
+from csph.sph.pair_geometry import pair_offset
 
 GRADIENT_TSPH = 0
 GRADIENT_KGC = 1
@@ -29,75 +32,85 @@ GRADIENT_CSPH = 2
 GRADIENT_CODES = {"tsph": GRADIENT_TSPH, "kgc": GRADIENT_KGC, "csph": GRADIENT_CSPH}
 
 
-@nb.njit(cache=True, parallel=True, fastmath=FASTMATH)
+@functools.lru_cache(maxsize=None)
+def correction_kernel(dim: int, periodic: bool):
+    """correction_matrices compiled for one dimension and periodicity (the loop then vectorises)."""
+    three = dim == 3
+    with_period = bool(periodic)
+
+    @nb.njit(cache=True, parallel=True, fastmath=FASTMATH)
+    def correction_loop(position, density, mass, kind, start, index, n_owned, h, period, inverse_period, mode,
+                        completeness, conditioning, walls_are_boundary, correction, corrected):
+        """Fill correction[i] = A_i^{-1} and corrected[i] for the first n_owned particles."""
+        w0 = kernel_factor(dim, h)
+        inv_h = 1.0 / h
+        for i in nb.prange(n_owned):
+            corrected[i] = False
+            for c in range(dim * dim):
+                correction[i, c] = 0.0
+            if kind[i] != FLUID:
+                continue
+            a00 = 0.0
+            a01 = 0.0
+            a02 = 0.0
+            a11 = 0.0
+            a12 = 0.0
+            a22 = 0.0
+            shepard = mass[i] / density[i] * kernel_value(0.0, h, w0)  # the particle itself
+            wall_weight = 0.0
+            for s in range(start[i], start[i + 1]):
+                j = index[s]
+                # x_ji = -x_ij
+                dx, dy, dz = pair_offset(position, j, i, three, with_period, period, inverse_period)
+                q = np.sqrt(dx * dx + dy * dy + dz * dz) * inv_h
+                t = max(2.0 - q, 0.0)
+                vw = mass[j] / density[j] * w0 * t * t * t * t * (2.0 * q + 1.0)  # V_j W_ij, zero beyond 2h
+                shepard += vw
+                wall_weight += vw if kind[j] == WALL else 0.0
+                a00 += vw * dx * dx
+                a01 += vw * dx * dy
+                a11 += vw * dy * dy
+                a02 += vw * dx * dz
+                a12 += vw * dy * dz
+                a22 += vw * dz * dz
+            if mode == GRADIENT_CSPH and (shepard < completeness or (walls_are_boundary and wall_weight > 0.0)):
+                continue
+            if dim == 2:
+                det = a00 * a11 - a01 * a01
+                scale = a00 * a11
+                if scale > 0.0 and det >= conditioning * scale:
+                    correction[i, 0] = a11 / det
+                    correction[i, 1] = -a01 / det
+                    correction[i, 2] = -a01 / det
+                    correction[i, 3] = a00 / det
+                    corrected[i] = True
+            else:
+                c00 = a11 * a22 - a12 * a12
+                c01 = a02 * a12 - a01 * a22
+                c02 = a01 * a12 - a02 * a11
+                det = a00 * c00 + a01 * c01 + a02 * c02
+                scale = a00 * a11 * a22
+                if scale > 0.0 and det >= conditioning * scale:
+                    c11 = a00 * a22 - a02 * a02
+                    c12 = a01 * a02 - a00 * a12
+                    c22 = a00 * a11 - a01 * a01
+                    correction[i, 0] = c00 / det
+                    correction[i, 1] = c01 / det
+                    correction[i, 2] = c02 / det
+                    correction[i, 3] = c01 / det
+                    correction[i, 4] = c11 / det
+                    correction[i, 5] = c12 / det
+                    correction[i, 6] = c02 / det
+                    correction[i, 7] = c12 / det
+                    correction[i, 8] = c22 / det
+                    corrected[i] = True
+
+    return correction_loop
+
+
 def correction_matrices(position, density, mass, kind, start, index, n_owned, h, period, inverse_period, mode,
                         completeness, conditioning, walls_are_boundary, correction, corrected):
     """Fill correction[i] = A_i^{-1} and corrected[i] for the first n_owned particles."""
-    dim = position.shape[1]
-    w0 = kernel_factor(dim, h)
-    for i in nb.prange(n_owned):
-        corrected[i] = False
-        for c in range(dim * dim):
-            correction[i, c] = 0.0
-        if kind[i] != FLUID:
-            continue
-        a00 = 0.0
-        a01 = 0.0
-        a02 = 0.0
-        a11 = 0.0
-        a12 = 0.0
-        a22 = 0.0
-        shepard = mass[i] / density[i] * kernel_value(0.0, h, w0)  # the particle itself
-        wall_near = False
-        for s in range(start[i], start[i + 1]):
-            j = index[s]
-            dx = position[j, 0] - position[i, 0]
-            dx -= period[0] * np.rint(dx * inverse_period[0])
-            dy = position[j, 1] - position[i, 1]
-            dy -= period[1] * np.rint(dy * inverse_period[1])
-            dz = 0.0
-            if dim == 3:
-                dz = position[j, 2] - position[i, 2]
-                dz -= period[2] * np.rint(dz * inverse_period[2])
-            q = np.sqrt(dx * dx + dy * dy + dz * dz) / h
-            t = max(2.0 - q, 0.0)
-            vw = mass[j] / density[j] * w0 * t * t * t * t * (2.0 * q + 1.0)  # V_j W_ij, zero beyond 2h
-            shepard += vw
-            wall_near = wall_near or (kind[j] == WALL and t > 0.0)
-            a00 += vw * dx * dx
-            a01 += vw * dx * dy
-            a11 += vw * dy * dy
-            a02 += vw * dx * dz
-            a12 += vw * dy * dz
-            a22 += vw * dz * dz
-        if mode == GRADIENT_CSPH and (shepard < completeness or (walls_are_boundary and wall_near)):
-            continue
-        if dim == 2:
-            det = a00 * a11 - a01 * a01
-            scale = a00 * a11
-            if scale > 0.0 and det >= conditioning * scale:
-                correction[i, 0] = a11 / det
-                correction[i, 1] = -a01 / det
-                correction[i, 2] = -a01 / det
-                correction[i, 3] = a00 / det
-                corrected[i] = True
-        else:
-            c00 = a11 * a22 - a12 * a12
-            c01 = a02 * a12 - a01 * a22
-            c02 = a01 * a12 - a02 * a11
-            det = a00 * c00 + a01 * c01 + a02 * c02
-            scale = a00 * a11 * a22
-            if scale > 0.0 and det >= conditioning * scale:
-                c11 = a00 * a22 - a02 * a02
-                c12 = a01 * a02 - a00 * a12
-                c22 = a00 * a11 - a01 * a01
-                correction[i, 0] = c00 / det
-                correction[i, 1] = c01 / det
-                correction[i, 2] = c02 / det
-                correction[i, 3] = c01 / det
-                correction[i, 4] = c11 / det
-                correction[i, 5] = c12 / det
-                correction[i, 6] = c02 / det
-                correction[i, 7] = c12 / det
-                correction[i, 8] = c22 / det
-                corrected[i] = True
+    kernel = correction_kernel(position.shape[1], bool(np.any(period > 0)))
+    kernel(position, density, mass, kind, start, index, n_owned, h, period, inverse_period, mode, completeness,
+           conditioning, walls_are_boundary, correction, corrected)
