@@ -125,5 +125,91 @@ def main(particles: int = 100_000, threads: list[int] | None = None, steps: int 
     return results
 
 
+def table1_case(gradient: str) -> Case:
+    """The paper's Table 1 case: the 3D stretching drop (radius 0.5 m, d0 = 0.0167 m, about 113,000 particles)
+    with the divergence-free field of PAPER-NOTES, fixed steps of 1e-5 s. c = 540 m/s makes that step
+    stable (0.25 h / c >= 1e-5); Fickian shifting keeps CSPH stable in 3D (docs/validation.md)."""
+    return Case.model_validate(dict(
+        name="table1_drop", dimension=3,
+        particles=dict(spacing=0.0167, smoothing_ratio=1.3),
+        fluid=dict(density=1000.0, kinematic_viscosity=1e-6),
+        equation_of_state=dict(form="linear", sound_speed=540.0),
+        scheme=dict(gradient=gradient, density_diffusion=dict(form="delta_sph", coefficient=0.1),
+                    artificial_viscosity=dict(coefficient=0.0), particle_shifting=dict(form="fickian")),
+        time=dict(end=0.01, step=1e-5),
+        domain=dict(min=[-0.8, -0.8, -2.0], max=[0.8, 0.8, 2.0]),
+        fluid_blocks=[dict(type="ellipsoid", min=[-0.5] * 3, max=[0.5] * 3, drop_pressure=True,
+                           velocity=dict(type="linear", origin=[0.0] * 3,
+                                         gradient=[[-100.0, 0, 0], [0, -100.0, 0], [0, 0, 200.0]]))],
+        output=dict(every=0.01),
+    ))
+
+
+def _measure_table1(gradient: str, steps: int) -> dict:
+    import numba
+
+    from csph.engine.simulation import Simulation
+
+    sim = Simulation(table1_case(gradient))
+    sim.step()
+    t1 = time.perf_counter()
+    for _ in range(steps):
+        sim.step()
+    per_step = (time.perf_counter() - t1) / steps
+    return {"threads": numba.get_num_threads(), "gradient": gradient, "particles": sim.particle_count,
+            "seconds_per_step": per_step, "neighbour_builds": sim.system.neighbours.builds}
+
+
+PAPER_TABLE1_SECONDS = 2430.0  # CSPH, 1,000 steps, 5 CPUs (the paper's Table 1)
+
+
+def suite(threads: list[int] | None = None, steps: int = 10, particles: int = 100_000, table1_steps: int = 20):
+    """Newtonian TSPH, Newtonian CSPH and XPP CSPH on the bench box, and the paper's Table 1 drop (TSPH and
+    CSPH), each thread count in a fresh warm process; ratios are to Newtonian TSPH at the same thread count."""
+    from rich.console import Console
+    from rich.table import Table
+
+    threads = threads or [1, 2]
+
+    def run(code: str, nt: int) -> dict:
+        env = dict(os.environ, NUMBA_NUM_THREADS=str(nt))
+        out = subprocess.run([sys.executable, "-c", code], env=env, capture_output=True, text=True, check=True)
+        return json.loads(out.stdout.strip().splitlines()[-1])
+
+    variants = [("newtonian", "tsph"), ("newtonian", "csph"), ("xpp", "csph")]
+    box = {}
+    for model, gradient in variants:
+        for nt in threads:
+            code = (f"import json, csph.bench as b; "
+                    f"print(json.dumps(b._measure({particles}, {steps}, {model!r}, {gradient!r})))")
+            box[(model, gradient, nt)] = run(code, nt)
+    drops = {}
+    for gradient in ("tsph", "csph"):
+        for nt in threads:
+            code = f"import json, csph.bench as b; print(json.dumps(b._measure_table1({gradient!r}, {table1_steps})))"
+            drops[(gradient, nt)] = run(code, nt)
+    table = Table(title=f"csph bench --suite: 3D box with walls ({particles} fluid), {steps} steps")
+    for col in ("model", "gradient", "threads", "particle-steps/s", "of Newtonian TSPH", "evaluation ms",
+                "bytes/particle"):
+        table.add_column(col, justify="right")
+    for (model, gradient, nt), r in box.items():
+        base = box[("newtonian", "tsph", nt)]["particle_steps_per_second"]
+        table.add_row(model, gradient, str(nt), f"{r['particle_steps_per_second']:.3g}",
+                      f"{r['particle_steps_per_second'] / base:.0%}", f"{r['evaluation_seconds'] * 1e3:.0f}",
+                      f"{r['bytes_per_particle']:.0f}")
+    Console().print(table)
+    t1 = Table(title=f"paper Table 1: 3D drop, dt = 1e-5 s, {table1_steps} timed steps scaled to 1,000")
+    for col in ("gradient", "threads", "particles", "s per step", "1,000 steps s", "paper (CSPH, 5 CPUs) s"):
+        t1.add_column(col, justify="right")
+    for (gradient, nt), r in drops.items():
+        t1.add_row(gradient, str(nt), str(r["particles"]), f"{r['seconds_per_step']:.3f}",
+                   f"{1000 * r['seconds_per_step']:.0f}", f"{PAPER_TABLE1_SECONDS:.0f}")
+    Console().print(t1)
+    results = {"box": [dict(r, model=k[0], gradient=k[1]) for k, r in box.items()],
+               "table1": list(drops.values())}
+    print(json.dumps(results))
+    return results
+
+
 if __name__ == "__main__":
     main()

@@ -333,8 +333,24 @@ def bench(
     steps: Annotated[Optional[int], typer.Option("--steps", min=1, help="Timed steps.", show_default=False)] = None,
     model: Annotated[str, typer.Option("--model", help="newtonian or xpp (one mode).")] = "newtonian",
     gradient: Annotated[str, typer.Option("--gradient", help="tsph, kgc or csph.")] = "tsph",
+    run_suite: Annotated[
+        bool, typer.Option("--suite", help="Newtonian TSPH and CSPH, XPP CSPH and the paper's Table 1 drop, "
+                                           "side by side (takes several minutes).")
+    ] = False,
 ) -> None:
     """Time the step loop of a 3D box with walls (particle-steps per second)."""
+    if run_suite:
+        from csph.bench import suite
+
+        kwargs = {}
+        if threads is not None:
+            kwargs["threads"] = _parse_threads(threads)
+        if steps is not None:
+            kwargs["steps"] = steps
+        if particles is not None:
+            kwargs["particles"] = particles
+        suite(**kwargs)
+        return
     if model not in ("newtonian", "xpp"):
         raise CsphError(f"--model: expected newtonian or xpp (got {model!r})")
     if gradient not in ("tsph", "kgc", "csph"):

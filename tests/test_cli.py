@@ -324,3 +324,14 @@ def test_rheometry_refuses_a_newtonian_case(case_file, tmp_path):
     result = invoke("rheometry", case_file(), "--output", tmp_path / "rh")
     assert result.exit_code == 2 and "fluid.model is newtonian" in result.stderr
     assert not (tmp_path / "rh").exists()
+
+
+def test_table1_case_is_the_paper_drop():
+    import csph.bench as bench
+    from csph.scene.build import build_scene
+
+    case = bench.table1_case("csph")
+    scene = build_scene(case)
+    # the paper ran 113,081 particles; the lattice sphere of radius 0.5 m at d0 = 0.0167 m holds 112,543
+    assert abs(scene.counts["fluid"] - 113_081) / 113_081 < 0.01
+    assert case.time.step == 1e-5 and case.scheme.gradient == "csph"
