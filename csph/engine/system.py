@@ -107,27 +107,39 @@ class System:
                              self.body_force, s.density_rate, s.acceleration)
         self.evaluations += 1
 
+    def _gradient_pass(self, need_gradient: bool):
+        """Velocity gradient (27; when asked) and density rate (15/25 with diffusion 30)."""
+        o = self.options
+        s = self.state
+        nl = self.neighbours
+        passes.velocity_gradient_and_density_rate(
+            s.position, s.velocity, s.no_slip_velocity, s.density, s.mass, s.kind, nl.start, nl.index, s.n_owned,
+            o.h, self.box_length, self.periodic, o.diffusion_form, o.diffusion_coefficient, o.sound_speed,
+            s.density_gradient, need_gradient, s.correction, s.corrected, s.velocity_gradient, s.density_rate)
+
+    def _momentum_pass(self):
+        """Momentum (16/26) with the extra stress in s.extra_stress; Morris's solvent term unless the
+        solvent stress is already in the extra stress (viscous_form: stress)."""
+        o = self.options
+        s = self.state
+        nl = self.neighbours
+        passes.momentum_rate(s.position, s.velocity, s.no_slip_velocity, s.density, s.pressure, s.extra_stress,
+                             s.mass, s.kind, nl.start, nl.index, s.n_owned, o.h, self.box_length, self.periodic,
+                             o.sound_speed, o.av_coefficient, o.av_alpha, o.av_beta,
+                             0.0 if self.stress_viscosity else o.dynamic_viscosity, self.body_force,
+                             s.correction, s.corrected, s.acceleration)
+
     def _separate_pass_rates(self):
         """Newtonian rates by separate passes: the velocity gradient (when the stress form needs it) and
         density rate, then momentum; with the stress form (paper eq. 17) the solvent stress is
         eta_N (L + L^T), else the viscous force is Morris's."""
         o = self.options
         s = self.state
-        n = s.n_owned
-        nl = self.neighbours
-        passes.velocity_gradient_and_density_rate(
-            s.position, s.velocity, s.no_slip_velocity, s.density, s.mass, s.kind, nl.start, nl.index, n, o.h,
-            self.box_length, self.periodic, o.diffusion_form, o.diffusion_coefficient, o.sound_speed,
-            s.density_gradient, self.stress_viscosity, s.correction, s.corrected, s.velocity_gradient,
-            s.density_rate)
+        self._gradient_pass(self.stress_viscosity)
         if self.stress_viscosity:
-            passes.newtonian_stress(s.velocity_gradient, s.kind, n, o.dynamic_viscosity, s.extra_stress)
+            passes.newtonian_stress(s.velocity_gradient, s.kind, s.n_owned, o.dynamic_viscosity, s.extra_stress)
             self.comm.exchange_halo(s, ("extra_stress",))
-        passes.momentum_rate(s.position, s.velocity, s.no_slip_velocity, s.density, s.pressure, s.extra_stress,
-                             s.mass, s.kind, nl.start, nl.index, n, o.h, self.box_length, self.periodic,
-                             o.sound_speed, o.av_coefficient, o.av_alpha, o.av_beta,
-                             0.0 if self.stress_viscosity else o.dynamic_viscosity, self.body_force,
-                             s.correction, s.corrected, s.acceleration)
+        self._momentum_pass()
 
     def _viscoelastic_rates(self):
         """Velocity gradient (27), polymer stress rates (18), walls' polymer stress (35), then momentum (16)
@@ -136,10 +148,7 @@ class System:
         s = self.state
         n = s.n_owned
         nl = self.neighbours
-        passes.velocity_gradient_and_density_rate(
-            s.position, s.velocity, s.no_slip_velocity, s.density, s.mass, s.kind, nl.start, nl.index, n, o.h,
-            self.box_length, self.periodic, o.diffusion_form, o.diffusion_coefficient, o.sound_speed,
-            s.density_gradient, True, s.correction, s.corrected, s.velocity_gradient, s.density_rate)
+        self._gradient_pass(True)
         if self.has_walls:
             polymer.wall_polymer_stress(s.position, s.polymer_stress, s.kind, nl.start, nl.index, n, o.h,
                                         self.grid.period, self.grid.inverse_period)
@@ -148,8 +157,4 @@ class System:
         polymer.total_extra_stress(s.polymer_stress, s.velocity_gradient,
                                    o.dynamic_viscosity if self.stress_viscosity else 0.0, s.kind, n, s.extra_stress)
         self.comm.exchange_halo(s, ("extra_stress",))
-        passes.momentum_rate(s.position, s.velocity, s.no_slip_velocity, s.density, s.pressure, s.extra_stress,
-                             s.mass, s.kind, nl.start, nl.index, n, o.h, self.box_length, self.periodic,
-                             o.sound_speed, o.av_coefficient, o.av_alpha, o.av_beta,
-                             0.0 if self.stress_viscosity else o.dynamic_viscosity, self.body_force,
-                             s.correction, s.corrected, s.acceleration)
+        self._momentum_pass()

@@ -155,43 +155,10 @@ def _collect_candidates(position, c, dim, n_cells, cell_start, order, periodic, 
 
 
 @nb.njit(cache=True, parallel=True)
-def _count(position, n_owned, radius, n_cells, cell_start, order, periodic, period, max_candidates, n_chunks,
-           counts):
-    """Number of neighbours (within radius, self excluded) of every owned particle."""
-    dim = position.shape[1]
-    r2max = radius * radius
-    total_cells = cell_start.shape[0] - 1
-    per_chunk = (total_cells + n_chunks - 1) // n_chunks
-    for chunk in nb.prange(n_chunks):
-        cx_buf = np.empty(max_candidates)
-        cy_buf = np.empty(max_candidates)
-        cz_buf = np.zeros(max_candidates)
-        j_buf = np.empty(max_candidates, dtype=np.int64)
-        for c in range(chunk * per_chunk, min(total_cells, (chunk + 1) * per_chunk)):
-            if cell_start[c] == cell_start[c + 1]:
-                continue
-            m = _collect_candidates(position, c, dim, n_cells, cell_start, order, periodic, period,
-                                    cx_buf, cy_buf, cz_buf, j_buf)
-            for s in range(cell_start[c], cell_start[c + 1]):
-                i = order[s]
-                if i >= n_owned:
-                    continue
-                xi = position[i, 0]
-                yi = position[i, 1]
-                zi = position[i, 2] if dim == 3 else 0.0
-                k = 0
-                for q in range(m):
-                    dx = xi - cx_buf[q]
-                    dy = yi - cy_buf[q]
-                    dz = zi - cz_buf[q]
-                    k += 1 if dx * dx + dy * dy + dz * dz < r2max else 0
-                counts[i] = k - 1  # i itself is among the candidates, at distance 0
-
-
-@nb.njit(cache=True, parallel=True)
-def _fill(position, n_owned, radius, n_cells, cell_start, order, periodic, period, max_candidates, n_chunks,
-          start, index):
-    """Write the neighbours of every owned particle into index[start[i]:start[i+1]]."""
+def _search(position, n_owned, radius, n_cells, cell_start, order, periodic, period, max_candidates, n_chunks,
+            count_only, counts, start, index):
+    """Count the neighbours (within radius, self excluded) of every owned particle into counts, or, with
+    count_only False, write them into index[start[i]:start[i+1]]."""
     dim = position.shape[1]
     r2max = radius * radius
     total_cells = cell_start.shape[0] - 1
@@ -214,18 +181,24 @@ def _fill(position, n_owned, radius, n_cells, cell_start, order, periodic, perio
                 xi = position[i, 0]
                 yi = position[i, 1]
                 zi = position[i, 2] if dim == 3 else 0.0
-                # distances first (a vectorised loop), then the compaction
+                # distances first (a vectorised loop), then the count or the compaction
                 for q in range(m):
                     dx = xi - cx_buf[q]
                     dy = yi - cy_buf[q]
                     dz = zi - cz_buf[q]
                     r2_buf[q] = dx * dx + dy * dy + dz * dz
-                out = start[i]
-                for q in range(m):
-                    j = j_buf[q]
-                    if r2_buf[q] < r2max and j != i:
-                        index[out] = j
-                        out += 1
+                if count_only:
+                    k = 0
+                    for q in range(m):
+                        k += 1 if r2_buf[q] < r2max else 0
+                    counts[i] = k - 1  # i itself is among the candidates, at distance 0
+                else:
+                    out = start[i]
+                    for q in range(m):
+                        j = j_buf[q]
+                        if r2_buf[q] < r2max and j != i:
+                            index[out] = j
+                            out += 1
 
 
 class NeighbourGrid:
@@ -293,14 +266,14 @@ class NeighbourList:
         per_cell = int(np.max(np.diff(cell_start))) if g.total_cells else 0
         max_candidates = max(1, 3 ** position.shape[1] * per_cell)
         n_chunks = min(g.total_cells, 16 * nb.get_num_threads())
-        _count(position, n_owned, radius, g.n_cells, cell_start, order, g.periodic, g.period, max_candidates,
-               n_chunks, counts)
+        _search(position, n_owned, radius, g.n_cells, cell_start, order, g.periodic, g.period, max_candidates,
+                n_chunks, True, counts, start, self.index)
         np.cumsum(counts, out=start[1:])
         total = int(start[-1])
         if self.index.shape[0] < total:
             self.index = np.empty(int(total * 1.2) + 16, dtype=np.int32)
-        _fill(position, n_owned, radius, g.n_cells, cell_start, order, g.periodic, g.period, max_candidates,
-              n_chunks, start, self.index)
+        _search(position, n_owned, radius, g.n_cells, cell_start, order, g.periodic, g.period, max_candidates,
+                n_chunks, False, counts, start, self.index)
         self.start = start
         if self.reference_position is None or self.reference_position.shape != position.shape:
             self.reference_position = np.empty_like(position)
