@@ -117,10 +117,15 @@ def _block_particles(case: Case, block, notes: list[str]):
             p0 = _rest_pressure(case)
             p = p0 + rho0 * gnorm * np.maximum(surface - height, 0.0)
             density = density_of_pressure(code, p, rho0, eos.sound_speed, eos.background_pressure, eos.tait_exponent)
-    # every particle carries the mass of its lattice cell at the reference density; a start with
-    # pressure sets only the density. (Masses from the initial density would advect a frozen
-    # copy of the initial pressure field with the particles.)
+    # every particle carries the mass of its lattice cell at the reference density; a dynamic start
+    # pressure (Taylor-Green, a drop) sets only the density: masses from it would advect a frozen copy
+    # of that pressure field with the particles. A hydrostatic start is static, and its particles take
+    # the mass of their cell at the hydrostatic density, so that V = m / rho = d0^dim and the discrete
+    # pressure gradient balances gravity (with uniform masses the lattice is 1 % out of balance at the
+    # bottom of a 0.5 m tank and the start rings: docs/method.md)
     mass = np.full(len(pos), rho0 * d0**dim)
+    if block.hydrostatic:
+        mass = density * d0**dim
     return pos, vel, density, mass
 
 
