@@ -42,7 +42,7 @@ def stress_components(dim: int) -> int:
 
 
 @nb.njit(cache=True, inline="always")
-def _full(dim, tau):
+def stress_tensor(dim, tau):
     """The 3x3 stress tensor of a mode in symmetric storage (tuple of rows)."""
     if dim == 3:
         xx, yy, zz, xy, xz, yz = tau[0], tau[1], tau[2], tau[3], tau[4], tau[5]
@@ -68,7 +68,7 @@ def mode_stress_rate(model, dim, grad_u, tau, params, rate):
     """rate = d(tau)/dt of one mode; grad_u[a * dim + b] = du_a/dx_b; tau, rate in symmetric storage."""
     modulus = params[P_MODULUS]
     lam = params[P_RELAXATION]
-    xx, yy, zz, xy, xz, yz = _full(dim, tau)
+    xx, yy, zz, xy, xz, yz = stress_tensor(dim, tau)
     # velocity gradient as a 3x3 (zero out of plane in 2D)
     l00 = grad_u[0]
     l01 = grad_u[1]

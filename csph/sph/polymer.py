@@ -13,7 +13,7 @@ import math
 import numba as nb
 import numpy as np
 
-from csph.physics.rheology import mode_stress_rate
+from csph.physics.rheology import mode_stress_rate, stress_tensor
 from csph.sph.kinds import FLUID, WALL
 
 
@@ -108,13 +108,7 @@ def conformation_check(polymer_stress, params, velocity_gradient, kind, n_owned)
             continue
         for m in range(modes):
             g = params[m, 0]
-            t = polymer_stress[i, m]
-            if dim == 3:
-                xx, yy, zz, xy, xz, yz = t[0], t[1], t[2], t[3], t[4], t[5]
-            else:
-                xx, yy, xy, zz = t[0], t[1], t[2], t[3]
-                xz = 0.0
-                yz = 0.0
+            xx, yy, zz, xy, xz, yz = stress_tensor(dim, polymer_stress[i, m])
             a = 1.0 + xx / g
             b = 1.0 + yy / g
             c = 1.0 + zz / g
