@@ -111,6 +111,15 @@ def test_validate_with_set_and_warnings(case_file):
     assert "--set equation_of_state.sound_speed=10" in result.stdout and "--set time.step=1e-4" in result.stdout
 
 
+def test_validate_warns_about_3d_csph_on_a_free_surface_without_shifting():
+    case = Path(__file__).resolve().parent.parent / "cases" / "drop_stretch.yaml"
+    result = invoke("validate", case, "--set", "scheme.gradient=csph")
+    assert result.exit_code == 0, result.output
+    assert "csph in 3D with a free surface and no particle shifting" in result.stdout
+    quiet = invoke("validate", case, "--set", "scheme.gradient=csph", "--set", "scheme.particle_shifting.form=fickian")
+    assert quiet.exit_code == 0 and "warning" not in quiet.stdout
+
+
 BAD_INPUTS = {
     "malformed YAML": (
         lambda: edit(VALID_TEXT, "  density: 1000.0", "  density: [1000.0"),

@@ -528,6 +528,18 @@ def _warnings(loaded: LoadedCase, derived) -> list[str]:
                 eos.form,
             )
         )
+    sch = case.scheme
+    if sch.gradient != "tsph" and case.dimension == 3 and sch.particle_shifting.form == "none" \
+            and has_free_surface(case):
+        out.append(
+            loaded.problem(
+                ("scheme", "gradient"),
+                f"{sch.gradient} in 3D with a free surface and no particle shifting: csph's 3D stretching drop went "
+                f"unstable this way near t = 0.005 s (docs/validation.md); add scheme.particle_shifting: "
+                f"{{form: fickian}}",
+                sch.gradient,
+            )
+        )
     if derived.body_force_magnitude == 0:
         for j, b in enumerate(case.fluid_blocks):
             if b.hydrostatic:
