@@ -683,3 +683,14 @@ def test_viscoelastic_parameter_ranges(field, value, expected):
     errs = case_errors(data)
     path = "fluid." + ".".join(str(k) for k in field)
     assert any(path in e and expected in e for e in errs), errs
+
+
+def test_quadratic_eos_with_xpp_is_a_warning():
+    from csph.case.checks import check_case
+
+    data = copy.deepcopy(VALID)
+    data["fluid"] = copy.deepcopy(VISCOELASTIC)
+    data["walls"] = [{"type": "box", "min": [0.0, 0.0], "max": [1.0, 1.0]}]  # closed: no free-surface warning
+    data["equation_of_state"]["form"] = "quadratic"
+    errors, warnings = check_case(load_case_text(dump(data), "case.yaml", ()))
+    assert errors == [] and any("cannot balance the XPP model's normal-stress differences" in w for w in warnings)

@@ -222,3 +222,32 @@ def test_3d_stretching_drop_semi_major_axis_within_2_percent(gradient, shifting)
 def test_3d_stretching_drop_csph_without_shifting():
     errors, _ = drop_errors("drop_stretch.yaml", 0.05, "csph")
     assert np.all(np.abs(errors) < 0.02)
+
+
+# --- XPP start-up channel flow against an independent 1D solve --------------------------------
+
+def test_xpp_channel_startup_matches_a_finite_difference_solve():
+    """Shear-thinning XPP start-up (Wi about 1 at the wall, centre velocity 1.35 times the Newtonian one) at 20
+    particles across against a 1D finite-difference solve of the same model (tests/channel_reference.py).
+    Measured: 0.94 % of the largest velocity with the linear EOS; 6.2 % with the quadratic EOS (9), whose
+    pressure force does not depend on the density and so cannot balance the normal-stress gradients."""
+    from csph.physics.rheology import mode_parameters
+    from tests.channel_reference import channel_startup
+
+    L, nu, F, beta = 1e-3, 1e-6, 2e-2, 0.3
+    n = 20
+    d0 = L / n
+    sim = sim_of("poiseuille_oldroyd_b.yaml", f"particles.spacing={d0}", f"domain.max=[{12 * d0!r}, {L!r}]",
+                 f"fluid_blocks.0.max=[{12 * d0!r}, {L!r}]", "fluid.model=xpp", "fluid.modes.0.stretch_ratio=0.3",
+                 "fluid.modes.0.arms=2", "fluid.modes.0.anisotropy=0.2", f"body_force=[{F}, 0.0]",
+                 "equation_of_state.form=linear", "equation_of_state.sound_speed=0.04")
+    times = np.linspace(0.1, 1.0, 10)
+    y, u_ref = channel_startup(times, L, 1000.0, beta * 1000.0 * nu, F, mode_parameters(sim.case.fluid), cells=100)
+    assert u_ref[-1].max() > 1.3 * F * L**2 / (8 * nu)  # the XPP fluid has thinned
+    worst = 0.0
+    for k, t in enumerate(times):
+        sim.advance_to(t)
+        fluid = sim.state.kind == 0
+        ys, us = sim.state.position[fluid, 1], sim.state.velocity[fluid, 0]
+        worst = max(worst, np.abs(us - np.interp(ys, y, u_ref[k])).max() / np.abs(u_ref).max())
+    assert worst < 0.02, worst

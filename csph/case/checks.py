@@ -528,6 +528,16 @@ def _warnings(loaded: LoadedCase, derived) -> list[str]:
                 eos.form,
             )
         )
+    if eos.form == "quadratic" and case.fluid.model == "xpp":
+        out.append(
+            loaded.problem(
+                ("equation_of_state", "form"),
+                "with the quadratic equation of state p / rho^2 is the same for every particle, so the pressure "
+                "cannot balance the XPP model's normal-stress differences: a start-up XPP channel flow came out "
+                "6 % off with it and 0.9 % with form: linear (docs/validation.md); use form: linear or form: tait",
+                eos.form,
+            )
+        )
     sch = case.scheme
     if sch.gradient != "tsph" and case.dimension == 3 and sch.particle_shifting.form == "none" \
             and has_free_surface(case):
