@@ -40,6 +40,8 @@ COARSE: dict[str, list[str]] = {
     # 10 across, channel 12 spacings long
     "poiseuille_oldroyd_b": ["particles.spacing=1e-4", "domain.max=[1.2e-3, 1.0e-3]",
                              "fluid_blocks.0.max=[1.2e-3, 1.0e-3]"],
+    # 10 across
+    "poiseuille_xpp": ["particles.spacing=1e-4", "domain.max=[1.2e-3, 1.0e-3]", "fluid_blocks.0.max=[1.2e-3, 1.0e-3]"],
     # the drops: 20 across the disc, 10 across the sphere's radius
     "drop_2d": ["particles.spacing=0.1"],
     "drop_stretch": ["particles.spacing=0.1"],

@@ -237,10 +237,9 @@ def test_xpp_channel_startup_matches_a_finite_difference_solve():
     L, nu, F, beta = 1e-3, 1e-6, 2e-2, 0.3
     n = 20
     d0 = L / n
-    sim = sim_of("poiseuille_oldroyd_b.yaml", f"particles.spacing={d0}", f"domain.max=[{12 * d0!r}, {L!r}]",
-                 f"fluid_blocks.0.max=[{12 * d0!r}, {L!r}]", "fluid.model=xpp", "fluid.modes.0.stretch_ratio=0.3",
-                 "fluid.modes.0.arms=2", "fluid.modes.0.anisotropy=0.2", f"body_force=[{F}, 0.0]",
-                 "equation_of_state.form=linear", "equation_of_state.sound_speed=0.04")
+    # the shipped case, with plain SPH (as measured) at 20 across and a channel 12 spacings long
+    sim = sim_of("poiseuille_xpp.yaml", f"particles.spacing={d0}", f"domain.max=[{12 * d0!r}, {L!r}]",
+                 f"fluid_blocks.0.max=[{12 * d0!r}, {L!r}]", "scheme.gradient=tsph")
     times = np.linspace(0.1, 1.0, 10)
     y, u_ref = channel_startup(times, L, 1000.0, beta * 1000.0 * nu, F, mode_parameters(sim.case.fluid), cells=100)
     assert u_ref[-1].max() > 1.3 * F * L**2 / (8 * nu)  # the XPP fluid has thinned
