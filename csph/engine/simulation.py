@@ -11,6 +11,7 @@ from csph.engine.state import ParticleState
 from csph.engine.system import System
 from csph.errors import CaseError, SimulationError
 from csph.scene.build import build_scene
+from csph.sph.correction import GRADIENT_TSPH
 from csph.sph.polymer import conformation_check
 
 
@@ -42,7 +43,7 @@ class Simulation:
         under another name: refuse it."""
         o = self.options
         s = self.state
-        if o.gradient_mode == 0:
+        if o.gradient_mode == GRADIENT_TSPH:
             return
         fluid = s.kind[: s.n_owned] == 0
         if fluid.any() and not np.any(s.corrected[: s.n_owned] & fluid):

@@ -10,8 +10,10 @@ from csph.parallel.serial import SerialCommunicator
 from csph.physics.eos import rest_pressure, update_pressure
 from csph.physics.rheology import stress_components
 from csph.sph import passes, polymer
-from csph.sph.correction import GRADIENT_TSPH, correction_matrices
+from csph.sph.correction import GRADIENT_TSPH, correction_kernel
 from csph.sph.fluid_rates import fluid_rates_kernel
+from csph.sph.gradient_rates import gradient_rates_kernel
+from csph.sph.stress_momentum import stress_momentum_kernel
 from csph.sph.neighbours import NeighbourGrid, NeighbourList
 from csph.sph.passes import DIFFUSION_DELTA, FLUID
 from csph.sph.shifting import apply_shift, shifting_displacement
@@ -43,10 +45,21 @@ class System:
         self.fused = not (options.viscoelastic or self.stress_viscosity or self.corrected_gradient)
         if options.viscoelastic:
             state.enable_polymer(options.mode_parameters.shape[0], stress_components(state.dim))
+        any_periodic = bool(np.any(self.periodic))
+        if self.corrected_gradient:
+            self.correction_matrices = correction_kernel(state.dim, any_periodic)
         if self.fused:
             # Morris's Laplacian needs no velocity gradient: one fused loop gives both rates
             self.fluid_rates = fluid_rates_kernel(state.dim, options.diffusion_form, options.av_coefficient > 0,
-                                                  options.dynamic_viscosity > 0, bool(np.any(self.periodic)))
+                                                  options.dynamic_viscosity > 0, any_periodic)
+        else:
+            # the separate passes, compiled once for this run's options
+            self.gradient_rates = gradient_rates_kernel(
+                state.dim, options.viscoelastic or self.stress_viscosity, self.corrected_gradient,
+                options.diffusion_form, any_periodic)
+            self.stress_momentum = stress_momentum_kernel(
+                state.dim, self.corrected_gradient, options.av_coefficient > 0,
+                not self.stress_viscosity and options.dynamic_viscosity > 0, any_periodic)
         self.shifting = options.shifting_coefficient > 0
         if self.shifting:
             state.enable_shifting()
@@ -92,9 +105,9 @@ class System:
                                     self.box_length, self.periodic, s.density_gradient)
             self.comm.exchange_halo(s, ("density_gradient",))
         if self.corrected_gradient:
-            correction_matrices(s.position, s.density, s.mass, s.kind, nl.start, nl.index, n, o.h, self.grid.period,
-                                self.grid.inverse_period, o.gradient_mode, o.csph_completeness, o.csph_conditioning,
-                                o.csph_walls_are_boundary, s.correction, s.corrected)
+            self.correction_matrices(s.position, s.density, s.mass, s.kind, nl.start, nl.index, n, o.h,
+                                     self.grid.period, self.grid.inverse_period, o.gradient_mode, o.csph_completeness,
+                                     o.csph_conditioning, o.csph_walls_are_boundary, s.correction, s.corrected)
         if o.viscoelastic:
             self._viscoelastic_rates()
         elif not self.fused:
@@ -107,15 +120,15 @@ class System:
                              self.body_force, s.density_rate, s.acceleration)
         self.evaluations += 1
 
-    def _gradient_pass(self, need_gradient: bool):
-        """Velocity gradient (27; when asked) and density rate (15/25 with diffusion 30)."""
+    def _gradient_pass(self):
+        """Velocity gradient (27; when the run needs it) and density rate (15/25 with diffusion 30)."""
         o = self.options
         s = self.state
         nl = self.neighbours
-        passes.velocity_gradient_and_density_rate(
-            s.position, s.velocity, s.no_slip_velocity, s.density, s.mass, s.kind, nl.start, nl.index, s.n_owned,
-            o.h, self.box_length, self.periodic, o.diffusion_form, o.diffusion_coefficient, o.sound_speed,
-            s.density_gradient, need_gradient, s.correction, s.corrected, s.velocity_gradient, s.density_rate)
+        self.gradient_rates(s.position, s.velocity, s.no_slip_velocity, s.density, s.mass, s.kind, nl.start, nl.index,
+                            s.n_owned, o.h, self.grid.period, self.grid.inverse_period, o.diffusion_coefficient,
+                            o.sound_speed, s.density_gradient, s.correction, s.corrected, s.velocity_gradient,
+                            s.density_rate)
 
     def _momentum_pass(self):
         """Momentum (16/26) with the extra stress in s.extra_stress; Morris's solvent term unless the
@@ -123,9 +136,9 @@ class System:
         o = self.options
         s = self.state
         nl = self.neighbours
-        passes.momentum_rate(s.position, s.velocity, s.no_slip_velocity, s.density, s.pressure, s.extra_stress,
-                             s.mass, s.kind, nl.start, nl.index, s.n_owned, o.h, self.box_length, self.periodic,
-                             o.sound_speed, o.av_coefficient, o.av_alpha, o.av_beta,
+        self.stress_momentum(s.position, s.velocity, s.no_slip_velocity, s.density, s.pressure, s.extra_stress,
+                             s.mass, s.kind, nl.start, nl.index, s.n_owned, o.h, self.grid.period,
+                             self.grid.inverse_period, o.sound_speed, o.av_coefficient, o.av_alpha, o.av_beta,
                              0.0 if self.stress_viscosity else o.dynamic_viscosity, self.body_force,
                              s.correction, s.corrected, s.acceleration)
 
@@ -135,7 +148,7 @@ class System:
         eta_N (L + L^T), else the viscous force is Morris's."""
         o = self.options
         s = self.state
-        self._gradient_pass(self.stress_viscosity)
+        self._gradient_pass()
         if self.stress_viscosity:
             passes.newtonian_stress(s.velocity_gradient, s.kind, s.n_owned, o.dynamic_viscosity, s.extra_stress)
             self.comm.exchange_halo(s, ("extra_stress",))
@@ -148,7 +161,7 @@ class System:
         s = self.state
         n = s.n_owned
         nl = self.neighbours
-        self._gradient_pass(True)
+        self._gradient_pass()
         if self.has_walls:
             polymer.wall_polymer_stress(s.position, s.polymer_stress, s.kind, nl.start, nl.index, n, o.h,
                                         self.grid.period, self.grid.inverse_period)

@@ -287,12 +287,6 @@ class NeighbourList:
         return _max_displacement(position, self.reference_position, self.grid.box_length,
                                  self.grid.periodic) > 0.5 * self.skin
 
-    def update(self, position, kind, n_owned) -> bool:
-        if self.needs_rebuild(position, n_owned):
-            self.build(position, kind, n_owned)
-            return True
-        return False
-
     @property
     def pairs(self) -> int:
         return int(self.start[-1])

@@ -14,13 +14,21 @@ from __future__ import annotations
 import numba as nb
 import numpy as np
 
-from csph.physics.kernels import kernel_factor, kernel_gradient_factor, kernel_value
+from csph.physics.kernels import kernel_factor, kernel_gradient_factor
 from csph.sph.gradient_rates import (  # noqa: F401  (re-exported)
     DIFFUSION_CODES, DIFFUSION_DELTA, DIFFUSION_MOLTENI, DIFFUSION_NONE, gradient_rates_kernel)
 from csph.sph.kinds import FLUID, RESERVE, WALL  # noqa: F401  (re-exported)
 from csph.sph.neighbours import minimum_image
 from csph.sph.stress_momentum import stress_momentum_kernel
 
+
+
+def period_arrays(box_length, periodic):
+    """(period, inverse period) per axis for the branch-free minimum image of the compiled loops:
+    the box length and its inverse on periodic axes, 0 on open ones (as NeighbourGrid stores them)."""
+    periodic = np.asarray(periodic, dtype=np.bool_)
+    period = np.where(periodic, box_length, 0.0)
+    return period, np.where(periodic, 1.0 / np.where(periodic, box_length, 1.0), 0.0)
 
 
 @nb.njit(cache=True, inline="always")
@@ -46,16 +54,6 @@ def pair_vector(position, i, j, box_length, periodic, dim):
     if dim == 3:
         dz = minimum_image(position[i, 2] - position[j, 2], box_length[2], periodic[2])
     return dx, dy, dz, dx * dx + dy * dy + dz * dz
-
-
-@nb.njit(cache=True, inline="always")
-def corrected_gradient(correction, i, dim, x, y, z, scale):
-    """scale * A_i^{-1} (x, y, z), A_i^{-1} stored row-major in correction[i]."""
-    c = correction[i]
-    if dim == 3:
-        return (scale * (c[0] * x + c[1] * y + c[2] * z), scale * (c[3] * x + c[4] * y + c[5] * z),
-                scale * (c[6] * x + c[7] * y + c[8] * z))
-    return scale * (c[0] * x + c[1] * y), scale * (c[2] * x + c[3] * y), 0.0
 
 
 @nb.njit(cache=True, parallel=True)
@@ -200,8 +198,8 @@ def velocity_gradient_and_density_rate(position, velocity, no_slip_velocity, den
     A_i^{-1} in correction[i] (row-major); the diffusion term keeps the plain gradient (eq. 30).
     An empty `correction` means plain SPH everywhere.
     """
-    period = np.where(periodic, box_length, 0.0)
-    inverse_period = np.where(periodic, 1.0 / np.where(periodic, box_length, 1.0), 0.0)
+    period, inverse_period = period_arrays(box_length, periodic)
+    # the engine calls the compiled kernel directly (csph.engine.system); this entry picks it per call
     kernel = gradient_rates_kernel(position.shape[1], bool(need_gradient), correction.shape[0] > 0,
                                    int(diffusion_form), bool(np.any(periodic)))
     kernel(position, velocity, no_slip_velocity, density, mass, kind, start, index, n_owned, h, period,
@@ -236,8 +234,8 @@ def momentum_rate(position, velocity, no_slip_velocity, density, pressure, extra
     Where corrected[i], the stress term uses the corrected gradient A_i^{-1} x_ji W_ij (paper eqs. 22,
     26, 28); viscosity and artificial viscosity keep the plain one (eq. 31).
     """
-    period = np.where(periodic, box_length, 0.0)
-    inverse_period = np.where(periodic, 1.0 / np.where(periodic, box_length, 1.0), 0.0)
+    period, inverse_period = period_arrays(box_length, periodic)
+    # the engine calls the compiled kernel directly (csph.engine.system); this entry picks it per call
     kernel = stress_momentum_kernel(position.shape[1], correction.shape[0] > 0, av_coefficient > 0,
                                     laplacian_viscosity > 0, bool(np.any(periodic)))
     kernel(position, velocity, no_slip_velocity, density, pressure, extra_stress, mass, kind, start, index, n_owned,
