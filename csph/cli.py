@@ -273,8 +273,9 @@ def restart(
     progress: ProgressOption = True,
     max_wall_time: MaxWallTimeOption = None,
 ) -> None:
-    """Continue a run from a checkpoint, into the same run folder. Only the end time, time.max_steps and
-    the output intervals may change (--set time.end=2); the continued run is the same run, bit for bit."""
+    """Continue a run from a checkpoint, into the same run folder. Only the end time, time.max_steps, the
+    output intervals, the guard's thresholds and the step's safety factors may change (--set time.end=2);
+    with only the first three changed, the continued run is the same run, bit for bit."""
     from csph.engine.run import restart_run
 
     restart_run(run_dir, tuple(set_ or ()), progress=progress, max_wall_time=max_wall_time)
@@ -320,6 +321,31 @@ def plot(
         written += particle_pictures(snap, field, out / path.stem, f"{path.stem}, t = {snap['time']:.4g} s, "
                                      f"{field}", spacing, slice_axis=axis)
     print(f"wrote {len(written)} pictures into {out}")
+
+
+@app.command("export-vtk")
+@_user_errors
+def export_vtk_command(
+    source: Annotated[Path, typer.Argument(metavar="RUN", help="A run's output folder, or one snapshot file "
+                                           "(e.g. a crash snapshot).", show_default=False)],
+    every: Annotated[int, typer.Option("--every", min=1, help="Every Nth snapshot (the last always).")] = 1,
+    fields: Annotated[Optional[str], typer.Option("--fields", help="Comma-separated fields [default: all], "
+                                                  "e.g. velocity,pressure.", show_default=False)] = None,
+    fmt: Annotated[str, typer.Option("--format", help="vtp (.pvd of PolyData, any ParaView), vtu (.pvd of "
+                                     "UnstructuredGrid, via meshio) or vtkhdf (one temporal file per block, "
+                                     "ParaView 5.12+).")] = "vtp",
+    output: Annotated[Optional[Path], typer.Option("--output", "-o", help="Folder for the export "
+                                                   "[default: RUN/vtk]; it gets a sub-folder per format.",
+                                                   show_default=False)] = None,
+    float64: Annotated[bool, typer.Option("--float64", help="Write float64 instead of float32.")] = False,
+) -> None:
+    """Write a run's snapshots as a ParaView time series, with fluid, walls and inlet reservoirs as separate
+    blocks; field names and SI units as in the snapshots (docs/output-format.md)."""
+    from csph.io.vtk_export import export_vtk
+
+    chosen = [f.strip() for f in fields.split(",") if f.strip()] if fields else None
+    path, count = export_vtk(source, output, every, chosen, fmt, float64)
+    print(f"wrote {count} snapshot(s) as {fmt} into {path.parent}; open {path} in ParaView")
 
 
 @app.command()

@@ -513,6 +513,22 @@ class Output(Section):
     checkpoints_kept: int = Field(2, ge=1, description="How many of the latest checkpoints to keep [-].")
 
 
+class Guard(Section):
+    """Blow-up checks made after every step (docs/restart.md). Non-finite values, particles leaving the
+    simulation region and, with polymer stress, a conformation that is no longer positive definite always
+    stop the run; the two thresholds below can be moved or switched off. A tripped check writes a crash
+    snapshot, keeps the checkpoints and ends the run with exit code 3."""
+
+    density_error: float | None = Field(
+        0.1, gt=0, description="Largest |rho - rho0| / rho0 of a fluid particle before the run stops [-]; "
+                               "weakly compressible SPH is meant to stay near 0.01; null: no check."
+    )
+    mach: float | None = Field(
+        1.0, gt=0, description="Largest fluid speed as a multiple of the sound speed c0 before the run stops [-]; "
+                               "null: no check."
+    )
+
+
 class Reference(Section):
     """Scales for Reynolds and Mach numbers; derived from the case when omitted."""
 
@@ -556,6 +572,7 @@ class Case(Section):
     inlets: list[Inlet] = Field(default_factory=list, description="Nozzles and gates that inject fluid.")
     output: Output = Field(description="What the run writes and how often.")
     reference: Reference = Field(default_factory=Reference, description="Scales for Re and Mach.")
+    guard: Guard = Field(default_factory=Guard, description="Blow-up checks made after every step.")
 
     @field_validator("name")
     @classmethod

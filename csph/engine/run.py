@@ -7,6 +7,7 @@ import time as _time
 from pathlib import Path
 
 from csph import __version__
+from csph.engine.guard import BlowUp
 from csph.engine.simulation import Simulation
 from csph.analysis.fill import FillMeasures
 from csph.errors import CaseError
@@ -41,8 +42,11 @@ def _output_schedule(end: float, snapshot_every: float, diagnostics_every: float
     return schedule
 
 
-ALLOWED_ON_RESTART = ("time.end", "time.max_steps", "output.every", "output.diagnostics_every",
-                      "output.checkpoint_every", "output.checkpoint_wall_every", "output.checkpoints_kept")
+# what a restart may change: when the run ends, what it writes, the guard's thresholds, and the step's
+# safety factors (so that a run the guard stopped can go on from its last checkpoint with a smaller step)
+ALLOWED_ON_RESTART = ("time.end", "time.max_steps", "time.step", "time.acoustic_factor", "time.viscous_factor",
+                      "time.force_factor", "output.every", "output.diagnostics_every", "output.checkpoint_every",
+                      "output.checkpoint_wall_every", "output.checkpoints_kept", "guard.")
 
 
 def run_case(loaded, output_dir: Path | None = None, overwrite: bool = False, progress: bool = True,
@@ -275,6 +279,18 @@ def _run(sim, loaded, out: Path, wall0: float, setup_s: float, progress: bool, w
                 checkpoint()  # the last state, so that a longer run can continue from it
         except _StopRequested as e:
             stopped_by = str(e)
+        except BlowUp as e:
+            crash = out / f"crash_step_{sim.step_count:09d}.h5"
+            write_snapshot(crash, sim.state, sim.time, sim.step_count, sim.dt, case.name)
+            e.add(f"Crash snapshot of the last state: {crash}.")
+            if kept:
+                e.add(f"The last good checkpoint, {kept[-1]}, is kept: after a change to the step "
+                      f"(--set time.acoustic_factor=..., time.step=...) or the guard (--set guard....), "
+                      f"continue with: csph restart {out} --set ...")
+            else:
+                e.add("No checkpoint was written before the failure; set output.checkpoint_every to resume "
+                      "a long run from near the failure.")
+            raise
         finally:
             bar.close()
             diag.close()

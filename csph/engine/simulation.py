@@ -10,14 +10,10 @@ from csph.engine.integrator import PredictorCorrector
 from csph.engine.options import options_from_case
 from csph.engine.state import ParticleState
 from csph.engine.system import System
-from csph.errors import CaseError, SimulationError
+from csph.engine.guard import check_state
+from csph.errors import CaseError
 from csph.scene.build import build_scene
 from csph.sph.correction import GRADIENT_TSPH
-from csph.sph.polymer import conformation_check
-
-
-def _fmt_point(x) -> str:
-    return "(" + ", ".join(f"{v:.4g}" for v in x) + ") m"
 
 
 class Simulation:
@@ -40,6 +36,8 @@ class Simulation:
         self._check_gradient_branches()
         self.time = 0.0
         self.step_count = 0
+        # the limits the last step was chosen against, for the blow-up guard's diagnosis
+        self.limits_at_step_start: dict[str, float] | None = None
         self.dt = self.integrator.stable_step()
         self._check()
 
@@ -62,37 +60,11 @@ class Simulation:
             ])
 
     def _check(self):
-        it = self.integrator
-        if not it.finite:
-            raise SimulationError(
-                f"the state became non-finite at step {self.step_count}, t = {self.time:.6g} s "
-                f"(dt = {self.dt:.3g} s; limits {self._limits_text()}). Reduce the time step or check the case."
-            )
-        if self.options.viscoelastic:
-            s = self.state
-            i, mode, wi = conformation_check(s.polymer_stress, self.options.mode_parameters, s.velocity_gradient,
-                                             s.kind, s.n_owned)
-            if i >= 0:
-                raise SimulationError(
-                    f"the polymer conformation lost positive-definiteness at step {self.step_count}, "
-                    f"t = {self.time:.6g} s: particle id {int(s.id[i])} at {_fmt_point(s.position[i])}, mode {mode}, "
-                    f"local Weissenberg number {wi:.3g} (dt = {self.dt:.3g} s; limits {self._limits_text()}). "
-                    "The flow is too elastic for this resolution and step: refine the spacing, shorten the "
-                    "step (time.step) or add solvent viscosity."
-                )
-        outside = self.system.neighbours.outside
-        if outside:
-            raise SimulationError(
-                f"{outside} particle(s) left the simulation region at step {self.step_count}, "
-                f"t = {self.time:.6g} s; the flow is unstable or the container is open where fluid escapes "
-                f"(dt = {self.dt:.3g} s; limits {self._limits_text()})."
-            )
-
-    def _limits_text(self) -> str:
-        return ", ".join(f"{k} {v:.3g} s" for k, v in self.integrator.step_limits().items())
+        check_state(self)
 
     def step(self, dt_max: float | None = None) -> float:
         """Advance one step (no longer than dt_max) and return its size."""
+        self.limits_at_step_start = self.integrator.step_limits()
         dt = self.integrator.stable_step()
         if dt_max is not None and dt > dt_max:
             dt = dt_max
