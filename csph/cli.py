@@ -65,6 +65,11 @@ def _user_errors(func):
         except KeyboardInterrupt:
             _err("csph: interrupted")
             raise typer.Exit(130) from None
+        except OSError as e:  # a file the command needed could not be read or written
+            where = f" ({e.filename})" if getattr(e, "filename", None) else ""
+            _err(f"csph: {e.strerror or e}{where}; check that the path exists, is writable and has free space. "
+                 f"Files written before are kept.")
+            raise typer.Exit(2) from None
 
     return wrapper
 
@@ -346,6 +351,20 @@ def export_vtk_command(
     chosen = [f.strip() for f in fields.split(",") if f.strip()] if fields else None
     path, count = export_vtk(source, output, every, chosen, fmt, float64)
     print(f"wrote {count} snapshot(s) as {fmt} into {path.parent}; open {path} in ParaView")
+
+
+@app.command()
+@_user_errors
+def info(
+    source: Annotated[Path, typer.Argument(metavar="RUN", help="A run's output folder, or one checkpoint file.",
+                                           show_default=False)],
+    tail: Annotated[int, typer.Option("--tail", min=0, help="How many diagnostics rows to show.")] = 5,
+) -> None:
+    """What a run folder holds: the case, progress and how the run ended, snapshots, every checkpoint and
+    whether its checksums hold, the last diagnostics rows, and how to resume."""
+    from csph.io.run_info import run_report
+
+    print(run_report(source, tail))
 
 
 @app.command()

@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import logging
+import sys
 import time as _time
 from pathlib import Path
 
@@ -10,7 +11,7 @@ from csph import __version__
 from csph.engine.guard import BlowUp
 from csph.engine.simulation import Simulation
 from csph.analysis.fill import FillMeasures
-from csph.errors import CaseError
+from csph.errors import CaseError, OutputError
 from csph.io.diagnostics import inflow_measures, DiagnosticsWriter, measure
 from csph.io.output import check_output_dir, prepare_output_dir
 from csph.io.progress import Progress
@@ -69,28 +70,63 @@ def run_case(loaded, output_dir: Path | None = None, overwrite: bool = False, pr
 
 
 def latest_checkpoint(run_or_checkpoint: Path) -> Path:
-    """The checkpoint a restart continues from: the file given, or the latest in RUN/checkpoints."""
-    from csph.errors import OutputError
-
+    """The checkpoint a restart continues from: the file given, or the latest in RUN/checkpoints.
+    Either way it must sit in the checkpoints folder of a run folder, which the restart writes into."""
     path = Path(run_or_checkpoint)
     if path.is_file():
+        run = path.parent.parent
+        if path.parent.name != "checkpoints" or not (run / "case.yaml").is_file():
+            raise OutputError(f"restart: {path} is not in the checkpoints folder of a run folder (no "
+                              f"{run / 'case.yaml'}); the restart writes into the run folder the checkpoint "
+                              f"belongs to, so give RUN/checkpoints/checkpoint_*.h5 or the run folder")
         return path
+    if not path.exists():
+        raise OutputError(f"restart: {path} does not exist; give a run folder or a checkpoint file")
     found = sorted((path / "checkpoints").glob("checkpoint_*.h5")) if path.is_dir() else []
-    if not found:
-        raise OutputError(f"restart: {path} holds no checkpoint (no checkpoints/checkpoint_*.h5); give a run folder "
-                          f"that `csph run` wrote with checkpoints, or a checkpoint file")
+    if not found or not (path / "case.yaml").is_file():
+        raise OutputError(f"restart: {path} is not a run folder with checkpoints (no case.yaml or no "
+                          f"checkpoints/checkpoint_*.h5); give a run folder that `csph run` wrote with "
+                          f"checkpoints, or a checkpoint file")
     return found[-1]
+
+
+def _read_restart_checkpoint(checkpoint: Path) -> dict:
+    """Read a checkpoint to restart from; a damaged one is refused with the name of the last valid one."""
+    from csph.io.checkpoint import FORMAT_VERSION, CheckpointError, read_checkpoint
+
+    try:
+        data = read_checkpoint(checkpoint)
+    except CheckpointError as e:
+        earlier = [p for p in sorted(checkpoint.parent.glob("checkpoint_*.h5")) if p.name < checkpoint.name]
+        valid = None
+        for candidate in reversed(earlier):
+            try:
+                read_checkpoint(candidate)
+                valid = candidate
+                break
+            except CheckpointError:
+                continue
+        hint = (f"the last valid checkpoint is {valid}: continue from it with csph restart {valid}" if valid
+                else "no earlier checkpoint is valid: start the run again with csph run")
+        raise CheckpointError(f"{e.message.split('; the file is damaged')[0]}; {hint}") from None
+    version = int(data.get("format_version", 0))
+    if version != FORMAT_VERSION:
+        raise CheckpointError(
+            f"restart: {checkpoint} has checkpoint format {version}, written by csph {data.get('csph_version')}; "
+            f"this csph ({__version__}) reads format {FORMAT_VERSION} only. Continue it with the csph version "
+            f"that wrote it, or start the run again.")
+    return data
 
 
 def restart_run(run_or_checkpoint: Path, overrides=(), progress: bool = True,
                 max_wall_time: float | None = None) -> Path:
     """Continue a run from a checkpoint in its run folder; only ALLOWED_ON_RESTART may change (`overrides`)."""
     from csph.case.loader import load_case_text
-    from csph.io.checkpoint import read_checkpoint, restore_simulation
+    from csph.io.checkpoint import restore_simulation
 
     checkpoint = latest_checkpoint(run_or_checkpoint)
     out = checkpoint.parent.parent
-    data = read_checkpoint(checkpoint)
+    data = _read_restart_checkpoint(checkpoint)
     original = load_case_text(data["case_yaml"], out / "case.yaml", ()).case
     loaded = load_case_text(data["case_yaml"], out / "case.yaml", tuple(overrides))
     differences = _case_differences(original.model_dump(mode="json"), loaded.case.model_dump(mode="json"))
@@ -104,10 +140,19 @@ def restart_run(run_or_checkpoint: Path, overrides=(), progress: bool = True,
     wall0 = _time.perf_counter()
     sim = restore_simulation(data, loaded.case)
     setup_s = _time.perf_counter() - wall0
-    (out / "case.yaml").write_text(loaded.resolved_yaml())
+    try:
+        (out / "case.yaml").write_text(loaded.resolved_yaml())
+    except OSError as e:
+        raise OutputError(f"restart: cannot write into the run folder {out} ({e.strerror}); it must be writable "
+                          f"(and have free space) for the continued run") from None
+    notes = []
+    if data.get("csph_version") != __version__:
+        notes.append(f"the checkpoint was written by csph {data.get('csph_version')}, this is csph {__version__}: "
+                     f"the continued run need not match, bit for bit, one run without a stop")
+        print(f"warning: {notes[-1]}", file=sys.stderr)
     resume = {"checkpoint": checkpoint, "snapshot_index": int(data["snapshot_index"]),
               "wall_seconds": float(data["wall_seconds"]), "step": int(data["step"])}
-    return _run(sim, loaded, out, wall0 - float(data["wall_seconds"]), setup_s, progress, None, resume=resume,
+    return _run(sim, loaded, out, wall0 - float(data["wall_seconds"]), setup_s, progress, notes, resume=resume,
                 max_wall_time=max_wall_time)
 
 
@@ -137,6 +182,20 @@ def _truncate_after(out: Path, step: int, snapshot_index: int) -> None:
     for path in sorted((out / "snapshots").glob("snapshot_*.h5")):
         if int(path.stem.split("_")[1]) >= snapshot_index:
             path.unlink()
+
+
+class _QuietFileHandler(logging.FileHandler):
+    """A log file that never prints a traceback when it cannot be written (a full disk): the snapshot or
+    checkpoint write that follows fails too, and that failure is reported as a message."""
+
+    def handleError(self, record):  # noqa: N802 - logging's name
+        pass
+
+
+def _remove_partial_writes(out: Path) -> None:
+    for folder in (out / "snapshots", out / "checkpoints", out):
+        for tmp in folder.glob("*.h5.tmp"):
+            tmp.unlink(missing_ok=True)
 
 
 class _StopRequested(Exception):
@@ -175,7 +234,7 @@ def _run(sim, loaded, out: Path, wall0: float, setup_s: float, progress: bool, w
     (out / "checkpoints").mkdir(exist_ok=True)
     log = logging.getLogger(f"csph.run.{id(out)}")
     log.setLevel(logging.INFO)
-    handler = logging.FileHandler(out / "run.log")
+    handler = _QuietFileHandler(out / "run.log")
     handler.setFormatter(logging.Formatter("%(asctime)s %(levelname)s %(message)s"))
     log.addHandler(handler)
     if resume is None:
@@ -307,6 +366,14 @@ def _run(sim, loaded, out: Path, wall0: float, setup_s: float, progress: bool, w
                    f"({rate:.3g} particle-steps/s; set-up {setup_s:.1f} s); output in {out}")
         log.info(summary)
         print(summary)
+    except OSError as e:
+        _remove_partial_writes(out)
+        message = (f"output: writing into {out} failed at step {sim.step_count}, t = {sim.time:.6g} s: "
+                   f"{e.strerror or e}{f' ({e.filename})' if getattr(e, 'filename', None) else ''}. "
+                   f"The snapshots and checkpoints written before are kept; free space or fix the permissions, "
+                   f"then continue with csph restart {out}.")
+        log.error("run stopped: %s", message)
+        raise OutputError(message) from None
     except Exception as e:  # noqa: BLE001 - logged, then passed on to the CLI's handler
         log.error("run stopped: %s", e)
         raise

@@ -24,6 +24,7 @@ import numpy as np
 
 from csph import __version__
 from csph.errors import CsphError
+from csph.io.atomic import atomic_h5
 
 FORMAT = "csph-checkpoint"
 FORMAT_VERSION = 1
@@ -43,10 +44,10 @@ def write_checkpoint(path: Path, sim, resolved_case_yaml: str, run_state: dict |
     """Write `sim` to `path` atomically; `run_state` holds the run loop's counters (snapshot index, wall
     seconds so far). Returns the path."""
     path = Path(path)
-    tmp = path.with_name(path.name + ".tmp")
     s = sim.state
     nl = sim.system.neighbours
-    with h5py.File(tmp, "w") as f:
+    size = sum(a.nbytes for a in vars(s).values() if isinstance(a, np.ndarray))
+    with atomic_h5(path, size) as f:
         f.attrs["format"] = FORMAT
         f.attrs["format_version"] = FORMAT_VERSION
         f.attrs["csph_version"] = __version__
@@ -71,9 +72,6 @@ def write_checkpoint(path: Path, sim, resolved_case_yaml: str, run_state: dict |
         if nl.reference_position is not None:
             ds = f.create_dataset("neighbours/reference_position", data=nl.reference_position)
             ds.attrs["sha256"] = _digest(nl.reference_position)
-        f.flush()
-        os.fsync(f.id.get_vfd_handle())
-    os.replace(tmp, path)
     try:  # make the rename itself durable
         fd = os.open(path.parent, os.O_RDONLY)
         try:

@@ -8,6 +8,7 @@ import h5py
 import numpy as np
 
 from csph import __version__
+from csph.io.atomic import atomic_h5
 
 SNAPSHOT_FIELDS = {
     # name: (unit, description)
@@ -34,10 +35,11 @@ def snapshot_name(index: int) -> str:
 
 def write_snapshot(path: Path, state, time: float, step: int, dt: float, case_name: str = "") -> None:
     """Write the owned particles of `state`; written to a temporary name, then renamed."""
-    path = Path(path)
-    tmp = path.with_suffix(".h5.tmp")
     n = state.n_owned
-    with h5py.File(tmp, "w") as f:
+    fields = dict(SNAPSHOT_FIELDS)
+    fields.update({k: v for k, v in OPTIONAL_FIELDS.items() if getattr(state, k, None) is not None})
+    size = sum(getattr(state, name)[:n].nbytes for name in fields)
+    with atomic_h5(Path(path), size) as f:
         f.attrs["time"] = float(time)
         f.attrs["step"] = int(step)
         f.attrs["dt"] = float(dt)
@@ -47,14 +49,11 @@ def write_snapshot(path: Path, state, time: float, step: int, dt: float, case_na
         f.attrs["time_unit"] = "s"
         f.attrs["dt_unit"] = "s"
         g = f.create_group("particles")
-        fields = dict(SNAPSHOT_FIELDS)
-        fields.update({k: v for k, v in OPTIONAL_FIELDS.items() if getattr(state, k, None) is not None})
         for name, (unit, description) in fields.items():
             data = getattr(state, name)[:n]
             ds = g.create_dataset(name, data=data)
             ds.attrs["unit"] = unit
             ds.attrs["description"] = description
-    tmp.replace(path)
 
 
 def read_snapshot(path: Path) -> dict:

@@ -1,0 +1,205 @@
+"""Bad input, tried: damaged and foreign checkpoints, restarts into what is not a run, a full and a
+read-only output folder, malformed YAML and junk values anywhere in a case. Each ends with exit code 2
+and a message, never a traceback, and never a lost or damaged earlier file."""
+
+from __future__ import annotations
+
+import shutil
+import subprocess
+from pathlib import Path
+
+import h5py
+import pytest
+import yaml
+from hypothesis import HealthCheck, given, settings
+from hypothesis import strategies as st
+from typer.testing import CliRunner
+
+from csph.cli import app
+from csph.io.checkpoint import read_checkpoint
+from csph.io.snapshots import read_snapshot
+from tests.test_inlets import slot_case
+
+runner = CliRunner()
+ROOT = Path(__file__).resolve().parents[1]
+
+
+def case_file(folder: Path, end: float, **output) -> Path:
+    data = slot_case()
+    data["fluid_blocks"] = [{"min": [0.0, 0.0], "max": [0.04, 0.01]}]
+    data["time"] = {"end": end}
+    data["output"] = {"every": 0.001, **output}
+    path = folder / "case.yaml"
+    path.write_text(yaml.safe_dump(data))
+    return path
+
+
+def clean_failure(result, *phrases):
+    assert result.exit_code == 2, result.output
+    assert "Traceback" not in result.output and result.exception is None or isinstance(result.exception, SystemExit)
+    for phrase in phrases:
+        assert phrase in result.output, (phrase, result.output)
+
+
+@pytest.fixture(scope="module")
+def run_with_checkpoints(tmp_path_factory):
+    tmp = tmp_path_factory.mktemp("faults")
+    case = case_file(tmp, 0.003, checkpoint_every=0.001, checkpoints_kept=3)
+    out = tmp / "run"
+    r = runner.invoke(app, ["run", str(case), "-o", str(out), "--no-progress"])
+    assert r.exit_code == 0, r.output
+    return out
+
+
+def copy_run(run: Path, where: Path) -> Path:
+    target = where / "run"
+    shutil.copytree(run, target)
+    return target
+
+
+def test_a_truncated_latest_checkpoint_is_refused_naming_the_last_valid_one(run_with_checkpoints, tmp_path):
+    run = copy_run(run_with_checkpoints, tmp_path)
+    checkpoints = sorted((run / "checkpoints").glob("checkpoint_*.h5"))
+    assert len(checkpoints) == 3
+    raw = checkpoints[-1].read_bytes()
+    checkpoints[-1].write_bytes(raw[: len(raw) // 2])
+    earlier = checkpoints[-2].read_bytes()
+    r = runner.invoke(app, ["restart", str(run), "--set", "time.end=0.004", "--no-progress"])
+    clean_failure(r, checkpoints[-1].name, f"the last valid checkpoint is {checkpoints[-2]}")
+    assert checkpoints[-2].read_bytes() == earlier
+    info = runner.invoke(app, ["info", str(run)])
+    assert info.exit_code == 0 and "DAMAGED" in info.output and f"csph restart {checkpoints[-2]}" in info.output
+    r = runner.invoke(app, ["restart", str(checkpoints[-2]), "--set", "time.end=0.004", "--no-progress"])
+    assert r.exit_code == 0, r.output
+
+
+def test_a_flipped_value_is_caught_by_its_checksum(run_with_checkpoints, tmp_path):
+    run = copy_run(run_with_checkpoints, tmp_path)
+    latest = sorted((run / "checkpoints").glob("checkpoint_*.h5"))[-1]
+    with h5py.File(latest, "r+") as f:
+        f["state/density"][3] += 1e-9
+    r = runner.invoke(app, ["restart", str(run), "--set", "time.end=0.004"])
+    clean_failure(r, "state/density does not match its checksum", "the last valid checkpoint is")
+
+
+def test_a_checkpoint_of_another_format_version_is_refused(run_with_checkpoints, tmp_path):
+    run = copy_run(run_with_checkpoints, tmp_path)
+    latest = sorted((run / "checkpoints").glob("checkpoint_*.h5"))[-1]
+    with h5py.File(latest, "r+") as f:
+        f.attrs["format_version"] = 99
+        f.attrs["csph_version"] = "9.0.0"
+    r = runner.invoke(app, ["restart", str(run), "--set", "time.end=0.004"])
+    clean_failure(r, "checkpoint format 99, written by csph 9.0.0", "reads format 1 only")
+
+
+def test_restarts_from_what_is_not_a_run_are_refused(run_with_checkpoints, tmp_path):
+    clean_failure(runner.invoke(app, ["restart", str(tmp_path)]), "is not a run folder with checkpoints")
+    clean_failure(runner.invoke(app, ["restart", str(tmp_path / "nowhere")]), "does not exist")
+    loose = tmp_path / "loose.h5"
+    shutil.copy(sorted((run_with_checkpoints / "checkpoints").glob("*.h5"))[-1], loose)
+    clean_failure(runner.invoke(app, ["restart", str(loose)]), "is not in the checkpoints folder of a run folder")
+    (tmp_path / "checkpoints").mkdir()
+    (tmp_path / "case.yaml").write_text("name: x\n")
+    (tmp_path / "checkpoints" / "checkpoint_000000001.h5").write_text("not hdf5")
+    clean_failure(runner.invoke(app, ["restart", str(tmp_path)]), "not a readable HDF5 checkpoint",
+                  "no earlier checkpoint is valid")
+    clean_failure(runner.invoke(app, ["info", str(tmp_path / "nowhere")]), "not a csph run folder")
+
+
+@pytest.fixture
+def tmpfs(tmp_path):
+    """tmpfs(size) mounts a small tmpfs, where the machine lets us (root in a container that allows it)."""
+    mounted = []
+
+    def mount(size: str) -> Path:
+        where = tmp_path / f"mnt{len(mounted)}"
+        where.mkdir()
+        done = subprocess.run(["mount", "-t", "tmpfs", "-o", f"size={size}", "tmpfs", str(where)],
+                              capture_output=True)
+        if done.returncode != 0:
+            pytest.skip(f"cannot mount a tmpfs here: {done.stderr.decode().strip()}")
+        mounted.append(where)
+        return where
+
+    try:
+        yield mount
+    finally:
+        for where in mounted:
+            subprocess.run(["umount", "-l", str(where)], capture_output=True)
+
+
+def test_a_full_disk_stops_the_run_with_a_message_and_keeps_what_was_written(tmpfs, tmp_path):
+    case = case_file(tmp_path, 0.05)  # 50 snapshots of about 40 kB: far more than 160 KiB
+    out = tmpfs("160k") / "run"
+    r = runner.invoke(app, ["run", str(case), "-o", str(out), "--no-progress"])
+    clean_failure(r, f"output: writing into {out} failed", "No space left on device", "csph restart")
+    snapshots = sorted((out / "snapshots").glob("snapshot_*.h5"))
+    assert snapshots, "the first snapshots fit"
+    for path in snapshots:
+        read_snapshot(path)  # every file under its final name is whole
+    assert not list(out.rglob("*.tmp"))
+
+
+def test_a_read_only_run_folder_refuses_the_restart_and_keeps_its_files(tmpfs, tmp_path):
+    case = case_file(tmp_path, 0.001)
+    mount = tmpfs("2m")
+    out = mount / "run"
+    r = runner.invoke(app, ["run", str(case), "-o", str(out), "--no-progress"])
+    assert r.exit_code == 0, r.output
+    checkpoint = sorted((out / "checkpoints").glob("*.h5"))[-1]
+    before = checkpoint.read_bytes()
+    assert subprocess.run(["mount", "-o", "remount,ro", str(mount)]).returncode == 0
+    clean_failure(runner.invoke(app, ["restart", str(out), "--set", "time.end=0.002"]), "cannot write into the run folder")
+    clean_failure(runner.invoke(app, ["run", str(case), "-o", str(mount / "other"), "--no-progress"]),
+                  "cannot create")
+    assert checkpoint.read_bytes() == before
+    read_checkpoint(checkpoint)
+
+
+# ---------------------------------------------------------------------------------------------
+# malformed YAML and junk values, generated
+
+
+QUICKSTART = (ROOT / "cases" / "quickstart.yaml").read_text()
+
+
+def _leaf_paths(data, prefix=""):
+    if isinstance(data, dict):
+        for k, v in data.items():
+            yield from _leaf_paths(v, f"{prefix}.{k}" if prefix else str(k))
+    elif isinstance(data, list):
+        for k, v in enumerate(data):
+            yield from _leaf_paths(v, f"{prefix}.{k}")
+    else:
+        yield prefix
+
+
+LEAVES = sorted(_leaf_paths(yaml.safe_load(QUICKSTART)))
+junk = st.one_of(st.floats(allow_nan=True, allow_infinity=True), st.integers(-10**6, 10**6), st.text(max_size=8),
+                 st.none(), st.booleans(), st.lists(st.floats(-1e3, 1e3), max_size=4),
+                 st.dictionaries(st.text(max_size=3), st.integers(), max_size=2))
+
+
+@settings(max_examples=80, deadline=None, suppress_health_check=[HealthCheck.function_scoped_fixture])
+@given(path=st.sampled_from(LEAVES), value=junk)
+def test_junk_anywhere_in_a_case_is_exit_0_or_2_with_a_message(tmp_path, path, value):
+    case = tmp_path / "case.yaml"
+    case.write_text(QUICKSTART)
+    r = runner.invoke(app, ["validate", str(case), "--set", f"{path}={yaml.safe_dump(value, default_flow_style=True).strip().removesuffix('...').strip()}"])
+    assert r.exit_code in (0, 2), (path, value, r.output)
+    assert r.exception is None or isinstance(r.exception, SystemExit), (path, value, r.exception)
+    if r.exit_code == 2:
+        assert "Traceback" not in r.output and r.output.strip()
+
+
+@settings(max_examples=80, deadline=None, suppress_health_check=[HealthCheck.function_scoped_fixture])
+@given(cut=st.integers(0, len(QUICKSTART)), insert=st.text(alphabet=":{}[]-#&*!|>'\"%@`\t ,\n", max_size=3))
+def test_malformed_yaml_is_exit_0_or_2_with_a_message(tmp_path, cut, insert):
+    """The case text cut anywhere, with YAML's special characters inserted there."""
+    case = tmp_path / "case.yaml"
+    case.write_text(QUICKSTART[:cut] + insert + QUICKSTART[cut:])
+    r = runner.invoke(app, ["validate", str(case)])
+    assert r.exit_code in (0, 2), (cut, insert, r.output)
+    assert r.exception is None or isinstance(r.exception, SystemExit), (cut, insert, r.exception)
+    if r.exit_code == 2:
+        assert "Traceback" not in r.output and r.output.strip()
