@@ -60,6 +60,9 @@ def _user_errors(func):
         try:
             return func(*args, **kwargs)
         except CsphError as e:
+            rank, size = _ranks()
+            if size > 1:
+                _parallel_exit(e, rank)
             _err(str(e))
             raise typer.Exit(e.exit_code) from None
         except KeyboardInterrupt:
@@ -67,11 +70,50 @@ def _user_errors(func):
             raise typer.Exit(130) from None
         except OSError as e:  # a file the command needed could not be read or written
             where = f" ({e.filename})" if getattr(e, "filename", None) else ""
-            _err(f"csph: {e.strerror or e}{where}; check that the path exists, is writable and has free space. "
-                 f"Files written before are kept.")
+            message = (f"csph: {e.strerror or e}{where}; check that the path exists, is writable and has free "
+                       f"space. Files written before are kept.")
+            rank, size = _ranks()
+            if size > 1:
+                _parallel_exit(CsphError(message), rank)
+            _err(message)
             raise typer.Exit(2) from None
+        except typer.Exit:
+            raise
+        except Exception:  # a bug, under mpiexec: abort the job rather than leave the other ranks waiting
+            rank, size = _ranks()
+            if size <= 1:
+                raise
+            import traceback
+
+            _err(f"rank {rank}: csph failed unexpectedly; aborting all ranks.\n{traceback.format_exc()}")
+            from mpi4py import MPI
+
+            MPI.COMM_WORLD.Abort(1)
 
     return wrapper
+
+
+def _ranks() -> tuple[int, int]:
+    from csph.parallel.launch import launched_ranks
+
+    return launched_ranks()
+
+
+def _parallel_exit(error: CsphError, rank: int) -> None:
+    """Under mpiexec: an error all ranks share is printed once and every rank exits with its code; one
+    rank's own error is printed by that rank and aborts the job, so that no other rank waits for ever."""
+    if error.collective:
+        if rank == 0:
+            _err(str(error))
+        raise typer.Exit(error.exit_code)
+    _err(f"rank {rank}: {error}")
+    try:
+        from mpi4py import MPI
+
+        MPI.COMM_WORLD.Abort(error.exit_code)
+    except ImportError:
+        pass
+    raise typer.Exit(error.exit_code)
 
 
 def _version(value: bool) -> None:
@@ -260,13 +302,17 @@ def run(
 ) -> None:
     """Run a case. Nothing is written when the case has errors. SIGTERM or Ctrl-C finishes the step, writes a
     checkpoint and stops (exit 0; resume with csph restart); SIGUSR1 writes a checkpoint and goes on."""
+    from csph.parallel.launch import communicator
+
+    comm = communicator()  # None unless this is one of several MPI ranks
     loaded, warnings = _load_checked(case, set_)
-    for w in warnings:
-        _err(f"warning: {w}")
+    if comm is None or comm.rank == 0:
+        for w in warnings:
+            _err(f"warning: {w}")
     from csph.engine.run import run_case
 
     run_case(loaded, output_dir=output, overwrite=overwrite, progress=progress, warnings=warnings,
-             max_wall_time=max_wall_time)
+             max_wall_time=max_wall_time, comm=comm)
 
 
 @app.command()
@@ -282,8 +328,9 @@ def restart(
     output intervals, the guard's thresholds and the step's safety factors may change (--set time.end=2);
     with only the first three changed, the continued run is the same run, bit for bit."""
     from csph.engine.run import restart_run
+    from csph.parallel.launch import communicator
 
-    restart_run(run_dir, tuple(set_ or ()), progress=progress, max_wall_time=max_wall_time)
+    restart_run(run_dir, tuple(set_ or ()), progress=progress, max_wall_time=max_wall_time, comm=communicator())
 
 
 @app.command()

@@ -7,6 +7,10 @@ class CsphError(Exception):
     """An error the user can fix; the CLI prints `str(error)` and exits with `exit_code`."""
 
     exit_code = 2
+    # under MPI: True when every rank raises the same error at the same point (only rank 0 prints it,
+    # and every rank exits with its code); False when it may be one rank's alone (it prints, and the
+    # whole job is aborted, so that no rank waits for it for ever)
+    collective = False
 
     def __init__(self, message: str):
         super().__init__(message)
@@ -17,6 +21,7 @@ class CaseError(CsphError):
     """The case file is malformed or inconsistent. Carries every problem found."""
 
     exit_code = 2
+    collective = True  # every rank reads the same case
 
     def __init__(self, messages: list[str]):
         self.messages = list(messages)

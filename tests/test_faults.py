@@ -174,13 +174,21 @@ def _leaf_paths(data, prefix=""):
         yield prefix
 
 
-LEAVES = sorted(_leaf_paths(yaml.safe_load(QUICKSTART)))
+def _resolved_leaves() -> list[str]:
+    """Every field of the resolved quick-start case: defaults included, so every section of the schema
+    that the case does not spell out (scheme.csph, guard, reference, ...) is reached too."""
+    from csph.case.loader import load_case
+
+    return sorted(_leaf_paths(load_case(ROOT / "cases" / "quickstart.yaml").case.model_dump(mode="json")))
+
+
+LEAVES = _resolved_leaves()
 junk = st.one_of(st.floats(allow_nan=True, allow_infinity=True), st.integers(-10**6, 10**6), st.text(max_size=8),
                  st.none(), st.booleans(), st.lists(st.floats(-1e3, 1e3), max_size=4),
                  st.dictionaries(st.text(max_size=3), st.integers(), max_size=2))
 
 
-@settings(max_examples=80, deadline=None, suppress_health_check=[HealthCheck.function_scoped_fixture])
+@settings(max_examples=150, deadline=None, suppress_health_check=[HealthCheck.function_scoped_fixture])
 @given(path=st.sampled_from(LEAVES), value=junk)
 def test_junk_anywhere_in_a_case_is_exit_0_or_2_with_a_message(tmp_path, path, value):
     case = tmp_path / "case.yaml"
@@ -203,3 +211,12 @@ def test_malformed_yaml_is_exit_0_or_2_with_a_message(tmp_path, cut, insert):
     assert r.exception is None or isinstance(r.exception, SystemExit), (cut, insert, r.exception)
     if r.exit_code == 2:
         assert "Traceback" not in r.output and r.output.strip()
+
+
+def test_a_case_too_large_for_the_memory_is_refused_before_building(tmp_path):
+    """The quick-start box given in millimetres (800 m long at a 2 cm spacing): about 1e12 particles."""
+    case = tmp_path / "case.yaml"
+    case.write_text(QUICKSTART)
+    r = runner.invoke(app, ["validate", str(case), "--set", "walls.0.max=[800, 200, 500]",
+                            "--set", "fluid_blocks.0.max=[200, 200, 400]"])
+    clean_failure(r, "particles.spacing: the case needs about", "GiB of memory", "in metres")

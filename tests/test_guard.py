@@ -138,3 +138,17 @@ def test_a_run_the_guard_stops_exits_3_with_a_crash_snapshot_and_keeps_its_check
     r = CliRunner().invoke(app, ["restart", str(out), "--no-progress", "--set", "guard.mach=2",
                                  "--set", f"time.end={read_checkpoint(checkpoints[-1])['time'] + 0.002}"])
     assert r.exit_code == 0, r.output
+
+
+def test_an_initial_state_that_fails_is_reported_before_any_output(tmp_path):
+    """The hydrostatic pool starts 0.05 % compressed at its floor, above a threshold of 1e-4."""
+    data = slot_case()
+    data["fluid_blocks"] = [{"min": [0.0, 0.0], "max": [0.04, 0.01], "hydrostatic": True}]
+    data["guard"] = {"density_error": 1e-4}
+    case = tmp_path / "case.yaml"
+    case.write_text(yaml.safe_dump(data))
+    out = tmp_path / "run"
+    r = CliRunner().invoke(app, ["run", str(case), "-o", str(out), "--no-progress"])
+    assert r.exit_code == 3, r.output
+    assert "at step 0, t = 0 s (density-error)" in r.output and "the initial state already fails" in r.output
+    assert not out.exists()

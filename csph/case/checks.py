@@ -702,6 +702,61 @@ def _warnings(loaded: LoadedCase, derived) -> list[str]:
     return out
 
 
+def estimated_particles(case: Case) -> tuple[float, float]:
+    """(fluid, wall) particle counts the scene builder will make, roughly and from above: fluid blocks
+    by their bounding boxes, box and cylinder walls by their area times the layers. Plane and STL walls
+    are left out (bounded by the other geometry)."""
+    import math
+
+    d0 = case.particles.spacing
+    dim = case.dimension
+    layers = case.wall_particles.layers
+    if layers == "auto":
+        layers = math.ceil(2.0 * case.particles.smoothing_ratio) + 1
+    fluid = sum(_volume(b.min, b.max) / d0**dim for b in case.fluid_blocks)
+    wall = 0.0
+    for w in case.walls:
+        if isinstance(w, BoxWall):
+            extent = [hi - lo + 2 * layers * d0 for lo, hi in zip(w.min, w.max)]
+            if dim == 2:
+                area = 2 * (extent[0] + extent[1])
+            else:
+                area = 2 * (extent[0] * extent[1] + extent[1] * extent[2] + extent[0] * extent[2])
+            wall += area * layers / d0 ** (dim - 1)
+        elif isinstance(w, CylinderWall):
+            rim = 2 * math.pi * (w.radius + layers * d0)
+            if dim == 2:
+                wall += rim * layers / d0
+            else:
+                ends = 2 * math.pi * (w.radius + layers * d0) ** 2
+                wall += (rim * (w.height or 0.0) + ends) * layers / d0**2
+    return fluid, wall
+
+
+def _size_errors(loaded: LoadedCase) -> list[str]:
+    """A case that cannot fit in this machine's memory (usually coordinates in mm read as m, or a
+    spacing in m read as mm) is refused before the builder tries to allocate it."""
+    import os
+
+    from csph.engine.state import BYTES_PER_PARTICLE
+
+    try:
+        memory = os.sysconf("SC_PAGE_SIZE") * os.sysconf("SC_PHYS_PAGES")
+    except (ValueError, OSError, AttributeError):
+        return []
+    try:
+        fluid, wall = estimated_particles(loaded.case)
+    except (OverflowError, ZeroDivisionError):
+        fluid = wall = float("inf")
+    needed = (fluid + wall) * BYTES_PER_PARTICLE
+    if needed <= memory:
+        return []
+    return [f"{loaded.name}: particles.spacing: the case needs about {fluid + wall:.3g} particles "
+            f"({fluid:.3g} fluid, {wall:.3g} wall) at particles.spacing = {loaded.case.particles.spacing!r} m, "
+            f"about {needed / 2**30:.3g} GiB, more than this machine's {memory / 2**30:.3g} GiB of memory; check "
+            f"that the coordinates and the spacing are in metres, or coarsen the spacing."]
+
+
 def check_case(loaded: LoadedCase) -> tuple[list[str], list[str]]:
     """(errors, warnings) of a loaded case; errors mean the case must not run."""
     errors = _dimension_errors(loaded)
@@ -712,6 +767,8 @@ def check_case(loaded: LoadedCase) -> tuple[list[str], list[str]]:
     errors += _periodic_errors(loaded)
     errors += _geometry_errors(loaded)
     errors += _inlet_errors(loaded)
+    if not errors:
+        errors += _size_errors(loaded)
     if not loaded.case.fluid_blocks and not loaded.case.inlets:
         return errors, []
     try:

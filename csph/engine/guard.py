@@ -64,17 +64,18 @@ def check_state(sim) -> None:
     if not it.finite:
         raise _blow_up(sim, "non-finite", _non_finite(s),
                        "the state became non-finite (NaN or infinity in velocity, acceleration or density)")
+    comm = sim.system.comm
     if o.viscoelastic:
         i, mode, wi = conformation_check(s.polymer_stress, o.mode_parameters, s.velocity_gradient,
                                          s.kind, s.n_owned)
-        if i >= 0:
-            raise _blow_up(sim, "conformation", np.array([i]),
+        if comm.any(i >= 0):
+            raise _blow_up(sim, "conformation", np.array([i] if i >= 0 else [], dtype=np.int64),
                            f"the polymer conformation I + tau/G0 of mode {mode} lost positive-definiteness "
                            f"(local Weissenberg number {wi:.3g} at the first such particle)")
-    if sim.system.neighbours.outside:
-        rows = _outside(s, sim.system.grid)
+    if comm.any(sim.system.neighbours.outside > 0):
+        rows = outside_rows(s, sim.system.grid)
         raise _blow_up(sim, "left-domain", rows,
-                       f"{sim.system.neighbours.outside} particle(s) left the simulation region "
+                       f"{{count}} particle(s) left the simulation region "
                        f"{_point(sim.system.grid.lower)} to {_point(sim.system.grid.upper)}")
     if guard.density_error is not None and it.density_error > guard.density_error:
         fluid = _fluid_rows(s)
@@ -104,7 +105,7 @@ def _non_finite(s) -> np.ndarray:
     return np.flatnonzero(bad & (s.kind[:n] == FLUID))
 
 
-def _outside(s, grid) -> np.ndarray:
+def outside_rows(s, grid) -> np.ndarray:
     n = s.n_owned
     x = s.position[:n]
     out = np.zeros(n, dtype=bool)
@@ -127,12 +128,25 @@ def _blow_up(sim, check: str, rows: np.ndarray, what: str) -> BlowUp:
         speed = float(np.linalg.norm(s.velocity[i]))
         error = abs(float(s.density[i]) - o.rest_density) / o.rest_density
         named.append(f"id {int(s.id[i])} {at} (|u| {speed:.3g} m/s, density error {error:.3g})")
-    more = f" and {len(rows) - NAMED} more" if len(rows) > NAMED else ""
+    count = len(rows)
+    ids = [int(i) for i in s.id[rows]]
+    comm = sim.system.comm
+    if comm.parallel:
+        # every rank raises the same error: the particles are named from all of them
+        parts = comm.comm.allgather((named, count, what if count else None, ids))
+        named = [text for part in parts for text in part[0]][:NAMED]
+        count = sum(part[1] for part in parts)
+        ids = [i for part in parts for i in part[3]]
+        what = next((part[2] for part in parts if part[2] is not None), what)
+    what = what.replace("{count}", str(count))
+    more = f" and {count - NAMED} more" if count > NAMED else ""
     particles = ("; ".join(named) + more) if named else "no single particle could be named"
     lines = [f"blow-up guard: {what} at step {sim.step_count}, t = {sim.time:.6g} s ({check}).",
              f"Particles: {particles}.",
              "Likely causes: " + _causes(sim, check)]
-    return BlowUp("\n".join(lines), check, sim.step_count, sim.time, s.id[rows])
+    error = BlowUp("\n".join(lines), check, sim.step_count, sim.time, ids)
+    error.collective = comm.parallel  # every rank raises it, with the same message
+    return error
 
 
 def _causes(sim, check: str) -> str:
@@ -163,8 +177,9 @@ def _causes(sim, check: str) -> str:
         wi = local_weissenberg(sim.state, o)
         fluid = sim.state.kind[: sim.state.n_owned] == FLUID
         finite = wi[fluid][np.isfinite(wi[fluid])]
-        if finite.size:
-            parts.append(f"largest local Weissenberg number lambda sqrt(2 D:D) = {finite.max():.3g} (above about "
+        largest = float(sim.system.comm.max_values([finite.max() if finite.size else -1.0])[0])
+        if largest >= 0:
+            parts.append(f"largest local Weissenberg number lambda sqrt(2 D:D) = {largest:.3g} (above about "
                          f"10 an explicit stress update at this resolution is fragile: refine the spacing, shorten "
                          f"the step or add solvent viscosity)")
     hints = {

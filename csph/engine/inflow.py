@@ -20,6 +20,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
+from csph.parallel.serial import SerialCommunicator
 from csph.scene.inlets import InletGeometry, base_speed, speed_factor
 from csph.sph.kinds import FLUID, RESERVE
 
@@ -58,6 +59,7 @@ class Inflow:
                                       speed=b * speed_factor(inlet, 0.0))
                            for inlet, b in zip(self.case.inlets, self.base)]
         self.next_id = None
+        self.comm = SerialCommunicator()  # an MPI run sets its communicator: reserves are spread over ranks
 
     def before_step(self, state, t: float, dt: float) -> None:
         """Give each inlet's reserves the speed at the middle of the coming step (when it changed)."""
@@ -82,14 +84,16 @@ class Inflow:
             crossed = mine[s >= -1e-9 * self.d0]
             state.kind[crossed] = FLUID
             state.inlet[crossed] = -1
-            st.injected_mass += float(state.mass[crossed].sum())
+            st.injected_mass += float(self.comm.sum(float(state.mass[crossed].sum())))
             while st.advanced >= st.next_release - 1e-9 * self.d0:
                 st.next_release += self.d0
                 st.released_layers += 1
             # top up: new layers d0 behind the rearmost remaining one, until the reservoir is deep again
             # the reservoir spans [-layers d0, 0) behind the exit
             remaining = s[s < -1e-9 * self.d0]
-            rear = float(remaining.min()) if len(remaining) else 0.0
+            rear = float(self.comm.min(float(remaining.min()) if len(remaining) else np.inf))
+            if not np.isfinite(rear):
+                rear = 0.0
             new_layers = int(np.floor((rear + g.layers * self.d0) / self.d0 + 1e-6))
             if new_layers > 0:
                 self._add_layers(state, k, g, rear, new_layers, st.speed)
@@ -105,9 +109,13 @@ class Inflow:
             self.next_id = int(state.id.max()) + 1 if state.n else 0
         pos = np.concatenate([g.layer(rear - (j + 1) * self.d0) for j in range(count)])
         m = len(pos)
-        state.append(pos, np.tile(speed * g.normal, (m, 1)), np.full(m, self.rho0),
-                     np.tile(self.rho0 * g.areas * self.d0, count), np.full(m, RESERVE, np.int8),
-                     np.arange(self.next_id, self.next_id + m, dtype=np.int64), np.full(m, k, np.int16))
+        # every rank computes the whole layer and its ids, and keeps the particles in its box
+        mine = self.comm.mine(pos)
+        ids = np.arange(self.next_id, self.next_id + m, dtype=np.int64)
+        mass = np.tile(self.rho0 * g.areas * self.d0, count)
+        state.append(pos[mine], np.tile(speed * g.normal, (int(mine.sum()), 1)), np.full(int(mine.sum()), self.rho0),
+                     mass[mine], np.full(int(mine.sum()), RESERVE, np.int8), ids[mine],
+                     np.full(int(mine.sum()), k, np.int16))
         self.next_id += m
 
     def injected_volumes(self) -> list[float]:

@@ -114,8 +114,18 @@ class PredictorCorrector:
     def _measure(self):
         s = self.system.state
         o = self.system.options
-        self.umax, self.amax, self.density_error, self.finite = fluid_extremes(
-            s.velocity, s.acceleration, s.density, s.kind, s.n_owned, o.rest_density)
+        umax, amax, error, finite = fluid_extremes(s.velocity, s.acceleration, s.density, s.kind, s.n_owned,
+                                                   o.rest_density)
+        comm = self.system.comm
+        if comm.parallel:
+            # one reduction gives every rank the same step size and the same guard verdicts
+            # (NaN compares false, so a non-finite value travels as its own flag)
+            umax, amax, error, bad = comm.max_values([umax if finite else 0.0, amax if finite else 0.0,
+                                                      error if finite else 0.0, 0.0 if finite else 1.0])
+            finite = bad == 0.0
+            if not finite:
+                umax = amax = error = float("nan")
+        self.umax, self.amax, self.density_error, self.finite = umax, amax, error, finite
 
     def step_limits(self) -> dict[str, float]:
         """Current stability limits: acoustic (with the flow speed), viscous and force."""
@@ -152,6 +162,7 @@ class PredictorCorrector:
         if polymer:
             advance_polymer(s.polymer_stress, s.polymer_stress_start, s.polymer_stress_rate, s.kind, n, 0.5 * dt)
         sys.evaluate()
+        n = s.n_owned  # under MPI the evaluation's rebuild may have migrated particles (with their start values)
         advance(s.position, s.velocity, s.density, s.position_start, s.velocity_start, s.density_start,
                 s.acceleration, s.density_rate, s.kind, n, dt, self.lower, g.box_length, g.periodic)
         if polymer:

@@ -8,10 +8,14 @@ import time as _time
 from pathlib import Path
 
 from csph import __version__
+import numpy as np
+
 from csph.engine.guard import BlowUp
+from csph.engine.guard import outside_rows as guard_outside
 from csph.engine.simulation import Simulation
 from csph.analysis.fill import FillMeasures
-from csph.errors import CaseError, OutputError
+from csph.errors import CaseError, CsphError, OutputError
+from csph.parallel.serial import SerialCommunicator
 from csph.io.diagnostics import inflow_measures, DiagnosticsWriter, measure
 from csph.io.output import check_output_dir, prepare_output_dir
 from csph.io.progress import Progress
@@ -51,22 +55,82 @@ ALLOWED_ON_RESTART = ("time.end", "time.max_steps", "time.step", "time.acoustic_
 
 
 def run_case(loaded, output_dir: Path | None = None, overwrite: bool = False, progress: bool = True,
-             warnings: list[str] | None = None, max_wall_time: float | None = None) -> Path:
-    """Run a loaded case into its output folder; `warnings` from the case checks go into the log."""
+             warnings: list[str] | None = None, max_wall_time: float | None = None, comm=None) -> Path:
+    """Run a loaded case into its output folder; `warnings` from the case checks go into the log.
+    `comm`: the MpiCommunicator when this is one of several ranks (rank 0 writes the files)."""
+    comm = comm or SerialCommunicator()
     case = loaded.case
     out = Path(output_dir) if output_dir is not None else Path("runs") / case.name
+    _check_same_case(comm, loaded)
     # refuse a non-empty folder before the set-up and compilation, but create it only after them,
     # so that a case the engine cannot start leaves no folder behind
-    check_output_dir(out, overwrite)
+    on_root(comm, lambda: check_output_dir(out, overwrite))
     wall0 = _time.perf_counter()
     try:
-        sim = Simulation(case)
+        sim = Simulation(case, comm=comm if comm.parallel else None)
     except CaseError as e:
         raise CaseError(loaded.locate(e.messages)) from None
+    _check_rank_count(comm, sim)
     setup_s = _time.perf_counter() - wall0
-    out = prepare_output_dir(out, overwrite, ("snapshots", "checkpoints"))
-    (out / "case.yaml").write_text(loaded.resolved_yaml())
+
+    def prepare():
+        prepare_output_dir(out, overwrite, ("snapshots", "checkpoints"))
+        (out / "case.yaml").write_text(loaded.resolved_yaml())
+
+    on_root(comm, prepare)
     return _run(sim, loaded, out, wall0, setup_s, progress, warnings, resume=None, max_wall_time=max_wall_time)
+
+
+# fewer particles than this per rank leaves the ranks waiting on each other more than computing
+MIN_PARTICLES_PER_RANK = 100
+
+
+def on_root(comm, action):
+    """Run `action` on rank 0 only; what it raises (a CsphError, an OSError) is raised on every rank alike,
+    so that no rank goes on waiting for one that has stopped."""
+    if not comm.parallel:
+        return action()
+    failure = None
+    result = None
+    if comm.rank == 0:
+        try:
+            result = action()
+        except CsphError as e:
+            failure = ("csph", e.message, e.exit_code)
+        except OSError as e:
+            failure = ("os", e.errno, e.strerror, e.filename)
+    failure = comm.bcast(failure)
+    if failure is not None:
+        if failure[0] == "os":
+            raise OSError(failure[1], failure[2], failure[3])
+        error = OutputError(failure[1])
+        error.exit_code, error.collective = failure[2], True
+        raise error
+    return comm.bcast(result)
+
+
+def _check_same_case(comm, loaded) -> None:
+    if not comm.parallel:
+        return
+    import hashlib
+
+    digest = hashlib.sha256(loaded.resolved_yaml().encode()).hexdigest()
+    digests = comm.comm.allgather(digest)
+    differing = [r for r, d in enumerate(digests) if d != digests[0]]
+    if differing:
+        raise CaseError([f"{loaded.name}: the ranks read different cases (ranks {differing} differ from rank 0); "
+                         f"every rank must read the same case file with the same --set options: check that the "
+                         f"file is on a file system every node sees, the same on all of them"])
+
+
+def _check_rank_count(comm, sim) -> None:
+    if not comm.parallel:
+        return
+    total = sim.particle_count
+    if total < MIN_PARTICLES_PER_RANK * comm.size:
+        raise CaseError([f"mpiexec -n {comm.size}: the case has {total} particles, fewer than "
+                         f"{MIN_PARTICLES_PER_RANK} per rank, so most of the ranks' time would go into waiting "
+                         f"for each other; use at most {max(1, total // MIN_PARTICLES_PER_RANK)} ranks"])
 
 
 def latest_checkpoint(run_or_checkpoint: Path) -> Path:
@@ -119,7 +183,7 @@ def _read_restart_checkpoint(checkpoint: Path) -> dict:
 
 
 def restart_run(run_or_checkpoint: Path, overrides=(), progress: bool = True,
-                max_wall_time: float | None = None) -> Path:
+                max_wall_time: float | None = None, comm=None) -> Path:
     """Continue a run from a checkpoint in its run folder; only ALLOWED_ON_RESTART may change (`overrides`)."""
     from csph.case.loader import load_case_text
     from csph.io.checkpoint import restore_simulation
@@ -137,19 +201,31 @@ def restart_run(run_or_checkpoint: Path, overrides=(), progress: bool = True,
     if loaded.case.time.end <= float(data["time"]):
         raise CaseError([f"time.end: the checkpoint is at t = {float(data['time']):.6g} s, at or past the end time "
                          f"{loaded.case.time.end:.6g} s; give a later end with --set time.end=..."])
+    comm = comm or SerialCommunicator()
+    _check_same_case(comm, loaded)
     wall0 = _time.perf_counter()
-    sim = restore_simulation(data, loaded.case)
+    sim = restore_simulation(data, loaded.case, comm=comm if comm.parallel else None)
+    _check_rank_count(comm, sim)
     setup_s = _time.perf_counter() - wall0
-    try:
-        (out / "case.yaml").write_text(loaded.resolved_yaml())
-    except OSError as e:
-        raise OutputError(f"restart: cannot write into the run folder {out} ({e.strerror}); it must be writable "
-                          f"(and have free space) for the continued run") from None
+
+    def write_case():
+        try:
+            (out / "case.yaml").write_text(loaded.resolved_yaml())
+        except OSError as e:
+            raise OutputError(f"restart: cannot write into the run folder {out} ({e.strerror}); it must be "
+                              f"writable (and have free space) for the continued run") from None
+
+    on_root(comm, write_case)
     notes = []
     if data.get("csph_version") != __version__:
         notes.append(f"the checkpoint was written by csph {data.get('csph_version')}, this is csph {__version__}: "
                      f"the continued run need not match, bit for bit, one run without a stop")
-        print(f"warning: {notes[-1]}", file=sys.stderr)
+        if comm.rank == 0:
+            print(f"warning: {notes[-1]}", file=sys.stderr)
+    written_on = int(data.get("ranks", 1))
+    if written_on != comm.size:
+        notes.append(f"the checkpoint was written on {written_on} rank(s) and continues on {comm.size}: the same "
+                     f"physics, not the same bits as a run without a stop")
     resume = {"checkpoint": checkpoint, "snapshot_index": int(data["snapshot_index"]),
               "wall_seconds": float(data["wall_seconds"]), "step": int(data["step"])}
     return _run(sim, loaded, out, wall0 - float(data["wall_seconds"]), setup_s, progress, notes, resume=resume,
@@ -182,6 +258,39 @@ def _truncate_after(out: Path, step: int, snapshot_index: int) -> None:
     for path in sorted((out / "snapshots").glob("snapshot_*.h5")):
         if int(path.stem.split("_")[1]) >= snapshot_index:
             path.unlink()
+
+
+def _threads() -> int:
+    import numba
+
+    return numba.get_num_threads()
+
+
+class _OutputView:
+    """The owned particles of every rank, gathered on rank 0, with the attributes the diagnostics and
+    snapshot writers read from a state."""
+
+    def __init__(self, rows: dict, dim: int):
+        for name, array in rows.items():
+            setattr(self, name, array)
+        self.dim = dim
+        self.n_owned = len(rows["id"])
+        self.polymer_stress = rows.get("polymer_stress")
+        if "corrected" not in rows:
+            self.corrected = np.zeros(0, dtype=np.bool_)
+
+
+def _output_view(sim):
+    """The state for diagnostics and snapshots: the state itself, or under MPI the gathered one (on
+    rank 0; None on the others)."""
+    comm = sim.system.comm
+    s = sim.state
+    if not comm.parallel:
+        return s
+    names = ["id", "kind", "position", "velocity", "density", "pressure", "mass"]
+    names += [n for n in ("polymer_stress", "corrected", "inlet") if n in s.row_names()]
+    rows = comm.gather_rows(s, names)
+    return _OutputView(rows, s.dim) if rows is not None else None
 
 
 class _QuietFileHandler(logging.FileHandler):
@@ -230,12 +339,18 @@ def _run(sim, loaded, out: Path, wall0: float, setup_s: float, progress: bool, w
             pass
     process0 = _time.perf_counter()
 
+    comm = sim.system.comm
+    root = comm.rank == 0  # under MPI rank 0 writes the log, the diagnostics and the files
     case = loaded.case
-    (out / "checkpoints").mkdir(exist_ok=True)
-    log = logging.getLogger(f"csph.run.{id(out)}")
+    log = logging.getLogger(f"csph.run.{id(out)}.{comm.rank}")
     log.setLevel(logging.INFO)
-    handler = _QuietFileHandler(out / "run.log")
-    handler.setFormatter(logging.Formatter("%(asctime)s %(levelname)s %(message)s"))
+    if root:
+        (out / "checkpoints").mkdir(exist_ok=True)
+        handler = _QuietFileHandler(out / "run.log")
+        handler.setFormatter(logging.Formatter("%(asctime)s %(levelname)s %(message)s"))
+    else:
+        log.propagate = False
+        handler = logging.NullHandler()
     log.addHandler(handler)
     if resume is None:
         log.info("csph %s, case %s from %s", __version__, case.name, loaded.source)
@@ -244,6 +359,8 @@ def _run(sim, loaded, out: Path, wall0: float, setup_s: float, progress: bool, w
                  resume["checkpoint"], sim.step_count, sim.time,
                  "; overrides " + " ".join(loaded.overrides) if loaded.overrides else "")
     try:
+        if comm.parallel:
+            log.info("%d MPI ranks, %d numba thread(s) each", comm.size, _threads())
         log.info("particles: %s; set-up and compilation %.2f s", sim.scene.counts, setup_s)
         for warning in warnings or []:
             log.warning(warning)
@@ -252,14 +369,19 @@ def _run(sim, loaded, out: Path, wall0: float, setup_s: float, progress: bool, w
                 log.warning(note)
         fill = FillMeasures(case, sim.scene)
         extra = [c for c in fill.columns() if c[0].startswith("inlet")]
-        if resume is None:
-            diag = DiagnosticsWriter(out / "diagnostics.csv", extra)
-            snap_index = 0
-        else:
-            _truncate_after(out, resume["step"], resume["snapshot_index"])
-            diag = DiagnosticsWriter(out / "diagnostics.csv", extra, append=True)
-            snap_index = resume["snapshot_index"]
-        kept: list[Path] = sorted((out / "checkpoints").glob("checkpoint_*.h5"))
+        diag = None
+
+        def open_diagnostics():
+            nonlocal diag
+            if resume is None:
+                diag = DiagnosticsWriter(out / "diagnostics.csv", extra)
+            else:
+                _truncate_after(out, resume["step"], resume["snapshot_index"])
+                diag = DiagnosticsWriter(out / "diagnostics.csv", extra, append=True)
+
+        on_root(comm, open_diagnostics)
+        snap_index = 0 if resume is None else resume["snapshot_index"]
+        kept: list[Path] = sorted((out / "checkpoints").glob("checkpoint_*.h5")) if root else []
         last_wall_checkpoint = _time.perf_counter()
 
         def checkpoint():
@@ -267,26 +389,38 @@ def _run(sim, loaded, out: Path, wall0: float, setup_s: float, progress: bool, w
             path = out / "checkpoints" / f"checkpoint_{sim.step_count:09d}.h5"
             write_checkpoint(path, sim, loaded.resolved_yaml(), {"snapshot_index": snap_index,
                                                                  "wall_seconds": _time.perf_counter() - wall0})
-            if path not in kept:
-                kept.append(path)
-            # only after the new one is safely on disk do the oldest go
-            while len(kept) > case.output.checkpoints_kept:
-                kept.pop(0).unlink(missing_ok=True)
+
+            def keep_latest():
+                if path not in kept:
+                    kept.append(path)
+                # only after the new one is safely on disk do the oldest go
+                while len(kept) > case.output.checkpoints_kept:
+                    kept.pop(0).unlink(missing_ok=True)
+
+            on_root(comm, keep_latest)
             last_wall_checkpoint = _time.perf_counter()
             log.info("checkpoint %s: step %d, t = %.6g s", path.name, sim.step_count, sim.time)
 
         def write_outputs(snapshot: bool):
             nonlocal snap_index
-            row = {"step": sim.step_count, "time": sim.time, "dt": sim.dt,
-                   "wall_seconds": _time.perf_counter() - wall0}
-            row.update(measure(sim.state, sim.options.rest_density))
-            row.update(inflow_measures(sim.inflow))
-            row.update(fill.measure(sim.state, sim.system.neighbours.outside))
-            diag.write(row)
+            view = _output_view(sim)  # the whole run's particles (gathered on rank 0 under MPI)
+            outside = (sim.system.neighbours.outside if not comm.parallel
+                       else int(comm.sum(len(guard_outside(sim.state, sim.system.grid)))))
+
+            def write():
+                row = {"step": sim.step_count, "time": sim.time, "dt": sim.dt,
+                       "wall_seconds": _time.perf_counter() - wall0}
+                row.update(measure(view, sim.options.rest_density))
+                row.update(inflow_measures(sim.inflow))
+                row.update(fill.measure(view, outside))
+                diag.write(row)
+                if snapshot:
+                    name = snapshot_name(snap_index)
+                    write_snapshot(out / "snapshots" / name, view, sim.time, sim.step_count, sim.dt, case.name)
+                    log.info("snapshot %s: step %d, t = %.6g s", name, sim.step_count, sim.time)
+
+            on_root(comm, write)
             if snapshot:
-                name = snapshot_name(snap_index)
-                write_snapshot(out / "snapshots" / name, sim.state, sim.time, sim.step_count, sim.dt, case.name)
-                log.info("snapshot %s: step %d, t = %.6g s", name, sim.step_count, sim.time)
                 snap_index += 1
 
         if resume is None:
@@ -298,19 +432,28 @@ def _run(sim, loaded, out: Path, wall0: float, setup_s: float, progress: bool, w
                             if case.output.checkpoint_every else [])
         wall_every = case.output.checkpoint_wall_every
         max_steps = sim.options.max_steps
-        bar = Progress(case.time.end, sim.particle_count, enabled=progress)
+        bar = Progress(case.time.end, sim.particle_count, enabled=progress and root)
         loop0 = _time.perf_counter()
         step0 = sim.step_count
 
         def on_step(s):
             bar.update(s.step_count, s.time, s.dt)
+            wall_due = wall_every is not None and _time.perf_counter() - last_wall_checkpoint >= wall_every
+            if max_wall_time is not None and _time.perf_counter() - process0 >= max_wall_time:
+                requests["stop"] = requests["stop"] or f"the wall-time limit (--max-wall-time {max_wall_time:g} s)"
+            if comm.parallel:
+                # one reduction: a signal to any rank, or rank 0's clock, acts on every rank at the same step
+                flags = comm.max_values([1.0 if requests["stop"] else 0.0, 1.0 if requests["checkpoint"] else 0.0,
+                                         1.0 if (wall_due and root) else 0.0])
+                if flags[0] and not requests["stop"]:
+                    requests["stop"] = "a signal to another rank"
+                requests["checkpoint"] = bool(flags[1])
+                wall_due = bool(flags[2])
             if requests["checkpoint"]:
                 requests["checkpoint"] = False
                 checkpoint()
-            elif wall_every is not None and _time.perf_counter() - last_wall_checkpoint >= wall_every:
+            elif wall_due:
                 checkpoint()
-            if max_wall_time is not None and _time.perf_counter() - process0 >= max_wall_time:
-                requests["stop"] = requests["stop"] or f"the wall-time limit (--max-wall-time {max_wall_time:g} s)"
             if requests["stop"]:
                 checkpoint()
                 raise _StopRequested(requests["stop"])
@@ -334,14 +477,17 @@ def _run(sim, loaded, out: Path, wall0: float, setup_s: float, progress: bool, w
                                  max_steps, sim.time, case.time.end)
                     break
             bar.update(sim.step_count, sim.time, sim.dt, force=True)
-            if not kept or kept[-1].name != f"checkpoint_{sim.step_count:09d}.h5":
+            last = comm.bcast(kept[-1].name if kept else None)
+            if last != f"checkpoint_{sim.step_count:09d}.h5":
                 checkpoint()  # the last state, so that a longer run can continue from it
         except _StopRequested as e:
             stopped_by = str(e)
         except BlowUp as e:
             crash = out / f"crash_step_{sim.step_count:09d}.h5"
-            write_snapshot(crash, sim.state, sim.time, sim.step_count, sim.dt, case.name)
+            view = _output_view(sim)
+            on_root(comm, lambda: write_snapshot(crash, view, sim.time, sim.step_count, sim.dt, case.name))
             e.add(f"Crash snapshot of the last state: {crash}.")
+            kept = comm.bcast(kept)
             if kept:
                 e.add(f"The last good checkpoint, {kept[-1]}, is kept: after a change to the step "
                       f"(--set time.acoustic_factor=..., time.step=...) or the guard (--set guard....), "
@@ -352,12 +498,15 @@ def _run(sim, loaded, out: Path, wall0: float, setup_s: float, progress: bool, w
             raise
         finally:
             bar.close()
-            diag.close()
+            if diag is not None:
+                diag.close()
         if stopped_by is not None:
+            name = f"checkpoint_{sim.step_count:09d}.h5"
             message = (f"stopped by {stopped_by} at step {sim.step_count}, t = {sim.time:.6g} s, with a checkpoint "
-                       f"({kept[-1].name}); continue with: csph restart {out}")
+                       f"({name}); continue with: csph restart {out}")
             log.info(message)
-            print(message)
+            if root:
+                print(message)
             return out
         loop_s = _time.perf_counter() - loop0
         steps = sim.step_count - step0
@@ -365,15 +514,19 @@ def _run(sim, loaded, out: Path, wall0: float, setup_s: float, progress: bool, w
         summary = (f"finished: {steps} steps to t = {sim.time:.6g} s in {loop_s:.1f} s "
                    f"({rate:.3g} particle-steps/s; set-up {setup_s:.1f} s); output in {out}")
         log.info(summary)
-        print(summary)
+        if root:
+            print(summary)
     except OSError as e:
-        _remove_partial_writes(out)
+        if root:
+            _remove_partial_writes(out)
         message = (f"output: writing into {out} failed at step {sim.step_count}, t = {sim.time:.6g} s: "
                    f"{e.strerror or e}{f' ({e.filename})' if getattr(e, 'filename', None) else ''}. "
                    f"The snapshots and checkpoints written before are kept; free space or fix the permissions, "
                    f"then continue with csph restart {out}.")
         log.error("run stopped: %s", message)
-        raise OutputError(message) from None
+        error = OutputError(message)
+        error.collective = comm.parallel  # on_root raised it on every rank
+        raise error from None
     except Exception as e:  # noqa: BLE001 - logged, then passed on to the CLI's handler
         log.error("run stopped: %s", e)
         raise

@@ -17,19 +17,29 @@ from csph.sph.correction import GRADIENT_TSPH
 
 
 class Simulation:
-    def __init__(self, case: Case, scene=None):
+    def __init__(self, case: Case, scene=None, comm=None):
+        """`comm`: an MpiCommunicator to run as one of several ranks (csph.parallel.mpi); default serial."""
         self.case = case
         self.options = options_from_case(case)
         self.scene = scene if scene is not None else build_scene(case)
         sc = self.scene
-        self.state = ParticleState(sc.position, sc.velocity, sc.density, sc.mass, sc.kind,
-                                   np.arange(len(sc.kind), dtype=np.int64))
+        ids = np.arange(len(sc.kind), dtype=np.int64)
+        # every rank builds the whole (deterministic) scene and keeps the particles in its box
+        mine = slice(None)
+        if comm is not None and comm.parallel:
+            comm.decompose(sc.position, sc.lower, sc.upper, sc.periodic)
+            mine = np.flatnonzero(comm.mine(sc.position))
+        self.state = ParticleState(sc.position[mine], sc.velocity[mine], sc.density[mine], sc.mass[mine],
+                                   sc.kind[mine], ids[mine])
         self.inflow = None
         if sc.inlet is not None:
-            self.state.enable_inlets(sc.inlet)
+            self.state.enable_inlets(sc.inlet[mine])
             self.inflow = Inflow(case, sc.inlet_geometries)
+            if comm is not None and comm.parallel:
+                self.inflow.comm = comm
+                self.inflow.next_id = len(sc.kind)  # ids are global: the next after the whole scene's
         try:
-            self.system = System(self.options, self.state, sc.lower, sc.upper, sc.periodic)
+            self.system = System(self.options, self.state, sc.lower, sc.upper, sc.periodic, comm=comm)
         except ValueError as e:
             raise CaseError([f"domain.periodic: {e}."]) from None
         self.integrator = PredictorCorrector(self.system)
@@ -49,7 +59,8 @@ class Simulation:
         if o.gradient_mode == GRADIENT_TSPH:
             return
         fluid = s.kind[: s.n_owned] == 0
-        if fluid.any() and not np.any(s.corrected[: s.n_owned] & fluid):
+        comm = self.system.comm
+        if comm.any(fluid.any()) and not comm.any(np.any(s.corrected[: s.n_owned] & fluid)):
             c = self.case.scheme
             raise CaseError([
                 f"scheme.csph: with scheme.gradient = {c.gradient} no fluid particle passes the interior criterion "
@@ -71,8 +82,8 @@ class Simulation:
         if self.inflow is not None:
             self.inflow.before_step(self.state, self.time, dt)
         self.integrator.step(dt)
-        if self.inflow is not None:
-            self.inflow.after_step(self.state, self.time + dt, dt)
+        if self.inflow is not None and self.inflow.after_step(self.state, self.time + dt, dt):
+            self.system.neighbours.reference_position = None  # new rows: rebuild (and, in parallel, re-halo)
         self.time += dt
         self.step_count += 1
         self.dt = dt
@@ -96,4 +107,5 @@ class Simulation:
 
     @property
     def particle_count(self) -> int:
-        return self.state.n_owned
+        """Particles of the whole run (all ranks)."""
+        return int(self.system.comm.sum(self.state.n_owned))

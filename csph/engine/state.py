@@ -41,10 +41,27 @@ class ParticleState:
         self.polymer_stress = None  # viscoelastic runs only (enable_polymer)
         self.correction = np.zeros((0, dim * dim))  # KGC/CSPH runs only (enable_correction)
         self.corrected = np.zeros(0, dtype=np.bool_)
+        self.enabled: set[str] = set()  # optional per-particle arrays switched on (enable_*)
         # integrator copies of the state at the start of the step
         self.position_start = np.empty_like(self.position)
         self.velocity_start = np.empty_like(self.velocity)
         self.density_start = np.empty_like(self.density)
+
+    CORE_ROWS = ("position", "velocity", "density", "mass", "kind", "id", "pressure", "no_slip_velocity",
+                 "velocity_gradient", "extra_stress", "density_rate", "acceleration", "position_start",
+                 "velocity_start", "density_start")
+
+    def row_names(self) -> list[str]:
+        """Names of the per-particle arrays this run carries (one row per particle, owned then halo)."""
+        names = list(self.CORE_ROWS)
+        for name in ("density_gradient", "shift", "correction", "corrected"):
+            if name in self.enabled:
+                names.append(name)
+        if self.polymer_stress is not None:
+            names += ["polymer_stress", "polymer_stress_start", "polymer_stress_rate"]
+        if getattr(self, "inlet", None) is not None:
+            names.append("inlet")
+        return names
 
     @property
     def n(self) -> int:
@@ -75,22 +92,21 @@ class ParticleState:
         self.inlet = np.ascontiguousarray(inlet, dtype=np.int16)
 
     def append(self, position, velocity, density, mass, kind, ids, inlet=None):
-        """Add particles at the end of the owned rows (a serial run: no halo rows); every per-particle
-        array grows, the new rows of work and polymer arrays starting at zero."""
+        """Add particles at the end of the owned rows; every per-particle array grows, the new rows of
+        work and polymer arrays starting at zero. Halo rows (an MPI run) are dropped: the neighbour
+        list must be rebuilt after an append, which builds them again."""
         m = len(position)
         if m == 0:
             return
-        n = self.n
-        assert self.n_owned == n, "appending behind halo rows"
+        n = self.n_owned
         given = {"position": position, "velocity": velocity, "density": density, "mass": mass, "kind": kind,
                  "id": ids}
         if inlet is not None:
             given["inlet"] = inlet
-        for name, array in list(vars(self).items()):
-            if not isinstance(array, np.ndarray) or array.ndim < 1 or array.shape[0] != n:
-                continue
+        for name in self.row_names():
+            array = getattr(self, name)
             grown = np.zeros((n + m,) + array.shape[1:], dtype=array.dtype)
-            grown[:n] = array
+            grown[:n] = array[:n]
             if name in given:
                 grown[n:] = given[name]
             elif name == "inlet":
@@ -105,13 +121,16 @@ class ParticleState:
         self.polymer_stress_rate = np.zeros_like(self.polymer_stress)
 
     def enable_correction(self):
+        self.enabled |= {"correction", "corrected"}
         self.correction = np.zeros((self.n, self.dim * self.dim))
         self.corrected = np.zeros(self.n, dtype=np.bool_)
 
     def enable_shifting(self):
+        self.enabled.add("shift")
         self.shift = np.zeros((self.n, self.dim))
 
     def enable_density_gradient(self):
+        self.enabled.add("density_gradient")
         self.density_gradient = np.zeros((self.n, self.dim))
 
     def nbytes(self) -> int:

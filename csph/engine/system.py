@@ -40,7 +40,8 @@ class System:
         self.rest_pressure = rest_pressure(options.eos_form, options.rest_density, options.sound_speed,
                                            options.background_pressure, options.tait_exponent)
         # walls and inlet reserves take their pressure (and ghost velocity) from the fluid
-        self.has_walls = bool(np.any((state.kind == passes.WALL) | (state.kind == passes.RESERVE)))
+        # (on every rank alike: a rank with no wall of its own still reads its halo's walls)
+        self.has_walls = self.comm.any(bool(np.any((state.kind == passes.WALL) | (state.kind == passes.RESERVE))))
         if options.diffusion_form == DIFFUSION_DELTA:
             state.enable_density_gradient()
         # paper eq. (17): solvent stress from the velocity gradient; else Morris's Laplacian form
@@ -88,9 +89,14 @@ class System:
         """The neighbour list, rebuilt if particles moved too far since it was built."""
         s = self.state
         nl = self.neighbours
-        if nl.needs_rebuild(s.position, s.n_owned):
-            # keep neighbours close in memory: sort the particles by cell before each rebuild
-            s.permute(nl.spatial_order(s.position, s.kind, s.n_owned))
+        if self.comm.any(nl.needs_rebuild(s.position, s.n_owned)):
+            if self.comm.parallel:
+                # migrate, rebalance, sort by cell and take the halo rows of the new list
+                self.comm.rebuild(s, nl.support + nl.skin, self.grid.period,
+                                  lambda st: nl.spatial_order(st.position, st.kind, st.n_owned))
+            else:
+                # keep neighbours close in memory: sort the particles by cell before each rebuild
+                s.permute(nl.spatial_order(s.position, s.kind, s.n_owned))
             nl.build(s.position, s.kind, s.n_owned)
         return nl
 
@@ -99,7 +105,7 @@ class System:
         o = self.options
         s = self.state
         nl = self.refresh_neighbours()
-        self.comm.exchange_halo(s, ("position",))
+        self.comm.exchange_halo(s, ("position", "density"))
         shifting_displacement(s.position, s.density, s.mass, s.kind, nl.start, nl.index, s.n_owned, o.h, o.spacing,
                               self.grid.period, self.grid.inverse_period, o.shifting_coefficient * o.h * speed * dt,
                               o.shifting_anticlumping, o.shifting_max, s.shift)
@@ -109,11 +115,13 @@ class System:
         """Rates (acceleration, density_rate) of the current state."""
         o = self.options
         s = self.state
-        n = s.n_owned
         nl = self.refresh_neighbours()
+        n = s.n_owned  # after the rebuild: under MPI particles may have migrated
         update_pressure(o.eos_form, s.density, s.pressure, s.kind, FLUID, o.rest_density, o.sound_speed,
                         o.background_pressure, o.tait_exponent, n)
-        self.comm.exchange_halo(s, ("position", "velocity", "density", "pressure"))
+        # the walls read the fluid's polymer stress (eq. 35), so it travels with the first exchange
+        self.comm.exchange_halo(s, ("position", "velocity", "density", "pressure")
+                                + (("polymer_stress",) if o.viscoelastic and self.has_walls else ()))
         if self.has_walls:
             self.wall_values(s.position, s.velocity, s.pressure, s.density,
                              s.polymer_stress if o.viscoelastic else _NO_POLYMER, s.kind, nl.start, nl.index, n, o.h,

@@ -44,26 +44,13 @@ def write_checkpoint(path: Path, sim, resolved_case_yaml: str, run_state: dict |
     """Write `sim` to `path` atomically; `run_state` holds the run loop's counters (snapshot index, wall
     seconds so far). Returns the path."""
     path = Path(path)
+    if sim.system.comm.parallel:
+        return _write_parallel(path, sim, resolved_case_yaml, run_state)
     s = sim.state
     nl = sim.system.neighbours
     size = sum(a.nbytes for a in vars(s).values() if isinstance(a, np.ndarray))
     with atomic_h5(path, size) as f:
-        f.attrs["format"] = FORMAT
-        f.attrs["format_version"] = FORMAT_VERSION
-        f.attrs["csph_version"] = __version__
-        f.attrs["time"] = float(sim.time)
-        f.attrs["step"] = int(sim.step_count)
-        f.attrs["dt"] = float(sim.dt)
-        f.attrs["case_yaml"] = resolved_case_yaml
-        it = sim.integrator
-        f.attrs["integrator"] = json.dumps({"umax": it.umax, "amax": it.amax, "density_error": it.density_error,
-                                            "finite": bool(it.finite)})
-        f.attrs["n_owned"] = int(s.n_owned)
-        for key, value in (run_state or {"snapshot_index": 0, "wall_seconds": 0.0}).items():
-            f.attrs[key] = value
-        if sim.inflow is not None:
-            f.attrs["inflow"] = json.dumps({"states": [st.to_dict() for st in sim.inflow.states],
-                                            "next_id": sim.inflow.next_id})
+        _write_attributes(f, sim, resolved_case_yaml, run_state, int(s.n_owned))
         g = f.create_group("state")
         for name, array in vars(s).items():
             if isinstance(array, np.ndarray):
@@ -72,7 +59,33 @@ def write_checkpoint(path: Path, sim, resolved_case_yaml: str, run_state: dict |
         if nl.reference_position is not None:
             ds = f.create_dataset("neighbours/reference_position", data=nl.reference_position)
             ds.attrs["sha256"] = _digest(nl.reference_position)
-    try:  # make the rename itself durable
+    _sync_folder(path)
+    return path
+
+
+def _write_attributes(f, sim, resolved_case_yaml: str, run_state: dict | None, n_owned: int) -> None:
+    f.attrs["format"] = FORMAT
+    f.attrs["format_version"] = FORMAT_VERSION
+    f.attrs["csph_version"] = __version__
+    f.attrs["time"] = float(sim.time)
+    f.attrs["step"] = int(sim.step_count)
+    f.attrs["dt"] = float(sim.dt)
+    f.attrs["case_yaml"] = resolved_case_yaml
+    f.attrs["ranks"] = int(sim.system.comm.size)
+    it = sim.integrator
+    f.attrs["integrator"] = json.dumps({"umax": it.umax, "amax": it.amax, "density_error": it.density_error,
+                                        "finite": bool(it.finite)})
+    f.attrs["n_owned"] = n_owned
+    for key, value in (run_state or {"snapshot_index": 0, "wall_seconds": 0.0}).items():
+        f.attrs[key] = value
+    if sim.inflow is not None:
+        f.attrs["inflow"] = json.dumps({"states": [st.to_dict() for st in sim.inflow.states],
+                                        "next_id": sim.inflow.next_id})
+
+
+def _sync_folder(path: Path) -> None:
+    """Make the rename itself durable."""
+    try:
         fd = os.open(path.parent, os.O_RDONLY)
         try:
             os.fsync(fd)
@@ -80,6 +93,52 @@ def write_checkpoint(path: Path, sim, resolved_case_yaml: str, run_state: dict |
             os.close(fd)
     except OSError:
         pass
+
+
+def _write_parallel(path: Path, sim, resolved_case_yaml: str, run_state: dict | None) -> Path:
+    """Rank 0 writes the owned rows of every rank in turn into one file (one rank's share in memory at a
+    time), the same layout as a serial checkpoint less the neighbour list; a failure there reaches every
+    rank as the same OSError."""
+    import hashlib
+
+    comm = sim.system.comm
+    s = sim.state
+    names = s.row_names()
+    counts = comm.comm.gather(s.n_owned, root=0)
+    failure = None
+    parts = comm.rows_in_turn(s, names)
+    if comm.rank == 0:
+        total = int(sum(counts))
+        size = sum(getattr(s, name)[: s.n_owned].nbytes for name in names) * comm.size
+        try:
+            with atomic_h5(path, size) as f:
+                _write_attributes(f, sim, resolved_case_yaml, run_state, total)
+                g = f.create_group("state")
+                digests = {name: hashlib.sha256() for name in names}
+                datasets = {name: g.create_dataset(name, shape=(total,) + getattr(s, name).shape[1:],
+                                                   dtype=getattr(s, name).dtype) for name in names}
+                offset = 0
+                for part in parts:
+                    m = len(part["id"])
+                    for name in names:
+                        block = np.ascontiguousarray(part[name])
+                        datasets[name][offset: offset + m] = block
+                        digests[name].update(block.tobytes())
+                    offset += m
+                for name in names:
+                    datasets[name].attrs["sha256"] = digests[name].hexdigest()
+        except OSError as e:
+            failure = (e.errno, e.strerror, e.filename)
+            for _ in parts:  # take the other ranks' shares, so that none waits to send
+                pass
+        else:
+            _sync_folder(path)
+    else:
+        for _ in parts:
+            pass
+    failure = comm.bcast(failure)
+    if failure is not None:
+        raise OSError(*failure)
     return path
 
 
@@ -111,15 +170,48 @@ def read_checkpoint(path: Path) -> dict:
     return out
 
 
-def restore_simulation(data: dict, case):
-    """A Simulation of `case` in the state of a checkpoint read by read_checkpoint."""
+def restore_simulation(data: dict, case, comm=None):
+    """A Simulation of `case` in the state of a checkpoint read by read_checkpoint. With an MPI
+    communicator, each rank keeps the particles in its box of a decomposition of the checkpoint's
+    particles, whatever the number of ranks that wrote it."""
     from csph.engine.simulation import Simulation
 
-    sim = Simulation(case)
+    sim = Simulation(case, comm=comm)
     s = sim.state
+    total = int(data["n_owned"])
+    if comm is not None and comm.parallel:
+        sc = sim.scene
+        position = data["state"]["position"][:total]
+        comm.decompose(position, sc.lower, sc.upper, sc.periodic)
+        mine = np.flatnonzero(comm.mine(position))
+        for name in s.row_names():
+            if name in data["state"]:
+                setattr(s, name, np.array(data["state"][name][:total][mine]))
+        s.n_owned = len(mine)
+        # the halo rows and the neighbour list are built afresh from the new boxes
+        sim.system.neighbours.reference_position = None
+        _restore_scalars(sim, data)
+        if sim.inflow is not None and sim.inflow.next_id is None:
+            # the serial run had added no layer yet: the next id is the same on every rank
+            sim.inflow.next_id = int(data["state"]["id"][:total].max()) + 1
+        return sim
     for name, array in data["state"].items():
         setattr(s, name, np.array(array))
-    s.n_owned = int(data["n_owned"])
+    s.n_owned = total
+    _restore_scalars(sim, data)
+    nl = sim.system.neighbours
+    reference = data.get("reference_position")
+    if reference is not None:
+        if reference.shape == s.position.shape:
+            # the list as it was built: from those positions, in this particle order
+            nl.build(reference, s.kind, s.n_owned)
+        nl.reference_position = np.array(reference)
+    else:
+        nl.reference_position = None  # a checkpoint written under MPI: build the list afresh
+    return sim
+
+
+def _restore_scalars(sim, data: dict) -> None:
     sim.time = float(data["time"])
     sim.step_count = int(data["step"])
     sim.dt = float(data["dt"])
@@ -132,11 +224,3 @@ def restore_simulation(data: dict, case):
         inflow = json.loads(data["inflow"])
         sim.inflow.states = [InletState(**st) for st in inflow["states"]]
         sim.inflow.next_id = inflow["next_id"]
-    nl = sim.system.neighbours
-    reference = data.get("reference_position")
-    if reference is not None:
-        if reference.shape == s.position.shape:
-            # the list as it was built: from those positions, in this particle order
-            nl.build(reference, s.kind, s.n_owned)
-        nl.reference_position = np.array(reference)
-    return sim

@@ -21,7 +21,8 @@ def _checkpoint_line(path: Path) -> tuple[str, dict | None]:
     kinds = np.bincount(data["state"]["kind"][: int(data["n_owned"])].astype(np.int64), minlength=3)
     counts = ", ".join(f"{int(c)} {KIND_NAMES[k]}" for k, c in enumerate(kinds) if c)
     return (f"{path.name}: step {int(data['step'])}, t = {float(data['time']):.6g} s, {counts}; csph "
-            f"{data['csph_version']}, format {data['format_version']}; checksums valid"), data
+            f"{data['csph_version']}, format {data['format_version']}, written on {int(data.get('ranks', 1))} "
+            f"rank(s); checksums valid"), data
 
 
 def _run_status(log: Path) -> str | None:

@@ -1,0 +1,231 @@
+"""Domain decomposition over MPI (mpi4py): owned particles first, halo copies after.
+
+Each rank owns the particles in its box of a recursive coordinate bisection (csph.parallel.decomposition).
+The neighbour list is a Verlet list with a skin, so the set of particles a rank needs from the others
+changes only when the list is rebuilt. At each rebuild (the decision is global: one rank's drift
+rebuilds them all):
+
+1. the halo rows are dropped and the particles that left a rank's box migrate to their new owner with
+   every per-particle array (ids, start-of-step copies and polymer stress included);
+2. the boxes are recomputed when the largest rank holds more than `imbalance` times the mean;
+3. each rank sends the particles within the list radius (support plus skin) of each other rank's box,
+   periodic images included, and receives theirs as halo rows after its owned ones.
+
+Between rebuilds, `exchange_halo(state, fields)` refreshes exactly the fields a pass reads, with
+non-blocking point-to-point messages to the ranks that share a halo. Time spent in each part is kept in
+`timers` for `scripts/mpi_scaling.py`.
+"""
+
+from __future__ import annotations
+
+import time
+
+import numpy as np
+
+from csph.parallel.decomposition import Decomposition, bisect
+
+# a rebalance sample of at most this many positions in all, gathered to every rank
+SAMPLE = 200_000
+
+
+class MpiCommunicator:
+    parallel = True
+
+    def __init__(self, comm=None, imbalance: float = 1.25):
+        from mpi4py import MPI
+
+        self.MPI = MPI
+        self.comm = comm or MPI.COMM_WORLD
+        self.rank = self.comm.Get_rank()
+        self.size = self.comm.Get_size()
+        self.imbalance = imbalance
+        self.decomposition: Decomposition | None = None
+        self.region = None  # (lower, upper, periodic) of the simulation region
+        self.send: dict[int, np.ndarray] = {}
+        self.recv: dict[int, tuple[int, int]] = {}
+        self.timers = {"halo": 0.0, "migration": 0.0, "reduction": 0.0}
+        self.rebalances = 0
+
+    # ---------------------------------------------------------------- reductions
+
+    def any(self, flag: bool) -> bool:
+        t = time.perf_counter()
+        out = bool(self.comm.allreduce(1 if flag else 0, op=self.MPI.MAX))
+        self.timers["reduction"] += time.perf_counter() - t
+        return out
+
+    def max_values(self, values) -> np.ndarray:
+        t = time.perf_counter()
+        local = np.asarray(values, dtype=np.float64)
+        out = np.empty_like(local)
+        self.comm.Allreduce(local, out, op=self.MPI.MAX)
+        self.timers["reduction"] += time.perf_counter() - t
+        return out
+
+    def sum(self, value):
+        return self.comm.allreduce(value, op=self.MPI.SUM)
+
+    def min(self, value: float) -> float:
+        return self.comm.allreduce(value, op=self.MPI.MIN)
+
+    def barrier(self) -> None:
+        self.comm.Barrier()
+
+    def bcast(self, value):
+        return self.comm.bcast(value, root=0)
+
+    # ---------------------------------------------------------------- ownership
+
+    def decompose(self, position: np.ndarray, lower, upper, periodic) -> None:
+        """Boxes from the full set of positions (the initial scene, the same on every rank)."""
+        self.region = (np.asarray(lower, float), np.asarray(upper, float), np.asarray(periodic, bool))
+        self.decomposition = bisect(position, np.ones(len(position)), self.size, *self.region)
+
+    def mine(self, position: np.ndarray) -> np.ndarray:
+        return self.decomposition.owner(position) == self.rank
+
+    def _rebalance_if_needed(self, state) -> None:
+        counts = np.array(self.comm.allgather(state.n_owned))
+        if counts.max() <= self.imbalance * max(counts.mean(), 1.0):
+            return
+        stride = max(1, int(np.ceil(counts.sum() / SAMPLE)))
+        sample = state.position[: state.n_owned : stride]
+        gathered = self.comm.allgather(sample)
+        points = np.concatenate(gathered) if gathered else np.zeros((0, state.dim))
+        self.decomposition = bisect(points, np.ones(len(points)), self.size, *self.region)
+        self.rebalances += 1
+
+    # ---------------------------------------------------------------- migration and halo
+
+    def rebuild(self, state, radius: float, period: np.ndarray, spatial_order) -> None:
+        """Drop halos, migrate, rebalance if needed, sort the owned rows (spatial_order(state) gives the
+        permutation) and build the halo rows."""
+        t = time.perf_counter()
+        _drop_halo(state)
+        self._rebalance_if_needed(state)
+        self._migrate(state)
+        self.timers["migration"] += time.perf_counter() - t
+        state.permute(spatial_order(state))
+        t = time.perf_counter()
+        self._build_halo(state, radius, period)
+        self.timers["halo"] += time.perf_counter() - t
+
+    def _migrate(self, state) -> None:
+        n = state.n_owned
+        owner = self.decomposition.owner(state.position[:n])
+        names = state.row_names()
+        outgoing = []
+        for q in range(self.size):
+            rows = np.flatnonzero(owner == q) if q != self.rank else None
+            if rows is None or len(rows) == 0:
+                outgoing.append(None)
+            else:
+                outgoing.append({name: getattr(state, name)[rows] for name in names})
+        incoming = self.comm.alltoall(outgoing)
+        keep = np.flatnonzero(owner == self.rank)
+        if len(keep) == n and all(part is None for part in incoming):
+            return
+        arrivals = [part for part in incoming if part is not None]
+        _set_rows(state, names, keep, arrivals, n_halo=0)
+
+    def _build_halo(self, state, radius: float, period: np.ndarray) -> None:
+        n = state.n_owned
+        position = state.position[:n]
+        send = {}
+        for q in range(self.size):
+            if q == self.rank:
+                continue
+            rows = np.flatnonzero(self.decomposition.distance_to_box(position, q, period) < radius)
+            if len(rows):
+                send[q] = rows
+        counts = self.comm.alltoall([len(send.get(q, ())) for q in range(self.size)])
+        recv = {}
+        offset = n
+        for q in range(self.size):
+            if counts[q]:
+                recv[q] = (offset, counts[q])
+                offset += counts[q]
+        self.send, self.recv = send, recv
+        _grow_halo(state, offset - n)
+        self._exchange(state, ("position", "velocity", "density", "pressure", "mass", "kind", "id"))
+
+    def exchange_halo(self, state, fields) -> None:
+        t = time.perf_counter()
+        self._exchange(state, fields)
+        self.timers["halo"] += time.perf_counter() - t
+
+    def _exchange(self, state, fields) -> None:
+        requests = []
+        buffers = []
+        for tag, name in enumerate(fields):
+            array = getattr(state, name, None)
+            if array is None or array.shape[0] != state.n or (state.n == 0 and array.ndim == 0):
+                continue
+            if name not in state.row_names():
+                continue
+            for q, rows in self.send.items():
+                buf = np.ascontiguousarray(array[rows])
+                buffers.append(buf)
+                requests.append(self.comm.Isend(buf, dest=q, tag=tag))
+            for q, (offset, count) in self.recv.items():
+                requests.append(self.comm.Irecv(array[offset: offset + count], source=q, tag=tag))
+        self.MPI.Request.Waitall(requests)
+
+    # ---------------------------------------------------------------- gathering for output
+
+    def gather_rows(self, state, names) -> dict | None:
+        """The owned rows of `names` from every rank, concatenated on rank 0 (None elsewhere)."""
+        n = state.n_owned
+        local = {name: getattr(state, name)[:n] for name in names if getattr(state, name, None) is not None}
+        parts = self.comm.gather(local, root=0)
+        if self.rank != 0:
+            return None
+        return {name: np.concatenate([p[name] for p in parts]) for name in local}
+
+    def rows_in_turn(self, state, names):
+        """On rank 0, yield the owned rows of `names` of each rank in turn (rank order), one rank's share
+        in memory at a time; on the other ranks, send theirs and yield nothing."""
+        n = state.n_owned
+        local = {name: getattr(state, name)[:n] for name in names}
+        if self.rank != 0:
+            for q in range(1, self.size):
+                if q == self.rank:
+                    self.comm.send(local, dest=0, tag=77)
+            return
+        yield local
+        for q in range(1, self.size):
+            yield self.comm.recv(source=q, tag=77)
+
+
+def _drop_halo(state) -> None:
+    n = state.n_owned
+    if state.n == n:
+        return
+    for name in state.row_names():
+        setattr(state, name, np.ascontiguousarray(getattr(state, name)[:n]))
+
+
+def _grow_halo(state, n_halo: int) -> None:
+    n = state.n_owned
+    for name in state.row_names():
+        array = getattr(state, name)
+        grown = np.zeros((n + n_halo,) + array.shape[1:], dtype=array.dtype)
+        grown[:n] = array[:n]
+        setattr(state, name, grown)
+
+
+def _set_rows(state, names, keep: np.ndarray, arrivals: list[dict], n_halo: int) -> None:
+    """Owned rows become the kept rows followed by the arrivals, for every per-particle array."""
+    added = sum(len(part["id"]) for part in arrivals)
+    n_new = len(keep) + added
+    for name in names:
+        array = getattr(state, name)
+        grown = np.zeros((n_new + n_halo,) + array.shape[1:], dtype=array.dtype)
+        grown[: len(keep)] = array[keep]
+        offset = len(keep)
+        for part in arrivals:
+            m = len(part["id"])
+            grown[offset: offset + m] = part[name]
+            offset += m
+        setattr(state, name, grown)
+    state.n_owned = n_new

@@ -1,0 +1,157 @@
+"""MPI: the same answer on 1, 2 and 3 ranks, restarts across rank counts, and bad launches.
+
+Each test starts `mpiexec -n N python -m csph ...` as a subprocess with a timeout, so that a failing
+rank cannot hang the suite (our own launcher; the tests themselves run in the ordinary pytest process).
+One numba thread per rank, as on a cluster node shared among ranks.
+"""
+
+from __future__ import annotations
+
+import os
+import shutil
+import subprocess
+import sys
+from pathlib import Path
+
+import numpy as np
+import pytest
+import yaml
+
+from csph.io.snapshots import read_snapshot
+from tests.test_inlets import slot_case
+
+pytestmark = pytest.mark.mpi
+
+ROOT = Path(__file__).resolve().parents[1]
+CASES = ROOT / "cases"
+MPIEXEC = shutil.which("mpiexec", path=str(Path(sys.executable).parent)) or shutil.which("mpiexec")
+if MPIEXEC is None:
+    pytest.skip("no mpiexec (install the mpi extra: pip install -e '.[mpi,test]')", allow_module_level=True)
+pytest.importorskip("mpi4py")
+
+TOLERANCE = 1e-10  # relative, per field, against the field's largest magnitude
+
+
+def csph(ranks: int, *args, timeout: float = 300, env=None) -> subprocess.CompletedProcess:
+    environment = dict(os.environ, NUMBA_NUM_THREADS="1", **(env or {}))
+    command = [MPIEXEC, "-n", str(ranks), sys.executable, "-m", "csph", *map(str, args)]
+    return subprocess.run(command, capture_output=True, text=True, timeout=timeout, env=environment, cwd=ROOT)
+
+
+def last_snapshot(run: Path) -> dict:
+    return read_snapshot(sorted((run / "snapshots").glob("snapshot_*.h5"))[-1])
+
+
+def assert_same_particles(a: dict, b: dict, tolerance: float = TOLERANCE) -> None:
+    assert a["step"] == b["step"] and a["time"] == b["time"]
+    oa, ob = np.argsort(a["id"]), np.argsort(b["id"])
+    assert np.array_equal(a["id"][oa], b["id"][ob])
+    assert np.array_equal(a["kind"][oa], b["kind"][ob])
+    for name in ("position", "velocity", "density", "pressure", "polymer_stress"):
+        if name not in a:
+            continue
+        x, y = a[name][oa], b[name][ob]
+        scale = np.abs(x).max() or 1.0
+        assert np.abs(x - y).max() <= tolerance * scale, (name, np.abs(x - y).max() / scale)
+
+
+def slot_file(folder: Path) -> Path:
+    data = slot_case()
+    data["fluid_blocks"] = [{"min": [0.0, 0.0], "max": [0.04, 0.01]}]
+    data["time"] = {"end": 0.05}
+    path = folder / "slot.yaml"
+    path.write_text(yaml.safe_dump(data))
+    return path
+
+
+CONTRACT = {
+    # Newtonian TSPH, periodic on both axes (no walls): the vortex crosses every rank boundary
+    "taylor_green_periodic": (CASES / "taylor_green.yaml", ["particles.spacing=0.04"]),
+    # XPP with the corrected gradient (CSPH) between walls, periodic along the channel
+    "xpp_csph_walls": (CASES / "poiseuille_xpp.yaml", ["particles.spacing=5e-5", "domain.max=[1.2e-3, 1.0e-3]",
+                                                       "fluid_blocks.0.max=[1.2e-3, 1.0e-3]"]),
+    # an inlet: releases and top-ups of reserves spread over the ranks
+    "slot_inlet": (None, []),
+}
+
+
+@pytest.mark.parametrize("name", list(CONTRACT))
+def test_one_two_and_three_ranks_give_the_same_particles(tmp_path, name):
+    case, sets = CONTRACT[name]
+    if case is None:
+        case = slot_file(tmp_path)
+    steps = 200 if name == "slot_inlet" else 60  # the slot releases its first layers after about 60 steps
+    runs = {}
+    for ranks in (1, 2, 3):
+        out = tmp_path / f"ranks{ranks}"
+        args = ["run", case, "-o", out, "--no-progress", "--set", f"time.max_steps={steps}"]
+        for s in sets:
+            args += ["--set", s]
+        done = csph(ranks, *args)
+        assert done.returncode == 0, done.stderr
+        runs[ranks] = last_snapshot(out)
+        if ranks > 1:
+            assert f"{ranks} MPI ranks" in (out / "run.log").read_text()
+    assert runs[1]["step"] == steps
+    if name == "slot_inlet":
+        assert np.count_nonzero(runs[1]["kind"] == 0) > np.count_nonzero(runs[1]["kind"] == 2)  # fluid released
+    for ranks in (2, 3):
+        assert_same_particles(runs[1], runs[ranks])
+
+
+def test_a_checkpoint_of_two_ranks_restarts_on_three_then_on_one(tmp_path):
+    """2 ranks to step 40, 3 ranks to step 80, 1 rank to step 120, against one serial run of 120 steps."""
+    case = slot_file(tmp_path)
+    straight, pieces = tmp_path / "straight", tmp_path / "pieces"
+    done = csph(1, "run", case, "-o", straight, "--no-progress", "--set", "time.max_steps=120")
+    assert done.returncode == 0, done.stderr
+    done = csph(2, "run", case, "-o", pieces, "--no-progress", "--set", "time.max_steps=40")
+    assert done.returncode == 0, done.stderr
+    done = csph(3, "restart", pieces, "--no-progress", "--set", "time.max_steps=80")
+    assert done.returncode == 0, done.stderr
+    assert "written on 2 rank(s) and continues on 3" in (pieces / "run.log").read_text()
+    done = csph(1, "restart", pieces, "--no-progress", "--set", "time.max_steps=120")
+    assert done.returncode == 0, done.stderr
+    assert_same_particles(last_snapshot(straight), last_snapshot(pieces))
+    # the files of a parallel run are the serial ones: info and export read them
+    from typer.testing import CliRunner
+
+    from csph.cli import app
+
+    info = CliRunner().invoke(app, ["info", str(pieces)])
+    assert info.exit_code == 0 and "checksums valid" in info.output
+    export = CliRunner().invoke(app, ["export-vtk", str(pieces), "-o", str(tmp_path / "vtk")])
+    assert export.exit_code == 0, export.output
+
+
+def test_too_many_ranks_for_the_case_is_refused_by_every_rank(tmp_path):
+    case = slot_file(tmp_path)
+    done = csph(12, "run", case, "-o", tmp_path / "run", "--no-progress", timeout=120)
+    assert done.returncode == 2, done.stderr
+    assert done.stderr.count("fewer than 100 per rank") == 1  # rank 0 alone says it
+    assert not (tmp_path / "run").exists()
+
+
+def test_ranks_reading_different_cases_are_refused(tmp_path):
+    case = slot_file(tmp_path)
+    command = [MPIEXEC, "-n", "1", sys.executable, "-m", "csph", "run", str(case), "-o", str(tmp_path / "run"),
+               "--no-progress", ":", "-n", "1", sys.executable, "-m", "csph", "run", str(case), "-o",
+               str(tmp_path / "run"), "--no-progress", "--set", "time.end=0.5"]
+    done = subprocess.run(command, capture_output=True, text=True, timeout=120,
+                          env=dict(os.environ, NUMBA_NUM_THREADS="1"), cwd=ROOT)
+    assert done.returncode != 0
+    assert "the ranks read different cases (ranks [1] differ from rank 0)" in done.stderr
+
+
+def test_mpiexec_without_mpi4py_says_so(tmp_path):
+    """A Python where mpi4py cannot be imported, started as 2 ranks (the launcher's variables set by hand)."""
+    stub = tmp_path / "stub" / "mpi4py"
+    stub.mkdir(parents=True)
+    (stub / "__init__.py").write_text("raise ImportError('no mpi4py here')\n")
+    env = dict(os.environ, PMI_SIZE="2", PMI_RANK="0", PYTHONPATH=f"{stub.parent}{os.pathsep}{ROOT}")
+    done = subprocess.run([sys.executable, "-m", "csph", "run", str(slot_file(tmp_path)), "-o",
+                           str(tmp_path / "run"), "--no-progress"], capture_output=True, text=True, timeout=120,
+                          env=env, cwd=ROOT)
+    assert done.returncode == 2, done.stderr
+    assert "one of 2 MPI ranks" in done.stderr and "mpi4py is not installed" in done.stderr
+    assert "Traceback" not in done.stderr and not (tmp_path / "run").exists()
