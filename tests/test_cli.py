@@ -39,9 +39,9 @@ def fake_run(monkeypatch):
     calls = []
     module = types.ModuleType("csph.engine.run")
 
-    def run_case(loaded, output_dir=None, overwrite=False, progress=True, warnings=None, max_wall_time=None):
+    def run_case(loaded, output_dir=None, overwrite=False, progress=True, warnings=None, max_wall_time=None, comm=None):
         calls.append({"loaded": loaded, "output_dir": output_dir, "overwrite": overwrite, "progress": progress,
-                      "warnings": warnings, "max_wall_time": max_wall_time})
+                      "warnings": warnings, "max_wall_time": max_wall_time, "comm": comm})
         if module.raise_ is not None:
             raise module.raise_
         out = Path(output_dir) if output_dir is not None else Path("runs") / loaded.case.name

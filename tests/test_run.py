@@ -300,7 +300,7 @@ def test_engine_failure_at_set_up_leaves_no_folder(case_path, tmp_path, monkeypa
     import csph.engine.run as run_module
     from csph.errors import SimulationError
 
-    def broken(case):
+    def broken(case, comm=None):
         raise SimulationError("the state became non-finite at step 0")
 
     monkeypatch.setattr(run_module, "Simulation", broken)
