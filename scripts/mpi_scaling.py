@@ -79,7 +79,10 @@ def worker(case_file: str, steps: int) -> None:
     io = time.perf_counter() - t2
     s = sim.state
     memory = s.nbytes() + sim.system.neighbours.nbytes()
-    mine = {"rank": comm.rank, "owned": s.n_owned, "halo": s.n - s.n_owned, "bytes": memory,
+    kinds = s.kind[: s.n_owned]
+    mine = {"rank": comm.rank, "owned": s.n_owned, "fluid": int((kinds == 0).sum()), "wall": int((kinds == 1).sum()),
+            "halo": s.n - s.n_owned, "bytes": memory,
+            "busy_seconds": loop - sum(timers.values()),
             "halo_seconds": timers.get("halo", 0.0), "migration_seconds": timers.get("migration", 0.0),
             "reduction_seconds": timers.get("reduction", 0.0)}
     everyone = comm.comm.gather(mine, root=0) if comm.parallel else [mine]
@@ -104,7 +107,7 @@ def worker(case_file: str, steps: int) -> None:
 
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
-    parser.add_argument("--ranks", default="1,2")
+    parser.add_argument("--ranks", default="1,2", help="rank counts, or RANKSxTHREADS, e.g. 1,2,1x2")
     parser.add_argument("--spacing", type=float, default=0.008)
     parser.add_argument("--steps", type=int, default=30)
     parser.add_argument("--rounds", type=int, default=2)
@@ -118,10 +121,11 @@ def main() -> None:
     case_file = folder / "case.yaml"
     case_file.write_text(yaml.safe_dump(case))
     mpiexec = str(Path(sys.executable).parent / "mpiexec")
-    env = dict(os.environ, NUMBA_NUM_THREADS="1")
     results = []
+    layouts = [tuple(int(x) for x in (r.split("x") if "x" in r else (r, "1"))) for r in args.ranks.split(",")]
     for round_ in range(args.rounds):
-        for ranks in [int(r) for r in args.ranks.split(",")]:
+        for ranks, threads in layouts:
+            env = dict(os.environ, NUMBA_NUM_THREADS=str(threads))
             done = subprocess.run([mpiexec, "-n", str(ranks), sys.executable, __file__, "--worker", str(case_file),
                                    str(args.steps)], capture_output=True, text=True, env=env)
             if done.returncode != 0:
@@ -129,7 +133,8 @@ def main() -> None:
             result = json.loads(done.stdout.strip().splitlines()[-1])
             result["round"] = round_
             results.append(result)
-            print(f"round {round_}  {ranks} rank(s): {result['particle_steps_per_second']:.3g} particle-steps/s, "
+            print(f"round {round_}  {ranks} rank(s) x {threads} thread(s): "
+                  f"{result['particle_steps_per_second']:.3g} particle-steps/s, "
                   f"loop {result['loop_seconds']:.2f} s = compute {result['compute_seconds']:.2f} + halo "
                   f"{result['halo_seconds']:.2f} + migration {result['migration_seconds']:.2f} + reductions "
                   f"{result['reduction_seconds']:.2f}; I/O {result['io_seconds']:.2f} s; "
@@ -137,12 +142,15 @@ def main() -> None:
                   f"{[r['bytes'] for r in result['per_rank']]}", flush=True)
     best = {}
     for r in results:
-        if r["ranks"] not in best or r["particle_steps_per_second"] > best[r["ranks"]]["particle_steps_per_second"]:
-            best[r["ranks"]] = r
+        key = (r["ranks"], r["threads"])
+        if key not in best or r["particle_steps_per_second"] > best[key]["particle_steps_per_second"]:
+            best[key] = r
     base = best[min(best)]["particle_steps_per_second"]
-    for ranks, r in sorted(best.items()):
-        print(f"{ranks} rank(s): best {r['particle_steps_per_second']:.3g} particle-steps/s, speed-up "
-              f"{r['particle_steps_per_second'] / base:.2f}")
+    for (ranks, threads), r in sorted(best.items()):
+        same_round = [x for x in results if x["round"] == r["round"] and (x["ranks"], x["threads"]) == min(best)]
+        print(f"{ranks} rank(s) x {threads} thread(s): best {r['particle_steps_per_second']:.3g} particle-steps/s, "
+              f"speed-up {r['particle_steps_per_second'] / base:.2f} over the best of {min(best)}, "
+              f"{r['particle_steps_per_second'] / same_round[0]['particle_steps_per_second']:.2f} within its round")
     (Path(__file__).with_suffix(".json")).write_text(json.dumps(results, indent=1))
 
 

@@ -27,7 +27,7 @@ class Simulation:
         # every rank builds the whole (deterministic) scene and keeps the particles in its box
         mine = slice(None)
         if comm is not None and comm.parallel:
-            comm.decompose(sc.position, sc.lower, sc.upper, sc.periodic)
+            comm.decompose(sc.position, sc.kind, sc.lower, sc.upper, sc.periodic)
             mine = np.flatnonzero(comm.mine(sc.position))
         self.state = ParticleState(sc.position[mine], sc.velocity[mine], sc.density[mine], sc.mass[mine],
                                    sc.kind[mine], ids[mine])

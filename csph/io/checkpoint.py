@@ -182,7 +182,7 @@ def restore_simulation(data: dict, case, comm=None):
     if comm is not None and comm.parallel:
         sc = sim.scene
         position = data["state"]["position"][:total]
-        comm.decompose(position, sc.lower, sc.upper, sc.periodic)
+        comm.decompose(position, data["state"]["kind"][:total], sc.lower, sc.upper, sc.periodic)
         mine = np.flatnonzero(comm.mine(position))
         for name in s.row_names():
             if name in data["state"]:

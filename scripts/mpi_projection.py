@@ -1,0 +1,84 @@
+"""Project the measured MPI costs to 64, 512 and 4096 ranks for the jet-coiling and ring cases.
+
+The model, per step and rank, with n = N / P particles per rank:
+
+    T(P) = c n_eq                                  compute (fluid-equivalent particles, kind weights)
+         + t_h h(n)                                halo: pack, send, unpack, per halo particle
+         + E k alpha                               E exchanges per step to k neighbour ranks, latency alpha
+         + R (alpha_r log2 P)                      R reductions per step, each a tree of log2 P latencies
+    h(n) = 6 w n^(2/3)                             halo of a cubic box, w layers (the list radius over d0)
+
+c and t_h come from scripts/mpi_scaling.json (the 2-rank run of scripts/mpi_scaling.py on this machine);
+the latencies are assumptions for an InfiniBand cluster with mpi4py, stated below; E and R are counted
+in the code. Efficiency is T(1) / (P T(P)). Run:
+
+    python scripts/mpi_scaling.py && python scripts/mpi_projection.py
+"""
+
+from __future__ import annotations
+
+import json
+import math
+from pathlib import Path
+
+ALPHA = 30e-6  # s per message, mpi4py Isend/Irecv with numpy packing over InfiniBand (assumed)
+ALPHA_REDUCTION = 10e-6  # s per tree level of an allreduce, including Python (assumed)
+NEIGHBOURS = 12  # ranks sharing a halo with a rank in a 3D bisection (typical; up to 26)
+EXCHANGES = {"newtonian_csph": 6, "xpp_csph": 8}  # halo exchanges per step (two evaluations)
+REDUCTIONS = 5  # allreduces per step: rebuild flag (2), step and guard measures, guard flags, signals
+LAYERS = 3.0  # halo thickness in spacings: (2h + skin) / d0 with h = 1.3 d0
+WALL_WEIGHT = 0.05  # a wall particle's cost relative to a fluid one (csph.parallel.mpi.KIND_WEIGHT)
+CSPH_FACTOR = {"newtonian_csph": 1.56, "xpp_csph": 2.5}  # cost over Newtonian TSPH (docs/performance.md)
+
+CASES = {
+    # name: (fluid particles, wall particles, model)
+    "jet coiling, D/8 (cases/jet_coiling.yaml)": (45_239, 206_748, "newtonian_csph"),
+    "jet coiling, D/16": (8 * 45_239, 4 * 206_748, "newtonian_csph"),
+    "jet coiling XPP, D/32 (paper size)": (64 * 45_239, 16 * 206_748, "xpp_csph"),
+    "ring die casting, d0/4 (cases/ring_die_casting.yaml)": (64 * 5_926, 16 * 30_990, "newtonian_csph"),
+    "ring die casting, 1e7 particles": (8_000_000, 2_000_000, "newtonian_csph"),
+}
+
+
+def measured_constants(results: list[dict]) -> tuple[float, float]:
+    """(seconds per fluid-equivalent particle-step, seconds per halo particle-step) from the best 2-rank run."""
+    two = max((r for r in results if r["ranks"] == 2), key=lambda r: r["particle_steps_per_second"])
+    per_rank = two["per_rank"]
+    busy = max(p["busy_seconds"] for p in per_rank)
+    weighted = max(p["fluid"] + WALL_WEIGHT * p["wall"] for p in per_rank)
+    compute = busy / (two["steps"] * weighted)
+    halo_particles = max(p["halo"] for p in per_rank)
+    halo = two["halo_seconds"] / (two["steps"] * halo_particles)
+    return compute, halo
+
+
+def step_time(fluid: float, wall: float, model: str, ranks: int, compute: float, halo: float) -> float:
+    n = (fluid + wall) / ranks
+    n_eq = (fluid + WALL_WEIGHT * wall) / ranks
+    t = compute * CSPH_FACTOR[model] * n_eq
+    if ranks > 1:
+        t += halo * CSPH_FACTOR[model] ** 0.5 * 6 * LAYERS * n ** (2 / 3)  # more fields travel in the heavier models
+        t += EXCHANGES[model] * min(NEIGHBOURS, ranks - 1) * ALPHA
+        t += REDUCTIONS * ALPHA_REDUCTION * math.log2(ranks)
+    return t
+
+
+def main() -> None:
+    results = json.loads((Path(__file__).with_name("mpi_scaling.json")).read_text())
+    compute, halo = measured_constants(results)
+    print(f"measured: {compute * 1e6:.2f} us per fluid particle-step (Newtonian TSPH, 1 thread), "
+          f"{halo * 1e6:.2f} us per halo particle-step")
+    print(f"{'case':55s} {'N':>10s} " + " ".join(f"{'E(' + str(p) + ')':>8s}" for p in (64, 512, 4096))
+          + "  E < 80 % beyond")
+    for name, (fluid, wall, model) in CASES.items():
+        t1 = step_time(fluid, wall, model, 1, compute, halo)
+        efficiency = {p: t1 / (p * step_time(fluid, wall, model, p, compute, halo)) for p in (64, 512, 4096)}
+        limit = next((p for p in (2 ** k for k in range(1, 16))
+                      if t1 / (p * step_time(fluid, wall, model, p, compute, halo)) < 0.8), None)
+        n_limit = (fluid + wall) / limit if limit else float("nan")
+        print(f"{name:55s} {fluid + wall:10.3g} " + " ".join(f"{100 * efficiency[p]:7.0f}%" for p in efficiency)
+              + f"  {limit} ranks ({n_limit:.3g} particles per rank)")
+
+
+if __name__ == "__main__":
+    main()
