@@ -6,7 +6,8 @@ The model, per step and rank, with n = N / P particles per rank:
          + t_h h(n)                                halo: pack, send, unpack, per halo particle
          + E k alpha                               E exchanges per step to k neighbour ranks, latency alpha
          + R (alpha_r log2 P)                      R reductions per step, each a tree of log2 P latencies
-    h(n) = 6 w n^(2/3)                             halo of a cubic box, w layers (the list radius over d0)
+    h(n) = f(P) w n^(2/3)                          halo of a box with f(P) = min(6, log2 P) cut faces
+                                                   (each bisection adds a face), w layers of particles
 
 c and t_h come from scripts/mpi_scaling.json (the 2-rank run of scripts/mpi_scaling.py on this machine);
 the latencies are assumptions for an InfiniBand cluster with mpi4py, stated below; E and R are counted
@@ -57,7 +58,8 @@ def step_time(fluid: float, wall: float, model: str, ranks: int, compute: float,
     n_eq = (fluid + WALL_WEIGHT * wall) / ranks
     t = compute * CSPH_FACTOR[model] * n_eq
     if ranks > 1:
-        t += halo * CSPH_FACTOR[model] ** 0.5 * 6 * LAYERS * n ** (2 / 3)  # more fields travel in the heavier models
+        faces = min(6.0, max(1.0, math.log2(ranks)))
+        t += halo * CSPH_FACTOR[model] ** 0.5 * faces * LAYERS * n ** (2 / 3)  # more fields travel in the heavier models
         t += EXCHANGES[model] * min(NEIGHBOURS, ranks - 1) * ALPHA
         t += REDUCTIONS * ALPHA_REDUCTION * math.log2(ranks)
     return t
