@@ -416,6 +416,26 @@ def info(
 
 @app.command()
 @_user_errors
+def study(
+    case: CaseArgument,
+    vary: Annotated[Optional[list[str]], typer.Option("--vary", metavar="KEY=V1,V2,...",
+                    help="A field and its values, e.g. particles.spacing=5e-5,2.5e-5 or scheme.gradient=tsph,csph; "
+                         "repeatable: every combination runs.", show_default=False)] = None,
+    set_: SetOption = None,
+    output: Annotated[Optional[Path], typer.Option("--output", "-o", help="Study folder [default: "
+                      "studies/<case name>].", show_default=False)] = None,
+) -> None:
+    """Run the variants of a case and measure each one's error against the case's reference (start-up
+    Poiseuille, Oldroyd-B Poiseuille, Taylor-Green, the elliptical drops, the dam break) and its cost;
+    write study.csv, study.md and study.png with the Pareto front. A finished variant is not run again."""
+    from csph.study import parse_vary, run_study
+
+    out = run_study(case, parse_vary(vary), tuple(set_ or ()), output, progress=lambda text: _err(text))
+    print(f"wrote {out / 'study.csv'}, {out / 'study.md'} and {out / 'study.png'}")
+
+
+@app.command()
+@_user_errors
 def preview(
     case: CaseArgument,
     set_: SetOption = None,

@@ -1,0 +1,104 @@
+"""The references `csph study` measures a variant's error against, by case name.
+
+Each takes a fresh Simulation, advances it (to the case's end time at most) and returns the error as one
+number with what it means. The same measures are asserted in tests/test_validation.py.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+from csph.analysis.references import (
+    drop_semi_axes,
+    ellipsoid_drop,
+    oldroyd_b_poiseuille_startup,
+    poiseuille_startup,
+    surge_front,
+    surge_front_data,
+    taylor_green_decay_rate,
+)
+from csph.io.diagnostics import measure
+
+
+def _channel(sim):
+    c = sim.case
+    height = c.domain.max[1] - c.domain.min[1]
+    return height, c.fluid.kinematic_viscosity, c.body_force[0]
+
+
+def poiseuille_newtonian(sim):
+    L, nu, F = _channel(sim)
+    umax = F * L**2 / (8 * nu)
+    worst = 0.0
+    for t in [t for t in (0.0225, 0.1125, 1.0) if t <= sim.case.time.end] or [sim.case.time.end]:
+        sim.advance_to(t)
+        fluid = sim.state.kind[: sim.state.n_owned] == 0
+        y, u = sim.state.position[fluid, 1], sim.state.velocity[fluid, 0]
+        worst = max(worst, float(np.abs(u - poiseuille_startup(y, t, L, nu, F)).max() / umax))
+    return worst, "largest |u - u_exact| / u_max of start-up Poiseuille flow at t = 0.0225, 0.1125, 1 s"
+
+
+def poiseuille_oldroyd_b(sim):
+    L, nu, F = _channel(sim)
+    fluid_model = sim.case.fluid
+    beta0 = fluid_model.solvent_ratio
+    lam = fluid_model.modes[0].relaxation_time
+    umax = F * L**2 / (8 * nu)
+    worst = 0.0
+    for t in np.linspace(sim.case.time.end / 20, sim.case.time.end, 20):
+        sim.advance_to(t)
+        fluid = sim.state.kind[: sim.state.n_owned] == 0
+        y, u = sim.state.position[fluid, 1], sim.state.velocity[fluid, 0]
+        exact = oldroyd_b_poiseuille_startup(y, t, L, nu, beta0, lam, F, density=fluid_model.density)
+        worst = max(worst, float(np.abs(u - exact).max() / umax))
+    return worst, "largest |u - u_exact| / u_max of start-up Oldroyd-B Poiseuille flow over 20 times"
+
+
+def taylor_green(sim):
+    end = min(0.5, sim.case.time.end)
+    times, energy = [], []
+    for t in np.linspace(0.0, end, 6):
+        if t > 0:
+            sim.advance_to(t)
+        times.append(sim.time)
+        energy.append(measure(sim.state, sim.options.rest_density)["kinetic_energy"])
+    rate = -np.polyfit(times, np.log(energy), 1)[0] / 2  # the energy decays at twice the velocity's rate
+    length = sim.case.domain.max[0] - sim.case.domain.min[0]
+    exact = taylor_green_decay_rate(sim.case.fluid.kinematic_viscosity, length)
+    return abs(rate - exact) / exact, "|decay rate - exact| / exact of the Taylor-Green vortex over t = 0 to 0.5 s"
+
+
+def elliptical_drop(sim):
+    block = sim.case.fluid_blocks[0]
+    rates = np.diag(np.asarray(block.velocity.gradient))
+    fluid = sim.state.kind == 0
+    start = drop_semi_axes(sim.state.position[fluid], sim.state.mass[fluid])
+    sim.advance_to(sim.case.time.end)
+    fluid = sim.state.kind == 0
+    got = drop_semi_axes(sim.state.position[fluid], sim.state.mass[fluid])
+    want = ellipsoid_drop(start, rates, sim.case.time.end)
+    return float(np.abs((got - want) / want).max()), "largest relative error of the drop's semi-axes at the end time"
+
+
+def dam_break(sim):
+    a = sim.case.fluid_blocks[0].max[0] - sim.case.fluid_blocks[0].min[0]
+    data = surge_front_data()["MM_a2.25in"]
+    scale = np.sqrt(2 * abs(sim.case.body_force[-1]) / a)
+    worst = 0.0
+    for T, Z in data[data[:, 0] < 3]:
+        if T / scale > sim.case.time.end:
+            break
+        sim.advance_to(T / scale)
+        front = surge_front(sim.state.position, sim.state.kind, sim.case.particles.spacing) / a
+        worst = max(worst, abs(front - Z) / Z)
+    return worst, "largest |front - Martin & Moyce| / Martin & Moyce (a = 2.25 in) for T < 3"
+
+
+REFERENCES = {
+    "poiseuille_newtonian": poiseuille_newtonian,
+    "poiseuille_oldroyd_b": poiseuille_oldroyd_b,
+    "taylor_green": taylor_green,
+    "drop_2d": elliptical_drop,
+    "drop_stretch": elliptical_drop,
+    "dam_break": dam_break,
+}

@@ -1,0 +1,51 @@
+"""`csph study`: variants run, errors measured against the reference, Pareto front marked, resumable."""
+
+from __future__ import annotations
+
+import csv
+from pathlib import Path
+
+from typer.testing import CliRunner
+
+from csph.cli import app
+from csph.study import _mark_pareto
+
+CASES = Path(__file__).resolve().parents[1] / "cases"
+runner = CliRunner()
+
+
+def test_a_taylor_green_study_measures_error_falling_with_resolution_and_resumes(tmp_path):
+    out = tmp_path / "study"
+    args = ["study", str(CASES / "taylor_green.yaml"), "--vary", "particles.spacing=0.04,0.02",
+            "--set", "time.end=0.5", "-o", str(out)]
+    r = runner.invoke(app, args)
+    assert r.exit_code == 0, r.output
+    with open(out / "study.csv") as f:
+        rows = list(csv.DictReader(f))
+    assert [row["status"] for row in rows] == ["finished", "finished"]
+    coarse, fine = (float(row["error"]) for row in rows)
+    # measured: +14 % at 25 x 25 particles, 1.8 % at 50 x 50 (tests/test_validation.py)
+    assert fine < 0.5 * coarse and fine < 0.05
+    assert float(rows[1]["particle_steps"]) > float(rows[0]["particle_steps"])
+    assert (out / "study.png").is_file() and "| 0.02 | finished |" in (out / "study.md").read_text()
+    again = runner.invoke(app, args)
+    assert again.exit_code == 0 and again.output.count("done before, kept") == 2
+
+
+def test_the_pareto_front_keeps_only_undominated_variants():
+    rows = [{"status": "finished", "wall_seconds": w, "error": e} for w, e in ((1, 0.1), (2, 0.05), (3, 0.08), (4, 0.01))]
+    rows.append({"status": "blow-up"})
+    _mark_pareto(rows)
+    assert [r["pareto"] for r in rows] == [True, True, False, True, False]
+
+
+def test_a_study_of_a_case_without_reference_or_with_a_bad_key_is_refused(tmp_path):
+    r = runner.invoke(app, ["study", str(CASES / "quickstart.yaml"), "--vary", "particles.spacing=0.04", "-o",
+                            str(tmp_path / "s")])
+    assert r.exit_code == 2 and "has no reference" in r.output
+    r = runner.invoke(app, ["study", str(CASES / "taylor_green.yaml"), "--vary", "particles.spacings=0.04", "-o",
+                            str(tmp_path / "s")])
+    assert r.exit_code == 2 and "particles.spacings" in r.output
+    r = runner.invoke(app, ["study", str(CASES / "taylor_green.yaml"), "--vary", "particles.spacing", "-o",
+                            str(tmp_path / "s")])
+    assert r.exit_code == 2 and "expected KEY=V1,V2" in r.output
