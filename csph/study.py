@@ -21,7 +21,8 @@ import yaml
 
 from csph.errors import CsphError
 
-COLUMNS = ("variant", "status", "error", "wall_seconds", "setup_seconds", "steps", "particles", "particle_steps",
+COLUMNS = ("variant", "status", "error", "run_seconds", "wall_seconds", "setup_seconds", "steps", "particles",
+           "particle_steps",
            "peak_memory_bytes", "state_bytes", "pareto")
 
 
@@ -81,12 +82,14 @@ def run_study(case: Path, vary, sets=(), output: Path | None = None, progress=pr
 
 
 def _mark_pareto(rows) -> None:
-    """A finished variant is on the Pareto front when no other is both cheaper and more accurate."""
+    """A finished variant is on the Pareto front when no other is both cheaper and more accurate. The
+    cost is the time stepping (run_seconds: wall time less set-up and compilation, which a real run
+    pays once and a short study variant pays in full)."""
     finished = [r for r in rows if r.get("status") == "finished"]
     for r in rows:
         r["pareto"] = r in finished and not any(
-            o is not r and o["wall_seconds"] <= r["wall_seconds"] and o["error"] <= r["error"]
-            and (o["wall_seconds"] < r["wall_seconds"] or o["error"] < r["error"]) for o in finished)
+            o is not r and o["run_seconds"] <= r["run_seconds"] and o["error"] <= r["error"]
+            and (o["run_seconds"] < r["run_seconds"] or o["error"] < r["error"]) for o in finished)
 
 
 def _write_tables(out: Path, rows, keys, base) -> None:
@@ -95,15 +98,16 @@ def _write_tables(out: Path, rows, keys, base) -> None:
         writer.writerow(list(keys) + list(COLUMNS))
         for r in rows:
             writer.writerow([r["choice"][k] for k in keys] + [r.get(c, "") for c in COLUMNS])
-    lines = [f"# Study of {base.case.name}", "", rows[0].get("measure", "") if rows else "", "",
-             "| " + " | ".join(list(keys) + ["status", "error", "wall s", "particle-steps", "peak memory MB",
+    measure_text = next((r["measure"] for r in rows if r.get("measure")), "")
+    lines = [f"# Study of {base.case.name}", "", measure_text, "",
+             "| " + " | ".join(list(keys) + ["status", "error", "run s", "particle-steps", "peak memory MB",
                                              "Pareto"]) + " |",
              "|" + "---|" * (len(keys) + 6)]
     for r in rows:
         finished = r.get("status") == "finished"
         lines.append("| " + " | ".join([str(r["choice"][k]) for k in keys] + [
             r.get("status", "?"), f"{r['error']:.3g}" if finished else "-",
-            f"{r['wall_seconds']:.1f}" if finished else "-", f"{r['particle_steps']:.3g}" if finished else "-",
+            f"{r['run_seconds']:.2f}" if finished else "-", f"{r['particle_steps']:.3g}" if finished else "-",
             f"{r['peak_memory_bytes'] / 1e6:.0f}" if finished else "-", "yes" if r.get("pareto") else ""]) + " |")
     failed = [r for r in rows if r.get("status") != "finished"]
     for r in failed:
@@ -121,17 +125,22 @@ def _plot(out: Path, rows) -> None:
     finished = [r for r in rows if r.get("status") == "finished" and r["error"] > 0]
     fig, ax = plt.subplots(figsize=(6.5, 4.5))
     for r in finished:
-        ax.scatter(r["wall_seconds"], r["error"], color="C3" if r["pareto"] else "C0", zorder=3)
-        ax.annotate(r["variant"].replace("__", "\n"), (r["wall_seconds"], r["error"]), fontsize=6,
+        ax.scatter(r["run_seconds"], r["error"], color="C3" if r["pareto"] else "C0", zorder=3)
+        ax.annotate(", ".join(str(v) for v in r["choice"].values()), (r["run_seconds"], r["error"]), fontsize=7,
                     xytext=(3, 3), textcoords="offset points")
-    front = sorted((r for r in finished if r["pareto"]), key=lambda r: r["wall_seconds"])
+    front = sorted((r for r in finished if r["pareto"]), key=lambda r: r["run_seconds"])
     if front:
-        ax.plot([r["wall_seconds"] for r in front], [r["error"] for r in front], color="C3", label="Pareto front")
+        ax.plot([r["run_seconds"] for r in front], [r["error"] for r in front], color="C3", label="Pareto front")
         ax.legend()
     ax.set_xscale("log")
     ax.set_yscale("log")
-    ax.set_xlabel("wall time [s]")
+    from matplotlib.ticker import NullFormatter
+
+    ax.xaxis.set_minor_formatter(NullFormatter())  # decades only: the minor labels overlap
+    ax.set_xlabel("time stepping, wall clock [s] (set-up and compilation excluded)")
     ax.set_ylabel("error [-]")
+    if finished:
+        ax.set_title(", ".join(finished[0]["choice"]) or finished[0]["variant"], fontsize=9)
     ax.grid(True, which="both", alpha=0.3)
     fig.tight_layout()
     fig.savefig(out / "study.png", dpi=120)
@@ -156,6 +165,7 @@ def run_variant(case: str, result_file: str, overrides) -> None:
         error, meaning = REFERENCES[loaded.case.name](sim)
         wall = time.perf_counter() - t0
         result = {"status": "finished", "error": float(error), "measure": meaning, "wall_seconds": wall,
+                  "run_seconds": wall - setup,
                   "setup_seconds": setup, "steps": sim.step_count, "particles": sim.particle_count,
                   "particle_steps": sim.step_count * sim.particle_count,
                   "state_bytes": sim.state.nbytes() + sim.system.neighbours.nbytes()}

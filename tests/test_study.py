@@ -33,7 +33,7 @@ def test_a_taylor_green_study_measures_error_falling_with_resolution_and_resumes
 
 
 def test_the_pareto_front_keeps_only_undominated_variants():
-    rows = [{"status": "finished", "wall_seconds": w, "error": e} for w, e in ((1, 0.1), (2, 0.05), (3, 0.08), (4, 0.01))]
+    rows = [{"status": "finished", "run_seconds": w, "error": e} for w, e in ((1, 0.1), (2, 0.05), (3, 0.08), (4, 0.01))]
     rows.append({"status": "blow-up"})
     _mark_pareto(rows)
     assert [r["pareto"] for r in rows] == [True, True, False, True, False]
