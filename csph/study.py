@@ -21,7 +21,7 @@ import yaml
 
 from csph.errors import CsphError
 
-COLUMNS = ("variant", "status", "error", "run_seconds", "wall_seconds", "setup_seconds", "steps", "particles",
+COLUMNS = ("variant", "status", "error", "max_density_error", "run_seconds", "wall_seconds", "setup_seconds", "steps", "particles",
            "particle_steps",
            "peak_memory_bytes", "state_bytes", "pareto")
 
@@ -100,13 +100,14 @@ def _write_tables(out: Path, rows, keys, base) -> None:
             writer.writerow([r["choice"][k] for k in keys] + [r.get(c, "") for c in COLUMNS])
     measure_text = next((r["measure"] for r in rows if r.get("measure")), "")
     lines = [f"# Study of {base.case.name}", "", measure_text, "",
-             "| " + " | ".join(list(keys) + ["status", "error", "run s", "particle-steps", "peak memory MB",
-                                             "Pareto"]) + " |",
-             "|" + "---|" * (len(keys) + 6)]
+             "| " + " | ".join(list(keys) + ["status", "error", "max density error", "run s", "particle-steps",
+                                             "peak memory MB", "Pareto"]) + " |",
+             "|" + "---|" * (len(keys) + 7)]
     for r in rows:
         finished = r.get("status") == "finished"
         lines.append("| " + " | ".join([str(r["choice"][k]) for k in keys] + [
             r.get("status", "?"), f"{r['error']:.3g}" if finished else "-",
+            f"{r['max_density_error']:.3g}" if finished and "max_density_error" in r else "-",
             f"{r['run_seconds']:.2f}" if finished else "-", f"{r['particle_steps']:.3g}" if finished else "-",
             f"{r['peak_memory_bytes'] / 1e6:.0f}" if finished else "-", "yes" if r.get("pareto") else ""]) + " |")
     failed = [r for r in rows if r.get("status") != "finished"]
@@ -162,10 +163,19 @@ def run_variant(case: str, result_file: str, overrides) -> None:
         loaded = load_case(case, tuple(overrides))
         sim = Simulation(loaded.case)
         setup = time.perf_counter() - t0
+        peak = {"density_error": sim.integrator.density_error}
+        plain_step = sim.step
+
+        def step(dt_max=None):  # the largest density error of the run, for the stability tables
+            dt = plain_step(dt_max)
+            peak["density_error"] = max(peak["density_error"], sim.integrator.density_error)
+            return dt
+
+        sim.step = step
         error, meaning = REFERENCES[loaded.case.name](sim)
         wall = time.perf_counter() - t0
         result = {"status": "finished", "error": float(error), "measure": meaning, "wall_seconds": wall,
-                  "run_seconds": wall - setup,
+                  "run_seconds": wall - setup, "max_density_error": float(peak["density_error"]),
                   "setup_seconds": setup, "steps": sim.step_count, "particles": sim.particle_count,
                   "particle_steps": sim.step_count * sim.particle_count,
                   "state_bytes": sim.state.nbytes() + sim.system.neighbours.nbytes()}

@@ -60,10 +60,10 @@ def run_pysph(pysph: Path, threads: int, steps: int) -> dict:
     took = re.search(r"Run took:\s*([0-9.]+)", text)
     if not took:
         sys.exit(f"no 'Run took' line in PySPH's output:\n{text[-3000:]}")
-    counts = {name: int(n) for name, n in re.findall(r"(\w+)\s*:\s*(\d+)\s*particles", text)}
-    log = next(out.rglob("*.log"), None)
-    if not counts and log is not None:
-        counts = {name: int(n) for name, n in re.findall(r"(\w+)\s*:\s*(\d+)\s*particles", log.read_text())}
+    # "No of particles:" then one "  name: N" line per particle array and a "Total" line
+    block = text.split("No of particles:", 1)[-1]
+    counts = {name: int(n) for name, n in re.findall(r"^\s+(\w+):\s*(\d+)\s*$", block, flags=re.M)
+              if name != "Total"}
     return {"seconds": float(took.group(1)), "counts": counts, "steps": steps}
 
 
@@ -119,6 +119,8 @@ def main() -> None:
     pysph = ensure_pysph(args.venv)
     peer = run_pysph(pysph, args.threads, args.steps)
     ours = run_csph(args.threads, args.steps)
+    if not peer["counts"]:
+        sys.exit("could not read PySPH's particle counts from its output")
     fluid_peer = peer["counts"].get("fluid")
     total_peer = sum(peer["counts"].values()) if peer["counts"] else None
     rows = []

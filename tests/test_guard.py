@@ -152,3 +152,18 @@ def test_an_initial_state_that_fails_is_reported_before_any_output(tmp_path):
     assert r.exit_code == 3, r.output
     assert "at step 0, t = 0 s (density-error)" in r.output and "the initial state already fails" in r.output
     assert not out.exists()
+
+
+def test_a_density_error_above_the_warning_level_is_reported_once_and_the_run_goes_on(tmp_path):
+    data = slot_case()
+    data["fluid_blocks"] = [{"min": [0.0, 0.0], "max": [0.04, 0.01], "hydrostatic": True}]
+    data["guard"] = {"density_warning": 1e-4}  # the hydrostatic floor is 2.5e-4 compressed
+    data["time"] = {"end": 0.002}
+    data["output"] = {"every": 0.001}
+    case = tmp_path / "case.yaml"
+    case.write_text(yaml.safe_dump(data))
+    out = tmp_path / "run"
+    r = CliRunner().invoke(app, ["run", str(case), "-o", str(out), "--no-progress"])
+    assert r.exit_code == 0, r.output
+    assert r.output.count("above guard.density_warning = 0.0001") == 1
+    assert "above guard.density_warning" in (out / "run.log").read_text()

@@ -27,6 +27,7 @@ def test_a_taylor_green_study_measures_error_falling_with_resolution_and_resumes
     # measured: +14 % at 25 x 25 particles, 1.8 % at 50 x 50 (tests/test_validation.py)
     assert fine < 0.5 * coarse and fine < 0.05
     assert float(rows[1]["particle_steps"]) > float(rows[0]["particle_steps"])
+    assert 0 < float(rows[1]["max_density_error"]) < 0.05  # the run's largest, tracked step by step
     assert (out / "study.png").is_file() and "| 0.02 | finished |" in (out / "study.md").read_text()
     again = runner.invoke(app, args)
     assert again.exit_code == 0 and again.output.count("done before, kept") == 2

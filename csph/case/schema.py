@@ -527,6 +527,11 @@ class Guard(Section):
         1.0, gt=0, description="Largest fluid speed as a multiple of the sound speed c0 before the run stops [-]; "
                                "null: no check."
     )
+    density_warning: float | None = Field(
+        0.03, gt=0, description="Density error |rho - rho0| / rho0 above which the run warns, once, in run.log "
+                                "and on stderr, and goes on [-]: beyond it the flow is more compressible than "
+                                "weakly compressible SPH intends; null: no warning."
+    )
 
 
 class Reference(Section):

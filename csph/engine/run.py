@@ -436,8 +436,22 @@ def _run(sim, loaded, out: Path, wall0: float, setup_s: float, progress: bool, w
         loop0 = _time.perf_counter()
         step0 = sim.step_count
 
+        warned = {"density": False}
+
         def on_step(s):
             bar.update(s.step_count, s.time, s.dt)
+            threshold = case.guard.density_warning
+            if threshold is not None and not warned["density"] and s.integrator.density_error > threshold:
+                # the integrator's error is global (reduced over the ranks), so every rank agrees
+                warned["density"] = True
+                text = (f"the density error reached {s.integrator.density_error:.3g} at step {s.step_count}, "
+                        f"t = {s.time:.6g} s, above guard.density_warning = {threshold:g}: the flow is more "
+                        f"compressible than weakly compressible SPH intends (Mach number max|u| / c0 = "
+                        f"{s.integrator.umax / sim.options.sound_speed:.3g}); raise equation_of_state.sound_speed "
+                        f"or refine. The run goes on; guard.density_error = {case.guard.density_error} stops it.")
+                log.warning(text)
+                if root:
+                    print(f"warning: {text}", file=sys.stderr)
             wall_due = wall_every is not None and _time.perf_counter() - last_wall_checkpoint >= wall_every
             if max_wall_time is not None and _time.perf_counter() - process0 >= max_wall_time:
                 requests["stop"] = requests["stop"] or f"the wall-time limit (--max-wall-time {max_wall_time:g} s)"
