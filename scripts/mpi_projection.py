@@ -9,7 +9,9 @@ The model, per step and rank, with n = N / P particles per rank:
     h(n) = f(P) w n^(2/3)                          halo of a box with f(P) = min(6, log2 P) cut faces
                                                    (each bisection adds a face), w layers of particles
 
-c and t_h come from scripts/mpi_scaling.json (the 2-rank run of scripts/mpi_scaling.py on this machine);
+c and t_h come from scripts/mpi_scaling.json (the 2-rank runs of scripts/mpi_scaling.py on this machine:
+c from the fastest, t_h the least per halo particle over all ranks and runs, since the halo time
+includes waiting for the other rank);
 the latencies are assumptions for an InfiniBand cluster with mpi4py, stated below; E and R are counted
 in the code. Efficiency is T(1) / (P T(P)). Run:
 
@@ -48,8 +50,10 @@ def measured_constants(results: list[dict]) -> tuple[float, float]:
     busy = max(p["busy_seconds"] for p in per_rank)
     weighted = max(p["fluid"] + WALL_WEIGHT * p["wall"] for p in per_rank)
     compute = busy / (two["steps"] * weighted)
-    halo_particles = max(p["halo"] for p in per_rank)
-    halo = two["halo_seconds"] / (two["steps"] * halo_particles)
+    # the halo time includes waiting for the other rank: the least of all ranks and runs is the nearest
+    # to the exchange's own cost
+    halo = min(p["halo_seconds"] / (r["steps"] * p["halo"]) for r in results if r["ranks"] == 2
+               for p in r["per_rank"] if p["halo"])
     return compute, halo
 
 

@@ -187,21 +187,46 @@ class MpiCommunicator:
         self.timers["halo"] += time.perf_counter() - t
 
     def _exchange(self, state, fields) -> None:
-        requests = []
-        buffers = []
-        for tag, name in enumerate(fields):
+        """Refresh the halo rows of `fields`: the float64 fields go packed side by side in one message per
+        neighbour rank (one send and one receive each, however many fields); other types one by one."""
+        names = set(state.row_names())
+        packed, single = [], []
+        for name in fields:
             array = getattr(state, name, None)
-            if array is None or array.shape[0] != state.n or (state.n == 0 and array.ndim == 0):
+            if array is None or name not in names or array.shape[0] != state.n:
                 continue
-            if name not in state.row_names():
-                continue
+            (packed if array.dtype == np.float64 else single).append(array)
+        requests = []
+        keep = []  # send buffers must live until the sends complete
+        widths = [int(np.prod(a.shape[1:])) for a in packed]
+        total = sum(widths)
+        received = {}
+        if total:
+            for q, rows in self.send.items():
+                buf = np.empty((len(rows), total))
+                col = 0
+                for array, width in zip(packed, widths):
+                    buf[:, col: col + width] = array[rows].reshape(len(rows), width)
+                    col += width
+                keep.append(buf)
+                requests.append(self.comm.Isend(buf, dest=q, tag=0))
+            for q, (offset, count) in self.recv.items():
+                received[q] = np.empty((count, total))
+                requests.append(self.comm.Irecv(received[q], source=q, tag=0))
+        for tag, array in enumerate(single, start=1):
             for q, rows in self.send.items():
                 buf = np.ascontiguousarray(array[rows])
-                buffers.append(buf)
+                keep.append(buf)
                 requests.append(self.comm.Isend(buf, dest=q, tag=tag))
             for q, (offset, count) in self.recv.items():
                 requests.append(self.comm.Irecv(array[offset: offset + count], source=q, tag=tag))
         self.MPI.Request.Waitall(requests)
+        for q, buf in received.items():
+            offset, count = self.recv[q]
+            col = 0
+            for array, width in zip(packed, widths):
+                array[offset: offset + count].reshape(count, width)[:] = buf[:, col: col + width]
+                col += width
 
     # ---------------------------------------------------------------- gathering for output
 
