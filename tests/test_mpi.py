@@ -155,3 +155,32 @@ def test_mpiexec_without_mpi4py_says_so(tmp_path):
     assert done.returncode == 2, done.stderr
     assert "one of 2 MPI ranks" in done.stderr and "mpi4py is not installed" in done.stderr
     assert "Traceback" not in done.stderr and not (tmp_path / "run").exists()
+
+
+def test_sigterm_to_mpiexec_stops_every_rank_at_the_same_step_with_one_checkpoint(tmp_path):
+    """MPICH's mpiexec forwards SIGTERM to the ranks; the stop request travels in the step's reduction, so
+    all ranks checkpoint and end together (exit 0)."""
+    import signal
+    import time
+
+    case = slot_file(tmp_path)
+    out = tmp_path / "run"
+    command = [MPIEXEC, "-n", "2", sys.executable, "-m", "csph", "run", str(case), "-o", str(out), "--no-progress",
+               "--set", "time.end=5.0"]
+    proc = subprocess.Popen(command, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True,
+                            env=dict(os.environ, NUMBA_NUM_THREADS="1"), cwd=ROOT)
+    try:
+        deadline = time.time() + 240
+        while not (out / "snapshots" / "snapshot_000001.h5").exists():
+            assert proc.poll() is None and time.time() < deadline, proc.communicate()
+            time.sleep(0.2)
+        proc.send_signal(signal.SIGTERM)
+        stdout, stderr = proc.communicate(timeout=120)
+    finally:
+        proc.kill()
+    assert proc.returncode == 0, stderr
+    assert stdout.count("stopped by SIGTERM") == 1 and "csph restart" in stdout
+    from csph.io.checkpoint import read_checkpoint
+
+    checkpoints = sorted((out / "checkpoints").glob("checkpoint_*.h5"))
+    assert len(checkpoints) == 1 and read_checkpoint(checkpoints[0])["ranks"] == 2

@@ -55,6 +55,19 @@ def local_weissenberg(state, options) -> np.ndarray:
     return longest * shear_rate
 
 
+def local_checks(sim) -> list[float]:
+    """This rank's guard flags for the step's reduction (MPI): a conformation no longer positive definite,
+    particles outside the region. The conformation result is kept for the diagnosis."""
+    s = sim.state
+    o = sim.options
+    if o.viscoelastic:
+        sim.last_conformation = conformation_check(s.polymer_stress, o.mode_parameters, s.velocity_gradient,
+                                                   s.kind, s.n_owned)
+    else:
+        sim.last_conformation = (-1, -1, 0.0)
+    return [1.0 if sim.last_conformation[0] >= 0 else 0.0, 1.0 if sim.system.neighbours.outside > 0 else 0.0]
+
+
 def check_state(sim) -> None:
     """Raise BlowUp naming the first check the current state fails, or return."""
     s = sim.state
@@ -65,14 +78,15 @@ def check_state(sim) -> None:
         raise _blow_up(sim, "non-finite", _non_finite(s),
                        "the state became non-finite (NaN or infinity in velocity, acceleration or density)")
     comm = sim.system.comm
+    parallel = comm.parallel and len(it.checks) == 2
     if o.viscoelastic:
-        i, mode, wi = conformation_check(s.polymer_stress, o.mode_parameters, s.velocity_gradient,
-                                         s.kind, s.n_owned)
-        if comm.any(i >= 0):
+        i, mode, wi = sim.last_conformation if parallel else conformation_check(
+            s.polymer_stress, o.mode_parameters, s.velocity_gradient, s.kind, s.n_owned)
+        if (it.checks[0] > 0) if parallel else comm.any(i >= 0):
             raise _blow_up(sim, "conformation", np.array([i] if i >= 0 else [], dtype=np.int64),
                            f"the polymer conformation I + tau/G0 of mode {mode} lost positive-definiteness "
                            f"(local Weissenberg number {wi:.3g} at the first such particle)")
-    if comm.any(sim.system.neighbours.outside > 0):
+    if (it.checks[1] > 0) if parallel else comm.any(sim.system.neighbours.outside > 0):
         rows = outside_rows(s, sim.system.grid)
         raise _blow_up(sim, "left-domain", rows,
                        f"{{count}} particle(s) left the simulation region "

@@ -108,6 +108,13 @@ class PredictorCorrector:
         self.amax = 0.0
         self.density_error = 0.0
         self.finite = True
+        # under MPI the guard's local checks and the run loop's flags (signals, the wall clock) ride on
+        # the step's one reduction: `local_checks` and `external_flags` give this rank's values, and
+        # `checks` / `external` hold every rank's maxima after it
+        self.local_checks = None
+        self.external_flags = None
+        self.checks = np.zeros(0)
+        self.external = np.zeros(0)
         system.evaluate()
         self._measure()
 
@@ -118,10 +125,15 @@ class PredictorCorrector:
                                                    o.rest_density)
         comm = self.system.comm
         if comm.parallel:
-            # one reduction gives every rank the same step size and the same guard verdicts
-            # (NaN compares false, so a non-finite value travels as its own flag)
-            umax, amax, error, bad = comm.max_values([umax if finite else 0.0, amax if finite else 0.0,
-                                                      error if finite else 0.0, 0.0 if finite else 1.0])
+            # one reduction gives every rank the same step size, the same guard verdicts and the same
+            # stop requests (NaN compares false, so a non-finite value travels as its own flag)
+            checks = list(self.local_checks()) if self.local_checks is not None else []
+            external = list(self.external_flags()) if self.external_flags is not None else []
+            reduced = comm.max_values([umax if finite else 0.0, amax if finite else 0.0, error if finite else 0.0,
+                                       0.0 if finite else 1.0] + checks + external)
+            umax, amax, error, bad = reduced[:4]
+            self.checks = reduced[4: 4 + len(checks)]
+            self.external = reduced[4 + len(checks):]
             finite = bad == 0.0
             if not finite:
                 umax = amax = error = float("nan")

@@ -433,6 +433,11 @@ def _run(sim, loaded, out: Path, wall0: float, setup_s: float, progress: bool, w
         wall_every = case.output.checkpoint_wall_every
         max_steps = sim.options.max_steps
         bar = Progress(case.time.end, sim.particle_count, enabled=progress and root)
+        if comm.parallel:
+            sim.integrator.external_flags = lambda: [
+                1.0 if requests["stop"] else 0.0, 1.0 if requests["checkpoint"] else 0.0,
+                1.0 if (root and wall_every is not None
+                        and _time.perf_counter() - last_wall_checkpoint >= wall_every) else 0.0]
         loop0 = _time.perf_counter()
         step0 = sim.step_count
 
@@ -455,22 +460,24 @@ def _run(sim, loaded, out: Path, wall0: float, setup_s: float, progress: bool, w
             wall_due = wall_every is not None and _time.perf_counter() - last_wall_checkpoint >= wall_every
             if max_wall_time is not None and _time.perf_counter() - process0 >= max_wall_time:
                 requests["stop"] = requests["stop"] or f"the wall-time limit (--max-wall-time {max_wall_time:g} s)"
+            stop = requests["stop"]
+            do_checkpoint = requests["checkpoint"]
             if comm.parallel:
-                # one reduction: a signal to any rank, or rank 0's clock, acts on every rank at the same step
-                flags = comm.max_values([1.0 if requests["stop"] else 0.0, 1.0 if requests["checkpoint"] else 0.0,
-                                         1.0 if (wall_due and root) else 0.0])
-                if flags[0] and not requests["stop"]:
-                    requests["stop"] = "a signal to another rank"
-                requests["checkpoint"] = bool(flags[1])
+                # act only on what the step's reduction carried (external_flags below), so that a signal to
+                # any rank, or rank 0's clock, acts on every rank at the same step; a request that came
+                # after the reduction is carried by the next one
+                flags = s.integrator.external
+                stop = (requests["stop"] or "a signal to another rank") if flags[0] else None
+                do_checkpoint = bool(flags[1])
                 wall_due = bool(flags[2])
-            if requests["checkpoint"]:
+            if do_checkpoint:
                 requests["checkpoint"] = False
                 checkpoint()
             elif wall_due:
                 checkpoint()
-            if requests["stop"]:
+            if stop:
                 checkpoint()
-                raise _StopRequested(requests["stop"])
+                raise _StopRequested(stop)
 
         stopped_by = None
         try:

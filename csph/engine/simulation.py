@@ -10,7 +10,7 @@ from csph.engine.integrator import PredictorCorrector
 from csph.engine.options import options_from_case
 from csph.engine.state import ParticleState
 from csph.engine.system import System
-from csph.engine.guard import check_state
+from csph.engine.guard import check_state, local_checks
 from csph.errors import CaseError
 from csph.scene.build import build_scene
 from csph.sph.correction import GRADIENT_TSPH
@@ -38,11 +38,16 @@ class Simulation:
             if comm is not None and comm.parallel:
                 self.inflow.comm = comm
                 self.inflow.next_id = len(sc.kind)  # ids are global: the next after the whole scene's
+        self.last_conformation = (-1, -1, 0.0)
         try:
             self.system = System(self.options, self.state, sc.lower, sc.upper, sc.periodic, comm=comm)
         except ValueError as e:
             raise CaseError([f"domain.periodic: {e}."]) from None
         self.integrator = PredictorCorrector(self.system)
+        if self.system.comm.parallel:
+            # from the first step on, the guard's local flags travel in the step's reduction
+            self.integrator.local_checks = lambda: local_checks(self)
+            self.integrator._measure()
         self._check_gradient_branches()
         self.time = 0.0
         self.step_count = 0
