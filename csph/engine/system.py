@@ -105,7 +105,7 @@ class System:
         o = self.options
         s = self.state
         nl = self.refresh_neighbours()
-        self.comm.exchange_halo(s, ("position", "density"))
+        self.comm.exchange_halo(s, ("position", "density"), moving_only=True)
         shifting_displacement(s.position, s.density, s.mass, s.kind, nl.start, nl.index, s.n_owned, o.h, o.spacing,
                               self.grid.period, self.grid.inverse_period, o.shifting_coefficient * o.h * speed * dt,
                               o.shifting_anticlumping, o.shifting_max, s.shift)
@@ -120,8 +120,11 @@ class System:
         update_pressure(o.eos_form, s.density, s.pressure, s.kind, FLUID, o.rest_density, o.sound_speed,
                         o.background_pressure, o.tait_exponent, n)
         # the walls read the fluid's polymer stress (eq. 35), so it travels with the first exchange
+        # (walls' rows only at rebuilds: their position, velocity and density never change, and their
+        # pressure comes with the wall exchange below)
         self.comm.exchange_halo(s, ("position", "velocity", "density", "pressure")
-                                + (("polymer_stress",) if o.viscoelastic and self.has_walls else ()))
+                                + (("polymer_stress",) if o.viscoelastic and self.has_walls else ()),
+                                moving_only=True)
         if self.has_walls:
             self.wall_values(s.position, s.velocity, s.pressure, s.density,
                              s.polymer_stress if o.viscoelastic else _NO_POLYMER, s.kind, nl.start, nl.index, n, o.h,
@@ -131,7 +134,7 @@ class System:
         if o.diffusion_form == DIFFUSION_DELTA:
             passes.density_gradient(s.position, s.density, s.mass, s.kind, nl.start, nl.index, n, o.h,
                                     self.box_length, self.periodic, s.density_gradient)
-            self.comm.exchange_halo(s, ("density_gradient",))
+            self.comm.exchange_halo(s, ("density_gradient",), moving_only=True)  # zero on walls
         if self.corrected_gradient:
             self.correction_matrices(s.position, s.density, s.mass, s.kind, nl.start, nl.index, n, o.h,
                                      self.grid.period, self.grid.inverse_period, o.gradient_mode, o.csph_completeness,

@@ -23,6 +23,7 @@ import time
 import numpy as np
 
 from csph.parallel.decomposition import Decomposition, bisect
+from csph.sph.kinds import WALL
 
 # a rebalance sample of at most this many positions in all, gathered to every rank
 SAMPLE = 200_000
@@ -179,16 +180,29 @@ class MpiCommunicator:
                 offset += counts[q]
         self.send, self.recv = send, recv
         _grow_halo(state, offset - n)
+        self.send_moving, self.recv_moving = None, None
         self._exchange(state, ("position", "velocity", "density", "pressure", "mass", "kind", "id"))
+        # wall particles never move and keep their density and velocity: the exchanges of what moves
+        # (moving_only) skip their rows, which are most of a halo in a wall-heavy case
+        self.send_moving = {q: rows[state.kind[rows] != WALL] for q, rows in send.items()}
+        self.recv_moving = {q: offset + np.flatnonzero(state.kind[offset: offset + count] != WALL)
+                            for q, (offset, count) in recv.items()}
 
-    def exchange_halo(self, state, fields) -> None:
+    def exchange_halo(self, state, fields, moving_only: bool = False) -> None:
         t = time.perf_counter()
-        self._exchange(state, fields)
+        self._exchange(state, fields, moving_only)
         self.timers["halo"] += time.perf_counter() - t
 
-    def _exchange(self, state, fields) -> None:
+    def _exchange(self, state, fields, moving_only: bool = False) -> None:
         """Refresh the halo rows of `fields`: the float64 fields go packed side by side in one message per
-        neighbour rank (one send and one receive each, however many fields); other types one by one."""
+        neighbour rank (one send and one receive each, however many fields); other types one by one.
+        `moving_only`: only the rows of fluid particles and inlet reserves (walls' values do not change)."""
+        if moving_only and self.send_moving is not None:
+            send = self.send_moving
+            recv_rows = self.recv_moving
+        else:
+            send = self.send
+            recv_rows = {q: np.arange(offset, offset + count) for q, (offset, count) in self.recv.items()}
         names = set(state.row_names())
         packed, single = [], []
         for name in fields:
@@ -202,7 +216,7 @@ class MpiCommunicator:
         total = sum(widths)
         received = {}
         if total:
-            for q, rows in self.send.items():
+            for q, rows in send.items():
                 buf = np.empty((len(rows), total))
                 col = 0
                 for array, width in zip(packed, widths):
@@ -210,23 +224,28 @@ class MpiCommunicator:
                     col += width
                 keep.append(buf)
                 requests.append(self.comm.Isend(buf, dest=q, tag=0))
-            for q, (offset, count) in self.recv.items():
-                received[q] = np.empty((count, total))
+            for q, rows in recv_rows.items():
+                received[q] = np.empty((len(rows), total))
                 requests.append(self.comm.Irecv(received[q], source=q, tag=0))
+        singles = {}
         for tag, array in enumerate(single, start=1):
-            for q, rows in self.send.items():
+            for q, rows in send.items():
                 buf = np.ascontiguousarray(array[rows])
                 keep.append(buf)
                 requests.append(self.comm.Isend(buf, dest=q, tag=tag))
-            for q, (offset, count) in self.recv.items():
-                requests.append(self.comm.Irecv(array[offset: offset + count], source=q, tag=tag))
+            for q, rows in recv_rows.items():
+                singles[(tag, q)] = np.empty((len(rows),) + array.shape[1:], dtype=array.dtype)
+                requests.append(self.comm.Irecv(singles[(tag, q)], source=q, tag=tag))
         self.MPI.Request.Waitall(requests)
         for q, buf in received.items():
-            offset, count = self.recv[q]
+            rows = recv_rows[q]
             col = 0
             for array, width in zip(packed, widths):
-                array[offset: offset + count].reshape(count, width)[:] = buf[:, col: col + width]
+                array[rows] = buf[:, col: col + width].reshape((len(rows),) + array.shape[1:])
                 col += width
+        for tag, array in enumerate(single, start=1):
+            for q, rows in recv_rows.items():
+                array[rows] = singles[(tag, q)]
 
     # ---------------------------------------------------------------- gathering for output
 

@@ -10,7 +10,7 @@ class SerialCommunicator:
     size = 1
     parallel = False
 
-    def exchange_halo(self, state, fields) -> None:
+    def exchange_halo(self, state, fields, moving_only: bool = False) -> None:
         """Refresh halo copies of `fields`; a single process owns every particle and has none."""
 
     def any(self, flag: bool) -> bool:
