@@ -154,18 +154,19 @@ def latest_checkpoint(run_or_checkpoint: Path) -> Path:
     return found[-1]
 
 
-def _read_restart_checkpoint(checkpoint: Path) -> dict:
-    """Read a checkpoint to restart from; a damaged one is refused with the name of the last valid one."""
+def _read_restart_checkpoint(checkpoint: Path, load: bool = True) -> dict:
+    """Read (`load`) or only verify a checkpoint to restart from; a damaged one is refused with the name
+    of the last valid one."""
     from csph.io.checkpoint import FORMAT_VERSION, CheckpointError, read_checkpoint
 
     try:
-        data = read_checkpoint(checkpoint)
+        data = read_checkpoint(checkpoint, load=load)
     except CheckpointError as e:
         earlier = [p for p in sorted(checkpoint.parent.glob("checkpoint_*.h5")) if p.name < checkpoint.name]
         valid = None
         for candidate in reversed(earlier):
             try:
-                read_checkpoint(candidate)
+                read_checkpoint(candidate, load=False)
                 valid = candidate
                 break
             except CheckpointError:
@@ -188,9 +189,18 @@ def restart_run(run_or_checkpoint: Path, overrides=(), progress: bool = True,
     from csph.case.loader import load_case_text
     from csph.io.checkpoint import restore_simulation
 
+    comm = comm or SerialCommunicator()
     checkpoint = latest_checkpoint(run_or_checkpoint)
     out = checkpoint.parent.parent
-    data = _read_restart_checkpoint(checkpoint)
+    if comm.parallel:
+        # rank 0 verifies the checksums block by block; every rank then reads the attributes here and
+        # its own rows in restore_simulation, so no rank holds the whole checkpoint
+        on_root(comm, lambda: _read_restart_checkpoint(checkpoint, load=False) and None)
+        from csph.io.checkpoint import read_checkpoint
+
+        data = read_checkpoint(checkpoint, load=False, verify=False)
+    else:
+        data = _read_restart_checkpoint(checkpoint)
     original = load_case_text(data["case_yaml"], out / "case.yaml", ()).case
     loaded = load_case_text(data["case_yaml"], out / "case.yaml", tuple(overrides))
     differences = _case_differences(original.model_dump(mode="json"), loaded.case.model_dump(mode="json"))
@@ -201,7 +211,6 @@ def restart_run(run_or_checkpoint: Path, overrides=(), progress: bool = True,
     if loaded.case.time.end <= float(data["time"]):
         raise CaseError([f"time.end: the checkpoint is at t = {float(data['time']):.6g} s, at or past the end time "
                          f"{loaded.case.time.end:.6g} s; give a later end with --set time.end=..."])
-    comm = comm or SerialCommunicator()
     _check_same_case(comm, loaded)
     wall0 = _time.perf_counter()
     sim = restore_simulation(data, loaded.case, comm=comm if comm.parallel else None)

@@ -142,31 +142,72 @@ def _write_parallel(path: Path, sim, resolved_case_yaml: str, run_state: dict | 
     return path
 
 
-def read_checkpoint(path: Path) -> dict:
-    """Everything in a checkpoint, checksums verified."""
-    path = Path(path)
+# rows read at a time when a checkpoint is verified or shared out without loading it whole
+BLOCK_ROWS = 1_000_000
+
+
+def _open(path: Path):
     try:
         f = h5py.File(path, "r")
     except OSError as e:
         raise CheckpointError(f"{path}: not a readable HDF5 checkpoint ({e})") from None
-    with f:
-        if f.attrs.get("format") != FORMAT:
-            raise CheckpointError(f"{path}: not a csph checkpoint (no format attribute {FORMAT!r})")
+    if f.attrs.get("format") != FORMAT:
+        f.close()
+        raise CheckpointError(f"{path}: not a csph checkpoint (no format attribute {FORMAT!r})")
+    return f
+
+
+def _streamed_digest(ds) -> str:
+    digest = hashlib.sha256()
+    for start in range(0, ds.shape[0], BLOCK_ROWS):
+        digest.update(np.ascontiguousarray(ds[start: start + BLOCK_ROWS]).tobytes())
+    return digest.hexdigest()
+
+
+def read_checkpoint(path: Path, load: bool = True, verify: bool = True) -> dict:
+    """A checkpoint's attributes and (`load`) its arrays, checksums verified (`verify`). With load False
+    the checksums are computed block by block, so verifying a checkpoint of any size holds one block of
+    rows in memory; the attributes come back with "path" and an empty "state"."""
+    path = Path(path)
+    with _open(path) as f:
         out = {k: (v.decode() if isinstance(v, bytes) else v) for k, v in f.attrs.items()}
+        out["path"] = str(path)
         arrays = {}
-        for name, ds in f["state"].items():
-            data = np.asarray(ds)
-            if _digest(data) != ds.attrs["sha256"]:
-                raise CheckpointError(f"{path}: dataset state/{name} does not match its checksum; the file is "
-                                      f"damaged: restart from an earlier checkpoint")
-            arrays[name] = data
-        out["state"] = arrays
+        datasets = [(f"state/{name}", ds) for name, ds in f["state"].items()]
         if "neighbours" in f:
-            ds = f["neighbours/reference_position"]
-            data = np.asarray(ds)
-            if _digest(data) != ds.attrs["sha256"]:
-                raise CheckpointError(f"{path}: dataset neighbours/reference_position does not match its checksum")
-            out["reference_position"] = data
+            datasets.append(("neighbours/reference_position", f["neighbours/reference_position"]))
+        for label, ds in datasets:
+            if not (load or verify):
+                continue
+            data = np.asarray(ds) if load else None
+            if verify:
+                digest = _digest(data) if load else _streamed_digest(ds)
+                if digest != ds.attrs["sha256"]:
+                    raise CheckpointError(f"{path}: dataset {label} does not match its checksum; the file is "
+                                          f"damaged: restart from an earlier checkpoint")
+            if load:
+                if label.startswith("state/"):
+                    arrays[label[len("state/"):]] = data
+                else:
+                    out["reference_position"] = data
+        out["state"] = arrays
+    return out
+
+
+def read_share(path: Path, keep) -> dict:
+    """The rows of every per-particle dataset for which keep(position, kind) is True, read block by block:
+    one rank's share of a checkpoint, plus the positions and kinds of all particles that keep needs."""
+    with _open(Path(path)) as f:
+        n = int(f.attrs["n_owned"])
+        group = f["state"]
+        mask = np.asarray(keep(group["position"][:n], group["kind"][:n]), dtype=bool)
+        out = {}
+        for name, ds in group.items():
+            if ds.ndim == 0 or ds.shape[0] != n:  # arrays this run does not carry have no rows
+                continue
+            parts = [ds[start: min(start + BLOCK_ROWS, n)][mask[start: start + BLOCK_ROWS]]
+                     for start in range(0, n, BLOCK_ROWS)]
+            out[name] = np.concatenate(parts) if parts else np.zeros((0,) + ds.shape[1:], dtype=ds.dtype)
     return out
 
 
@@ -181,19 +222,24 @@ def restore_simulation(data: dict, case, comm=None):
     total = int(data["n_owned"])
     if comm is not None and comm.parallel:
         sc = sim.scene
-        position = data["state"]["position"][:total]
-        comm.decompose(position, data["state"]["kind"][:total], sc.lower, sc.upper, sc.periodic)
-        mine = np.flatnonzero(comm.mine(position))
+
+        def keep(position, kind):
+            comm.decompose(position, kind, sc.lower, sc.upper, sc.periodic)
+            return comm.mine(position)
+
+        # each rank reads its own rows only (and every particle's position and kind, to cut the boxes)
+        share = read_share(data["path"], keep)
         for name in s.row_names():
-            if name in data["state"]:
-                setattr(s, name, np.array(data["state"][name][:total][mine]))
-        s.n_owned = len(mine)
+            if name in share:
+                setattr(s, name, np.ascontiguousarray(share[name]))
+        s.n_owned = len(share["id"])
         # the halo rows and the neighbour list are built afresh from the new boxes
         sim.system.neighbours.reference_position = None
         _restore_scalars(sim, data)
         if sim.inflow is not None and sim.inflow.next_id is None:
             # the serial run had added no layer yet: the next id is the same on every rank
-            sim.inflow.next_id = int(data["state"]["id"][:total].max()) + 1
+            largest = int(share["id"].max()) if len(share["id"]) else -1
+            sim.inflow.next_id = int(comm.comm.allreduce(largest, op=comm.MPI.MAX)) + 1
         return sim
     for name, array in data["state"].items():
         setattr(s, name, np.array(array))
