@@ -15,10 +15,14 @@ KIND_NAMES = ("fluid", "wall", "inlet reserve")
 def _checkpoint_line(path: Path) -> tuple[str, dict | None]:
     """One line about a checkpoint (step, time, version, validity) and its contents when valid."""
     try:
-        data = read_checkpoint(path)
+        data = read_checkpoint(path, load=False)  # checksums verified block by block, nothing kept
     except CheckpointError as e:
         return f"{path.name}: DAMAGED: {e.message.split(': ', 1)[-1]}", None
-    kinds = np.bincount(data["state"]["kind"][: int(data["n_owned"])].astype(np.int64), minlength=3)
+    import h5py
+
+    with h5py.File(path, "r") as f:
+        kind = f["state/kind"][: int(data["n_owned"])]
+    kinds = np.bincount(kind.astype(np.int64), minlength=3)
     counts = ", ".join(f"{int(c)} {KIND_NAMES[k]}" for k, c in enumerate(kinds) if c)
     return (f"{path.name}: step {int(data['step'])}, t = {float(data['time']):.6g} s, {counts}; csph "
             f"{data['csph_version']}, format {data['format_version']}, written on {int(data.get('ranks', 1))} "
