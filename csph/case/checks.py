@@ -736,6 +736,7 @@ def estimated_particles(case: Case) -> tuple[float, float]:
 def _size_errors(loaded: LoadedCase) -> list[str]:
     """A case that cannot fit in this machine's memory (usually coordinates in mm read as m, or a
     spacing in m read as mm) is refused before the builder tries to allocate it."""
+    import math
     import os
 
     from csph.engine.state import BYTES_PER_PARTICLE
@@ -751,10 +752,13 @@ def _size_errors(loaded: LoadedCase) -> list[str]:
     needed = (fluid + wall) * BYTES_PER_PARTICLE
     if needed <= memory:
         return []
-    return [f"{loaded.name}: particles.spacing: the case needs about {fluid + wall:.3g} particles "
-            f"({fluid:.3g} fluid, {wall:.3g} wall) at particles.spacing = {loaded.case.particles.spacing!r} m, "
-            f"about {needed / 2**30:.3g} GiB, more than this machine's {memory / 2**30:.3g} GiB of memory; check "
-            f"that the coordinates and the spacing are in metres, or coarsen the spacing."]
+    need = (f"about {fluid + wall:.3g} particles ({fluid:.3g} fluid, {wall:.3g} wall)"
+            f" at particles.spacing = {loaded.case.particles.spacing!r} m, about {needed / 2**30:.3g} GiB,"
+            if math.isfinite(needed) else
+            f"more particles than can be counted at particles.spacing = {loaded.case.particles.spacing!r} m,")
+    return [f"{loaded.name}: particles.spacing: the case needs {need} more than this machine's "
+            f"{memory / 2**30:.3g} GiB of memory; check that the coordinates and the spacing are in metres, or "
+            f"coarsen the spacing."]
 
 
 def check_case(loaded: LoadedCase) -> tuple[list[str], list[str]]:

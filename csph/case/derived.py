@@ -205,9 +205,15 @@ def lattice_count(block: FluidBlock, d0: float) -> int:
         radius = 0.5 * (block.max[cross[0]] - block.min[cross[0]])
         count = math.pi * (radius**2 - block.inner_radius**2) / d0**2
         if axis is not None:
-            count *= max(1, int(round((block.max[axis] - block.min[axis]) / d0)))
-        return max(1, int(round(count)))
-    return math.prod(max(1, int(round((hi - lo) / d0))) for lo, hi in zip(block.min, block.max))
+            count *= _lattice_points((block.max[axis] - block.min[axis]) / d0)
+        return _lattice_points(count)
+    return math.prod(_lattice_points((hi - lo) / d0) for lo, hi in zip(block.min, block.max))
+
+
+def _lattice_points(count: float):
+    """At least one; infinity for a count beyond any machine (a spacing of 1e-300 m), which the size
+    check then refuses with a message."""
+    return max(1, int(round(count))) if math.isfinite(count) and count < 1e300 else math.inf
 
 
 def derive(case: Case) -> Derived:
