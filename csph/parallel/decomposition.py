@@ -11,24 +11,57 @@ import numpy as np
 
 
 class Decomposition:
-    """Per rank r the box [lower[r], upper[r]) (half open on every axis)."""
+    """Per rank r the box [lower[r], upper[r]) (half open on every axis), and the bisection tree that cut
+    them: `cuts` rows (axis, position, left node, right node), a node below 0 being the leaf of rank
+    -node - 1. Without a tree (boxes given directly) points are matched against every box."""
 
-    def __init__(self, lower: np.ndarray, upper: np.ndarray):
+    def __init__(self, lower: np.ndarray, upper: np.ndarray, cuts: np.ndarray | None = None):
         self.lower = np.asarray(lower, dtype=np.float64)
         self.upper = np.asarray(upper, dtype=np.float64)
+        self.cuts = cuts
 
     @property
     def size(self) -> int:
         return self.lower.shape[0]
 
     def owner(self, position: np.ndarray) -> np.ndarray:
-        """The rank whose box holds each point."""
-        out = np.full(len(position), -1, dtype=np.int64)
-        for r in range(self.size):
-            inside = np.all((position >= self.lower[r]) & (position < self.upper[r]), axis=1)
-            out[inside] = r
-        # a non-finite position belongs to nobody: leave it with rank 0, where the guard stops the run
-        out[out < 0] = 0
+        """The rank whose box holds each point: down the bisection tree, O(N log P)."""
+        if self.cuts is None or len(self.cuts) == 0:
+            out = np.full(len(position), -1, dtype=np.int64)
+            for r in range(self.size):
+                inside = np.all((position >= self.lower[r]) & (position < self.upper[r]), axis=1)
+                out[inside] = r
+            out[out < 0] = 0  # a non-finite position: rank 0, where the guard stops the run
+            return out
+        node = np.zeros(len(position), dtype=np.int64)
+        active = node >= 0
+        while active.any():
+            rows = np.flatnonzero(active)
+            cut = self.cuts[node[rows]]
+            axis = cut[:, 0].astype(np.int64)
+            x = position[rows, axis]
+            # NaN compares false: a non-finite point goes right, to some leaf, where the guard stops it
+            node[rows] = np.where(x < cut[:, 1], cut[:, 2], cut[:, 3]).astype(np.int64)
+            active = node >= 0
+        return -node - 1
+
+    def neighbours_of(self, r: int, radius: float, period: np.ndarray) -> list[int]:
+        """The ranks whose boxes come within `radius` of box r (periodic images included)."""
+        out = []
+        for q in range(self.size):
+            if q == r:
+                continue
+            gap2 = 0.0
+            for d in range(self.lower.shape[1]):
+                lo, hi = self.lower[q, d], self.upper[q, d]
+                a, b = self.lower[r, d], self.upper[r, d]
+                gap = max(lo - b, a - hi, 0.0)
+                if period[d] > 0:
+                    for shift in (-period[d], period[d]):
+                        gap = min(gap, max(lo + shift - b, a - (hi + shift), 0.0))
+                gap2 += gap * gap
+            if gap2 < radius * radius:
+                out.append(q)
         return out
 
     def distance_to_box(self, position: np.ndarray, r: int, period: np.ndarray) -> np.ndarray:
@@ -61,11 +94,13 @@ def bisect(points: np.ndarray, weights: np.ndarray, ranks: int, region_lower, re
     upper = np.where(periodic, region_upper, np.inf)
     out_lower = np.empty((ranks, dim))
     out_upper = np.empty((ranks, dim))
+    cuts: list[list[float]] = []
 
-    def split(rows, first, count, lo, hi, extent_lo, extent_hi):
+    def split(rows, first, count, lo, hi, extent_lo, extent_hi) -> int:
+        """Cut for ranks first .. first + count - 1; returns the tree node (a leaf: -rank - 1)."""
         if count == 1:
             out_lower[first], out_upper[first] = lo, hi
-            return
+            return -first - 1
         left = count // 2
         if len(rows):
             p = points[rows]
@@ -94,10 +129,13 @@ def bisect(points: np.ndarray, weights: np.ndarray, ranks: int, region_lower, re
         ext_hi_left[axis] = cut
         ext_lo_right = extent_lo.copy()
         ext_lo_right[axis] = cut
-        split(rows[mask], first, left, lo, hi_left, extent_lo, ext_hi_left)
-        split(rows[~mask], first + left, count - left, lo_right, hi, ext_lo_right, extent_hi)
+        node = len(cuts)
+        cuts.append([float(axis), float(cut), 0.0, 0.0])
+        cuts[node][2] = split(rows[mask], first, left, lo, hi_left, extent_lo, ext_hi_left)
+        cuts[node][3] = split(rows[~mask], first + left, count - left, lo_right, hi, ext_lo_right, extent_hi)
+        return node
 
     finite = np.all(np.isfinite(points), axis=1)
     rows = np.flatnonzero(finite)
     split(rows, 0, ranks, lower, upper, region_lower.copy(), region_upper.copy())
-    return Decomposition(out_lower, out_upper)
+    return Decomposition(out_lower, out_upper, np.array(cuts, dtype=np.float64).reshape(-1, 4))

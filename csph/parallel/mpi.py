@@ -165,9 +165,8 @@ class MpiCommunicator:
         n = state.n_owned
         position = state.position[:n]
         send = {}
-        for q in range(self.size):
-            if q == self.rank:
-                continue
+        # only the ranks whose boxes come within the radius of this one can need its particles
+        for q in self.decomposition.neighbours_of(self.rank, radius, period):
             rows = np.flatnonzero(self.decomposition.distance_to_box(position, q, period) < radius)
             if len(rows):
                 send[q] = rows
