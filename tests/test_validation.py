@@ -183,20 +183,14 @@ def test_oldroyd_b_poiseuille_within_2_percent(beta0, elasticity, gradient):
 
 def drop_errors(case_file, spacing, gradient, *overrides):
     """(relative errors of the semi-axes against the ellipsoid ODE at the case's end time, surface roughness)."""
-    from csph.analysis.references import drop_semi_axes, drop_surface_roughness, ellipsoid_drop
+    from csph.analysis.references import drop_surface_roughness
+    from csph.analysis.study_references import drop_axis_errors
 
     sim = sim_of(case_file, f"particles.spacing={spacing}", f"scheme.gradient={gradient}", *overrides)
-    block = sim.case.fluid_blocks[0]
-    rates = np.diag(np.asarray(block.velocity.gradient))
+    errors = drop_axis_errors(sim)
     fluid = sim.state.kind == 0
-    # the ODE starts from the lattice drop's own second-moment axes (0.3 % off the nominal radius at 20 across)
-    start = drop_semi_axes(sim.state.position[fluid], sim.state.mass[fluid])
-    sim.advance_to(sim.case.time.end)
-    fluid = sim.state.kind == 0
-    got = drop_semi_axes(sim.state.position[fluid], sim.state.mass[fluid])
-    want = ellipsoid_drop(start, rates, sim.case.time.end)
     roughness = drop_surface_roughness(sim.state.position[fluid], sim.state.mass[fluid], spacing)
-    return (got - want) / want, roughness
+    return errors, roughness
 
 
 @pytest.mark.parametrize("spacing,gradient,major_error", [

@@ -68,7 +68,9 @@ def taylor_green(sim):
     return abs(rate - exact) / exact, "|decay rate - exact| / exact of the Taylor-Green vortex over t = 0 to 0.5 s"
 
 
-def elliptical_drop(sim):
+def drop_axis_errors(sim) -> np.ndarray:
+    """Relative errors of the drop's semi-axes at the case's end time against the ellipsoid ODE, which
+    starts from the lattice drop's own second-moment axes (0.3 % off the nominal radius at 20 across)."""
     block = sim.case.fluid_blocks[0]
     rates = np.diag(np.asarray(block.velocity.gradient))
     fluid = sim.state.kind == 0
@@ -77,7 +79,11 @@ def elliptical_drop(sim):
     fluid = sim.state.kind == 0
     got = drop_semi_axes(sim.state.position[fluid], sim.state.mass[fluid])
     want = ellipsoid_drop(start, rates, sim.case.time.end)
-    return float(np.abs((got - want) / want).max()), "largest relative error of the drop's semi-axes at the end time"
+    return (got - want) / want
+
+
+def elliptical_drop(sim):
+    return float(np.abs(drop_axis_errors(sim)).max()), "largest relative error of the drop's semi-axes at the end time"
 
 
 def dam_break(sim):

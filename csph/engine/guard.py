@@ -132,7 +132,6 @@ def outside_rows(s, grid) -> np.ndarray:
 def _blow_up(sim, check: str, rows: np.ndarray, what: str) -> BlowUp:
     s = sim.state
     o = sim.options
-    it = sim.integrator
     rows = np.asarray(rows, dtype=np.int64)
     named = []
     for i in rows[:NAMED]:

@@ -113,9 +113,9 @@ class Inflow:
         mine = self.comm.mine(pos)
         ids = np.arange(self.next_id, self.next_id + m, dtype=np.int64)
         mass = np.tile(self.rho0 * g.areas * self.d0, count)
-        state.append(pos[mine], np.tile(speed * g.normal, (int(mine.sum()), 1)), np.full(int(mine.sum()), self.rho0),
-                     mass[mine], np.full(int(mine.sum()), RESERVE, np.int8), ids[mine],
-                     np.full(int(mine.sum()), k, np.int16))
+        kept = int(mine.sum())
+        state.append(pos[mine], np.tile(speed * g.normal, (kept, 1)), np.full(kept, self.rho0), mass[mine],
+                     np.full(kept, RESERVE, np.int8), ids[mine], np.full(kept, k, np.int16))
         self.next_id += m
 
     def injected_volumes(self) -> list[float]:

@@ -153,11 +153,12 @@ class PredictorCorrector:
             limits["relaxation"] = relaxation
         return limits
 
-    def stable_step(self) -> float:
+    def stable_step(self, limits: dict[str, float] | None = None) -> float:
+        """The fixed step, or the tightest of `limits` (default: the current step_limits())."""
         o = self.system.options
         if o.fixed_step is not None:
             return o.fixed_step
-        return min(self.step_limits().values())
+        return min((limits or self.step_limits()).values())
 
     def step(self, dt: float):
         """One step of size dt from the state whose rates were evaluated last."""

@@ -81,7 +81,7 @@ class Simulation:
     def step(self, dt_max: float | None = None) -> float:
         """Advance one step (no longer than dt_max) and return its size."""
         self.limits_at_step_start = self.integrator.step_limits()
-        dt = self.integrator.stable_step()
+        dt = self.integrator.stable_step(self.limits_at_step_start)
         if dt_max is not None and dt > dt_max:
             dt = dt_max
         if self.inflow is not None:

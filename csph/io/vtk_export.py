@@ -306,18 +306,17 @@ def _export_xml(files, target: Path, fields, float_type, fmt: str, stem: str) ->
 
 
 def _export_vtkhdf(files, target: Path, fields, float_type) -> Path:
+    # a block is a file when it holds particles at some step (reserves come and go with the inlets);
+    # the fluid always is, so that there is a file to open
+    present = _kinds_present(files) | {0}
     writers: dict[str, VtkHdfWriter] = {}
     try:
-        first = True
+        for k, block in enumerate(BLOCKS):
+            if k in present:
+                writers[block] = VtkHdfWriter(target / f"{block}.vtkhdf", UNITS)
         for path in files:
             snap = _read(path)
             arrays = block_arrays(snap, fields, float_type)
-            if first:
-                # a block is a file when it holds particles at some step; reserves come and go with the inlets
-                for block in BLOCKS:
-                    if block == "fluid" or len(arrays[block][0]) or _kind_ever_present(files, BLOCKS.index(block)):
-                        writers[block] = VtkHdfWriter(target / f"{block}.vtkhdf", UNITS)
-                first = False
             for block, writer in writers.items():
                 points, data = arrays[block]
                 writer.write_step(float(snap["time"]), points, data)
@@ -327,9 +326,13 @@ def _export_vtkhdf(files, target: Path, fields, float_type) -> Path:
     return target / "fluid.vtkhdf"
 
 
-def _kind_ever_present(files, kind: int) -> bool:
+def _kinds_present(files) -> set[int]:
+    """The particle kinds any of the snapshots holds (one read of each file's kinds)."""
+    kinds: set[int] = set()
     for path in files:
-        with h5py.File(path, "r") as f:
-            if np.any(f["particles/kind"][()] == kind):
-                return True
-    return False
+        try:
+            with h5py.File(path, "r") as f:
+                kinds.update(int(k) for k in np.unique(f["particles/kind"][()]))
+        except (OSError, KeyError):
+            _read(path)  # the same message as any other unreadable snapshot
+    return kinds

@@ -54,6 +54,7 @@ class MpiCommunicator:
         self.region = None  # (lower, upper, periodic) of the simulation region
         self.send: dict[int, np.ndarray] = {}
         self.recv: dict[int, tuple[int, int]] = {}
+        self.recv_rows: dict[int, np.ndarray] = {}
         self.timers = {"halo": 0.0, "migration": 0.0, "reduction": 0.0}
         self.rebalances = 0
         # the window over which each rank's compute time is measured for rebalancing
@@ -179,6 +180,7 @@ class MpiCommunicator:
                 offset += counts[q]
         self.send, self.recv = send, recv
         _grow_halo(state, offset - n)
+        self.recv_rows = {q: np.arange(offset, offset + count) for q, (offset, count) in recv.items()}
         self.send_moving, self.recv_moving = None, None
         self._exchange(state, ("position", "velocity", "density", "pressure", "mass", "kind", "id"))
         # wall particles never move and keep their density and velocity: the exchanges of what moves
@@ -197,11 +199,9 @@ class MpiCommunicator:
         neighbour rank (one send and one receive each, however many fields); other types one by one.
         `moving_only`: only the rows of fluid particles and inlet reserves (walls' values do not change)."""
         if moving_only and self.send_moving is not None:
-            send = self.send_moving
-            recv_rows = self.recv_moving
+            send, recv_rows = self.send_moving, self.recv_moving
         else:
-            send = self.send
-            recv_rows = {q: np.arange(offset, offset + count) for q, (offset, count) in self.recv.items()}
+            send, recv_rows = self.send, self.recv_rows
         names = set(state.row_names())
         packed, single = [], []
         for name in fields:
