@@ -23,6 +23,7 @@ from pathlib import Path
 
 import numpy as np
 
+from csph.physics.log_conformation import integrate_homogeneous_log
 from csph.physics.rheology import MODEL_CODES, P_RATIO, P_RELAXATION, integrate_homogeneous, mode_parameters
 
 FLOWS = ("shear", "uniaxial", "planar")
@@ -48,6 +49,7 @@ class Material:
     model: int
     params: np.ndarray  # (modes, 5)
     solvent_viscosity: float  # [Pa s]
+    log_conformation: bool = False  # advance log(I + tau/G0) as the engine does (scheme.polymer_stress_form)
 
     @property
     def longest_time(self) -> float:
@@ -64,7 +66,8 @@ def material_of(case) -> Material:
     if fluid.model == "newtonian":
         raise ValueError("newtonian")
     eta0 = fluid.density * fluid.kinematic_viscosity
-    return Material(MODEL_CODES[fluid.model], mode_parameters(fluid), fluid.solvent_ratio * eta0)
+    return Material(MODEL_CODES[fluid.model], mode_parameters(fluid), fluid.solvent_ratio * eta0,
+                    case.scheme.polymer_stress_form == "log_conformation")
 
 
 def _integrate(material: Material, flow: str, rate: float, t_end: float, samples: int, tau0=None):
@@ -73,8 +76,8 @@ def _integrate(material: Material, flow: str, rate: float, t_end: float, samples
     every = max(1, steps // samples)
     if tau0 is None:
         tau0 = np.zeros((material.params.shape[0], 6))
-    return integrate_homogeneous(material.model, velocity_gradient(flow, rate), material.params, t_end, dt, every,
-                                 tau0)
+    integrate = integrate_homogeneous_log if material.log_conformation else integrate_homogeneous
+    return integrate(material.model, velocity_gradient(flow, rate), material.params, t_end, dt, every, tau0)
 
 
 def startup(material: Material, flow: str, rate: float, t_end: float, samples: int = 200):

@@ -23,14 +23,16 @@ def by_id(sim):
     return {name: getattr(s, name)[order] for name in ("position", "velocity", "density", "kind", "mass")}
 
 
-@pytest.mark.parametrize("which", ["slot_inlet", "xpp_csph_channel"])
+@pytest.mark.parametrize("which", ["slot_inlet", "xpp_csph_channel", "xpp_csph_channel_log_conformation"])
 def test_restored_run_is_bit_identical(tmp_path, which):
     if which == "slot_inlet":
         case = loaded(slot_case()).case  # inflow appends particles and turns reserves into fluid
     else:
+        form = "log_conformation" if which.endswith("log_conformation") else "direct"
         case = load_case(CASES / "poiseuille_xpp.yaml", ["particles.spacing=1e-4", "domain.max=[1.2e-3, 1.0e-3]",
                                                          "fluid_blocks.0.max=[1.2e-3, 1.0e-3]",
-                                                         "scheme.particle_shifting.form=fickian"]).case
+                                                         "scheme.particle_shifting.form=fickian",
+                                                         f"scheme.polymer_stress_form={form}"]).case
     # 200 steps of the slot (3 ms) hold two layer releases with their top-ups, across the checkpoint
     steps = 200 if which == "slot_inlet" else 60
     straight = Simulation(case)
@@ -49,9 +51,10 @@ def test_restored_run_is_bit_identical(tmp_path, which):
     a, b = by_id(straight), by_id(resumed)
     for name in a:
         assert np.array_equal(a[name], b[name]), name
-    if which == "xpp_csph_channel":
+    if which.startswith("xpp_csph_channel"):
         s1, s2 = straight.state, resumed.state
         assert np.array_equal(s1.polymer_stress[np.argsort(s1.id)], s2.polymer_stress[np.argsort(s2.id)])
+        assert np.abs(s1.polymer_stress).max() > 0
     else:
         assert resumed.inflow.injected_volumes() == straight.inflow.injected_volumes() != [0.0]
         assert straight.state.n > first.state.n  # particles were added after the checkpoint

@@ -183,6 +183,16 @@ class Scheme(Section):
             "an odd-even velocity mode undamped; see docs/method.md)."
         ),
     )
+    polymer_stress_form: Literal["direct", "log_conformation"] = Field(
+        "direct",
+        description=(
+            "Viscoelastic models: what the constitutive update advances. direct: the polymer stress tau of "
+            "each mode (paper eq. 18); log_conformation: psi = log(I + tau/G0) (Fattal & Kupferman 2004), "
+            "which keeps the conformation positive definite and holds at higher Weissenberg numbers, at the "
+            "cost of two 3x3 eigenproblems per particle, mode and half step (docs/models.md). "
+            "Not used by newtonian."
+        ),
+    )
     density_diffusion: DensityDiffusion = Field(
         default_factory=DensityDiffusion, description="Diffusive term in the continuity equation."
     )

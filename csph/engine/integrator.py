@@ -12,6 +12,7 @@ import math
 import numba as nb
 import numpy as np
 
+from csph.physics.log_conformation import polymer_stress_from_log
 from csph.sph.passes import FLUID, RESERVE
 
 
@@ -160,6 +161,21 @@ class PredictorCorrector:
             return o.fixed_step
         return min((limits or self.step_limits()).values())
 
+    def _polymer_pair(self):
+        """What the constitutive update advances and its start-of-step copy: the polymer stress, or its
+        log-conformation (csph.physics.log_conformation)."""
+        s = self.system.state
+        if self.system.options.log_conformation:
+            return s.log_conformation, s.log_conformation_start
+        return s.polymer_stress, s.polymer_stress_start
+
+    def _advance_polymer(self, n: int, dt: float):
+        s = self.system.state
+        o = self.system.options
+        advance_polymer(*self._polymer_pair(), s.polymer_stress_rate, s.kind, n, dt)
+        if o.log_conformation:
+            polymer_stress_from_log(s.log_conformation, o.mode_parameters, s.kind, n, s.polymer_stress)
+
     def step(self, dt: float):
         """One step of size dt from the state whose rates were evaluated last."""
         sys = self.system
@@ -169,17 +185,17 @@ class PredictorCorrector:
         polymer = sys.options.viscoelastic
         save_start(s.position, s.velocity, s.density, s.position_start, s.velocity_start, s.density_start, n)
         if polymer:
-            save_polymer_start(s.polymer_stress, s.polymer_stress_start, n)
+            save_polymer_start(*self._polymer_pair(), n)
         advance(s.position, s.velocity, s.density, s.position_start, s.velocity_start, s.density_start,
                 s.acceleration, s.density_rate, s.kind, n, 0.5 * dt, self.lower, g.box_length, g.periodic)
         if polymer:
-            advance_polymer(s.polymer_stress, s.polymer_stress_start, s.polymer_stress_rate, s.kind, n, 0.5 * dt)
+            self._advance_polymer(n, 0.5 * dt)
         sys.evaluate()
         n = s.n_owned  # under MPI the evaluation's rebuild may have migrated particles (with their start values)
         advance(s.position, s.velocity, s.density, s.position_start, s.velocity_start, s.density_start,
                 s.acceleration, s.density_rate, s.kind, n, dt, self.lower, g.box_length, g.periodic)
         if polymer:
-            advance_polymer(s.polymer_stress, s.polymer_stress_start, s.polymer_stress_rate, s.kind, n, dt)
+            self._advance_polymer(n, dt)
         if sys.shifting:
             sys.shift_particles(dt, self.umax)
         sys.evaluate()

@@ -58,7 +58,11 @@ class ParticleState:
             if name in self.enabled:
                 names.append(name)
         if self.polymer_stress is not None:
-            names += ["polymer_stress", "polymer_stress_start", "polymer_stress_rate"]
+            names += ["polymer_stress", "polymer_stress_rate"]
+            if "log_conformation" in self.enabled:
+                names += ["log_conformation", "log_conformation_start"]
+            else:
+                names.append("polymer_stress_start")
         if getattr(self, "inlet", None) is not None:
             names.append("inlet")
         return names
@@ -114,11 +118,18 @@ class ParticleState:
             setattr(self, name, grown)
         self.n_owned = n + m
 
-    def enable_polymer(self, modes: int, components: int):
-        """Polymer stress per mode, its copy at the start of the step and its rate."""
+    def enable_polymer(self, modes: int, components: int, log_conformation: bool = False):
+        """Polymer stress per mode, its copy at the start of the step and the rate of what the update
+        advances: the stress itself, or (log_conformation) psi = log(I + tau/G0), kept with its own
+        start copy while polymer_stress holds the tau it gives."""
         self.polymer_stress = np.zeros((self.n, modes, components))
-        self.polymer_stress_start = np.zeros_like(self.polymer_stress)
         self.polymer_stress_rate = np.zeros_like(self.polymer_stress)
+        if log_conformation:
+            self.enabled.add("log_conformation")
+            self.log_conformation = np.zeros_like(self.polymer_stress)  # tau = 0 at the start: psi = 0
+            self.log_conformation_start = np.zeros_like(self.polymer_stress)
+        else:
+            self.polymer_stress_start = np.zeros_like(self.polymer_stress)
 
     def enable_correction(self):
         self.enabled |= {"correction", "corrected"}

@@ -7,6 +7,7 @@ import numpy as np
 from csph.engine.options import Options
 from csph.engine.state import ParticleState
 from csph.parallel.serial import SerialCommunicator
+from csph.physics import log_conformation
 from csph.physics.eos import rest_pressure, update_pressure
 from csph.physics.rheology import stress_components
 from csph.sph import passes, polymer
@@ -52,7 +53,8 @@ class System:
         # the fused loop is the Newtonian TSPH path with Morris viscosity; everything else uses the separate passes
         self.fused = not (options.viscoelastic or self.stress_viscosity or self.corrected_gradient)
         if options.viscoelastic:
-            state.enable_polymer(options.mode_parameters.shape[0], stress_components(state.dim))
+            state.enable_polymer(options.mode_parameters.shape[0], stress_components(state.dim),
+                                 log_conformation=options.log_conformation)
         any_periodic = bool(np.any(self.periodic))
         if self.has_walls:
             # walls take pressure, ghost velocity and (viscoelastic runs) polymer stress from the fluid, eq. (35)
@@ -218,5 +220,9 @@ class System:
                                        s.extra_stress)
             self.comm.exchange_halo(s, ("extra_stress",))
             self._momentum_pass()
-        polymer.polymer_stress_rates(o.polymer_model, s.velocity_gradient, s.polymer_stress, o.mode_parameters,
-                                     s.kind, n, s.polymer_stress_rate)
+        if o.log_conformation:
+            log_conformation.log_conformation_rates(o.polymer_model, s.velocity_gradient, s.log_conformation,
+                                                    o.mode_parameters, s.kind, n, s.polymer_stress_rate)
+        else:
+            polymer.polymer_stress_rates(o.polymer_model, s.velocity_gradient, s.polymer_stress, o.mode_parameters,
+                                         s.kind, n, s.polymer_stress_rate)
