@@ -7,6 +7,7 @@
 #     --set domain.max=[0.12,0.08] --set fluid_blocks.0.max=[0.12,0.08] --set walls.2.centre=[0.06,0.04]
 #   We = 0.6 or 1:   --set fluid.modes.0.relaxation_time=100   (or 166.67), and time.end about 5 lambda
 #   the paper's 71 particles across the channel: --set particles.spacing=0.0011267606
+#   the log-conformation update (docs/models.md): --set scheme.polymer_stress_form=log_conformation
 name: cylinder_channel_oldroyd_b
 description: Oldroyd-B flow past a periodic array of cylinders in a channel, Lr = 2.5, We = 0.06
 dimension: 2

@@ -21,9 +21,11 @@ XPP_FLUID = dict(model="xpp", solvent_ratio=0.3,
                  modes=[dict(relaxation_time=0.01, share=1.0, stretch_ratio=0.8, arms=2, anisotropy=0.1)])
 
 
-def bench_case(particles: int, model: str = "newtonian", gradient: str = "tsph") -> Case:
+def bench_case(particles: int, model: str = "newtonian", gradient: str = "tsph", precision: str = "float64",
+               polymer_stress_form: str = "direct") -> Case:
     """A closed 3D box, fluid at rest with hydrostatic pressure filling its lower 80%, h = 1.3 d0;
-    Newtonian or one XPP mode, with the plain (tsph) or a corrected (kgc, csph) gradient."""
+    Newtonian or one XPP mode, with the plain (tsph) or a corrected (kgc, csph) gradient, in double or
+    single precision, with the direct or the log-conformation polymer update."""
     # fluid block n x n x 0.8 n cells; choose n so that the fluid has about `particles` particles
     n = max(6, round((particles / 0.8) ** (1 / 3)))
     d0 = 1.0 / n
@@ -32,7 +34,9 @@ def bench_case(particles: int, model: str = "newtonian", gradient: str = "tsph")
         particles=dict(spacing=d0, smoothing_ratio=1.3),
         fluid=dict(density=1000.0, kinematic_viscosity=1e-6, **(XPP_FLUID if model == "xpp" else {})),
         equation_of_state=dict(form="tait", sound_speed=30.0),
-        scheme=dict(gradient=gradient, density_diffusion=dict(form="molteni_colagrossi", coefficient=0.1),
+        scheme=dict(gradient=gradient, precision=precision,
+                    **({"polymer_stress_form": polymer_stress_form} if model == "xpp" else {}),
+                    density_diffusion=dict(form="molteni_colagrossi", coefficient=0.1),
                     artificial_viscosity=dict(coefficient=0.1, alpha=0.2)),
         time=dict(end=1.0), body_force=[0.0, 0.0, -9.81],
         walls=[dict(type="box", min=[0, 0, 0], max=[1.0, 1.0, 1.0])],
@@ -41,12 +45,13 @@ def bench_case(particles: int, model: str = "newtonian", gradient: str = "tsph")
     ))
 
 
-def _measure(particles: int, steps: int, model: str = "newtonian", gradient: str = "tsph") -> dict:
+def _measure(particles: int, steps: int, model: str = "newtonian", gradient: str = "tsph",
+             precision: str = "float64") -> dict:
     """Run in this process (its thread count fixed by NUMBA_NUM_THREADS)."""
     t0 = time.perf_counter()
     from csph.engine.simulation import Simulation
 
-    case = bench_case(particles, model, gradient)
+    case = bench_case(particles, model, gradient, precision)
     sim = Simulation(case)
     sim.step()  # everything compiled and warm
     setup = time.perf_counter() - t0
@@ -88,14 +93,15 @@ def _loop_figures(sim, steps: int, loop: float, setup: float) -> dict:
 
 
 def _measure_interleaved(particles: int, steps: int, variants, rounds: int = 3) -> list[dict]:
-    """Several (model, gradient) variants in this process: each timed loop of `steps` steps is run
-    `rounds` times, the variants taking turns, and the fastest round of each counts."""
+    """Several variants (model, gradient[, precision[, polymer_stress_form]]) in this process: each
+    timed loop of `steps` steps is run `rounds` times, the variants taking turns, and the fastest round
+    of each counts."""
     from csph.engine.simulation import Simulation
 
     sims, startup = [], []
-    for model, gradient in variants:
+    for variant in variants:
         t0 = time.perf_counter()
-        sim = Simulation(bench_case(particles, model, gradient))
+        sim = Simulation(bench_case(particles, *variant))
         sim.step()
         startup.append(time.perf_counter() - t0)
         sims.append(sim)
@@ -106,12 +112,14 @@ def _measure_interleaved(particles: int, steps: int, variants, rounds: int = 3) 
             for _ in range(steps):
                 sim.step()
             best[k] = min(best[k], time.perf_counter() - t1)
-    return [dict(_loop_figures(sim, steps, loop, setup), model=model, gradient=gradient, rounds=rounds)
-            for (model, gradient), sim, loop, setup in zip(variants, sims, best, startup)]
+    return [dict(_loop_figures(sim, steps, loop, setup), model=variant[0], gradient=variant[1],
+                 precision=sim.case.scheme.precision, polymer_stress_form=sim.case.scheme.polymer_stress_form,
+                 rounds=rounds)
+            for variant, sim, loop, setup in zip(variants, sims, best, startup)]
 
 
 def main(particles: int = 100_000, threads: list[int] | None = None, steps: int = 20, model: str = "newtonian",
-         gradient: str = "tsph") -> list[dict]:
+         gradient: str = "tsph", precision: str = "float64") -> list[dict]:
     """Measure each thread count in a fresh process: cold start (compile) and warm start (cache)."""
     from rich.console import Console
     from rich.table import Table
@@ -123,16 +131,16 @@ def main(particles: int = 100_000, threads: list[int] | None = None, steps: int 
     with tempfile.TemporaryDirectory() as cache:
         # cold start: an empty numba cache, so every kernel compiles
         env = dict(os.environ, NUMBA_NUM_THREADS=str(threads[0]), NUMBA_CACHE_DIR=cache)
-        code = f"import json, csph.bench as b; print(json.dumps(b._measure({particles}, 1, {model!r}, {gradient!r})))"
+        code = f"import json, csph.bench as b; print(json.dumps(b._measure({particles}, 1, {model!r}, {gradient!r}, {precision!r})))"
         out = subprocess.run([sys.executable, "-c", code], env=env, capture_output=True, text=True, check=True)
         cold = json.loads(out.stdout.strip().splitlines()[-1])["startup_seconds"]
     for k, nt in enumerate(threads):
         env = dict(os.environ, NUMBA_NUM_THREADS=str(nt))
-        code = f"import json, csph.bench as b; print(json.dumps(b._measure({particles}, {steps}, {model!r}, {gradient!r})))"
+        code = f"import json, csph.bench as b; print(json.dumps(b._measure({particles}, {steps}, {model!r}, {gradient!r}, {precision!r})))"
         out = subprocess.run([sys.executable, "-c", code], env=env, capture_output=True, text=True, check=True)
         results.append(json.loads(out.stdout.strip().splitlines()[-1]))
     label = ("Newtonian" if model == "newtonian" else "XPP (1 mode)") + " " + gradient.upper()
-    table = Table(title=f"csph bench: 3D box with walls, {label}, h = 1.3 d0, float64, {steps} steps")
+    table = Table(title=f"csph bench: 3D box with walls, {label}, h = 1.3 d0, {precision}, {steps} steps")
     for col in ("threads", "particles (fluid)", "particle-steps/s", "per thread", "neighbours/particle",
                 "bytes/particle", "rebuild / evaluation", "start-up s"):
         table.add_column(col, justify="right")

@@ -145,15 +145,19 @@ def _load_checked(case: Path, sets: Optional[list[str]]):
 
 def _bytes_per_particle(case) -> int:
     """Measured Newtonian figure plus what a viscoelastic or corrected run adds per particle."""
-    from csph.engine.state import BYTES_PER_PARTICLE
+    from csph.engine.state import BYTES_PER_PARTICLE, BYTES_PER_PARTICLE_FLOAT32
 
     extra = 0
+    real = 4 if case.scheme.precision == "float32" else 8
     if case.fluid.model != "newtonian" and case.fluid.modes:
         components = 4 if case.dimension == 2 else 6
-        extra += 3 * len(case.fluid.modes) * components * 8  # stress, its start copy and its rate
+        # stress, its rate and its start copy; the log form adds psi's copy at the start of the step
+        arrays = 4 if case.scheme.polymer_stress_form == "log_conformation" else 3
+        extra += arrays * len(case.fluid.modes) * components * real
     if case.scheme.gradient != "tsph":
-        extra += case.dimension**2 * 8 + 1  # A^-1 and the branch flag
-    return int(BYTES_PER_PARTICLE) + extra
+        extra += case.dimension**2 * real + 1  # A^-1 and the branch flag
+    base = BYTES_PER_PARTICLE if real == 8 else BYTES_PER_PARTICLE_FLOAT32
+    return int(base) + extra
 
 
 def _human_bytes(n: float) -> str:
@@ -552,6 +556,7 @@ def bench(
     steps: Annotated[Optional[int], typer.Option("--steps", min=1, help="Timed steps.", show_default=False)] = None,
     model: Annotated[str, typer.Option("--model", help="newtonian or xpp (one mode).")] = "newtonian",
     gradient: Annotated[str, typer.Option("--gradient", help="tsph, kgc or csph.")] = "tsph",
+    precision: Annotated[str, typer.Option("--precision", help="float64 or float32 (scheme.precision).")] = "float64",
     run_suite: Annotated[
         bool, typer.Option("--suite", help="Newtonian TSPH and CSPH, XPP CSPH and the paper's Table 1 drop, "
                                            "side by side (takes several minutes).")
@@ -574,7 +579,9 @@ def bench(
         raise CsphError(f"--model: expected newtonian or xpp (got {model!r})")
     if gradient not in ("tsph", "kgc", "csph"):
         raise CsphError(f"--gradient: expected tsph, kgc or csph (got {gradient!r})")
-    kwargs: dict = {"model": model, "gradient": gradient}
+    if precision not in ("float64", "float32"):
+        raise CsphError(f"--precision: expected float64 or float32 (got {precision!r})")
+    kwargs: dict = {"model": model, "gradient": gradient, "precision": precision}
     if particles is not None:
         kwargs["particles"] = particles
     if threads is not None:

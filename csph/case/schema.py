@@ -183,13 +183,23 @@ class Scheme(Section):
             "an odd-even velocity mode undamped; see docs/method.md)."
         ),
     )
+    precision: Literal["float64", "float32"] = Field(
+        "float64",
+        description=(
+            "Floating-point type of the particle fields. float32 stores velocity, density, pressure, stresses "
+            "and the work arrays in single precision (the sums in the pair loops stay double) and keeps "
+            "positions in double, so a particle's place is not rounded to 1e-7 of the domain; it saves memory "
+            "and costs accuracy (docs/accuracy-vs-cost.md measures both)."
+        ),
+    )
     polymer_stress_form: Literal["direct", "log_conformation"] = Field(
         "direct",
         description=(
             "Viscoelastic models: what the constitutive update advances. direct: the polymer stress tau of "
             "each mode (paper eq. 18); log_conformation: psi = log(I + tau/G0) (Fattal & Kupferman 2004), "
-            "which keeps the conformation positive definite and holds at higher Weissenberg numbers, at the "
-            "cost of two 3x3 eigenproblems per particle, mode and half step (docs/models.md). "
+            "which keeps the conformation positive definite by construction (the usual remedy for the "
+            "high-Weissenberg breakdown of grid codes), at the cost of two 3x3 eigenproblems per particle, mode "
+            "and half step (docs/models.md, docs/stability.md). "
             "Not used by newtonian."
         ),
     )

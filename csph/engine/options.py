@@ -51,6 +51,7 @@ class Options:
     csph_conditioning: float
     polymer_model: int  # 0 Newtonian, else rheology.OLDROYD_B or rheology.XPP
     mode_parameters: np.ndarray | None  # (modes, 5) rows (G0, lambda0b, r, nu, alpha)
+    float32: bool  # scheme.precision: single-precision fields (positions stay double)
     log_conformation: bool  # advance psi = log(I + tau/G0) instead of tau (csph.physics.log_conformation)
     shifting_coefficient: float  # 0 when shifting is off
     shifting_anticlumping: float
@@ -131,6 +132,7 @@ def options_from_case(case: Case) -> Options:
         csph_conditioning=sch.csph.conditioning,
         polymer_model=MODEL_CODES.get(case.fluid.model, 0),
         mode_parameters=None if case.fluid.model == "newtonian" else mode_parameters(case.fluid),
+        float32=sch.precision == "float32",
         log_conformation=case.fluid.model != "newtonian" and sch.polymer_stress_form == "log_conformation",
         shifting_coefficient=sch.particle_shifting.coefficient if sch.particle_shifting.form == "fickian" else 0.0,
         shifting_anticlumping=sch.particle_shifting.anticlumping,

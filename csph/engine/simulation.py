@@ -30,7 +30,7 @@ class Simulation:
             comm.decompose(sc.position, sc.kind, sc.lower, sc.upper, sc.periodic)
             mine = np.flatnonzero(comm.mine(sc.position))
         self.state = ParticleState(sc.position[mine], sc.velocity[mine], sc.density[mine], sc.mass[mine],
-                                   sc.kind[mine], ids[mine])
+                                   sc.kind[mine], ids[mine], real=np.float32 if self.options.float32 else np.float64)
         self.inflow = None
         if sc.inlet is not None:
             self.state.enable_inlets(sc.inlet[mine])

@@ -9,6 +9,8 @@ from csph.sph.passes import FLUID, WALL
 # state, work arrays and neighbour list per particle of a Newtonian run in 3D float64 with h = 1.3 d0, as
 # measured by `csph bench` (765 bytes); `csph validate` adds the viscoelastic and corrected-gradient arrays
 BYTES_PER_PARTICLE = 765
+# the same with scheme.precision: float32, measured by `csph bench --precision float32`
+BYTES_PER_PARTICLE_FLOAT32 = 637
 
 
 class ParticleState:
@@ -18,28 +20,31 @@ class ParticleState:
     RECOMPUTED = frozenset({"no_slip_velocity", "velocity_gradient", "extra_stress", "density_rate",
                             "acceleration", "density_gradient", "shift", "polymer_stress_rate", "correction", "corrected"})
 
-    def __init__(self, position, velocity, density, mass, kind, ids, pressure=None):
+    def __init__(self, position, velocity, density, mass, kind, ids, pressure=None, real=np.float64):
+        """`real`: the floating-point type of every per-particle field but the positions (and their
+        start-of-step copies), which stay float64 (scheme.precision: float32 is mixed precision)."""
         n, dim = position.shape
         self.dim = dim
         self.n_owned = n
+        self.real = real = np.dtype(real)
         self.position = np.ascontiguousarray(position, dtype=np.float64)
-        self.velocity = np.ascontiguousarray(velocity, dtype=np.float64)
-        self.density = np.ascontiguousarray(density, dtype=np.float64)
-        self.mass = np.ascontiguousarray(mass, dtype=np.float64)
+        self.velocity = np.ascontiguousarray(velocity, dtype=real)
+        self.density = np.ascontiguousarray(density, dtype=real)
+        self.mass = np.ascontiguousarray(mass, dtype=real)
         self.kind = np.ascontiguousarray(kind, dtype=np.int8)
         self.id = np.ascontiguousarray(ids, dtype=np.int64)
-        self.pressure = np.zeros(n) if pressure is None else np.ascontiguousarray(pressure, dtype=np.float64)
+        self.pressure = np.zeros(n, dtype=real) if pressure is None else np.ascontiguousarray(pressure, dtype=real)
         nsym = 3 if dim == 2 else 6
         # work arrays, allocated once
-        self.no_slip_velocity = np.zeros((n, dim))
-        self.velocity_gradient = np.zeros((n, dim * dim))
-        self.extra_stress = np.zeros((n, nsym))
-        self.density_rate = np.zeros(n)
-        self.acceleration = np.zeros((n, dim))
-        self.density_gradient = np.zeros((0, dim))
-        self.shift = np.zeros((0, dim))
+        self.no_slip_velocity = np.zeros((n, dim), dtype=real)
+        self.velocity_gradient = np.zeros((n, dim * dim), dtype=real)
+        self.extra_stress = np.zeros((n, nsym), dtype=real)
+        self.density_rate = np.zeros(n, dtype=real)
+        self.acceleration = np.zeros((n, dim), dtype=real)
+        self.density_gradient = np.zeros((0, dim), dtype=real)
+        self.shift = np.zeros((0, dim))  # float64: a displacement of the float64 positions
         self.polymer_stress = None  # viscoelastic runs only (enable_polymer)
-        self.correction = np.zeros((0, dim * dim))  # KGC/CSPH runs only (enable_correction)
+        self.correction = np.zeros((0, dim * dim), dtype=real)  # KGC/CSPH runs only (enable_correction)
         self.corrected = np.zeros(0, dtype=np.bool_)
         self.enabled: set[str] = set()  # optional per-particle arrays switched on (enable_*)
         # integrator copies of the state at the start of the step
@@ -122,7 +127,7 @@ class ParticleState:
         """Polymer stress per mode, its copy at the start of the step and the rate of what the update
         advances: the stress itself, or (log_conformation) psi = log(I + tau/G0), kept with its own
         start copy while polymer_stress holds the tau it gives."""
-        self.polymer_stress = np.zeros((self.n, modes, components))
+        self.polymer_stress = np.zeros((self.n, modes, components), dtype=self.real)
         self.polymer_stress_rate = np.zeros_like(self.polymer_stress)
         if log_conformation:
             self.enabled.add("log_conformation")
@@ -133,7 +138,7 @@ class ParticleState:
 
     def enable_correction(self):
         self.enabled |= {"correction", "corrected"}
-        self.correction = np.zeros((self.n, self.dim * self.dim))
+        self.correction = np.zeros((self.n, self.dim * self.dim), dtype=self.real)
         self.corrected = np.zeros(self.n, dtype=np.bool_)
 
     def enable_shifting(self):
@@ -142,7 +147,7 @@ class ParticleState:
 
     def enable_density_gradient(self):
         self.enabled.add("density_gradient")
-        self.density_gradient = np.zeros((self.n, self.dim))
+        self.density_gradient = np.zeros((self.n, self.dim), dtype=self.real)
 
     def nbytes(self) -> int:
         return sum(v.nbytes for v in vars(self).values() if isinstance(v, np.ndarray))

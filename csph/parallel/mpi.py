@@ -195,39 +195,46 @@ class MpiCommunicator:
         self.timers["halo"] += time.perf_counter() - t
 
     def _exchange(self, state, fields, moving_only: bool = False) -> None:
-        """Refresh the halo rows of `fields`: the float64 fields go packed side by side in one message per
-        neighbour rank (one send and one receive each, however many fields); other types one by one.
+        """Refresh the halo rows of `fields`: the floating-point fields go packed side by side, one
+        message per neighbour rank and floating-point type (float64; float32 fields of a single-precision
+        run), however many fields; other types one by one.
         `moving_only`: only the rows of fluid particles and inlet reserves (walls' values do not change)."""
         if moving_only and self.send_moving is not None:
             send, recv_rows = self.send_moving, self.recv_moving
         else:
             send, recv_rows = self.send, self.recv_rows
         names = set(state.row_names())
-        packed, single = [], []
+        packed: dict = {}  # dtype -> arrays
+        single = []
         for name in fields:
             array = getattr(state, name, None)
             if array is None or name not in names or array.shape[0] != state.n:
                 continue
-            (packed if array.dtype == np.float64 else single).append(array)
+            if array.dtype in (np.float64, np.float32):
+                packed.setdefault(array.dtype, []).append(array)
+            else:
+                single.append(array)
         requests = []
         keep = []  # send buffers must live until the sends complete
-        widths = [int(np.prod(a.shape[1:])) for a in packed]
-        total = sum(widths)
         received = {}
-        if total:
+        groups = []
+        for tag, (dtype, arrays) in enumerate(packed.items()):
+            widths = [int(np.prod(a.shape[1:])) for a in arrays]
+            total = sum(widths)
+            groups.append((tag, arrays, widths))
             for q, rows in send.items():
-                buf = np.empty((len(rows), total))
+                buf = np.empty((len(rows), total), dtype=dtype)
                 col = 0
-                for array, width in zip(packed, widths):
+                for array, width in zip(arrays, widths):
                     buf[:, col: col + width] = array[rows].reshape(len(rows), width)
                     col += width
                 keep.append(buf)
-                requests.append(self.comm.Isend(buf, dest=q, tag=0))
+                requests.append(self.comm.Isend(buf, dest=q, tag=tag))
             for q, rows in recv_rows.items():
-                received[q] = np.empty((len(rows), total))
-                requests.append(self.comm.Irecv(received[q], source=q, tag=0))
+                received[(tag, q)] = np.empty((len(rows), total), dtype=dtype)
+                requests.append(self.comm.Irecv(received[(tag, q)], source=q, tag=tag))
         singles = {}
-        for tag, array in enumerate(single, start=1):
+        for tag, array in enumerate(single, start=len(groups)):
             for q, rows in send.items():
                 buf = np.ascontiguousarray(array[rows])
                 keep.append(buf)
@@ -236,13 +243,14 @@ class MpiCommunicator:
                 singles[(tag, q)] = np.empty((len(rows),) + array.shape[1:], dtype=array.dtype)
                 requests.append(self.comm.Irecv(singles[(tag, q)], source=q, tag=tag))
         self.MPI.Request.Waitall(requests)
-        for q, buf in received.items():
-            rows = recv_rows[q]
-            col = 0
-            for array, width in zip(packed, widths):
-                array[rows] = buf[:, col: col + width].reshape((len(rows),) + array.shape[1:])
-                col += width
-        for tag, array in enumerate(single, start=1):
+        for tag, arrays, widths in groups:
+            for q, rows in recv_rows.items():
+                buf = received[(tag, q)]
+                col = 0
+                for array, width in zip(arrays, widths):
+                    array[rows] = buf[:, col: col + width].reshape((len(rows),) + array.shape[1:])
+                    col += width
+        for tag, array in enumerate(single, start=len(groups)):
             for q, rows in recv_rows.items():
                 array[rows] = singles[(tag, q)]
 
