@@ -47,7 +47,8 @@ def symmetric_eigen3(a, values, vectors):
     for _ in range(30):
         off = a[0, 1] * a[0, 1] + a[0, 2] * a[0, 2] + a[1, 2] * a[1, 2]
         diagonal = a[0, 0] * a[0, 0] + a[1, 1] * a[1, 1] + a[2, 2] * a[2, 2]
-        if off == 0.0 or off <= 1e-34 * diagonal:
+        # off-diagonal entries below 1e-16 of the diagonal's: converged to round-off
+        if off == 0.0 or off <= 1e-32 * diagonal:
             break
         for p in range(2):
             for q in range(p + 1, 3):
@@ -75,6 +76,9 @@ def symmetric_eigen3(a, values, vectors):
                     vkq = vectors[k, q]
                     vectors[k, p] = c * vkp - s * vkq
                     vectors[k, q] = s * vkp + c * vkq
+                # the rotation annihilates a_pq; set it exactly, so that the sweeps end
+                a[p, q] = 0.0
+                a[q, p] = 0.0
     for p in range(3):
         values[p] = a[p, p]
 
