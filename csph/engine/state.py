@@ -21,15 +21,18 @@ class ParticleState:
                             "acceleration", "density_gradient", "shift", "polymer_stress_rate", "correction", "corrected"})
 
     def __init__(self, position, velocity, density, mass, kind, ids, pressure=None, real=np.float64):
-        """`real`: the floating-point type of every per-particle field but the positions (and their
-        start-of-step copies), which stay float64 (scheme.precision: float32 is mixed precision)."""
+        """`real`: the floating-point type of every per-particle field but the positions and the density
+        (and their start-of-step copies), which stay float64 (scheme.precision: float32 is mixed
+        precision). The density must: a step changes it by dt rho div(u), which in a slow flow is below
+        half a float32 ulp of rho and would be rounded away, freezing the density (measured: a start-up
+        channel in float32 density kept its initial density exactly)."""
         n, dim = position.shape
         self.dim = dim
         self.n_owned = n
         self.real = real = np.dtype(real)
         self.position = np.ascontiguousarray(position, dtype=np.float64)
         self.velocity = np.ascontiguousarray(velocity, dtype=real)
-        self.density = np.ascontiguousarray(density, dtype=real)
+        self.density = np.ascontiguousarray(density, dtype=np.float64)
         self.mass = np.ascontiguousarray(mass, dtype=real)
         self.kind = np.ascontiguousarray(kind, dtype=np.int8)
         self.id = np.ascontiguousarray(ids, dtype=np.int64)
