@@ -64,6 +64,23 @@ def slot_file(folder: Path) -> Path:
     return path
 
 
+def assert_one_reduction_per_step(log: str, out: Path, inflow: bool) -> None:
+    """The time step, the guard's verdicts, stop requests and the neighbour-list rebuild plan travel in one
+    reduction per step; beyond it only set-up (a few), each diagnostics row (the particles outside the
+    region) and, with inlets, each layer release (its mass and the reservoir's rear) reduce."""
+    import re
+
+    found = re.search(r"MPI rank 0: (\d+) reductions in (\d+) steps", log)
+    assert found, log
+    reductions, steps = int(found.group(1)), int(found.group(2))
+    rows = len((out / "diagnostics.csv").read_text().splitlines()) - 1
+    extra = reductions - steps - rows
+    if inflow:
+        assert extra <= 0.2 * steps, (reductions, steps, rows)  # releases every 5 to 10 steps here
+    else:
+        assert extra <= 10, (reductions, steps, rows)  # measured: 8 (set-up)
+
+
 CONTRACT = {
     # Newtonian TSPH, periodic on both axes (no walls): the vortex crosses every rank boundary
     "taylor_green_periodic": (CASES / "taylor_green.yaml", ["particles.spacing=0.04"]),
@@ -91,7 +108,9 @@ def test_one_two_and_three_ranks_give_the_same_particles(tmp_path, name):
         assert done.returncode == 0, done.stderr
         runs[ranks] = last_snapshot(out)
         if ranks > 1:
-            assert f"{ranks} MPI ranks" in (out / "run.log").read_text()
+            log = (out / "run.log").read_text()
+            assert f"{ranks} MPI ranks" in log
+            assert_one_reduction_per_step(log, out, inflow=name == "slot_inlet")
     assert runs[1]["step"] == steps
     if name == "slot_inlet":
         assert np.count_nonzero(runs[1]["kind"] == 0) > np.count_nonzero(runs[1]["kind"] == 2)  # fluid released

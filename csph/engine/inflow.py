@@ -118,6 +118,10 @@ class Inflow:
                      np.full(kept, RESERVE, np.int8), ids[mine], np.full(kept, k, np.int16))
         self.next_id += m
 
+    def largest_speed(self) -> float:
+        """The fastest inlet's reserve speed now [m/s] (the same on every rank)."""
+        return max((abs(st.speed) for st in self.states), default=0.0)
+
     def injected_volumes(self) -> list[float]:
         return [st.injected_mass / self.rho0 for st in self.states]
 

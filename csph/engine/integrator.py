@@ -116,6 +116,9 @@ class PredictorCorrector:
         self.external_flags = None
         self.checks = np.zeros(0)
         self.external = np.zeros(0)
+        # under MPI the step's reduction also carries what the next step's rebuild plan needs
+        self.displacement = math.inf  # largest displacement since the neighbour list was built, all ranks
+        self.largest_shift = 0.0  # largest shift of the last step, all ranks
         system.evaluate()
         self._measure()
 
@@ -130,14 +133,28 @@ class PredictorCorrector:
             # stop requests (NaN compares false, so a non-finite value travels as its own flag)
             checks = list(self.local_checks()) if self.local_checks is not None else []
             external = list(self.external_flags()) if self.external_flags is not None else []
+            sys = self.system
+            displacement = sys.neighbours.displacement(s.position)
+            plan = [displacement if math.isfinite(displacement) else 1e300, 1.0 if sys.stale else 0.0,
+                    sys.largest_shift]
             reduced = comm.max_values([umax if finite else 0.0, amax if finite else 0.0, error if finite else 0.0,
-                                       0.0 if finite else 1.0] + checks + external)
+                                       0.0 if finite else 1.0] + plan + checks + external)
             umax, amax, error, bad = reduced[:4]
-            self.checks = reduced[4: 4 + len(checks)]
-            self.external = reduced[4 + len(checks):]
+            displacement, stale, self.largest_shift = reduced[4:7]
+            self.checks = reduced[7: 7 + len(checks)]
+            self.external = reduced[7 + len(checks):]
+            self.displacement = displacement if displacement < 1e300 else math.inf
             finite = bad == 0.0
             if not finite:
                 umax = amax = error = float("nan")
+            if stale:
+                # some rank's last evaluation ran on a list the plan wrongly kept: every rank rebuilds and
+                # evaluates again, then measures afresh
+                sys.stale = False
+                sys.neighbours.reference_position = None
+                sys.evaluate()
+                self._measure()
+                return
         self.umax, self.amax, self.density_error, self.finite = umax, amax, error, finite
 
     def step_limits(self) -> dict[str, float]:
@@ -183,6 +200,8 @@ class PredictorCorrector:
         n = s.n_owned
         g = sys.grid
         polymer = sys.options.viscoelastic
+        if sys.comm.parallel:
+            sys.plan_step(dt, self.displacement, self.umax, self.amax, self.largest_shift)
         save_start(s.position, s.velocity, s.density, s.position_start, s.velocity_start, s.density_start, n)
         if polymer:
             save_polymer_start(*self._polymer_pair(), n)
@@ -198,6 +217,10 @@ class PredictorCorrector:
             self._advance_polymer(n, dt)
         if sys.shifting:
             sys.shift_particles(dt, self.umax)
+            if sys.stale:
+                # the shift pass reads positions within the plan's reach: a stale list here is a broken bound
+                raise RuntimeError("neighbour list stale before the shift, against the step's rebuild plan")
         sys.evaluate()
         self._measure()
+        sys.planned_rebuild = None  # evaluations outside a step decide for themselves
 

@@ -530,6 +530,10 @@ def _run(sim, loaded, out: Path, wall0: float, setup_s: float, progress: bool, w
             bar.close()
             if diag is not None:
                 diag.close()
+        if comm.parallel:
+            timers = ", ".join(f"{k} {v:.3g} s" for k, v in comm.timers.items())
+            log.info("MPI rank %d: %d reductions in %d steps, %d neighbour-list builds; %s", comm.rank,
+                     comm.reductions, sim.step_count - step0, sim.system.neighbours.builds, timers)
         if stopped_by is not None:
             name = f"checkpoint_{sim.step_count:09d}.h5"
             message = (f"stopped by {stopped_by} at step {sim.step_count}, t = {sim.time:.6g} s, with a checkpoint "

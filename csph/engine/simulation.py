@@ -86,6 +86,7 @@ class Simulation:
             dt = dt_max
         if self.inflow is not None:
             self.inflow.before_step(self.state, self.time, dt)
+            self.system.reserve_speed = self.inflow.largest_speed()
         self.integrator.step(dt)
         if self.inflow is not None and self.inflow.after_step(self.state, self.time + dt, dt):
             self.system.neighbours.reference_position = None  # new rows: rebuild (and, in parallel, re-halo)

@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+import math
+
 import numpy as np
 
 from csph.engine.options import Options
@@ -19,7 +21,7 @@ from csph.sph.stress_rates import stress_rates_kernel
 from csph.sph.wall_values import wall_values_kernel
 from csph.sph.neighbours import NeighbourGrid, NeighbourList
 from csph.sph.passes import DIFFUSION_DELTA, FLUID
-from csph.sph.shifting import apply_shift, shifting_displacement
+from csph.sph.shifting import apply_shift, largest_norm, shifting_displacement
 
 
 _NO_POLYMER = np.zeros((0, 0, 0))
@@ -86,12 +88,45 @@ class System:
         if self.shifting:
             state.enable_shifting()
         self.evaluations = 0
+        # MPI: whether the neighbour list is rebuilt during a step is decided once, at the step's start, from
+        # the previous step's one reduction (plan_step); None: each evaluation decides with a reduction of its own
+        self.planned_rebuild: bool | None = None
+        self.stale = False  # an evaluation found the list stale where the plan said it would not be
+        self.largest_shift = 0.0  # this rank's largest shift in the last step [m]
+        self.reserve_speed = 0.0  # the speed inlet reserves move at in the coming step [m/s]
+
+    def plan_step(self, dt: float, displacement: float, umax: float, amax: float, shift: float):
+        """(MPI) Decide for the coming step of size dt whether its first evaluation rebuilds the neighbour
+        list, from the largest displacement since the last build, speed, acceleration and shift of all
+        ranks (the previous step's reduction), so that the step needs no reduction of its own.
+
+        Within the step a particle moves at most reach = dt (max(umax, reserve speed) + dt amax / 2) before
+        its shift: the midpoint is x0 + dt u0 / 2, the end x0 + dt u_mid with |u_mid| <= umax + dt amax / 2.
+        The shift is taken as at most 1.5 times the last step's largest; should it exceed that, the final
+        evaluation finds the list stale and the step's reduction has every rank rebuild and evaluate again.
+        After a rebuild at the midpoint, the end (where the shift pass reads the list) lies within 1.5 reach
+        of it; a step for which that exceeds half the skin decides at each evaluation instead."""
+        half_skin = 0.5 * self.neighbours.skin
+        reach = dt * (max(umax, self.reserve_speed) + 0.5 * dt * amax)
+        if not (math.isfinite(reach) and math.isfinite(displacement)) or 1.5 * reach > half_skin:
+            self.planned_rebuild = None
+        else:
+            self.planned_rebuild = displacement + reach + 1.5 * shift > half_skin
+        self.stale = False
 
     def refresh_neighbours(self) -> NeighbourList:
         """The neighbour list, rebuilt if particles moved too far since it was built."""
         s = self.state
         nl = self.neighbours
-        if self.comm.any(nl.needs_rebuild(s.position, s.n_owned)):
+        if self.planned_rebuild is None:
+            rebuild = self.comm.any(nl.needs_rebuild(s.position, s.n_owned))
+        else:
+            # the same on every rank: the plan is, and so is a list dropped by an inflow release or a restart
+            rebuild = self.planned_rebuild or nl.reference_position is None
+            self.planned_rebuild = False  # at most once in the step
+            if not rebuild and nl.needs_rebuild(s.position, s.n_owned):
+                self.stale = True
+        if rebuild:
             if self.comm.parallel:
                 # migrate, rebalance, sort by cell and take the halo rows of the new list
                 self.comm.rebuild(s, nl.support + nl.skin, self.grid.period,
@@ -112,6 +147,8 @@ class System:
                               self.grid.period, self.grid.inverse_period, o.shifting_coefficient * o.h * speed * dt,
                               o.shifting_anticlumping, o.shifting_max, s.shift)
         apply_shift(s.position, s.shift, s.kind, s.n_owned, self.grid.lower, self.grid.box_length, self.periodic)
+        if self.comm.parallel:
+            self.largest_shift = largest_norm(s.shift, s.kind, s.n_owned)
 
     def evaluate(self):
         """Rates (acceleration, density_rate) of the current state."""

@@ -56,6 +56,7 @@ class MpiCommunicator:
         self.recv: dict[int, tuple[int, int]] = {}
         self.recv_rows: dict[int, np.ndarray] = {}
         self.timers = {"halo": 0.0, "migration": 0.0, "reduction": 0.0}
+        self.reductions = 0  # collective reductions made (any, max_values, sum, min), for the tests and the bench
         self.rebalances = 0
         # the window over which each rank's compute time is measured for rebalancing
         self._window_start = time.perf_counter()
@@ -65,12 +66,14 @@ class MpiCommunicator:
     # ---------------------------------------------------------------- reductions
 
     def any(self, flag: bool) -> bool:
+        self.reductions += 1
         t = time.perf_counter()
         out = bool(self.comm.allreduce(1 if flag else 0, op=self.MPI.MAX))
         self.timers["reduction"] += time.perf_counter() - t
         return out
 
     def max_values(self, values) -> np.ndarray:
+        self.reductions += 1
         t = time.perf_counter()
         local = np.asarray(values, dtype=np.float64)
         out = np.empty_like(local)
@@ -79,9 +82,11 @@ class MpiCommunicator:
         return out
 
     def sum(self, value):
+        self.reductions += 1
         return self.comm.allreduce(value, op=self.MPI.SUM)
 
     def min(self, value: float) -> float:
+        self.reductions += 1
         return self.comm.allreduce(value, op=self.MPI.MIN)
 
     def barrier(self) -> None:

@@ -27,6 +27,8 @@ while no particle has moved more than half the skin since it was built
 
 from __future__ import annotations
 
+import math
+
 import numba as nb
 import numpy as np
 
@@ -278,6 +280,13 @@ class NeighbourList:
             self.reference_position = np.empty_like(position)
         np.copyto(self.reference_position, position)
         self.builds += 1
+
+    def displacement(self, position) -> float:
+        """Largest distance a particle (owned or halo) moved since the list was built; inf when there is
+        no list for these rows."""
+        if self.reference_position is None or self.reference_position.shape != position.shape:
+            return math.inf
+        return _max_displacement(position, self.reference_position, self.grid.box_length, self.grid.periodic)
 
     def needs_rebuild(self, position, n_owned) -> bool:
         if (self.reference_position is None or self.reference_position.shape != position.shape

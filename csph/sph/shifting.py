@@ -19,6 +19,8 @@ small fraction of a spacing each step; Sun et al. 2017 likewise neglect the ALE 
 
 from __future__ import annotations
 
+import math
+
 import numba as nb
 import numpy as np
 
@@ -94,3 +96,18 @@ def apply_shift(position, shift, kind, n_owned, lower, box_length, periodic):
             if periodic[d]:
                 x = lower[d] + (x - lower[d]) % box_length[d]
             position[i, d] = x
+
+
+@nb.njit(cache=True)
+def largest_norm(shift, kind, n_owned):
+    """Largest |shift| of a fluid particle (serial, no allocation)."""
+    dim = shift.shape[1]
+    worst = 0.0
+    for i in range(n_owned):
+        if kind[i] != FLUID:
+            continue
+        r2 = 0.0
+        for d in range(dim):
+            r2 += shift[i, d] * shift[i, d]
+        worst = max(worst, r2)
+    return math.sqrt(worst)
