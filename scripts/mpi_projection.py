@@ -28,7 +28,7 @@ ALPHA = 30e-6  # s per message, mpi4py Isend/Irecv with numpy packing over Infin
 ALPHA_REDUCTION = 10e-6  # s per tree level of an allreduce, including Python (assumed)
 NEIGHBOURS = 12  # ranks sharing a halo with a rank in a 3D bisection (typical; up to 26)
 EXCHANGES = {"newtonian_csph": 6, "xpp_csph": 8}  # halo exchanges per step (two evaluations)
-REDUCTIONS = 5  # allreduces per step: rebuild flag (2), step and guard measures, guard flags, signals
+REDUCTIONS = 1  # allreduces per step: step, guard, stop and rebuild-plan measures in one (rebuild steps add none)
 LAYERS = 3.0  # halo thickness in spacings: (2h + skin) / d0 with h = 1.3 d0
 WALL_WEIGHT = 0.05  # a wall particle's cost relative to a fluid one (csph.parallel.mpi.KIND_WEIGHT)
 CSPH_FACTOR = {"newtonian_csph": 1.56, "xpp_csph": 2.5}  # cost over Newtonian TSPH (docs/performance.md)

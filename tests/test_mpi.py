@@ -203,3 +203,61 @@ def test_sigterm_to_mpiexec_stops_every_rank_at_the_same_step_with_one_checkpoin
 
     checkpoints = sorted((out / "checkpoints").glob("checkpoint_*.h5"))
     assert len(checkpoints) == 1 and read_checkpoint(checkpoints[0])["ranks"] == 2
+
+
+MISSED_PLAN = '''
+import json, sys
+import numpy as np
+from csph.case.loader import load_case
+from csph.engine.integrator import PredictorCorrector
+from csph.engine.simulation import Simulation
+from csph.engine.system import System
+from csph.parallel.mpi import MpiCommunicator
+
+plan = System.plan_step
+System.plan_step = lambda self, dt, d, u, a, shift: plan(self, dt, d, u, a, 0.0)  # ignore the shifts: plans miss
+redone = [0]
+measure = PredictorCorrector._measure
+
+
+def counting(self):
+    redone[0] += bool(self.system.stale)
+    return measure(self)
+
+
+PredictorCorrector._measure = counting
+case = load_case(sys.argv[1], ["particles.spacing=0.04"]).case
+comm = MpiCommunicator()
+sim = Simulation(case, comm=comm)
+for _ in range(100):
+    sim.step()
+rows = comm.gather_rows(sim.state, ["id", "position", "velocity"])
+total_redone = comm.comm.allreduce(redone[0])
+if comm.rank == 0:
+    serial = Simulation(case)
+    for _ in range(100):
+        serial.step()
+    s = serial.state
+    a, b = np.argsort(rows["id"]), np.argsort(s.id[: s.n_owned])
+    errors = {k: float(np.abs(rows[k][a] - getattr(s, k)[: s.n_owned][b]).max() / np.abs(getattr(s, k)).max())
+              for k in ("position", "velocity")}
+    print(json.dumps({"redone": total_redone, "errors": errors}))
+'''
+
+
+def test_a_missed_rebuild_plan_is_caught_and_the_evaluation_redone(tmp_path):
+    """With the shifts left out of the rebuild plan, some final evaluations find their list stale; the
+    step's reduction has every rank rebuild and evaluate again, and the run still gives the serial answer."""
+    import json
+
+    script = tmp_path / "missed_plan.py"
+    script.write_text(MISSED_PLAN)
+    environment = dict(os.environ, NUMBA_NUM_THREADS="1")
+    done = subprocess.run([MPIEXEC, "-n", "2", sys.executable, str(script), str(CASES / "taylor_green.yaml")],
+                          capture_output=True, text=True, timeout=300, env=environment, cwd=ROOT)
+    assert done.returncode == 0, done.stderr
+    result = json.loads(done.stdout.strip().splitlines()[-1])
+    assert result["redone"] > 0  # measured: 6 redone evaluations in 100 steps
+    # the vortex's shifting amplifies round-off to about 5e-10 in 100 steps, forced or not (measured 3.5e-10
+    # forced, 4.8e-10 unforced); a list missing pairs would be off by 1e-3 or more
+    assert max(result["errors"].values()) < 1e-8, result
