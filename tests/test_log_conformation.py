@@ -58,8 +58,6 @@ def test_jacobi_eigen_decomposition_to_round_off(which):
 
 def test_stress_and_log_conformation_round_trip():
     rng = np.random.default_rng(5)
-    work = np.empty((3, 3, 3))
-    values = np.empty(3)
     g0 = 7.0
     for _ in range(20):
         psi = np.zeros(6)
@@ -67,15 +65,15 @@ def test_stress_and_log_conformation_round_trip():
         m = symmetric(rng, 0.5)
         psi[:] = (m[0, 0], m[1, 1], m[2, 2], m[0, 1], m[0, 2], m[1, 2])
         tau = np.empty(6)
-        stress_from_log(3, psi, g0, tau, work, values)
+        stress_from_log(3, psi, g0, tau)
         conf = np.eye(3) + np.array([[tau[0], tau[3], tau[4]], [tau[3], tau[1], tau[5]], [tau[4], tau[5], tau[2]]]) / g0
         assert np.all(np.linalg.eigvalsh(conf) > 0)
         back = np.empty(6)
-        log_from_stress(3, tau, g0, back, work, values)
+        log_from_stress(3, tau, g0, back)
         assert np.abs(back - psi).max() < 1e-12 * max(1.0, np.abs(psi).max())
     # no conformation has a stress with I + tau/G0 indefinite
     bad = np.empty(6)
-    log_from_stress(3, np.array([-2 * g0, 0, 0, 0, 0, 0.0]), g0, bad, work, values)
+    log_from_stress(3, np.array([-2 * g0, 0, 0, 0, 0, 0.0]), g0, bad)
     assert np.isnan(bad).any()
 
 
@@ -123,9 +121,6 @@ def test_log_form_restarts_from_a_stressed_state():
 def test_2d_storage_gives_the_3d_rate_of_a_plane_flow(model, mode):
     """2D storage (xx, yy, xy, zz) with a 2x2 gradient gives the 3D rate of the same plane flow."""
     rng = np.random.default_rng(2)
-    work = np.empty((3, 3, 3))
-    values = np.empty(3)
-    relax = np.empty(3)
     for _ in range(10):
         L2 = rng.normal(size=4)
         L3 = np.zeros(9)
@@ -135,8 +130,8 @@ def test_2d_storage_gives_the_3d_rate_of_a_plane_flow(model, mode):
         psi2 = psi3[[0, 1, 3, 2]].copy()
         r3 = np.empty(6)
         r2 = np.empty(4)
-        log_conformation_rate(model, 3, L3, psi3, mode[0], r3, work, values, relax)
-        log_conformation_rate(model, 2, L2, psi2, mode[0], r2, work, values, relax)
+        log_conformation_rate(model, 3, L3, psi3, mode[0], r3)
+        log_conformation_rate(model, 2, L2, psi2, mode[0], r2)
         assert np.abs(r2 - r3[[0, 1, 3, 2]]).max() < 1e-12 * np.abs(r3).max()
         assert abs(r3[4]) < 1e-14 and abs(r3[5]) < 1e-14
 
@@ -144,26 +139,23 @@ def test_2d_storage_gives_the_3d_rate_of_a_plane_flow(model, mode):
 def test_log_rate_is_the_chain_rule_of_the_direct_rate():
     """d(psi)/dt equals the derivative of log(I + tau/G0) along the direct stress rate, by finite differences."""
     rng = np.random.default_rng(8)
-    work = np.empty((3, 3, 3))
-    values = np.empty(3)
-    relax = np.empty(3)
     g0 = XPP_MODE[0, 0]
     for _ in range(5):
         L = rng.normal(size=9)
         tau = np.zeros(6)
         m = symmetric(rng, 0.5)
         psi = np.array([m[0, 0], m[1, 1], m[2, 2], m[0, 1], m[0, 2], m[1, 2]])
-        stress_from_log(3, psi, g0, tau, work, values)
+        stress_from_log(3, psi, g0, tau)
         rate_tau = np.empty(6)
         mode_stress_rate(XPP, 3, L, tau, XPP_MODE[0], rate_tau)
         eps = 1e-6
         plus = np.empty(6)
         minus = np.empty(6)
-        log_from_stress(3, tau + eps * rate_tau, g0, plus, work, values)
-        log_from_stress(3, tau - eps * rate_tau, g0, minus, work, values)
+        log_from_stress(3, tau + eps * rate_tau, g0, plus)
+        log_from_stress(3, tau - eps * rate_tau, g0, minus)
         want = (plus - minus) / (2 * eps)
         got = np.empty(6)
-        log_conformation_rate(XPP, 3, L, psi, XPP_MODE[0], got, work, values, relax)
+        log_conformation_rate(XPP, 3, L, psi, XPP_MODE[0], got)
         assert np.abs(got - want).max() < 1e-6 * np.abs(want).max()
 
 
@@ -196,10 +188,8 @@ def test_engine_log_form_follows_the_direct_form_in_a_channel():
     assert np.abs(a.velocity[ia][fluid] - b.velocity[ib][fluid]).max() < 1e-4 * u_scale
     assert np.abs(a.polymer_stress[ia][fluid] - b.polymer_stress[ib][fluid]).max() < 1e-4 * tau_scale
     assert "polymer_stress_start" not in b.row_names() and "log_conformation" in b.row_names()
-    work = np.empty((3, 3, 3))
-    values = np.empty(3)
     g0 = runs["log_conformation"].options.mode_parameters[0, 0]
     k = int(np.flatnonzero(b.kind[: b.n_owned] == 0)[0])
     tau = np.empty(4)
-    stress_from_log(2, b.log_conformation[k, 0], g0, tau, work, values)
+    stress_from_log(2, b.log_conformation[k, 0], g0, tau)
     assert np.array_equal(tau, b.polymer_stress[k, 0])

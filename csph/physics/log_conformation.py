@@ -19,8 +19,8 @@ threshold on close eigenvalues is needed. Then dpsi/dt = Q (that) Q^T.
 
 psi is stored like tau (3D: xx, yy, zz, xy, xz, yz; 2D: xx, yy, xy, zz). The momentum equation, the walls
 (eq. 35), output and the guard keep reading tau = G0 (exp(psi) - I), recomputed after each update.
-The 3x3 eigenproblem is solved by cyclic Jacobi rotations (a 2D conformation is block diagonal, and a
-rotation whose off-diagonal entry is zero is skipped, so 2D pays one 2x2 rotation per sweep).
+The 3x3 eigenproblem is solved by cyclic Jacobi rotations, in scalars (a 2D conformation is block
+diagonal, and a rotation whose off-diagonal entry is zero is skipped, so 2D pays one rotation).
 """
 
 from __future__ import annotations
@@ -33,128 +33,153 @@ import numpy as np
 from csph.physics.rheology import P_ALPHA, P_MODULUS, P_NU, P_RATIO, P_RELAXATION, XPP, xpp_f
 from csph.sph.kinds import FLUID
 
-# particles per chunk of a parallel pass: each chunk allocates its 3x3 work arrays once
-CHUNK = 256
+@nb.njit(cache=True, inline="always")
+def _rotation(app, aqq, apq):
+    """tan, cos and sin of the Jacobi rotation that annihilates a_pq (Numerical Recipes' stable form)."""
+    theta = (aqq - app) / (2.0 * apq)
+    t = 1.0 / (abs(theta) + math.sqrt(theta * theta + 1.0))
+    if theta < 0.0:
+        t = -t
+    c = 1.0 / math.sqrt(t * t + 1.0)
+    return t, c, t * c
+
+
+@nb.njit(cache=True)
+def eigen_sym3(a00, a11, a22, a01, a02, a12):
+    """Eigenvalues (w0, w1, w2) and eigenvectors (the columns of the 3x3 v, row by row) of a symmetric
+    3x3 matrix given by its distinct entries: cyclic Jacobi to round-off, 4 or 5 sweeps, in scalars (small
+    arrays cost numba more than the arithmetic)."""
+    v00 = 1.0
+    v01 = 0.0
+    v02 = 0.0
+    v10 = 0.0
+    v11 = 1.0
+    v12 = 0.0
+    v20 = 0.0
+    v21 = 0.0
+    v22 = 1.0
+    for _ in range(30):
+        off = a01 * a01 + a02 * a02 + a12 * a12
+        # off-diagonal entries below 1e-16 of the diagonal's: converged to round-off
+        if off == 0.0 or off <= 1e-32 * (a00 * a00 + a11 * a11 + a22 * a22):
+            break
+        if a01 != 0.0:  # pair (0, 1); the third row is 2
+            t, c, s = _rotation(a00, a11, a01)
+            a00 -= t * a01
+            a11 += t * a01
+            a01 = 0.0
+            a02, a12 = c * a02 - s * a12, s * a02 + c * a12
+            v00, v01 = c * v00 - s * v01, s * v00 + c * v01
+            v10, v11 = c * v10 - s * v11, s * v10 + c * v11
+            v20, v21 = c * v20 - s * v21, s * v20 + c * v21
+        if a02 != 0.0:  # pair (0, 2); the third row is 1
+            t, c, s = _rotation(a00, a22, a02)
+            a00 -= t * a02
+            a22 += t * a02
+            a02 = 0.0
+            a01, a12 = c * a01 - s * a12, s * a01 + c * a12
+            v00, v02 = c * v00 - s * v02, s * v00 + c * v02
+            v10, v12 = c * v10 - s * v12, s * v10 + c * v12
+            v20, v22 = c * v20 - s * v22, s * v20 + c * v22
+        if a12 != 0.0:  # pair (1, 2); the third row is 0
+            t, c, s = _rotation(a11, a22, a12)
+            a11 -= t * a12
+            a22 += t * a12
+            a12 = 0.0
+            a01, a02 = c * a01 - s * a02, s * a01 + c * a02
+            v01, v02 = c * v01 - s * v02, s * v01 + c * v02
+            v11, v12 = c * v11 - s * v12, s * v11 + c * v12
+            v21, v22 = c * v21 - s * v22, s * v21 + c * v22
+    return a00, a11, a22, v00, v01, v02, v10, v11, v12, v20, v21, v22
 
 
 @nb.njit(cache=True)
 def symmetric_eigen3(a, values, vectors):
     """Eigenvalues `values` (3) and eigenvectors (the columns of `vectors`, 3x3) of the symmetric 3x3
-    `a`, which is overwritten; cyclic Jacobi to round-off (quadratic convergence, a few sweeps)."""
-    for p in range(3):
-        for q in range(3):
-            vectors[p, q] = 1.0 if p == q else 0.0
-    for _ in range(30):
-        off = a[0, 1] * a[0, 1] + a[0, 2] * a[0, 2] + a[1, 2] * a[1, 2]
-        diagonal = a[0, 0] * a[0, 0] + a[1, 1] * a[1, 1] + a[2, 2] * a[2, 2]
-        # off-diagonal entries below 1e-16 of the diagonal's: converged to round-off
-        if off == 0.0 or off <= 1e-32 * diagonal:
-            break
-        for p in range(2):
-            for q in range(p + 1, 3):
-                apq = a[p, q]
-                if apq == 0.0:
-                    continue
-                theta = (a[q, q] - a[p, p]) / (2.0 * apq)
-                t = 1.0 / (abs(theta) + math.sqrt(theta * theta + 1.0))
-                if theta < 0.0:
-                    t = -t
-                c = 1.0 / math.sqrt(t * t + 1.0)
-                s = t * c
-                for k in range(3):
-                    akp = a[k, p]
-                    akq = a[k, q]
-                    a[k, p] = c * akp - s * akq
-                    a[k, q] = s * akp + c * akq
-                for k in range(3):
-                    apk = a[p, k]
-                    aqk = a[q, k]
-                    a[p, k] = c * apk - s * aqk
-                    a[q, k] = s * apk + c * aqk
-                for k in range(3):
-                    vkp = vectors[k, p]
-                    vkq = vectors[k, q]
-                    vectors[k, p] = c * vkp - s * vkq
-                    vectors[k, q] = s * vkp + c * vkq
-                # the rotation annihilates a_pq; set it exactly, so that the sweeps end
-                a[p, q] = 0.0
-                a[q, p] = 0.0
-    for p in range(3):
-        values[p] = a[p, p]
+    array `a` (eigen_sym3 on arrays, for tests and tools)."""
+    w0, w1, w2, v00, v01, v02, v10, v11, v12, v20, v21, v22 = eigen_sym3(
+        a[0, 0], a[1, 1], a[2, 2], a[0, 1], a[0, 2], a[1, 2])
+    values[0] = w0
+    values[1] = w1
+    values[2] = w2
+    vectors[0, 0] = v00
+    vectors[0, 1] = v01
+    vectors[0, 2] = v02
+    vectors[1, 0] = v10
+    vectors[1, 1] = v11
+    vectors[1, 2] = v12
+    vectors[2, 0] = v20
+    vectors[2, 1] = v21
+    vectors[2, 2] = v22
 
 
-@nb.njit(cache=True)
-def _load(dim, sym, a):
-    """The 3x3 matrix of a symmetric-storage mode (zero xz, yz in 2D)."""
+@nb.njit(cache=True, inline="always")
+def _entries(dim, sym):
+    """(xx, yy, zz, xy, xz, yz) of a mode in symmetric storage (zero xz, yz in 2D)."""
     if dim == 3:
-        a[0, 0] = sym[0]
-        a[1, 1] = sym[1]
-        a[2, 2] = sym[2]
-        a[0, 1] = a[1, 0] = sym[3]
-        a[0, 2] = a[2, 0] = sym[4]
-        a[1, 2] = a[2, 1] = sym[5]
+        return sym[0], sym[1], sym[2], sym[3], sym[4], sym[5]
+    return sym[0], sym[1], sym[3], sym[2], 0.0, 0.0
+
+
+@nb.njit(cache=True, inline="always")
+def _store(dim, sym, xx, yy, zz, xy, xz, yz):
+    if dim == 3:
+        sym[0] = xx
+        sym[1] = yy
+        sym[2] = zz
+        sym[3] = xy
+        sym[4] = xz
+        sym[5] = yz
     else:
-        a[0, 0] = sym[0]
-        a[1, 1] = sym[1]
-        a[0, 1] = a[1, 0] = sym[2]
-        a[2, 2] = sym[3]
-        a[0, 2] = a[2, 0] = 0.0
-        a[1, 2] = a[2, 1] = 0.0
+        sym[0] = xx
+        sym[1] = yy
+        sym[2] = xy
+        sym[3] = zz
 
 
-@nb.njit(cache=True)
-def _store_rotated(dim, vectors, diagonal_basis, sym, shift):
-    """sym = Q A Q^T - shift I in symmetric storage, with A given in the eigenbasis (3x3)."""
-    for p in range(3):
-        for q in range(p, 3):
-            v = 0.0
-            for k in range(3):
-                qpk = vectors[p, k]
-                for m in range(3):
-                    v += qpk * diagonal_basis[k, m] * vectors[q, m]
-            if p == q:
-                v -= shift
-            if dim == 3:
-                if p == q:
-                    sym[p] = v
-                elif p == 0:
-                    sym[2 + q] = v  # xy -> 3, xz -> 4
-                else:
-                    sym[5] = v
-            else:
-                if p == q and p < 2:
-                    sym[p] = v
-                elif p == 2 and q == 2:
-                    sym[3] = v
-                elif p == 0 and q == 1:
-                    sym[2] = v
+@nb.njit(cache=True, inline="always")
+def _rotate_back(v00, v01, v02, v10, v11, v12, v20, v21, v22, d00, d11, d22, d01, d02, d12):
+    """The distinct entries (xx, yy, zz, xy, xz, yz) of Q D Q^T, D symmetric, Q = v (columns the basis)."""
+    # Q D, row by row
+    q00 = v00 * d00 + v01 * d01 + v02 * d02
+    q01 = v00 * d01 + v01 * d11 + v02 * d12
+    q02 = v00 * d02 + v01 * d12 + v02 * d22
+    q10 = v10 * d00 + v11 * d01 + v12 * d02
+    q11 = v10 * d01 + v11 * d11 + v12 * d12
+    q12 = v10 * d02 + v11 * d12 + v12 * d22
+    q20 = v20 * d00 + v21 * d01 + v22 * d02
+    q21 = v20 * d01 + v21 * d11 + v22 * d12
+    q22 = v20 * d02 + v21 * d12 + v22 * d22
+    return (q00 * v00 + q01 * v01 + q02 * v02,
+            q10 * v10 + q11 * v11 + q12 * v12,
+            q20 * v20 + q21 * v21 + q22 * v22,
+            q00 * v10 + q01 * v11 + q02 * v12,
+            q00 * v20 + q01 * v21 + q02 * v22,
+            q10 * v20 + q11 * v21 + q12 * v22)
 
 
-@nb.njit(cache=True)
-def _relaxation_over_conformation(model, params, l0, l1, l2, out):
+@nb.njit(cache=True, inline="always")
+def _relaxation_over_conformation(model, params, l0, l1, l2):
     """R_i / (G0 l_i) per eigendirection: the relaxation part of the stress rate at tau_i = G0 (l_i - 1),
     divided by G0 l_i (e^{-psi} R / G0 in the eigenbasis)."""
     modulus = params[P_MODULUS]
     lam = params[P_RELAXATION]
-    t0 = modulus * (l0 - 1.0)
-    t1 = modulus * (l1 - 1.0)
-    t2 = modulus * (l2 - 1.0)
     if model == XPP:
+        t0 = modulus * (l0 - 1.0)
+        t1 = modulus * (l1 - 1.0)
+        t2 = modulus * (l2 - 1.0)
         f = xpp_f(t0, t1, t2, 0.0, 0.0, 0.0, modulus, params[P_RATIO], params[P_NU], params[P_ALPHA])
         a = params[P_ALPHA] / (lam * modulus)
         iso = modulus / lam * (f - 1.0)
         k = f / lam
-        out[0] = (-k * t0 - iso - a * t0 * t0) / (modulus * l0)
-        out[1] = (-k * t1 - iso - a * t1 * t1) / (modulus * l1)
-        out[2] = (-k * t2 - iso - a * t2 * t2) / (modulus * l2)
-    else:
-        # Oldroyd-B: R = -tau / lam, so R / (G0 l) = -(1 - 1/l) / lam
-        out[0] = -(1.0 - 1.0 / l0) / lam
-        out[1] = -(1.0 - 1.0 / l1) / lam
-        out[2] = -(1.0 - 1.0 / l2) / lam
+        return ((-k * t0 - iso - a * t0 * t0) / (modulus * l0),
+                (-k * t1 - iso - a * t1 * t1) / (modulus * l1),
+                (-k * t2 - iso - a * t2 * t2) / (modulus * l2))
+    # Oldroyd-B: R = -tau / lam, so R / (G0 l) = -(1 - 1/l) / lam
+    return -(1.0 - 1.0 / l0) / lam, -(1.0 - 1.0 / l1) / lam, -(1.0 - 1.0 / l2) / lam
 
 
-@nb.njit(cache=True)
+@nb.njit(cache=True, inline="always")
 def _log_divided_difference(mu_i, mu_j):
     """(mu_j - mu_i) / (e^mu_j - e^mu_i), exact also as mu_j -> mu_i (where it tends to e^-mu)."""
     d = mu_j - mu_i
@@ -165,69 +190,75 @@ def _log_divided_difference(mu_i, mu_j):
 
 
 @nb.njit(cache=True)
-def log_conformation_rate(model, dim, grad_u, psi, params, rate, work, values, relax):
-    """rate = d(psi)/dt of one mode (module docstring); grad_u[a * dim + b] = du_a/dx_b.
-    work: (3, 3, 3) scratch, values and relax: (3) scratch."""
-    a = work[0]
-    vectors = work[1]
-    rotated = work[2]
-    _load(dim, psi, a)
-    symmetric_eigen3(a, values, vectors)
-    # M = Q^T L Q, into a (no longer needed)
-    for p in range(3):
-        for q in range(3):
-            v = 0.0
-            for r in range(dim):
-                for s in range(dim):
-                    v += vectors[r, p] * grad_u[r * dim + s] * vectors[s, q]
-            a[p, q] = v
-    l0 = math.exp(values[0])
-    l1 = math.exp(values[1])
-    l2 = math.exp(values[2])
-    _relaxation_over_conformation(model, params, l0, l1, l2, relax)
-    lam = (l0, l1, l2)
-    for p in range(3):
-        rotated[p, p] = 2.0 * a[p, p] + relax[p]
-        for q in range(p + 1, 3):
-            v = (lam[q] * a[p, q] + lam[p] * a[q, p]) * _log_divided_difference(values[p], values[q])
-            rotated[p, q] = v
-            rotated[q, p] = v
-    _store_rotated(dim, vectors, rotated, rate, 0.0)
+def log_conformation_rate(model, dim, grad_u, psi, params, rate):
+    """rate = d(psi)/dt of one mode (module docstring); grad_u[a * dim + b] = du_a/dx_b."""
+    xx, yy, zz, xy, xz, yz = _entries(dim, psi)
+    mu0, mu1, mu2, v00, v01, v02, v10, v11, v12, v20, v21, v22 = eigen_sym3(xx, yy, zz, xy, xz, yz)
+    # the velocity gradient as a 3x3 (zero out of plane in 2D)
+    if dim == 3:
+        g00, g01, g02 = grad_u[0], grad_u[1], grad_u[2]
+        g10, g11, g12 = grad_u[3], grad_u[4], grad_u[5]
+        g20, g21, g22 = grad_u[6], grad_u[7], grad_u[8]
+    else:
+        g00, g01, g02 = grad_u[0], grad_u[1], 0.0
+        g10, g11, g12 = grad_u[2], grad_u[3], 0.0
+        g20, g21, g22 = 0.0, 0.0, 0.0
+    # L Q, then M = Q^T (L Q)
+    p00 = g00 * v00 + g01 * v10 + g02 * v20
+    p01 = g00 * v01 + g01 * v11 + g02 * v21
+    p02 = g00 * v02 + g01 * v12 + g02 * v22
+    p10 = g10 * v00 + g11 * v10 + g12 * v20
+    p11 = g10 * v01 + g11 * v11 + g12 * v21
+    p12 = g10 * v02 + g11 * v12 + g12 * v22
+    p20 = g20 * v00 + g21 * v10 + g22 * v20
+    p21 = g20 * v01 + g21 * v11 + g22 * v21
+    p22 = g20 * v02 + g21 * v12 + g22 * v22
+    m00 = v00 * p00 + v10 * p10 + v20 * p20
+    m11 = v01 * p01 + v11 * p11 + v21 * p21
+    m22 = v02 * p02 + v12 * p12 + v22 * p22
+    m01 = v00 * p01 + v10 * p11 + v20 * p21
+    m10 = v01 * p00 + v11 * p10 + v21 * p20
+    m02 = v00 * p02 + v10 * p12 + v20 * p22
+    m20 = v02 * p00 + v12 * p10 + v22 * p20
+    m12 = v01 * p02 + v11 * p12 + v21 * p22
+    m21 = v02 * p01 + v12 * p11 + v22 * p21
+    l0 = math.exp(mu0)
+    l1 = math.exp(mu1)
+    l2 = math.exp(mu2)
+    r0, r1, r2 = _relaxation_over_conformation(model, params, l0, l1, l2)
+    d01 = (l1 * m01 + l0 * m10) * _log_divided_difference(mu0, mu1)
+    d02 = (l2 * m02 + l0 * m20) * _log_divided_difference(mu0, mu2)
+    d12 = (l2 * m12 + l1 * m21) * _log_divided_difference(mu1, mu2)
+    rxx, ryy, rzz, rxy, rxz, ryz = _rotate_back(v00, v01, v02, v10, v11, v12, v20, v21, v22,
+                                                2.0 * m00 + r0, 2.0 * m11 + r1, 2.0 * m22 + r2, d01, d02, d12)
+    _store(dim, rate, rxx, ryy, rzz, rxy, rxz, ryz)
 
 
 @nb.njit(cache=True)
-def stress_from_log(dim, psi, modulus, tau, work, values):
+def stress_from_log(dim, psi, modulus, tau):
     """tau = G0 (exp(psi) - I) of one mode, in symmetric storage."""
-    a = work[0]
-    vectors = work[1]
-    rotated = work[2]
-    _load(dim, psi, a)
-    symmetric_eigen3(a, values, vectors)
-    for p in range(3):
-        for q in range(3):
-            rotated[p, q] = 0.0
-        rotated[p, p] = modulus * math.exp(values[p])
-    _store_rotated(dim, vectors, rotated, tau, modulus)
+    xx, yy, zz, xy, xz, yz = _entries(dim, psi)
+    mu0, mu1, mu2, v00, v01, v02, v10, v11, v12, v20, v21, v22 = eigen_sym3(xx, yy, zz, xy, xz, yz)
+    txx, tyy, tzz, txy, txz, tyz = _rotate_back(v00, v01, v02, v10, v11, v12, v20, v21, v22,
+                                                modulus * math.exp(mu0), modulus * math.exp(mu1),
+                                                modulus * math.exp(mu2), 0.0, 0.0, 0.0)
+    _store(dim, tau, txx - modulus, tyy - modulus, tzz - modulus, txy, txz, tyz)
 
 
 @nb.njit(cache=True)
-def log_from_stress(dim, tau, modulus, psi, work, values):
+def log_from_stress(dim, tau, modulus, psi):
     """psi = log(I + tau/G0) of one mode, in symmetric storage; NaN where I + tau/G0 is not positive
     definite (no conformation has that stress)."""
-    a = work[0]
-    vectors = work[1]
-    rotated = work[2]
-    _load(dim, tau, a)
-    for p in range(3):
-        for q in range(3):
-            a[p, q] /= modulus
-        a[p, p] += 1.0
-    symmetric_eigen3(a, values, vectors)
-    for p in range(3):
-        for q in range(3):
-            rotated[p, q] = 0.0
-        rotated[p, p] = math.log(values[p]) if values[p] > 0.0 else math.nan
-    _store_rotated(dim, vectors, rotated, psi, 0.0)
+    xx, yy, zz, xy, xz, yz = _entries(dim, tau)
+    g = 1.0 / modulus
+    l0, l1, l2, v00, v01, v02, v10, v11, v12, v20, v21, v22 = eigen_sym3(
+        1.0 + g * xx, 1.0 + g * yy, 1.0 + g * zz, g * xy, g * xz, g * yz)
+    m0 = math.log(l0) if l0 > 0.0 else math.nan
+    m1 = math.log(l1) if l1 > 0.0 else math.nan
+    m2 = math.log(l2) if l2 > 0.0 else math.nan
+    pxx, pyy, pzz, pxy, pxz, pyz = _rotate_back(v00, v01, v02, v10, v11, v12, v20, v21, v22,
+                                                m0, m1, m2, 0.0, 0.0, 0.0)
+    _store(dim, psi, pxx, pyy, pzz, pxy, pxz, pyz)
 
 
 @nb.njit(cache=True, parallel=True)
@@ -235,17 +266,11 @@ def log_conformation_rates(model, velocity_gradient, log_conformation, params, k
     """d(psi)/dt of every mode of every fluid particle."""
     dim = int(math.sqrt(velocity_gradient.shape[1]) + 0.5)
     modes = log_conformation.shape[1]
-    chunks = (n_owned + CHUNK - 1) // CHUNK
-    for chunk in nb.prange(chunks):
-        work = np.empty((3, 3, 3))
-        values = np.empty(3)
-        relax = np.empty(3)
-        for i in range(chunk * CHUNK, min(n_owned, (chunk + 1) * CHUNK)):
-            if kind[i] != FLUID:
-                continue
-            for m in range(modes):
-                log_conformation_rate(model, dim, velocity_gradient[i], log_conformation[i, m], params[m],
-                                      rate[i, m], work, values, relax)
+    for i in nb.prange(n_owned):
+        if kind[i] != FLUID:
+            continue
+        for m in range(modes):
+            log_conformation_rate(model, dim, velocity_gradient[i], log_conformation[i, m], params[m], rate[i, m])
 
 
 @nb.njit(cache=True, parallel=True)
@@ -254,15 +279,11 @@ def polymer_stress_from_log(log_conformation, params, kind, n_owned, polymer_str
     comps = log_conformation.shape[2]
     dim = 3 if comps == 6 else 2
     modes = log_conformation.shape[1]
-    chunks = (n_owned + CHUNK - 1) // CHUNK
-    for chunk in nb.prange(chunks):
-        work = np.empty((3, 3, 3))
-        values = np.empty(3)
-        for i in range(chunk * CHUNK, min(n_owned, (chunk + 1) * CHUNK)):
-            if kind[i] != FLUID:
-                continue
-            for m in range(modes):
-                stress_from_log(dim, log_conformation[i, m], params[m, P_MODULUS], polymer_stress[i, m], work, values)
+    for i in nb.prange(n_owned):
+        if kind[i] != FLUID:
+            continue
+        for m in range(modes):
+            stress_from_log(dim, log_conformation[i, m], params[m, P_MODULUS], polymer_stress[i, m])
 
 
 @nb.njit(cache=True)
@@ -281,34 +302,31 @@ def integrate_homogeneous_log(model, grad_u, params, t_end, dt, out_every, tau0)
     k3 = np.zeros(6)
     k4 = np.zeros(6)
     trial = np.zeros(6)
-    work = np.empty((3, 3, 3))
-    values = np.empty(3)
-    relax = np.empty(3)
     tau = np.zeros(6)
     for m in range(modes):
-        log_from_stress(3, tau0[m], params[m, P_MODULUS], psi[m], work, values)
+        log_from_stress(3, tau0[m], params[m, P_MODULUS], psi[m])
         for c in range(6):
             stress[0, m, c] = tau0[m, c]
     count = 1
     for step in range(1, steps + 1):
         for m in range(modes):
             p = params[m]
-            log_conformation_rate(model, 3, grad_u, psi[m], p, k1, work, values, relax)
+            log_conformation_rate(model, 3, grad_u, psi[m], p, k1)
             for c in range(6):
                 trial[c] = psi[m, c] + 0.5 * h * k1[c]
-            log_conformation_rate(model, 3, grad_u, trial, p, k2, work, values, relax)
+            log_conformation_rate(model, 3, grad_u, trial, p, k2)
             for c in range(6):
                 trial[c] = psi[m, c] + 0.5 * h * k2[c]
-            log_conformation_rate(model, 3, grad_u, trial, p, k3, work, values, relax)
+            log_conformation_rate(model, 3, grad_u, trial, p, k3)
             for c in range(6):
                 trial[c] = psi[m, c] + h * k3[c]
-            log_conformation_rate(model, 3, grad_u, trial, p, k4, work, values, relax)
+            log_conformation_rate(model, 3, grad_u, trial, p, k4)
             for c in range(6):
                 psi[m, c] += h / 6.0 * (k1[c] + 2.0 * k2[c] + 2.0 * k3[c] + k4[c])
         if step % out_every == 0 or step == steps:
             times[count] = step * h
             for m in range(modes):
-                stress_from_log(3, psi[m], params[m, P_MODULUS], tau, work, values)
+                stress_from_log(3, psi[m], params[m, P_MODULUS], tau)
                 for c in range(6):
                     stress[count, m, c] = tau[c]
             count += 1
