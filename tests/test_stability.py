@@ -36,6 +36,14 @@ def test_extreme_runs_are_stopped_by_the_guard_with_their_cause(tmp_path, case, 
     ("poiseuille_oldroyd_b.yaml", ["fluid.modes.0.relaxation_time=4000", "particles.spacing=1e-4",
                                    "domain.max=[1.2e-3, 1.0e-3]", "fluid_blocks.0.max=[1.2e-3, 1.0e-3]",
                                    "scheme.gradient=csph", "time.end=0.2"], 0.01),
+    # the same with the log-conformation update
+    ("poiseuille_oldroyd_b.yaml", ["fluid.modes.0.relaxation_time=4000", "particles.spacing=1e-4",
+                                   "domain.max=[1.2e-3, 1.0e-3]", "fluid_blocks.0.max=[1.2e-3, 1.0e-3]",
+                                   "scheme.gradient=csph", "scheme.polymer_stress_form=log_conformation",
+                                   "time.end=0.2"], 0.01),
+    # Re = 0.01 in the start-up Newtonian channel at 20 across: 1e-5 (and 1.23 % from the analytic flow)
+    ("poiseuille_newtonian.yaml", ["fluid.kinematic_viscosity=1.58e-6", "particles.spacing=5e-5",
+                                   "domain.max=[6e-4, 1e-3]", "fluid_blocks.0.max=[6e-4, 1e-3]"], 0.001),
 ])
 def test_moderate_runs_stay_bounded(tmp_path, case, sets, largest):
     from csph.io.diagnostics import read_diagnostics

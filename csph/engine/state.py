@@ -10,7 +10,7 @@ from csph.sph.passes import FLUID, WALL
 # measured by `csph bench` (765 bytes); `csph validate` adds the viscoelastic and corrected-gradient arrays
 BYTES_PER_PARTICLE = 765
 # the same with scheme.precision: float32, measured by `csph bench --precision float32`
-BYTES_PER_PARTICLE_FLOAT32 = 637
+BYTES_PER_PARTICLE_FLOAT32 = 645
 
 
 class ParticleState:

@@ -14,6 +14,7 @@ from csph.physics.eos import rest_pressure, update_pressure
 from csph.physics.rheology import stress_components
 from csph.sph import passes, polymer
 from csph.sph.correction import GRADIENT_TSPH, correction_kernel
+from csph.sph.density_gradient import density_gradient_kernel
 from csph.sph.fluid_rates import fluid_rates_kernel
 from csph.sph.gradient_rates import gradient_rates_kernel
 from csph.sph.stress_momentum import stress_momentum_kernel
@@ -47,6 +48,7 @@ class System:
         self.has_walls = self.comm.any(bool(np.any((state.kind == passes.WALL) | (state.kind == passes.RESERVE))))
         if options.diffusion_form == DIFFUSION_DELTA:
             state.enable_density_gradient()
+            self.density_gradient = density_gradient_kernel(state.dim, bool(np.any(self.periodic)))
         # paper eq. (17): solvent stress from the velocity gradient; else Morris's Laplacian form
         self.stress_viscosity = options.viscous_form == "stress"
         self.corrected_gradient = options.gradient_mode != GRADIENT_TSPH
@@ -171,8 +173,8 @@ class System:
                              o.hydrostatic_wall, s.no_slip_velocity)
             self.comm.exchange_halo(s, ("pressure", "no_slip_velocity"))
         if o.diffusion_form == DIFFUSION_DELTA:
-            passes.density_gradient(s.position, s.density, s.mass, s.kind, nl.start, nl.index, n, o.h,
-                                    self.box_length, self.periodic, s.density_gradient)
+            self.density_gradient(s.position, s.density, s.mass, s.kind, nl.start, nl.index, n, o.h,
+                                  self.grid.period, self.grid.inverse_period, s.density_gradient)
             self.comm.exchange_halo(s, ("density_gradient",), moving_only=True)  # zero on walls
         if self.corrected_gradient:
             self.correction_matrices(s.position, s.density, s.mass, s.kind, nl.start, nl.index, n, o.h,

@@ -14,11 +14,10 @@ from __future__ import annotations
 import numba as nb
 import numpy as np
 
-from csph.physics.kernels import kernel_factor, kernel_gradient_factor
+from csph.sph.density_gradient import density_gradient_kernel
 from csph.sph.gradient_rates import (  # noqa: F401  (re-exported)
     DIFFUSION_CODES, DIFFUSION_DELTA, DIFFUSION_MOLTENI, DIFFUSION_NONE, gradient_rates_kernel)
 from csph.sph.kinds import FLUID, RESERVE, WALL  # noqa: F401  (re-exported)
-from csph.sph.neighbours import minimum_image
 from csph.sph.stress_momentum import stress_momentum_kernel
 from csph.sph.wall_values import wall_values_kernel
 
@@ -46,17 +45,6 @@ def sym_index(dim, a, b):
     return 5
 
 
-@nb.njit(cache=True, inline="always")
-def pair_vector(position, i, j, box_length, periodic, dim):
-    """x_ij = x_i - x_j (minimum image on periodic axes) as (dx, dy, dz, r^2); dz = 0 in 2D."""
-    dx = minimum_image(position[i, 0] - position[j, 0], box_length[0], periodic[0])
-    dy = minimum_image(position[i, 1] - position[j, 1], box_length[1], periodic[1])
-    dz = 0.0
-    if dim == 3:
-        dz = minimum_image(position[i, 2] - position[j, 2], box_length[2], periodic[2])
-    return dx, dy, dz, dx * dx + dy * dy + dz * dz
-
-
 def wall_extrapolation(position, velocity, pressure, density, kind, start, index, n_owned, h,
                        box_length, periodic, rest_pressure, gravity, hydrostatic, no_slip_velocity):
     """Wall pressure and ghost velocity by paper eq. (35) (csph.sph.wall_values, without polymer
@@ -72,71 +60,12 @@ def wall_extrapolation(position, velocity, pressure, density, kind, start, index
 _NO_POLYMER = np.zeros((0, 0, 0))
 
 
-@nb.njit(cache=True, parallel=True)
 def density_gradient(position, density, mass, kind, start, index, n_owned, h, box_length, periodic, gradient):
-    """Renormalised density gradient of fluid particles over fluid neighbours (Antuono et al. 2010).
-
-    gradient_i = M_i^{-1} sum_j V_j (rho_j - rho_i) grad_i W_ij, M_i = sum_j V_j x_ji (x) grad_i W_ij;
-    exact for a linear density field. A singular or ill-conditioned M_i (det below 1e-3 of the product of
-    its diagonal: the fluid neighbours nearly in a plane, as in the first layers out of a nozzle) gives a
-    zero gradient, so the delta-SPH term falls back to Molteni & Colagrossi's there.
-    """
-    dim = position.shape[1]
-    w0 = kernel_factor(dim, h)
-    support = 2.0 * h
-    for i in nb.prange(n_owned):
-        for d in range(dim):
-            gradient[i, d] = 0.0
-        if kind[i] != FLUID:
-            continue
-        m00 = 0.0
-        m01 = 0.0
-        m02 = 0.0
-        m11 = 0.0
-        m12 = 0.0
-        m22 = 0.0
-        b0 = 0.0
-        b1 = 0.0
-        b2 = 0.0
-        for s in range(start[i], start[i + 1]):
-            j = index[s]
-            if kind[j] != FLUID:
-                continue
-            dx, dy, dz, r2 = pair_vector(position, i, j, box_length, periodic, dim)
-            r = np.sqrt(r2)
-            if r >= support:
-                continue
-            f = kernel_gradient_factor(r, h, w0) * mass[j] / density[j]
-            # M = sum V_j (-F) x_ij x_ij^T ; b = sum V_j (rho_j - rho_i) F x_ij
-            m00 -= f * dx * dx
-            m01 -= f * dx * dy
-            m11 -= f * dy * dy
-            m02 -= f * dx * dz
-            m12 -= f * dy * dz
-            m22 -= f * dz * dz
-            drho = (density[j] - density[i]) * f
-            b0 += drho * dx
-            b1 += drho * dy
-            b2 += drho * dz
-        if dim == 2:
-            det = m00 * m11 - m01 * m01
-            scale = m00 * m11
-            if scale > 0.0 and det > 1e-3 * scale:
-                gradient[i, 0] = (m11 * b0 - m01 * b1) / det
-                gradient[i, 1] = (m00 * b1 - m01 * b0) / det
-        else:
-            c00 = m11 * m22 - m12 * m12
-            c01 = m02 * m12 - m01 * m22
-            c02 = m01 * m12 - m02 * m11
-            det = m00 * c00 + m01 * c01 + m02 * c02
-            scale = m00 * m11 * m22
-            if scale > 0.0 and det > 1e-3 * scale:
-                c11 = m00 * m22 - m02 * m02
-                c12 = m01 * m02 - m00 * m12
-                c22 = m00 * m11 - m01 * m01
-                gradient[i, 0] = (c00 * b0 + c01 * b1 + c02 * b2) / det
-                gradient[i, 1] = (c01 * b0 + c11 * b1 + c12 * b2) / det
-                gradient[i, 2] = (c02 * b0 + c12 * b1 + c22 * b2) / det
+    """Renormalised density gradient of fluid particles over fluid neighbours (Antuono et al. 2010;
+    csph.sph.density_gradient, whose compiled kernel the engine calls directly)."""
+    period, inverse_period = period_arrays(box_length, periodic)
+    kernel = density_gradient_kernel(position.shape[1], bool(np.any(periodic)))
+    kernel(position, density, mass, kind, start, index, n_owned, h, period, inverse_period, gradient)
 
 
 def velocity_gradient_and_density_rate(position, velocity, no_slip_velocity, density, mass, kind, start, index,
