@@ -290,6 +290,34 @@ def test_correction_matrices_and_the_csph_criterion(dim, periodic):
 
 
 @pytest.mark.parametrize("dim,periodic", CASES)
+def test_correction_loop_with_the_density_gradient_gives_both(dim, periodic):
+    """The fused loop of a corrected run with delta-SPH: the same matrices and branch flags as the plain
+    correction loop, and the density gradient of the separate pass (itself checked against the reference)."""
+    from csph.sph.correction import GRADIENT_CSPH, correction_kernel
+
+    s = particle_set(dim, periodic)
+    n = len(s["kind"])
+    extent = np.full(dim, 0.9)
+    period = np.where(s["per"], extent, 0.0)
+    inverse = np.where(s["per"], 1 / extent, 0.0)
+    density = s["density"] * (1 + 0.01 * np.sin(7 * s["position"][:, 0]))  # a density that varies
+    want_correction, want_corrected = corrections(dict(s, density=density), GRADIENT_CSPH)
+    want_gradient = np.zeros_like(s["position"])
+    passes.density_gradient(s["position"], density, s["mass"], s["kind"], s["nl"].start, s["nl"].index, n, s["h"],
+                            s["box"], s["per"], want_gradient)
+    correction = np.zeros((n, dim * dim))
+    corrected = np.zeros(n, bool)
+    gradient = np.full_like(s["position"], np.nan)
+    fused = correction_kernel(dim, bool(np.any(s["per"])), density_gradient=True)
+    fused(s["position"], density, s["mass"], s["kind"], s["nl"].start, s["nl"].index, n, s["h"], period, inverse,
+          GRADIENT_CSPH, 0.95, 0.0, True, correction, corrected, gradient)
+    assert np.array_equal(corrected, want_corrected)
+    np.testing.assert_allclose(correction, want_correction, rtol=1e-12, atol=1e-12 * np.abs(want_correction).max())
+    assert np.abs(want_gradient).max() > 0
+    np.testing.assert_allclose(gradient, want_gradient, rtol=1e-10, atol=1e-10 * np.abs(want_gradient).max())
+
+
+@pytest.mark.parametrize("dim,periodic", CASES)
 def test_corrected_passes_match_the_references(dim, periodic):
     from csph.sph.correction import GRADIENT_CSPH
 

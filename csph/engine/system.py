@@ -64,7 +64,9 @@ class System:
             # walls take pressure, ghost velocity and (viscoelastic runs) polymer stress from the fluid, eq. (35)
             self.wall_values = wall_values_kernel(state.dim, any_periodic, options.viscoelastic)
         if self.corrected_gradient:
-            self.correction_matrices = correction_kernel(state.dim, any_periodic)
+            # with delta-SPH the correction loop also gives the density gradient (one traversal for both)
+            self.correction_matrices = correction_kernel(state.dim, any_periodic,
+                                                         density_gradient=options.diffusion_form == DIFFUSION_DELTA)
         if self.fused:
             # Morris's Laplacian needs no velocity gradient: one fused loop gives both rates
             self.fluid_rates = fluid_rates_kernel(state.dim, options.diffusion_form, options.av_coefficient > 0,
@@ -172,14 +174,16 @@ class System:
                              self.grid.period, self.grid.inverse_period, self.rest_pressure, self.body_force,
                              o.hydrostatic_wall, s.no_slip_velocity)
             self.comm.exchange_halo(s, ("pressure", "no_slip_velocity"))
-        if o.diffusion_form == DIFFUSION_DELTA:
+        if o.diffusion_form == DIFFUSION_DELTA and not self.corrected_gradient:
             self.density_gradient(s.position, s.density, s.mass, s.kind, nl.start, nl.index, n, o.h,
                                   self.grid.period, self.grid.inverse_period, s.density_gradient)
-            self.comm.exchange_halo(s, ("density_gradient",), moving_only=True)  # zero on walls
         if self.corrected_gradient:
             self.correction_matrices(s.position, s.density, s.mass, s.kind, nl.start, nl.index, n, o.h,
                                      self.grid.period, self.grid.inverse_period, o.gradient_mode, o.csph_completeness,
-                                     o.csph_conditioning, o.csph_walls_are_boundary, s.correction, s.corrected)
+                                     o.csph_conditioning, o.csph_walls_are_boundary, s.correction, s.corrected,
+                                     s.density_gradient)
+        if o.diffusion_form == DIFFUSION_DELTA:
+            self.comm.exchange_halo(s, ("density_gradient",), moving_only=True)  # zero on walls
         if o.viscoelastic:
             self._viscoelastic_rates()
         elif self.fused_stress:

@@ -33,21 +33,30 @@ GRADIENT_CODES = {"tsph": GRADIENT_TSPH, "kgc": GRADIENT_KGC, "csph": GRADIENT_C
 
 
 @functools.lru_cache(maxsize=None)
-def correction_kernel(dim: int, periodic: bool):
-    """correction_matrices compiled for one dimension and periodicity (the loop then vectorises)."""
+def correction_kernel(dim: int, periodic: bool, density_gradient: bool = False):
+    """correction_matrices compiled for one dimension and periodicity (the loop then vectorises).
+
+    With `density_gradient` the same traversal of the pairs also gives delta-SPH's renormalised density
+    gradient (csph.sph.density_gradient, the same sums over fluid neighbours) into `gradient`, so a
+    corrected run with delta-SPH reads its neighbours once for both; else `gradient` is not touched."""
     three = dim == 3
     with_period = bool(periodic)
+    delta = bool(density_gradient)
 
     @nb.njit(cache=True, parallel=True, fastmath=FASTMATH)
     def correction_loop(position, density, mass, kind, start, index, n_owned, h, period, inverse_period, mode,
-                        completeness, conditioning, walls_are_boundary, correction, corrected):
-        """Fill correction[i] = A_i^{-1} and corrected[i] for the first n_owned particles."""
+                        completeness, conditioning, walls_are_boundary, correction, corrected, gradient):
+        """Fill correction[i] = A_i^{-1} and corrected[i] for the first n_owned particles (and gradient[i])."""
         w0 = kernel_factor(dim, h)
         inv_h = 1.0 / h
+        f_scale = -10.0 * w0 / (h * h)  # grad_i W_ij = F x_ij, F = f_scale (2 - q)^3
         for i in nb.prange(n_owned):
             corrected[i] = False
             for c in range(dim * dim):
                 correction[i, c] = 0.0
+            if delta:
+                for d in range(dim):
+                    gradient[i, d] = 0.0
             if kind[i] != FLUID:
                 continue
             a00 = 0.0
@@ -56,7 +65,10 @@ def correction_kernel(dim: int, periodic: bool):
             a11 = 0.0
             a12 = 0.0
             a22 = 0.0
-            shepard = mass[i] / density[i] * kernel_value(0.0, h, w0)  # the particle itself
+            m00 = m01 = m02 = m11 = m12 = m22 = 0.0
+            b0 = b1 = b2 = 0.0
+            rho_i = density[i]
+            shepard = mass[i] / rho_i * kernel_value(0.0, h, w0)  # the particle itself
             wall_weight = 0.0
             for s in range(start[i], start[i + 1]):
                 j = index[s]
@@ -64,7 +76,8 @@ def correction_kernel(dim: int, periodic: bool):
                 dx, dy, dz = pair_offset(position, j, i, three, with_period, period, inverse_period)
                 q = np.sqrt(dx * dx + dy * dy + dz * dz) * inv_h
                 t = max(2.0 - q, 0.0)
-                vw = mass[j] / density[j] * w0 * t * t * t * t * (2.0 * q + 1.0)  # V_j W_ij, zero beyond 2h
+                volume = mass[j] / density[j]
+                vw = volume * w0 * t * t * t * t * (2.0 * q + 1.0)  # V_j W_ij, zero beyond 2h
                 shepard += vw
                 wall_weight += vw if kind[j] == WALL else 0.0
                 a00 += vw * dx * dx
@@ -73,6 +86,43 @@ def correction_kernel(dim: int, periodic: bool):
                 a02 += vw * dx * dz
                 a12 += vw * dy * dz
                 a22 += vw * dz * dz
+                if delta:
+                    # M = sum V_j (-F) x_ij x_ij^T, b = sum V_j (rho_j - rho_i) F x_ij over fluid j; with
+                    # x_ij = -(dx, dy, dz) the products of two components keep their sign
+                    f = f_scale * t * t * t * volume * (1.0 if kind[j] == FLUID else 0.0)
+                    fx = f * dx
+                    fy = f * dy
+                    m00 -= fx * dx
+                    m01 -= fx * dy
+                    m11 -= fy * dy
+                    drho = rho_i - density[j]  # (rho_j - rho_i) times the sign of x_ij = -x_ji
+                    b0 += drho * fx
+                    b1 += drho * fy
+                    if three:
+                        m02 -= fx * dz
+                        m12 -= fy * dz
+                        m22 -= f * dz * dz
+                        b2 += drho * f * dz
+            if delta:
+                if three:
+                    d00 = m11 * m22 - m12 * m12
+                    d01 = m02 * m12 - m01 * m22
+                    d02 = m01 * m12 - m02 * m11
+                    det = m00 * d00 + m01 * d01 + m02 * d02
+                    scale = m00 * m11 * m22
+                    if scale > 0.0 and det > 1e-3 * scale:
+                        d11 = m00 * m22 - m02 * m02
+                        d12 = m01 * m02 - m00 * m12
+                        d22 = m00 * m11 - m01 * m01
+                        gradient[i, 0] = (d00 * b0 + d01 * b1 + d02 * b2) / det
+                        gradient[i, 1] = (d01 * b0 + d11 * b1 + d12 * b2) / det
+                        gradient[i, 2] = (d02 * b0 + d12 * b1 + d22 * b2) / det
+                else:
+                    det = m00 * m11 - m01 * m01
+                    scale = m00 * m11
+                    if scale > 0.0 and det > 1e-3 * scale:
+                        gradient[i, 0] = (m11 * b0 - m01 * b1) / det
+                        gradient[i, 1] = (m00 * b1 - m01 * b0) / det
             if mode == GRADIENT_CSPH and (shepard < completeness or (walls_are_boundary and wall_weight > 0.0)):
                 continue
             if dim == 2:
@@ -113,4 +163,7 @@ def correction_matrices(position, density, mass, kind, start, index, n_owned, h,
     """Fill correction[i] = A_i^{-1} and corrected[i] for the first n_owned particles."""
     kernel = correction_kernel(position.shape[1], bool(np.any(period > 0)))
     kernel(position, density, mass, kind, start, index, n_owned, h, period, inverse_period, mode, completeness,
-           conditioning, walls_are_boundary, correction, corrected)
+           conditioning, walls_are_boundary, correction, corrected, _NO_GRADIENT)
+
+
+_NO_GRADIENT = np.zeros((0, 3))
