@@ -23,8 +23,8 @@ from pathlib import Path
 
 import numpy as np
 
-from csph.physics.log_conformation import integrate_homogeneous_log
-from csph.physics.rheology import MODEL_CODES, P_RATIO, P_RELAXATION, integrate_homogeneous, mode_parameters
+from csph.physics.homogeneous import integrate_homogeneous
+from csph.physics.rheology import MODEL_CODES, P_RATIO, P_RELAXATION, mode_parameters
 
 FLOWS = ("shear", "uniaxial", "planar")
 STEPS_PER_TIME_SCALE = 400
@@ -76,8 +76,8 @@ def _integrate(material: Material, flow: str, rate: float, t_end: float, samples
     every = max(1, steps // samples)
     if tau0 is None:
         tau0 = np.zeros((material.params.shape[0], 6))
-    integrate = integrate_homogeneous_log if material.log_conformation else integrate_homogeneous
-    return integrate(material.model, velocity_gradient(flow, rate), material.params, t_end, dt, every, tau0)
+    return integrate_homogeneous(material.model, velocity_gradient(flow, rate), material.params, t_end, dt, every,
+                                 tau0, material.log_conformation)
 
 
 def startup(material: Material, flow: str, rate: float, t_end: float, samples: int = 200):

@@ -23,10 +23,14 @@ def by_id(sim):
     return {name: getattr(s, name)[order] for name in ("position", "velocity", "density", "kind", "mass")}
 
 
-@pytest.mark.parametrize("which", ["slot_inlet", "xpp_csph_channel", "xpp_csph_channel_log_conformation"])
+@pytest.mark.parametrize("which", ["slot_inlet", "slot_inlet_float32", "xpp_csph_channel",
+                                   "xpp_csph_channel_log_conformation"])
 def test_restored_run_is_bit_identical(tmp_path, which):
-    if which == "slot_inlet":
-        case = loaded(slot_case()).case  # inflow appends particles and turns reserves into fluid
+    if which.startswith("slot_inlet"):
+        data = slot_case()  # inflow appends particles and turns reserves into fluid
+        if which.endswith("float32"):
+            data.setdefault("scheme", {})["precision"] = "float32"
+        case = loaded(data).case
     else:
         form = "log_conformation" if which.endswith("log_conformation") else "direct"
         case = load_case(CASES / "poiseuille_xpp.yaml", ["particles.spacing=1e-4", "domain.max=[1.2e-3, 1.0e-3]",
@@ -34,7 +38,7 @@ def test_restored_run_is_bit_identical(tmp_path, which):
                                                          "scheme.particle_shifting.form=fickian",
                                                          f"scheme.polymer_stress_form={form}"]).case
     # 200 steps of the slot (3 ms) hold two layer releases with their top-ups, across the checkpoint
-    steps = 200 if which == "slot_inlet" else 60
+    steps = 200 if which.startswith("slot_inlet") else 60
     straight = Simulation(case)
     for _ in range(steps):
         straight.step()
@@ -45,6 +49,7 @@ def test_restored_run_is_bit_identical(tmp_path, which):
     assert not (tmp_path / "checkpoint.h5.tmp").exists()
     resumed = restore_simulation(read_checkpoint(path), case)
     assert resumed.step_count == steps // 2 and resumed.time == first.time
+    assert resumed.state.velocity.dtype == first.state.velocity.dtype
     for _ in range(steps - steps // 2):
         resumed.step()
     assert resumed.time == straight.time and resumed.step_count == straight.step_count

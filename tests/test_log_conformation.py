@@ -13,9 +13,10 @@ import pytest
 from csph.case.loader import load_case
 from csph.engine.simulation import Simulation
 from csph.physics.log_conformation import (
-    integrate_homogeneous_log, log_conformation_rate, log_from_stress, stress_from_log, symmetric_eigen3,
+    log_conformation_rate, log_from_stress, stress_from_log, symmetric_eigen3,
 )
-from csph.physics.rheology import OLDROYD_B, XPP, integrate_homogeneous, mode_stress_rate
+from csph.physics.homogeneous import integrate_homogeneous
+from csph.physics.rheology import OLDROYD_B, XPP, mode_stress_rate
 from csph.rheometry import Material, startup
 
 CASES = Path(__file__).resolve().parents[1] / "cases"
@@ -100,7 +101,7 @@ def test_log_form_matches_the_direct_form_in_homogeneous_flows(model, mode, flow
     g = flow_gradient(flow, rate, np.random.default_rng(11))
     tau0 = np.zeros((1, 6))
     t_dir, direct = integrate_homogeneous(model, g, mode, 4.0, 1e-3, 400, tau0)
-    t_log, logged = integrate_homogeneous_log(model, g, mode, 4.0, 1e-3, 400, tau0)
+    t_log, logged = integrate_homogeneous(model, g, mode, 4.0, 1e-3, 400, tau0, True)
     assert np.array_equal(t_dir, t_log)
     scale = np.abs(direct).max()
     assert scale > 0.05 * mode[0, 0]  # the flow strains the polymer
@@ -111,9 +112,9 @@ def test_log_form_restarts_from_a_stressed_state():
     """A start from a given stress (the rheometer's chunked steady sweeps) continues the same solution."""
     g = flow_gradient("shear", 2.0)
     tau0 = np.zeros((1, 6))
-    _, whole = integrate_homogeneous_log(XPP, g, XPP_MODE, 2.0, 1e-3, 2000, tau0)
-    _, half = integrate_homogeneous_log(XPP, g, XPP_MODE, 1.0, 1e-3, 1000, tau0)
-    _, rest = integrate_homogeneous_log(XPP, g, XPP_MODE, 1.0, 1e-3, 1000, np.ascontiguousarray(half[-1]))
+    _, whole = integrate_homogeneous(XPP, g, XPP_MODE, 2.0, 1e-3, 2000, tau0, True)
+    _, half = integrate_homogeneous(XPP, g, XPP_MODE, 1.0, 1e-3, 1000, tau0, True)
+    _, rest = integrate_homogeneous(XPP, g, XPP_MODE, 1.0, 1e-3, 1000, np.ascontiguousarray(half[-1]), True)
     assert np.abs(rest[-1] - whole[-1]).max() < 1e-11 * np.abs(whole[-1]).max()
 
 

@@ -1,34 +1,15 @@
-"""scheme.precision: float32 (mixed precision: single-precision fields, double positions)."""
-
-from pathlib import Path
+"""scheme.precision: float32 (mixed precision: single-precision fields, double positions and density).
+Its bit-identical restart is in test_checkpoint.py."""
 
 import numpy as np
 
-from csph.case.loader import load_case
-from csph.engine.simulation import Simulation
-from csph.analysis.references import poiseuille_startup
-from csph.io.checkpoint import read_checkpoint, restore_simulation, write_checkpoint
-from tests.test_curved import loaded
-from tests.test_inlets import slot_case
-
-CASES = Path(__file__).resolve().parents[1] / "cases"
+from tests.test_validation import poiseuille_error
 
 
 def poiseuille(precision, n_across=10):
-    L, nu, F = 1e-3, 1e-6, 2e-4
-    d0 = L / n_across
-    sim = Simulation(load_case(CASES / "poiseuille_newtonian.yaml", [
-        f"particles.spacing={d0}", f"domain.max=[{12 * d0!r}, {L!r}]", f"fluid_blocks.0.max=[{12 * d0!r}, {L!r}]",
-        f"scheme.precision={precision}"]).case)
-    umax = F * L**2 / (8 * nu)
-    worst = 0.0
-    for t in (0.0225, 0.1125, 1.0):
-        sim.advance_to(t)
-        fluid = sim.state.kind == 0
-        y = sim.state.position[fluid, 1]
-        u = sim.state.velocity[fluid, 0]
-        worst = max(worst, np.abs(u - poiseuille_startup(y, t, L, nu, F)).max() / umax)
-    return sim, worst
+    sims = []
+    error = poiseuille_error(n_across, f"scheme.precision={precision}", sims=sims)
+    return sims[0], error
 
 
 def test_float32_keeps_double_positions_and_the_accuracy_of_a_channel_flow():
@@ -53,26 +34,3 @@ def test_float32_keeps_double_positions_and_the_accuracy_of_a_channel_flow():
     difference = np.abs(a.velocity[ia][fluid] - b.velocity[ib][fluid]).max()
     assert 0 < difference < 1e-3 * u
     assert single.state.nbytes() < 0.66 * double.state.nbytes()  # measured 0.64 (2D, state only)
-
-
-def test_float32_restart_is_bit_identical(tmp_path):
-    """An inlet run (particles appended and released) in single precision, checkpointed and restored."""
-    data = slot_case()
-    data.setdefault("scheme", {})["precision"] = "float32"
-    case = loaded(data).case
-    steps = 120
-    straight = Simulation(case)
-    for _ in range(steps):
-        straight.step()
-    first = Simulation(case)
-    for _ in range(steps // 2):
-        first.step()
-    resumed = restore_simulation(read_checkpoint(write_checkpoint(tmp_path / "c.h5", first, "name: x\n")), case)
-    assert resumed.state.velocity.dtype == np.float32
-    for _ in range(steps - steps // 2):
-        resumed.step()
-    a, b = straight.state, resumed.state
-    ia, ib = np.argsort(a.id[: a.n_owned]), np.argsort(b.id[: b.n_owned])
-    for name in ("position", "velocity", "density", "pressure", "kind"):
-        assert np.array_equal(getattr(a, name)[ia], getattr(b, name)[ib]), name
-    assert straight.state.n > first.state.n

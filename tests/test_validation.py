@@ -51,11 +51,14 @@ def test_hydrostatic_tank_stays_at_rest(spacing, tolerance):
 
 # --- start-up Poiseuille (VALIDATION 2) ------------------------------------------------------
 
-def poiseuille_error(n_across):
+def poiseuille_error(n_across, *overrides, sims=None):
+    """Worst |u - u_exact| / u_max at three times of the start-up; the run is appended to `sims` if given."""
     L, nu, F = 1e-3, 1e-6, 2e-4
     d0 = L / n_across
     sim = sim_of("poiseuille_newtonian.yaml", f"particles.spacing={d0}",
-                 f"domain.max=[{12 * d0!r}, {L!r}]", f"fluid_blocks.0.max=[{12 * d0!r}, {L!r}]")
+                 f"domain.max=[{12 * d0!r}, {L!r}]", f"fluid_blocks.0.max=[{12 * d0!r}, {L!r}]", *overrides)
+    if sims is not None:
+        sims.append(sim)
     umax = F * L**2 / (8 * nu)
     worst = 0.0
     for t in (0.0225, 0.1125, 1.0):

@@ -28,7 +28,6 @@ from __future__ import annotations
 import math
 
 import numba as nb
-import numpy as np
 
 from csph.physics.rheology import P_ALPHA, P_MODULUS, P_NU, P_RATIO, P_RELAXATION, XPP, xpp_f
 from csph.sph.kinds import FLUID
@@ -284,50 +283,3 @@ def polymer_stress_from_log(log_conformation, params, kind, n_owned, polymer_str
             continue
         for m in range(modes):
             stress_from_log(dim, log_conformation[i, m], params[m, P_MODULUS], polymer_stress[i, m])
-
-
-@nb.njit(cache=True)
-def integrate_homogeneous_log(model, grad_u, params, t_end, dt, out_every, tau0):
-    """As csph.physics.rheology.integrate_homogeneous (same arguments and result), advancing
-    psi = log(I + tau/G0) by classical fourth-order Runge-Kutta; the stress is tau = G0 (exp(psi) - I)."""
-    modes = params.shape[0]
-    steps = max(1, int(math.ceil(t_end / dt - 1e-9)))
-    h = t_end / steps
-    samples = steps // out_every + 2
-    times = np.zeros(samples)
-    stress = np.zeros((samples, modes, 6))
-    psi = np.zeros((modes, 6))
-    k1 = np.zeros(6)
-    k2 = np.zeros(6)
-    k3 = np.zeros(6)
-    k4 = np.zeros(6)
-    trial = np.zeros(6)
-    tau = np.zeros(6)
-    for m in range(modes):
-        log_from_stress(3, tau0[m], params[m, P_MODULUS], psi[m])
-        for c in range(6):
-            stress[0, m, c] = tau0[m, c]
-    count = 1
-    for step in range(1, steps + 1):
-        for m in range(modes):
-            p = params[m]
-            log_conformation_rate(model, 3, grad_u, psi[m], p, k1)
-            for c in range(6):
-                trial[c] = psi[m, c] + 0.5 * h * k1[c]
-            log_conformation_rate(model, 3, grad_u, trial, p, k2)
-            for c in range(6):
-                trial[c] = psi[m, c] + 0.5 * h * k2[c]
-            log_conformation_rate(model, 3, grad_u, trial, p, k3)
-            for c in range(6):
-                trial[c] = psi[m, c] + h * k3[c]
-            log_conformation_rate(model, 3, grad_u, trial, p, k4)
-            for c in range(6):
-                psi[m, c] += h / 6.0 * (k1[c] + 2.0 * k2[c] + 2.0 * k3[c] + k4[c])
-        if step % out_every == 0 or step == steps:
-            times[count] = step * h
-            for m in range(modes):
-                stress_from_log(3, psi[m], params[m, P_MODULUS], tau)
-                for c in range(6):
-                    stress[count, m, c] = tau[c]
-            count += 1
-    return times[:count], stress[:count]

@@ -2,7 +2,7 @@
 
 One function, `mode_stress_rate`, gives d(tau)/dt of one polymer mode from the velocity gradient
 L[a, b] = du_a/dx_b and the mode's stress; the SPH engine calls it per particle and per mode,
-and `csph rheometry` integrates it in homogeneous flows, so the rheometer tests exactly the code
+and `csph rheometry` integrates it in homogeneous flows (csph.physics.homogeneous), so the rheometer tests exactly the code
 the simulations run.
 
 Storage. A mode's stress is symmetric and kept as its distinct components:
@@ -146,51 +146,6 @@ def mode_stress_rate(model, dim, grad_u, tau, params, rate):
         rate[1] = r_yy
         rate[2] = r_xy
         rate[3] = r_zz
-
-
-@nb.njit(cache=True)
-def integrate_homogeneous(model, grad_u, params, t_end, dt, out_every, tau0):
-    """A homogeneous flow (constant 3D velocity gradient grad_u) from the stresses tau0 (modes, 6) at
-    t = 0 to t_end, by classical fourth-order Runge-Kutta with step at most dt. Returns (times, stress)
-    with stress of shape (samples, modes, 6), sampled at 0, every `out_every` steps and at t_end."""
-    modes = params.shape[0]
-    steps = max(1, int(math.ceil(t_end / dt - 1e-9)))
-    h = t_end / steps
-    samples = steps // out_every + 2
-    times = np.zeros(samples)
-    stress = np.zeros((samples, modes, 6))
-    tau = tau0.copy()
-    for m in range(modes):
-        for c in range(6):
-            stress[0, m, c] = tau[m, c]
-    k1 = np.zeros(6)
-    k2 = np.zeros(6)
-    k3 = np.zeros(6)
-    k4 = np.zeros(6)
-    work = np.zeros(6)
-    count = 1
-    for step in range(1, steps + 1):
-        for m in range(modes):
-            p = params[m]
-            mode_stress_rate(model, 3, grad_u, tau[m], p, k1)
-            for c in range(6):
-                work[c] = tau[m, c] + 0.5 * h * k1[c]
-            mode_stress_rate(model, 3, grad_u, work, p, k2)
-            for c in range(6):
-                work[c] = tau[m, c] + 0.5 * h * k2[c]
-            mode_stress_rate(model, 3, grad_u, work, p, k3)
-            for c in range(6):
-                work[c] = tau[m, c] + h * k3[c]
-            mode_stress_rate(model, 3, grad_u, work, p, k4)
-            for c in range(6):
-                tau[m, c] += h / 6.0 * (k1[c] + 2.0 * k2[c] + 2.0 * k3[c] + k4[c])
-        if step % out_every == 0 or step == steps:
-            times[count] = step * h
-            for m in range(modes):
-                for c in range(6):
-                    stress[count, m, c] = tau[m, c]
-            count += 1
-    return times[:count], stress[:count]
 
 
 def mode_parameters(fluid) -> np.ndarray:

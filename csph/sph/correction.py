@@ -23,6 +23,7 @@ import numpy as np
 
 from csph.physics.kernels import kernel_factor, kernel_value
 from csph.sph.compile import FASTMATH
+from csph.sph.density_gradient import renormalised_solve
 from csph.sph.kinds import FLUID, WALL
 from csph.sph.pair_geometry import pair_offset
 
@@ -104,25 +105,11 @@ def correction_kernel(dim: int, periodic: bool, density_gradient: bool = False):
                         m22 -= f * dz * dz
                         b2 += drho * f * dz
             if delta:
+                g0, g1, g2 = renormalised_solve(three, m00, m01, m02, m11, m12, m22, b0, b1, b2)
+                gradient[i, 0] = g0
+                gradient[i, 1] = g1
                 if three:
-                    d00 = m11 * m22 - m12 * m12
-                    d01 = m02 * m12 - m01 * m22
-                    d02 = m01 * m12 - m02 * m11
-                    det = m00 * d00 + m01 * d01 + m02 * d02
-                    scale = m00 * m11 * m22
-                    if scale > 0.0 and det > 1e-3 * scale:
-                        d11 = m00 * m22 - m02 * m02
-                        d12 = m01 * m02 - m00 * m12
-                        d22 = m00 * m11 - m01 * m01
-                        gradient[i, 0] = (d00 * b0 + d01 * b1 + d02 * b2) / det
-                        gradient[i, 1] = (d01 * b0 + d11 * b1 + d12 * b2) / det
-                        gradient[i, 2] = (d02 * b0 + d12 * b1 + d22 * b2) / det
-                else:
-                    det = m00 * m11 - m01 * m01
-                    scale = m00 * m11
-                    if scale > 0.0 and det > 1e-3 * scale:
-                        gradient[i, 0] = (m11 * b0 - m01 * b1) / det
-                        gradient[i, 1] = (m00 * b1 - m01 * b0) / det
+                    gradient[i, 2] = g2
             if mode == GRADIENT_CSPH and (shepard < completeness or (walls_are_boundary and wall_weight > 0.0)):
                 continue
             if dim == 2:

@@ -23,6 +23,30 @@ from csph.sph.kinds import FLUID
 from csph.sph.pair_geometry import pair_offset
 
 
+@nb.njit(cache=True, inline="always")
+def renormalised_solve(three, m00, m01, m02, m11, m12, m22, b0, b1, b2):
+    """M^{-1} b for the symmetric renormalisation matrix M (3x3, or its 2x2 block in 2D), or zero where
+    M is singular or ill-conditioned: det(M) below 1e-3 of the product of its diagonal."""
+    if three:
+        c00 = m11 * m22 - m12 * m12
+        c01 = m02 * m12 - m01 * m22
+        c02 = m01 * m12 - m02 * m11
+        det = m00 * c00 + m01 * c01 + m02 * c02
+        scale = m00 * m11 * m22
+        if scale > 0.0 and det > 1e-3 * scale:
+            c11 = m00 * m22 - m02 * m02
+            c12 = m01 * m02 - m00 * m12
+            c22 = m00 * m11 - m01 * m01
+            return ((c00 * b0 + c01 * b1 + c02 * b2) / det, (c01 * b0 + c11 * b1 + c12 * b2) / det,
+                    (c02 * b0 + c12 * b1 + c22 * b2) / det)
+        return 0.0, 0.0, 0.0
+    det = m00 * m11 - m01 * m01
+    scale = m00 * m11
+    if scale > 0.0 and det > 1e-3 * scale:
+        return (m11 * b0 - m01 * b1) / det, (m00 * b1 - m01 * b0) / det, 0.0
+    return 0.0, 0.0, 0.0
+
+
 @functools.lru_cache(maxsize=None)
 def density_gradient_kernel(dim: int, periodic: bool):
     """The pass for one dimension and periodicity; signature
@@ -69,24 +93,10 @@ def density_gradient_kernel(dim: int, periodic: bool):
                     m12 -= fy * dz
                     m22 -= f * dz * dz
                     b2 += drho * f * dz
+            g0, g1, g2 = renormalised_solve(three, m00, m01, m02, m11, m12, m22, b0, b1, b2)
+            gradient[i, 0] = g0
+            gradient[i, 1] = g1
             if three:
-                c00 = m11 * m22 - m12 * m12
-                c01 = m02 * m12 - m01 * m22
-                c02 = m01 * m12 - m02 * m11
-                det = m00 * c00 + m01 * c01 + m02 * c02
-                scale = m00 * m11 * m22
-                if scale > 0.0 and det > 1e-3 * scale:
-                    c11 = m00 * m22 - m02 * m02
-                    c12 = m01 * m02 - m00 * m12
-                    c22 = m00 * m11 - m01 * m01
-                    gradient[i, 0] = (c00 * b0 + c01 * b1 + c02 * b2) / det
-                    gradient[i, 1] = (c01 * b0 + c11 * b1 + c12 * b2) / det
-                    gradient[i, 2] = (c02 * b0 + c12 * b1 + c22 * b2) / det
-            else:
-                det = m00 * m11 - m01 * m01
-                scale = m00 * m11
-                if scale > 0.0 and det > 1e-3 * scale:
-                    gradient[i, 0] = (m11 * b0 - m01 * b1) / det
-                    gradient[i, 1] = (m00 * b1 - m01 * b0) / det
+                gradient[i, 2] = g2
 
     return density_gradient
