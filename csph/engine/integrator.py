@@ -134,16 +134,14 @@ class PredictorCorrector:
             checks = list(self.local_checks()) if self.local_checks is not None else []
             external = list(self.external_flags()) if self.external_flags is not None else []
             sys = self.system
-            displacement = sys.neighbours.displacement(s.position)
-            plan = [displacement if math.isfinite(displacement) else 1e300, 1.0 if sys.stale else 0.0,
-                    sys.largest_shift]
+            # the displacement is inf where the list has no rows for these particles: MAX passes it on
+            plan = [sys.neighbours.displacement(s.position), 1.0 if sys.stale else 0.0, sys.largest_shift]
             reduced = comm.max_values([umax if finite else 0.0, amax if finite else 0.0, error if finite else 0.0,
                                        0.0 if finite else 1.0] + plan + checks + external)
             umax, amax, error, bad = reduced[:4]
-            displacement, stale, self.largest_shift = reduced[4:7]
+            self.displacement, stale, self.largest_shift = reduced[4:7]
             self.checks = reduced[7: 7 + len(checks)]
             self.external = reduced[7 + len(checks):]
-            self.displacement = displacement if displacement < 1e300 else math.inf
             finite = bad == 0.0
             if not finite:
                 umax = amax = error = float("nan")

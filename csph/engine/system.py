@@ -48,7 +48,6 @@ class System:
         self.has_walls = self.comm.any(bool(np.any((state.kind == passes.WALL) | (state.kind == passes.RESERVE))))
         if options.diffusion_form == DIFFUSION_DELTA:
             state.enable_density_gradient()
-            self.density_gradient = density_gradient_kernel(state.dim, bool(np.any(self.periodic)))
         # paper eq. (17): solvent stress from the velocity gradient; else Morris's Laplacian form
         self.stress_viscosity = options.viscous_form == "stress"
         self.corrected_gradient = options.gradient_mode != GRADIENT_TSPH
@@ -67,6 +66,8 @@ class System:
             # with delta-SPH the correction loop also gives the density gradient (one traversal for both)
             self.correction_matrices = correction_kernel(state.dim, any_periodic,
                                                          density_gradient=options.diffusion_form == DIFFUSION_DELTA)
+        elif options.diffusion_form == DIFFUSION_DELTA:
+            self.density_gradient = density_gradient_kernel(state.dim, any_periodic)
         if self.fused:
             # Morris's Laplacian needs no velocity gradient: one fused loop gives both rates
             self.fluid_rates = fluid_rates_kernel(state.dim, options.diffusion_form, options.av_coefficient > 0,

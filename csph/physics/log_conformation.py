@@ -29,7 +29,7 @@ import math
 
 import numba as nb
 
-from csph.physics.rheology import P_ALPHA, P_MODULUS, P_NU, P_RATIO, P_RELAXATION, XPP, xpp_f
+from csph.physics.rheology import P_MODULUS, P_RELAXATION, XPP, store_stress, stress_tensor, xpp_relaxation
 from csph.sph.kinds import FLUID
 
 @nb.njit(cache=True, inline="always")
@@ -113,30 +113,6 @@ def symmetric_eigen3(a, values, vectors):
 
 
 @nb.njit(cache=True, inline="always")
-def _entries(dim, sym):
-    """(xx, yy, zz, xy, xz, yz) of a mode in symmetric storage (zero xz, yz in 2D)."""
-    if dim == 3:
-        return sym[0], sym[1], sym[2], sym[3], sym[4], sym[5]
-    return sym[0], sym[1], sym[3], sym[2], 0.0, 0.0
-
-
-@nb.njit(cache=True, inline="always")
-def _store(dim, sym, xx, yy, zz, xy, xz, yz):
-    if dim == 3:
-        sym[0] = xx
-        sym[1] = yy
-        sym[2] = zz
-        sym[3] = xy
-        sym[4] = xz
-        sym[5] = yz
-    else:
-        sym[0] = xx
-        sym[1] = yy
-        sym[2] = xy
-        sym[3] = zz
-
-
-@nb.njit(cache=True, inline="always")
 def _rotate_back(v00, v01, v02, v10, v11, v12, v20, v21, v22, d00, d11, d22, d01, d02, d12):
     """The distinct entries (xx, yy, zz, xy, xz, yz) of Q D Q^T, D symmetric, Q = v (columns the basis)."""
     # Q D, row by row
@@ -167,10 +143,7 @@ def _relaxation_over_conformation(model, params, l0, l1, l2):
         t0 = modulus * (l0 - 1.0)
         t1 = modulus * (l1 - 1.0)
         t2 = modulus * (l2 - 1.0)
-        f = xpp_f(t0, t1, t2, 0.0, 0.0, 0.0, modulus, params[P_RATIO], params[P_NU], params[P_ALPHA])
-        a = params[P_ALPHA] / (lam * modulus)
-        iso = modulus / lam * (f - 1.0)
-        k = f / lam
+        k, iso, a = xpp_relaxation(t0, t1, t2, 0.0, 0.0, 0.0, params)
         return ((-k * t0 - iso - a * t0 * t0) / (modulus * l0),
                 (-k * t1 - iso - a * t1 * t1) / (modulus * l1),
                 (-k * t2 - iso - a * t2 * t2) / (modulus * l2))
@@ -191,7 +164,7 @@ def _log_divided_difference(mu_i, mu_j):
 @nb.njit(cache=True)
 def log_conformation_rate(model, dim, grad_u, psi, params, rate):
     """rate = d(psi)/dt of one mode (module docstring); grad_u[a * dim + b] = du_a/dx_b."""
-    xx, yy, zz, xy, xz, yz = _entries(dim, psi)
+    xx, yy, zz, xy, xz, yz = stress_tensor(dim, psi)
     mu0, mu1, mu2, v00, v01, v02, v10, v11, v12, v20, v21, v22 = eigen_sym3(xx, yy, zz, xy, xz, yz)
     # the velocity gradient as a 3x3 (zero out of plane in 2D)
     if dim == 3:
@@ -230,25 +203,25 @@ def log_conformation_rate(model, dim, grad_u, psi, params, rate):
     d12 = (l2 * m12 + l1 * m21) * _log_divided_difference(mu1, mu2)
     rxx, ryy, rzz, rxy, rxz, ryz = _rotate_back(v00, v01, v02, v10, v11, v12, v20, v21, v22,
                                                 2.0 * m00 + r0, 2.0 * m11 + r1, 2.0 * m22 + r2, d01, d02, d12)
-    _store(dim, rate, rxx, ryy, rzz, rxy, rxz, ryz)
+    store_stress(dim, rate, rxx, ryy, rzz, rxy, rxz, ryz)
 
 
 @nb.njit(cache=True)
 def stress_from_log(dim, psi, modulus, tau):
     """tau = G0 (exp(psi) - I) of one mode, in symmetric storage."""
-    xx, yy, zz, xy, xz, yz = _entries(dim, psi)
+    xx, yy, zz, xy, xz, yz = stress_tensor(dim, psi)
     mu0, mu1, mu2, v00, v01, v02, v10, v11, v12, v20, v21, v22 = eigen_sym3(xx, yy, zz, xy, xz, yz)
     txx, tyy, tzz, txy, txz, tyz = _rotate_back(v00, v01, v02, v10, v11, v12, v20, v21, v22,
                                                 modulus * math.exp(mu0), modulus * math.exp(mu1),
                                                 modulus * math.exp(mu2), 0.0, 0.0, 0.0)
-    _store(dim, tau, txx - modulus, tyy - modulus, tzz - modulus, txy, txz, tyz)
+    store_stress(dim, tau, txx - modulus, tyy - modulus, tzz - modulus, txy, txz, tyz)
 
 
 @nb.njit(cache=True)
 def log_from_stress(dim, tau, modulus, psi):
     """psi = log(I + tau/G0) of one mode, in symmetric storage; NaN where I + tau/G0 is not positive
     definite (no conformation has that stress)."""
-    xx, yy, zz, xy, xz, yz = _entries(dim, tau)
+    xx, yy, zz, xy, xz, yz = stress_tensor(dim, tau)
     g = 1.0 / modulus
     l0, l1, l2, v00, v01, v02, v10, v11, v12, v20, v21, v22 = eigen_sym3(
         1.0 + g * xx, 1.0 + g * yy, 1.0 + g * zz, g * xy, g * xz, g * yz)
@@ -257,7 +230,7 @@ def log_from_stress(dim, tau, modulus, psi):
     m2 = math.log(l2) if l2 > 0.0 else math.nan
     pxx, pyy, pzz, pxy, pxz, pyz = _rotate_back(v00, v01, v02, v10, v11, v12, v20, v21, v22,
                                                 m0, m1, m2, 0.0, 0.0, 0.0)
-    _store(dim, psi, pxx, pyy, pzz, pxy, pxz, pyz)
+    store_stress(dim, psi, pxx, pyy, pzz, pxy, pxz, pyz)
 
 
 @nb.njit(cache=True, parallel=True)

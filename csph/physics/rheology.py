@@ -63,6 +63,32 @@ def xpp_f(xx, yy, zz, xy, xz, yz, modulus, ratio, nu, alpha):
         + (1.0 - alpha * tau_tau / (3.0 * modulus * modulus)) / (lam_b * lam_b)
 
 
+@nb.njit(cache=True, inline="always")
+def xpp_relaxation(xx, yy, zz, xy, xz, yz, params):
+    """(k, iso, a) of the XPP relaxation part of the stress rate, -k tau - iso I - a tau.tau, at tau."""
+    modulus = params[P_MODULUS]
+    lam = params[P_RELAXATION]
+    f = xpp_f(xx, yy, zz, xy, xz, yz, modulus, params[P_RATIO], params[P_NU], params[P_ALPHA])
+    return f / lam, modulus / lam * (f - 1.0), params[P_ALPHA] / (lam * modulus)
+
+
+@nb.njit(cache=True, inline="always")
+def store_stress(dim, sym, xx, yy, zz, xy, xz, yz):
+    """Write a symmetric tensor's distinct entries into a mode's storage (3D or 2D order)."""
+    if dim == 3:
+        sym[0] = xx
+        sym[1] = yy
+        sym[2] = zz
+        sym[3] = xy
+        sym[4] = xz
+        sym[5] = yz
+    else:
+        sym[0] = xx
+        sym[1] = yy
+        sym[2] = xy
+        sym[3] = zz
+
+
 @nb.njit(cache=True)
 def mode_stress_rate(model, dim, grad_u, tau, params, rate):
     """rate = d(tau)/dt of one mode; grad_u[a * dim + b] = du_a/dx_b; tau, rate in symmetric storage."""
@@ -106,12 +132,7 @@ def mode_stress_rate(model, dim, grad_u, tau, params, rate):
     r_xz = lt02 + lt20 + modulus * (l02 + l20)
     r_yz = lt12 + lt21 + modulus * (l12 + l21)
     if model == XPP:
-        ratio = params[P_RATIO]
-        nu = params[P_NU]
-        alpha = params[P_ALPHA]
-        f = xpp_f(xx, yy, zz, xy, xz, yz, modulus, ratio, nu, alpha)
-        a = alpha / (lam * modulus)
-        iso = modulus / lam * (f - 1.0)
+        k, iso, a = xpp_relaxation(xx, yy, zz, xy, xz, yz, params)
         # (tau . tau) components
         tt_xx = xx * xx + xy * xy + xz * xz
         tt_yy = xy * xy + yy * yy + yz * yz
@@ -119,7 +140,6 @@ def mode_stress_rate(model, dim, grad_u, tau, params, rate):
         tt_xy = xx * xy + xy * yy + xz * yz
         tt_xz = xx * xz + xy * yz + xz * zz
         tt_yz = xy * xz + yy * yz + yz * zz
-        k = f / lam
         r_xx += -k * xx - iso - a * tt_xx
         r_yy += -k * yy - iso - a * tt_yy
         r_zz += -k * zz - iso - a * tt_zz
@@ -134,18 +154,7 @@ def mode_stress_rate(model, dim, grad_u, tau, params, rate):
         r_xy -= k * xy
         r_xz -= k * xz
         r_yz -= k * yz
-    if dim == 3:
-        rate[0] = r_xx
-        rate[1] = r_yy
-        rate[2] = r_zz
-        rate[3] = r_xy
-        rate[4] = r_xz
-        rate[5] = r_yz
-    else:
-        rate[0] = r_xx
-        rate[1] = r_yy
-        rate[2] = r_xy
-        rate[3] = r_zz
+    store_stress(dim, rate, r_xx, r_yy, r_zz, r_xy, r_xz, r_yz)
 
 
 def mode_parameters(fluid) -> np.ndarray:
