@@ -2,6 +2,8 @@
 
 import numpy as np
 import pytest
+from hypothesis import given, settings
+from hypothesis import strategies as st
 
 from csph.physics.kernels import kernel_factor, kernel_value
 from csph.sph import passes
@@ -49,6 +51,66 @@ def test_neighbour_list_matches_all_pairs(dim, periodic):
         got = sorted(nl.index[nl.start[i]:nl.start[i + 1]].tolist())
         want = sorted(j for j in np.where(r[i] < radius)[0] if j != i)
         assert got == want
+
+
+def _moved(s, velocity_gradient, translation, noise, seed):
+    """The set moved by an affine field (translation + velocity_gradient . x) plus random noise."""
+    rng = np.random.default_rng(seed)
+    x = s["position"]
+    moved = x + translation + x @ np.asarray(velocity_gradient).T + noise * rng.normal(size=x.shape)
+    for d in range(x.shape[1]):
+        if s["per"][d]:
+            moved[:, d] %= s["box"][d]
+    return moved
+
+
+def _missing_pairs(s, moved):
+    """Pairs now within the support that the list (built before the move) does not hold."""
+    nl = s["nl"]
+    _, r = ref.pairs(moved, s["box"], s["per"])
+    listed = np.zeros(r.shape, bool)
+    for i in range(len(r)):
+        listed[i, nl.index[nl.start[i]:nl.start[i + 1]]] = True
+    near = (r < nl.support) & ~np.eye(len(r), dtype=bool)
+    return int(np.count_nonzero(near & ~listed))
+
+
+@settings(max_examples=40, deadline=None)
+@given(dim_periodic=st.sampled_from(CASES), strain=st.floats(0.0, 0.1), shift=st.floats(0.0, 2.0),
+       noise=st.floats(0.0, 0.005), seed=st.integers(0, 2**16))
+def test_relative_motion_test_never_keeps_a_list_that_misses_a_pair(dim_periodic, strain, shift, noise, seed):
+    """Whatever the motion (a translation of up to 2 m, 20 supports; a strain; noise), a list kept by
+    needs_rebuild holds every pair within the support."""
+    dim, periodic = dim_periodic
+    s = particle_set(dim, periodic, seed=seed % 7)
+    s["nl"].relative = True
+    rng = np.random.default_rng(seed)
+    gradient = strain * rng.uniform(-1, 1, (dim, dim))
+    moved = _moved(s, gradient, shift * rng.uniform(-1, 1, dim), noise, seed)
+    if not s["nl"].needs_rebuild(moved, len(moved)):
+        assert _missing_pairs(s, moved) == 0
+
+
+@pytest.mark.parametrize("dim,periodic", CASES)
+def test_relative_motion_test_keeps_the_list_under_a_translation_and_not_under_a_shear(dim, periodic):
+    s = particle_set(dim, periodic)
+    nl = s["nl"]
+    n = len(s["kind"])
+    translation = np.full(dim, 0.7 * nl.support)  # 14 half skins
+    moved = _moved(s, np.zeros((dim, dim)), translation, 0.0, 0)
+    nl.relative = False
+    assert nl.needs_rebuild(moved, n)  # the Verlet test alone rebuilds
+    nl.relative = True
+    assert not nl.needs_rebuild(moved, n)
+    assert _missing_pairs(s, moved) == 0
+    # a shear that moves neighbours a skin apart: the list must go
+    gradient = np.zeros((dim, dim))
+    gradient[0, 1] = 3.0 * nl.skin / nl.support
+    sheared = _moved(s, gradient, np.zeros(dim), 0.0, 0)
+    assert nl.needs_rebuild(sheared, n)
+    # with halo rows (the last 5 rows, not owned) only the Verlet test applies
+    nl.build(s["position"], s["kind"], n - 5)
+    assert nl.needs_rebuild(moved, n - 5)
 
 
 @pytest.mark.parametrize("dim,periodic", CASES)

@@ -37,7 +37,8 @@ class System:
         self.state = state
         self.comm = comm or SerialCommunicator()
         self.grid = NeighbourGrid(lower, upper, options.support + options.skin, periodic)
-        self.neighbours = NeighbourList(self.grid, options.support, options.skin)
+        # one process sees every row, so its list may also last while neighbours move together
+        self.neighbours = NeighbourList(self.grid, options.support, options.skin, relative=not self.comm.parallel)
         self.box_length = self.grid.box_length
         self.periodic = self.grid.periodic
         self.body_force = options.body_force_array

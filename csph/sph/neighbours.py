@@ -20,9 +20,16 @@ the inlet velocity and take their pressure from the fluid, csph.sph.wall_values)
 the engine applies it to the particle state before each rebuild so that
 neighbours are close in memory (as DualSPHysics and PySPH do).
 
-The search radius is the kernel support plus a skin; the list stays valid
-while no particle has moved more than half the skin since it was built
-(Verlet list), and the pair loops test r < 2h themselves.
+The search radius is the kernel support plus a skin, and the pair loops test
+r < 2h themselves. The list stays valid while no pair that it leaves out can have
+come within the support. Two tests show that, either one sufficing:
+- no particle has moved more than half the skin since the build (the Verlet
+  test, which every rank of an MPI run can apply to its own rows);
+- (one process) the relative motion test of `relative_motion_within`: particles
+  whose build cells are near one another have moved by nearly the same amount,
+  however far that is. A jet falling at speed or a drop stretched at 100 m/s
+  moves much further than half the skin between rebuilds while its neighbours
+  move with it, so the list lasts many steps instead of one or two.
 """
 
 from __future__ import annotations
@@ -202,6 +209,84 @@ def _search(position, n_owned, radius, n_cells, cell_start, order, periodic, per
                             out += 1
 
 
+@nb.njit(cache=True)
+def _motion_boxes(position, reference, cell, n, box_length, periodic, low, high, occupied):
+    """Per build cell, the box [low, high] of the displacements of the particles binned in it at the build;
+    returns the box of all displacements (infinite when a particle has no cell). Cells left empty keep
+    occupied 0."""
+    dim = position.shape[1]
+    occupied[:] = 0
+    all_low = np.full(dim, np.inf)
+    all_high = np.full(dim, -np.inf)
+    for i in range(n):
+        c = cell[i]
+        if c < 0:
+            # not binned: nothing bounds its motion (the caller rebuilds)
+            all_low[:] = -np.inf
+            all_high[:] = np.inf
+            return all_low, all_high
+        first = occupied[c] == 0
+        occupied[c] = 1
+        for d in range(dim):
+            dx = minimum_image(position[i, d] - reference[i, d], box_length[d], periodic[d])
+            if first:
+                low[c, d] = dx
+                high[c, d] = dx
+            else:
+                low[c, d] = min(low[c, d], dx)
+                high[c, d] = max(high[c, d], dx)
+            all_low[d] = min(all_low[d], dx)
+            all_high[d] = max(all_high[d], dx)
+    return all_low, all_high
+
+
+@nb.njit(cache=True, parallel=True)
+def _near_cells_spread(n_cells, periodic, low, high, occupied, limit2):
+    """How many pairs of occupied cells within two cells of each other (Chebyshev distance, periodic
+    axes wrapped) have displacement boxes whose union is wider than sqrt(limit2)."""
+    dim = low.shape[1]
+    nx = n_cells[0]
+    ny = n_cells[1]
+    nz = n_cells[2] if dim == 3 else 1
+    total = nx * ny * nz
+    wide = 0
+    for c in nb.prange(total):
+        if occupied[c] == 0:
+            continue
+        ix = c % nx
+        iy = (c // nx) % ny
+        iz = c // (nx * ny)
+        for oz in range(-2 if dim == 3 else 0, 3 if dim == 3 else 1):
+            cz = iz + oz
+            if cz < 0 or cz >= nz:
+                if dim < 3 or not periodic[2]:
+                    continue
+                cz = cz % nz
+            for oy in range(-2, 3):
+                cy = iy + oy
+                if cy < 0 or cy >= ny:
+                    if not periodic[1]:
+                        continue
+                    cy = cy % ny
+                for ox in range(-2, 3):
+                    cx = ix + ox
+                    if cx < 0 or cx >= nx:
+                        if not periodic[0]:
+                            continue
+                        cx = cx % nx
+                    other = (cz * ny + cy) * nx + cx
+                    # each pair of cells once: the offsets after (0, 0, 0) in (z, y, x) order, and the cell itself
+                    if oz < 0 or (oz == 0 and (oy < 0 or (oy == 0 and ox < 0))) or occupied[other] == 0:
+                        continue
+                    spread2 = 0.0
+                    for d in range(dim):
+                        w = max(high[c, d], high[other, d]) - min(low[c, d], low[other, d])
+                        spread2 += w * w
+                    if spread2 > limit2:
+                        wide += 1
+    return wide
+
+
 class NeighbourGrid:
     """Geometry of the cell grid: fixed per run (periodic axes span the domain)."""
 
@@ -231,10 +316,15 @@ class NeighbourGrid:
 class NeighbourList:
     """A Verlet neighbour list for the owned particles."""
 
-    def __init__(self, grid: NeighbourGrid, support: float, skin: float):
+    def __init__(self, grid: NeighbourGrid, support: float, skin: float, relative: bool = False):
         self.grid = grid
         self.support = support
         self.skin = skin
+        # whether needs_rebuild may also apply the relative motion test (one process: every row is owned)
+        self.relative = relative
+        self._motion_low = None
+        self._motion_high = None
+        self._occupied = None
         self.start = np.zeros(1, dtype=np.int64)
         self.index = np.zeros(0, dtype=np.int32)
         self.reference_position = None
@@ -292,8 +382,37 @@ class NeighbourList:
         if (self.reference_position is None or self.reference_position.shape != position.shape
                 or self.start.shape[0] != n_owned + 1):
             return True
-        return _max_displacement(position, self.reference_position, self.grid.box_length,
-                                 self.grid.periodic) > 0.5 * self.skin
+        if _max_displacement(position, self.reference_position, self.grid.box_length,
+                             self.grid.periodic) <= 0.5 * self.skin:
+            return False
+        return not (self.relative and n_owned == position.shape[0] and self.relative_motion_within(position))
+
+    def relative_motion_within(self, position) -> bool:
+        """Whether the relative motion since the build leaves every pair the list omits outside the support.
+
+        A pair left out was at least R = support + skin apart at the build and is now at least that minus
+        |d_i - d_j|, with d the displacements since then. Binned at the build into cells at least R wide:
+        - pairs whose cells are within two cells of each other (Chebyshev distance, 5^dim cells) have
+          |d_i - d_j| no larger than the diagonal of the union of their cells' displacement boxes, which
+          must not exceed the skin;
+        - every other pair was at least two cell widths apart, so the diagonal of the box of all
+          displacements must not exceed 2 w_min - support (w_min: the narrowest cell width).
+        A particle outside the grid was binned into the nearest border cell: it is further from every
+        other cell than its cell says, so both bounds still hold. Valid only where every row is owned
+        (one process): under MPI a rank does not see the displacements of rows beyond its halo."""
+        g = self.grid
+        n = position.shape[0]
+        if self._occupied is None:
+            self._motion_low = np.empty((g.total_cells, position.shape[1]))
+            self._motion_high = np.empty((g.total_cells, position.shape[1]))
+            self._occupied = np.zeros(g.total_cells, dtype=np.int8)
+        all_low, all_high = _motion_boxes(position, self.reference_position, self._cell, n, g.box_length,
+                                          g.periodic, self._motion_low, self._motion_high, self._occupied)
+        far_limit = 2.0 * float(np.min(g.cell_size)) - self.support
+        if not float(np.sum((all_high - all_low) ** 2)) <= far_limit * far_limit:  # NaN fails too
+            return False
+        return _near_cells_spread(g.n_cells, g.periodic, self._motion_low, self._motion_high, self._occupied,
+                                  self.skin * self.skin) == 0
 
     @property
     def pairs(self) -> int:
@@ -301,6 +420,8 @@ class NeighbourList:
 
     def nbytes(self) -> int:
         arrays = [self.start, self.index, self._cell, self._counts]
+        if self._occupied is not None:
+            arrays += [self._motion_low, self._motion_high, self._occupied]
         if self.reference_position is not None:
             arrays.append(self.reference_position)
         return sum(a.nbytes for a in arrays)
