@@ -13,6 +13,8 @@ import subprocess
 import sys
 import time
 
+import numpy as np
+
 from csph.case.schema import Case
 
 
@@ -78,6 +80,10 @@ def _loop_figures(sim, steps: int, loop: float, setup: float) -> dict:
 
     n = sim.particle_count
     nl = sim.system.neighbours
+    kind = sim.state.kind[:sim.state.n_owned]
+    # fluid rows list every neighbour; wall rows only their fluid ones (csph.sph.neighbours)
+    fluid_rows = np.flatnonzero(kind == 0)
+    fluid_neighbours = float(np.mean(nl.start[fluid_rows + 1] - nl.start[fluid_rows])) if len(fluid_rows) else 0.0
     return {
         "threads": numba.get_num_threads(),
         "particles": n,
@@ -85,7 +91,7 @@ def _loop_figures(sim, steps: int, loop: float, setup: float) -> dict:
         "steps": steps,
         "loop_seconds": loop,
         "particle_steps_per_second": n * steps / loop,
-        "neighbours_per_particle": nl.pairs / n,
+        "neighbours_per_fluid_particle": fluid_neighbours,
         "bytes_per_particle": (sim.state.nbytes() + nl.nbytes()) / n,
         "startup_seconds": setup,
         "evaluation_seconds": loop / steps / 2,
@@ -141,12 +147,12 @@ def main(particles: int = 100_000, threads: list[int] | None = None, steps: int 
         results.append(json.loads(out.stdout.strip().splitlines()[-1]))
     label = ("Newtonian" if model == "newtonian" else "XPP (1 mode)") + " " + gradient.upper()
     table = Table(title=f"csph bench: 3D box with walls, {label}, h = 1.3 d0, {precision}, {steps} steps")
-    for col in ("threads", "particles (fluid)", "particle-steps/s", "per thread", "neighbours/particle",
+    for col in ("threads", "particles (fluid)", "particle-steps/s", "per thread", "neighbours/fluid particle",
                 "bytes/particle", "rebuild / evaluation", "start-up s"):
         table.add_column(col, justify="right")
     for r in results:
         table.add_row(str(r["threads"]), f"{r['particles']} ({r['fluid']})", f"{r['particle_steps_per_second']:.3g}",
-                      f"{r['particle_steps_per_second'] / r['threads']:.3g}", f"{r['neighbours_per_particle']:.1f}",
+                      f"{r['particle_steps_per_second'] / r['threads']:.3g}", f"{r['neighbours_per_fluid_particle']:.1f}",
                       f"{r['bytes_per_particle']:.0f}",
                       f"{r['rebuild_seconds'] * 1e3:.0f} / {r['evaluation_seconds'] * 1e3:.0f} ms",
                       f"{r['startup_seconds']:.1f}")

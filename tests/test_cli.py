@@ -308,7 +308,7 @@ def test_bench_measures_a_small_box():
     r = bench._measure(2000, 2, "xpp", "csph")
     assert r["fluid"] == pytest.approx(2000, rel=0.3) and r["particles"] > r["fluid"]
     # h = 1.3 d0 in 3D: a full search sphere (radius 2.2 h = 2.86 d0) holds about 98 lattice neighbours
-    assert 40 < r["neighbours_per_particle"] < 98
+    assert 40 < r["neighbours_per_fluid_particle"] < 98
     assert r["bytes_per_particle"] < 1024
     assert r["particle_steps_per_second"] > 0 and r["rebuild_seconds"] > 0 and r["evaluation_seconds"] > 0
 

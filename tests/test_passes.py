@@ -282,6 +282,39 @@ def test_neighbour_list_holds_reserve_particles_but_not_their_outside_count(dim)
     assert nl.outside == 1
 
 
+@pytest.mark.parametrize("dim,periodic", CASES)
+def test_boundary_rows_may_list_only_their_fluid_neighbours(dim, periodic):
+    """With boundary_fluid_only, wall and reserve rows hold exactly their fluid neighbours, fluid rows all of
+    theirs, and the walls' pressure and ghost velocity (the only pass that reads wall rows) are unchanged."""
+    from csph.sph.wall_values import wall_values_kernel
+
+    s = particle_set(dim, periodic)
+    kind = s["kind"].copy()
+    kind[::11] = 2
+    n = len(kind)
+    full = s["nl"]
+    full.build(s["position"], kind, n)
+    pruned = NeighbourList(full.grid, full.support, full.skin, boundary_fluid_only=True)
+    pruned.build(s["position"], kind, n)
+    _, r = ref.pairs(s["position"], s["box"], s["per"])
+    radius = full.support + full.skin
+    for i in range(n):
+        near = [j for j in np.where(r[i] < radius)[0] if j != i]
+        want = near if kind[i] == 0 else [j for j in near if kind[j] == 0]
+        assert sorted(pruned.index[pruned.start[i]:pruned.start[i + 1]].tolist()) == sorted(want)
+    assert pruned.pairs < full.pairs
+    kernel = wall_values_kernel(dim, periodic, False)
+    out = []
+    for nl in (full, pruned):
+        pressure = s["pressure"].copy()
+        ghost = np.zeros_like(s["velocity"])
+        kernel(s["position"], s["velocity"], pressure, s["density"], np.zeros((0, 0, 0)), kind, nl.start, nl.index,
+               n, s["h"], full.grid.period, full.grid.inverse_period, 0.0, np.zeros(dim), True, ghost)
+        out.append((pressure, ghost))
+    np.testing.assert_allclose(out[1][0], out[0][0], rtol=1e-13, atol=1e-12)
+    np.testing.assert_allclose(out[1][1], out[0][1], rtol=1e-13, atol=1e-12)
+
+
 def test_spatial_order_sorts_by_cell_and_keeps_every_particle():
     s = particle_set(3, True)
     kind = s["kind"].copy()

@@ -201,7 +201,8 @@ def _causes(sim, check: str) -> str:
         "conformation": "the flow is too elastic for this resolution and step: refine the spacing, shorten the "
                         "step or add solvent viscosity",
         "left-domain": "fluid escaped through an opening or a gap in a wall thinner than the kernel support, or "
-                       "the domain is smaller than the flow needs; open the crash snapshot to see where",
+                       "the region is smaller than the flow needs (set domain.min and domain.max to the box the "
+                       "flow may reach); open the crash snapshot to see where",
         "density-error": "the sound speed is too low for the flow (raise equation_of_state.sound_speed), or "
                          "particles are compressed against a wall; raise guard.density_error if the case "
                          "really compresses this much",

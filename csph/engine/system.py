@@ -37,8 +37,11 @@ class System:
         self.state = state
         self.comm = comm or SerialCommunicator()
         self.grid = NeighbourGrid(lower, upper, options.support + options.skin, periodic)
-        # one process sees every row, so its list may also last while neighbours move together
-        self.neighbours = NeighbourList(self.grid, options.support, options.skin, relative=not self.comm.parallel)
+        # one process sees every row, so its list may also last while neighbours move together; wall and
+        # reserve rows are read only for their fluid neighbours (eq. 35), except by the stress form of the
+        # solvent, which takes the walls' velocity gradient
+        self.neighbours = NeighbourList(self.grid, options.support, options.skin, relative=not self.comm.parallel,
+                                        boundary_fluid_only=options.viscous_form != "stress")
         self.box_length = self.grid.box_length
         self.periodic = self.grid.periodic
         self.body_force = options.body_force_array

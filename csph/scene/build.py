@@ -247,6 +247,37 @@ def _domain_bounds(case: Case, surfaces: dict | None = None):
     return np.min(np.asarray(lows, float), axis=0), np.max(np.asarray(highs, float), axis=0)
 
 
+def _containment(case: Case, surfaces: dict | None):
+    """Per axis, the bounds (-inf, inf where none) that walls put on where the fluid can go: the union of
+    the boxes, the cylinders and STL surfaces holding fluid inside, cut by the half-space of each plane.
+    Obstacles (fluid outside) bound nothing."""
+    dim = case.dimension
+    boxes = []
+    for i, w in enumerate(case.walls):
+        if isinstance(w, BoxWall):
+            boxes.append((np.asarray(w.min, float), np.asarray(w.max, float)))
+        elif isinstance(w, CylinderWall) and w.fluid == "inside":
+            boxes.append(cylinder_bounds(w, dim))
+        elif isinstance(w, StlWall) and w.fluid == "inside":
+            vertices = surfaces[i][0]
+            boxes.append((vertices.min(axis=0), vertices.max(axis=0)))
+    if boxes:
+        lo = np.min([b[0] for b in boxes], axis=0).astype(float)
+        hi = np.max([b[1] for b in boxes], axis=0).astype(float)
+    else:
+        lo = np.full(dim, -np.inf)
+        hi = np.full(dim, np.inf)
+    for w in case.walls:
+        if isinstance(w, PlaneWall):
+            normal = np.asarray(w.normal, float)
+            a = int(np.argmax(np.abs(normal)))
+            if normal[a] > 0:
+                lo[a] = max(lo[a], w.point[a])
+            else:
+                hi[a] = min(hi[a], w.point[a])
+    return lo, hi
+
+
 def _box_wall_particles(case: Case, wall: BoxWall, layers: int):
     dim = case.dimension
     d0 = case.particles.spacing
@@ -418,14 +449,19 @@ def build_scene(case: Case) -> Scene:
         inlet = np.concatenate([np.full(len(fluid_pos) + len(wall_pos), -1, np.int16), reserve_inlet])
 
     # search region: the domain along periodic axes; elsewhere the particles' box plus a margin, and
-    # the reach of each inlet's jet by the end time (U t + g t^2 / 2 from its exit)
+    # the reach of each inlet's jet by the end time (U t + g t^2 / 2 from its exit) as far as the walls let
+    # it go (a jet into a 7 cm box would otherwise stretch the grid 1.4 m below its floor). Fluid that
+    # overflows the walls by more than the margin is stopped by the left-domain check, whose message
+    # names `domain` as the way to widen the region.
     support = 2.0 * h
     reach = [position]
     t_end = case.time.end
     g = _body_force(case)
+    contained_lo, contained_hi = _containment(case, surfaces)
     for spec, geo in zip(case.inlets, geometries):
         travel = inlet_peak_speed(spec, dim) * t_end
-        reach.append((geo.centre + travel * geo.normal + 0.5 * g * t_end**2)[None, :])
+        jet_end = geo.centre + travel * geo.normal + 0.5 * g * t_end**2
+        reach.append(np.clip(jet_end, contained_lo, contained_hi)[None, :])
     reach = np.concatenate(reach)
     lower = np.empty(dim)
     upper = np.empty(dim)

@@ -10,7 +10,10 @@ cell is tested against them in a loop with no indirection and no minimum image,
 which the compiler vectorises (a count pass sizes the list, a fill pass writes it).
 The list is built for the first `n_owned` particles and may point at any
 particle, halo copies included, so pair loops read halos but write only owned
-particles.
+particles. With `boundary_fluid_only` (every case whose passes read no wall-wall
+pair: all but the stress form of the solvent, whose wall rows take a velocity
+gradient) the rows of wall and reserve particles hold only their fluid neighbours,
+so walls far from the fluid cost neither search nor pair-loop time.
 
 Inlet-reserve particles (kind 2) are binned like the rest: the reservoir behind an
 inlet's exit is the upstream support of the fluid that has just entered (they move at
@@ -39,7 +42,7 @@ import math
 import numba as nb
 import numpy as np
 
-from csph.sph.kinds import RESERVE
+from csph.sph.kinds import FLUID, RESERVE
 from csph.sph.search import SKIN_FRACTION, search_radius  # noqa: F401  (re-exported)
 
 
@@ -162,11 +165,52 @@ def _collect_candidates(position, c, dim, n_cells, cell_start, order, periodic, 
     return m
 
 
+@nb.njit(cache=True, inline="always")
+def _fluid_candidates(kind, m, cx_buf, cy_buf, cz_buf, j_buf, fx_buf, fy_buf, fz_buf, fj_buf):
+    """Copy the fluid ones of the first m candidates into the f buffers; returns their number."""
+    k = 0
+    for q in range(m):
+        j = j_buf[q]
+        if kind[j] == FLUID:
+            fx_buf[k] = cx_buf[q]
+            fy_buf[k] = cy_buf[q]
+            fz_buf[k] = cz_buf[q]
+            fj_buf[k] = j
+            k += 1
+    return k
+
+
+@nb.njit(cache=True, inline="always")
+def _list_within(xi, yi, zi, i, self_among, m, cx_buf, cy_buf, cz_buf, j_buf, r2_buf, r2max, count_only, counts,
+                 start, index):
+    """Count (count_only) or write the candidates within the radius of particle i, i itself excluded
+    (self_among: i is one of the candidates)."""
+    # distances first (a vectorised loop), then the count or the compaction
+    for q in range(m):
+        dx = xi - cx_buf[q]
+        dy = yi - cy_buf[q]
+        dz = zi - cz_buf[q]
+        r2_buf[q] = dx * dx + dy * dy + dz * dz
+    if count_only:
+        k = 0
+        for q in range(m):
+            k += 1 if r2_buf[q] < r2max else 0
+        counts[i] = k - 1 if self_among else k  # i is at distance 0 from itself
+    else:
+        out = start[i]
+        for q in range(m):
+            j = j_buf[q]
+            if r2_buf[q] < r2max and j != i:
+                index[out] = j
+                out += 1
+
+
 @nb.njit(cache=True, parallel=True)
-def _search(position, n_owned, radius, n_cells, cell_start, order, periodic, period, max_candidates, n_chunks,
-            count_only, counts, start, index):
+def _search(position, kind, n_owned, radius, n_cells, cell_start, order, periodic, period, max_candidates,
+            n_chunks, boundary_fluid_only, count_only, counts, start, index):
     """Count the neighbours (within radius, self excluded) of every owned particle into counts, or, with
-    count_only False, write them into index[start[i]:start[i+1]]."""
+    count_only False, write them into index[start[i]:start[i+1]]. With boundary_fluid_only the rows of
+    wall and reserve particles list only their fluid neighbours."""
     dim = position.shape[1]
     r2max = radius * radius
     total_cells = cell_start.shape[0] - 1
@@ -177,11 +221,17 @@ def _search(position, n_owned, radius, n_cells, cell_start, order, periodic, per
         cz_buf = np.zeros(max_candidates)
         j_buf = np.empty(max_candidates, dtype=np.int64)
         r2_buf = np.empty(max_candidates)
+        fluid_buffers = max_candidates if boundary_fluid_only else 1
+        fx_buf = np.empty(fluid_buffers)
+        fy_buf = np.empty(fluid_buffers)
+        fz_buf = np.zeros(fluid_buffers)
+        fj_buf = np.empty(fluid_buffers, dtype=np.int64)
         for c in range(chunk * per_chunk, min(total_cells, (chunk + 1) * per_chunk)):
             if cell_start[c] == cell_start[c + 1]:
                 continue
             m = _collect_candidates(position, c, dim, n_cells, cell_start, order, periodic, period,
                                     cx_buf, cy_buf, cz_buf, j_buf)
+            mf = -1  # fluid candidates not gathered yet
             for s in range(cell_start[c], cell_start[c + 1]):
                 i = order[s]
                 if i >= n_owned:
@@ -189,70 +239,76 @@ def _search(position, n_owned, radius, n_cells, cell_start, order, periodic, per
                 xi = position[i, 0]
                 yi = position[i, 1]
                 zi = position[i, 2] if dim == 3 else 0.0
-                # distances first (a vectorised loop), then the count or the compaction
-                for q in range(m):
-                    dx = xi - cx_buf[q]
-                    dy = yi - cy_buf[q]
-                    dz = zi - cz_buf[q]
-                    r2_buf[q] = dx * dx + dy * dy + dz * dz
-                if count_only:
-                    k = 0
-                    for q in range(m):
-                        k += 1 if r2_buf[q] < r2max else 0
-                    counts[i] = k - 1  # i itself is among the candidates, at distance 0
+                if boundary_fluid_only and kind[i] != FLUID:
+                    # a wall or reserve row reads only fluid neighbours: among walls far from the fluid
+                    # this costs nothing, however many wall particles there are
+                    if mf < 0:
+                        mf = _fluid_candidates(kind, m, cx_buf, cy_buf, cz_buf, j_buf, fx_buf, fy_buf, fz_buf,
+                                               fj_buf)
+                    _list_within(xi, yi, zi, i, False, mf, fx_buf, fy_buf, fz_buf, fj_buf, r2_buf, r2max, count_only,
+                                 counts, start, index)
                 else:
-                    out = start[i]
-                    for q in range(m):
-                        j = j_buf[q]
-                        if r2_buf[q] < r2max and j != i:
-                            index[out] = j
-                            out += 1
+                    _list_within(xi, yi, zi, i, True, m, cx_buf, cy_buf, cz_buf, j_buf, r2_buf, r2max, count_only,
+                                 counts, start, index)
 
 
 @nb.njit(cache=True)
-def _motion_boxes(position, reference, cell, n, box_length, periodic, low, high, occupied):
-    """Per build cell, the box [low, high] of the displacements of the particles binned in it at the build;
-    returns the box of all displacements (infinite when a particle has no cell). Cells left empty keep
-    occupied 0."""
+def _motion_boxes(position, reference, cell, n, box_length, periodic, slot_of_cell, cell_of_slot, low, high,
+                  moving):
+    """Per build cell that holds particles, a slot with the box [low, high] of the displacements of its
+    particles since the build and whether any of them moved (`moving`). slot_of_cell (-1: no slot) must be
+    all -1 on entry. Returns the box of all displacements (infinite when a particle has no cell) and the
+    number of slots. A particle without a cell or with a non-finite displacement gives an infinite box
+    (the caller rebuilds)."""
     dim = position.shape[1]
-    occupied[:] = 0
     all_low = np.full(dim, np.inf)
     all_high = np.full(dim, -np.inf)
+    slots = 0
     for i in range(n):
         c = cell[i]
         if c < 0:
-            # not binned: nothing bounds its motion (the caller rebuilds)
             all_low[:] = -np.inf
             all_high[:] = np.inf
-            return all_low, all_high
-        first = occupied[c] == 0
-        occupied[c] = 1
+            return all_low, all_high, slots
+        k = slot_of_cell[c]
+        if k < 0:
+            k = slots
+            slots += 1
+            slot_of_cell[c] = k
+            cell_of_slot[k] = c
+            moving[k] = 0
+            for d in range(dim):
+                low[k, d] = np.inf
+                high[k, d] = -np.inf
         for d in range(dim):
             dx = minimum_image(position[i, d] - reference[i, d], box_length[d], periodic[d])
-            if first:
-                low[c, d] = dx
-                high[c, d] = dx
-            else:
-                low[c, d] = min(low[c, d], dx)
-                high[c, d] = max(high[c, d], dx)
+            if not np.isfinite(dx):
+                all_low[:] = -np.inf
+                all_high[:] = np.inf
+                return all_low, all_high, slots
+            if dx != 0.0:
+                moving[k] = 1
+            low[k, d] = min(low[k, d], dx)
+            high[k, d] = max(high[k, d], dx)
             all_low[d] = min(all_low[d], dx)
             all_high[d] = max(all_high[d], dx)
-    return all_low, all_high
+    return all_low, all_high, slots
 
 
 @nb.njit(cache=True, parallel=True)
-def _near_cells_spread(n_cells, periodic, low, high, occupied, limit2):
-    """How many pairs of occupied cells within two cells of each other (Chebyshev distance, periodic
-    axes wrapped) have displacement boxes whose union is wider than sqrt(limit2)."""
+def _near_cells_spread(n_cells, periodic, slot_of_cell, cell_of_slot, low, high, moving, slots, limit2):
+    """How many pairs of cells within two cells of each other (Chebyshev distance, periodic axes wrapped),
+    one of them holding a particle that moved, have displacement boxes whose union is wider than
+    sqrt(limit2). Two cells whose particles all stayed put need no test (their union is the point 0)."""
     dim = low.shape[1]
     nx = n_cells[0]
     ny = n_cells[1]
     nz = n_cells[2] if dim == 3 else 1
-    total = nx * ny * nz
     wide = 0
-    for c in nb.prange(total):
-        if occupied[c] == 0:
+    for k in nb.prange(slots):
+        if moving[k] == 0:
             continue
+        c = cell_of_slot[k]
         ix = c % nx
         iy = (c // nx) % ny
         iz = c // (nx * ny)
@@ -274,17 +330,26 @@ def _near_cells_spread(n_cells, periodic, low, high, occupied, limit2):
                         if not periodic[0]:
                             continue
                         cx = cx % nx
-                    other = (cz * ny + cy) * nx + cx
-                    # each pair of cells once: the offsets after (0, 0, 0) in (z, y, x) order, and the cell itself
-                    if oz < 0 or (oz == 0 and (oy < 0 or (oy == 0 and ox < 0))) or occupied[other] == 0:
+                    other = slot_of_cell[(cz * ny + cy) * nx + cx]
+                    if other < 0:
+                        continue
+                    # two moving cells are tested once, from the first in (z, y, x) offset order
+                    before = oz < 0 or (oz == 0 and (oy < 0 or (oy == 0 and ox < 0)))
+                    if moving[other] != 0 and before:
                         continue
                     spread2 = 0.0
                     for d in range(dim):
-                        w = max(high[c, d], high[other, d]) - min(low[c, d], low[other, d])
+                        w = max(high[k, d], high[other, d]) - min(low[k, d], low[other, d])
                         spread2 += w * w
                     if spread2 > limit2:
                         wide += 1
     return wide
+
+
+@nb.njit(cache=True)
+def _clear_slots(slot_of_cell, cell_of_slot, slots):
+    for k in range(slots):
+        slot_of_cell[cell_of_slot[k]] = -1
 
 
 class NeighbourGrid:
@@ -316,15 +381,20 @@ class NeighbourGrid:
 class NeighbourList:
     """A Verlet neighbour list for the owned particles."""
 
-    def __init__(self, grid: NeighbourGrid, support: float, skin: float, relative: bool = False):
+    def __init__(self, grid: NeighbourGrid, support: float, skin: float, relative: bool = False,
+                 boundary_fluid_only: bool = False):
         self.grid = grid
         self.support = support
         self.skin = skin
+        # whether wall and reserve rows list only their fluid neighbours (all their passes read)
+        self.boundary_fluid_only = boundary_fluid_only
         # whether needs_rebuild may also apply the relative motion test (one process: every row is owned)
         self.relative = relative
-        self._motion_low = None
-        self._motion_high = None
-        self._occupied = None
+        self._slot_of_cell = None  # relative motion test: per cell its slot (-1: none), per slot its boxes
+        self._cell_of_slot = np.zeros(0, dtype=np.int64)
+        self._motion_low = np.zeros((0, grid.lower.shape[0]))
+        self._motion_high = np.zeros((0, grid.lower.shape[0]))
+        self._moving = np.zeros(0, dtype=np.int8)
         self.start = np.zeros(1, dtype=np.int64)
         self.index = np.zeros(0, dtype=np.int32)
         self.reference_position = None
@@ -357,14 +427,14 @@ class NeighbourList:
         per_cell = int(np.max(np.diff(cell_start))) if g.total_cells else 0
         max_candidates = max(1, 3 ** position.shape[1] * per_cell)
         n_chunks = min(g.total_cells, 16 * nb.get_num_threads())
-        _search(position, n_owned, radius, g.n_cells, cell_start, order, g.periodic, g.period, max_candidates,
-                n_chunks, True, counts, start, self.index)
+        _search(position, kind, n_owned, radius, g.n_cells, cell_start, order, g.periodic, g.period,
+                max_candidates, n_chunks, self.boundary_fluid_only, True, counts, start, self.index)
         np.cumsum(counts, out=start[1:])
         total = int(start[-1])
         if self.index.shape[0] < total:
             self.index = np.empty(int(total * 1.2) + 16, dtype=np.int32)
-        _search(position, n_owned, radius, g.n_cells, cell_start, order, g.periodic, g.period, max_candidates,
-                n_chunks, False, counts, start, self.index)
+        _search(position, kind, n_owned, radius, g.n_cells, cell_start, order, g.periodic, g.period,
+                max_candidates, n_chunks, self.boundary_fluid_only, False, counts, start, self.index)
         self.start = start
         if self.reference_position is None or self.reference_position.shape != position.shape:
             self.reference_position = np.empty_like(position)
@@ -401,18 +471,26 @@ class NeighbourList:
         other cell than its cell says, so both bounds still hold. Valid only where every row is owned
         (one process): under MPI a rank does not see the displacements of rows beyond its halo."""
         g = self.grid
-        n = position.shape[0]
-        if self._occupied is None:
-            self._motion_low = np.empty((g.total_cells, position.shape[1]))
-            self._motion_high = np.empty((g.total_cells, position.shape[1]))
-            self._occupied = np.zeros(g.total_cells, dtype=np.int8)
-        all_low, all_high = _motion_boxes(position, self.reference_position, self._cell, n, g.box_length,
-                                          g.periodic, self._motion_low, self._motion_high, self._occupied)
-        far_limit = 2.0 * float(np.min(g.cell_size)) - self.support
-        if not float(np.sum((all_high - all_low) ** 2)) <= far_limit * far_limit:  # NaN fails too
-            return False
-        return _near_cells_spread(g.n_cells, g.periodic, self._motion_low, self._motion_high, self._occupied,
-                                  self.skin * self.skin) == 0
+        n, dim = position.shape
+        if self._slot_of_cell is None:
+            self._slot_of_cell = np.full(g.total_cells, -1, dtype=np.int32)
+        if self._cell_of_slot.shape[0] < n:
+            self._cell_of_slot = np.empty(n, dtype=np.int64)
+            self._motion_low = np.empty((n, dim))
+            self._motion_high = np.empty((n, dim))
+            self._moving = np.empty(n, dtype=np.int8)
+        all_low, all_high, slots = _motion_boxes(position, self.reference_position, self._cell, n, g.box_length,
+                                                 g.periodic, self._slot_of_cell, self._cell_of_slot,
+                                                 self._motion_low, self._motion_high, self._moving)
+        try:
+            far_limit = 2.0 * float(np.min(g.cell_size)) - self.support
+            if not float(np.sum((all_high - all_low) ** 2)) <= far_limit * far_limit:
+                return False
+            return _near_cells_spread(g.n_cells, g.periodic, self._slot_of_cell, self._cell_of_slot,
+                                      self._motion_low, self._motion_high, self._moving, slots,
+                                      self.skin * self.skin) == 0
+        finally:
+            _clear_slots(self._slot_of_cell, self._cell_of_slot, slots)
 
     @property
     def pairs(self) -> int:
@@ -420,8 +498,8 @@ class NeighbourList:
 
     def nbytes(self) -> int:
         arrays = [self.start, self.index, self._cell, self._counts]
-        if self._occupied is not None:
-            arrays += [self._motion_low, self._motion_high, self._occupied]
+        if self._slot_of_cell is not None:
+            arrays += [self._slot_of_cell, self._cell_of_slot, self._motion_low, self._motion_high, self._moving]
         if self.reference_position is not None:
             arrays.append(self.reference_position)
         return sum(a.nbytes for a in arrays)
