@@ -2,8 +2,6 @@
 
 import numpy as np
 import pytest
-from hypothesis import given, settings
-from hypothesis import strategies as st
 
 from csph.physics.kernels import kernel_factor, kernel_value
 from csph.sph import passes
@@ -54,10 +52,13 @@ def test_neighbour_list_matches_all_pairs(dim, periodic):
 
 
 def _moved(s, velocity_gradient, translation, noise, seed):
-    """The set moved by an affine field (translation + velocity_gradient . x) plus random noise."""
+    """The set moved by an affine field (translation + velocity_gradient . x) plus random noise; walls stay
+    put, as they do in the engine."""
     rng = np.random.default_rng(seed)
     x = s["position"]
     moved = x + translation + x @ np.asarray(velocity_gradient).T + noise * rng.normal(size=x.shape)
+    walls = s["kind"] == 1
+    moved[walls] = x[walls]
     for d in range(x.shape[1]):
         if s["per"][d]:
             moved[:, d] %= s["box"][d]
@@ -75,20 +76,29 @@ def _missing_pairs(s, moved):
     return int(np.count_nonzero(near & ~listed))
 
 
-@settings(max_examples=40, deadline=None)
-@given(dim_periodic=st.sampled_from(CASES), strain=st.floats(0.0, 0.1), shift=st.floats(0.0, 2.0),
-       noise=st.floats(0.0, 0.005), seed=st.integers(0, 2**16))
-def test_relative_motion_test_never_keeps_a_list_that_misses_a_pair(dim_periodic, strain, shift, noise, seed):
-    """Whatever the motion (a translation of up to 2 m, 20 supports; a strain; noise), a list kept by
-    needs_rebuild holds every pair within the support."""
-    dim, periodic = dim_periodic
-    s = particle_set(dim, periodic, seed=seed % 7)
-    s["nl"].relative = True
-    rng = np.random.default_rng(seed)
-    gradient = strain * rng.uniform(-1, 1, (dim, dim))
-    moved = _moved(s, gradient, shift * rng.uniform(-1, 1, dim), noise, seed)
-    if not s["nl"].needs_rebuild(moved, len(moved)):
-        assert _missing_pairs(s, moved) == 0
+@pytest.mark.parametrize("walls", [False, True], ids=["fluid-only", "walls"])
+def test_relative_motion_test_never_keeps_a_list_that_misses_a_pair(walls):
+    """200 random motions of the fluid (translations of up to 20 supports without walls, up to half a
+    support past walls that stay put; strains; noise) in 2D and 3D, periodic and not: no list kept by
+    needs_rebuild misses a pair within the support, and enough are kept for that to mean something
+    (rules weakened to same-cell pairs, or blind to the walls' cells, fail here)."""
+    rng = np.random.default_rng(1)
+    kept = 0
+    for k in range(200):
+        dim, periodic = CASES[k % 4]
+        s = particle_set(dim, periodic, seed=k % 7)
+        nl = s["nl"]
+        nl.relative = True
+        if not walls:
+            s["kind"][:] = 0
+            nl.build(s["position"], s["kind"], len(s["kind"]))
+        gradient = rng.uniform(0, 0.1) * rng.uniform(-1, 1, (dim, dim))
+        shift = rng.uniform(0, 0.05) if walls else rng.uniform(0, 2.0)
+        moved = _moved(s, gradient, shift * rng.uniform(-1, 1, dim), rng.uniform(0, 0.005), k)
+        if not nl.needs_rebuild(moved, len(moved)):
+            kept += 1
+            assert _missing_pairs(s, moved) == 0, (k, dim, periodic)
+    assert kept >= 8, kept
 
 
 @pytest.mark.parametrize("dim,periodic", CASES)
@@ -96,6 +106,12 @@ def test_relative_motion_test_keeps_the_list_under_a_translation_and_not_under_a
     s = particle_set(dim, periodic)
     nl = s["nl"]
     n = len(s["kind"])
+    # fluid sliding past a wall that stays put: the relative motion test must see the wall
+    slid = _moved(s, np.zeros((dim, dim)), np.eye(dim)[0] * 2.0 * nl.skin, 0.0, 0)
+    nl.relative = True
+    assert nl.needs_rebuild(slid, n)
+    s["kind"][:] = 0  # no walls from here on
+    nl.build(s["position"], s["kind"], n)
     translation = np.full(dim, 0.7 * nl.support)  # 14 half skins
     moved = _moved(s, np.zeros((dim, dim)), translation, 0.0, 0)
     nl.relative = False

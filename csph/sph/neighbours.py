@@ -42,7 +42,7 @@ import math
 import numba as nb
 import numpy as np
 
-from csph.sph.kinds import FLUID, RESERVE
+from csph.sph.kinds import FLUID, RESERVE, WALL
 from csph.sph.search import SKIN_FRACTION, search_radius  # noqa: F401  (re-exported)
 
 
@@ -253,10 +253,10 @@ def _search(position, kind, n_owned, radius, n_cells, cell_start, order, periodi
 
 
 @nb.njit(cache=True)
-def _motion_boxes(position, reference, cell, n, box_length, periodic, slot_of_cell, cell_of_slot, low, high,
-                  moving):
-    """Per build cell that holds particles, a slot with the box [low, high] of the displacements of its
-    particles since the build and whether any of them moved (`moving`). slot_of_cell (-1: no slot) must be
+def _motion_boxes(position, reference, static, cell, n, box_length, periodic, slot_of_cell, cell_of_slot, low,
+                  high, moving):
+    """Per build cell that holds particles that can move (not `static`), a slot with the box [low, high] of
+    their displacements since the build and whether any of them moved (`moving`). slot_of_cell (-1: no slot) must be
     all -1 on entry. Returns the box of all displacements (infinite when a particle has no cell) and the
     number of slots. A particle without a cell or with a non-finite displacement gives an infinite box
     (the caller rebuilds)."""
@@ -265,6 +265,8 @@ def _motion_boxes(position, reference, cell, n, box_length, periodic, slot_of_ce
     all_high = np.full(dim, -np.inf)
     slots = 0
     for i in range(n):
+        if static[i]:
+            continue  # a wall particle: its cell is flagged static at the build, its displacement is 0
         c = cell[i]
         if c < 0:
             all_low[:] = -np.inf
@@ -296,10 +298,12 @@ def _motion_boxes(position, reference, cell, n, box_length, periodic, slot_of_ce
 
 
 @nb.njit(cache=True, parallel=True)
-def _near_cells_spread(n_cells, periodic, slot_of_cell, cell_of_slot, low, high, moving, slots, limit2):
+def _near_cells_spread(n_cells, periodic, slot_of_cell, cell_of_slot, static_cell, low, high, moving, slots,
+                       limit2):
     """How many pairs of cells within two cells of each other (Chebyshev distance, periodic axes wrapped),
     one of them holding a particle that moved, have displacement boxes whose union is wider than
-    sqrt(limit2). Two cells whose particles all stayed put need no test (their union is the point 0)."""
+    sqrt(limit2). A cell's box is that of its slot, with the point 0 added where it holds wall particles
+    (static_cell). Two cells whose particles all stayed put need no test (their union is the point 0)."""
     dim = low.shape[1]
     nx = n_cells[0]
     ny = n_cells[1]
@@ -309,6 +313,7 @@ def _near_cells_spread(n_cells, periodic, slot_of_cell, cell_of_slot, low, high,
         if moving[k] == 0:
             continue
         c = cell_of_slot[k]
+        own_static = static_cell[c] != 0
         ix = c % nx
         iy = (c // nx) % ny
         iz = c // (nx * ny)
@@ -330,20 +335,40 @@ def _near_cells_spread(n_cells, periodic, slot_of_cell, cell_of_slot, low, high,
                         if not periodic[0]:
                             continue
                         cx = cx % nx
-                    other = slot_of_cell[(cz * ny + cy) * nx + cx]
-                    if other < 0:
+                    other_cell = (cz * ny + cy) * nx + cx
+                    other = slot_of_cell[other_cell]
+                    with_zero = own_static or static_cell[other_cell] != 0
+                    if other < 0 and not with_zero:
                         continue
                     # two moving cells are tested once, from the first in (z, y, x) offset order
                     before = oz < 0 or (oz == 0 and (oy < 0 or (oy == 0 and ox < 0)))
-                    if moving[other] != 0 and before:
+                    if other >= 0 and moving[other] != 0 and before:
                         continue
                     spread2 = 0.0
                     for d in range(dim):
-                        w = max(high[k, d], high[other, d]) - min(low[k, d], low[other, d])
+                        hi = high[k, d]
+                        lo = low[k, d]
+                        if other >= 0:
+                            hi = max(hi, high[other, d])
+                            lo = min(lo, low[other, d])
+                        if with_zero:
+                            hi = max(hi, 0.0)
+                            lo = min(lo, 0.0)
+                        w = hi - lo
                         spread2 += w * w
                     if spread2 > limit2:
                         wide += 1
     return wide
+
+
+@nb.njit(cache=True)
+def _static_cells(cell, static, n, total_cells):
+    """1 for the cells that hold a static row (a wall particle) at the build."""
+    flag = np.zeros(total_cells, dtype=np.int8)
+    for i in range(n):
+        if static[i] and cell[i] >= 0:
+            flag[cell[i]] = 1
+    return flag
 
 
 @nb.njit(cache=True)
@@ -390,6 +415,8 @@ class NeighbourList:
         self.boundary_fluid_only = boundary_fluid_only
         # whether needs_rebuild may also apply the relative motion test (one process: every row is owned)
         self.relative = relative
+        self._static = np.zeros(0, dtype=np.bool_)  # rows that never move (walls), as of the build
+        self._static_cell = None  # cells holding such rows (int8), for the relative motion test
         self._slot_of_cell = None  # relative motion test: per cell its slot (-1: none), per slot its boxes
         self._cell_of_slot = np.zeros(0, dtype=np.int64)
         self._motion_low = np.zeros((0, grid.lower.shape[0]))
@@ -439,6 +466,9 @@ class NeighbourList:
         if self.reference_position is None or self.reference_position.shape != position.shape:
             self.reference_position = np.empty_like(position)
         np.copyto(self.reference_position, position)
+        # walls never move: the displacement tests skip their rows (relative test: their cells hold the point 0)
+        self._static = kind == WALL
+        self._static_cell = None  # made when the relative test first needs it
         self.builds += 1
 
     def displacement(self, position) -> float:
@@ -446,13 +476,14 @@ class NeighbourList:
         no list for these rows."""
         if self.reference_position is None or self.reference_position.shape != position.shape:
             return math.inf
-        return _max_displacement(position, self.reference_position, self.grid.box_length, self.grid.periodic)
+        return _max_displacement(position, self.reference_position, self._static, self.grid.box_length,
+                                 self.grid.periodic)
 
     def needs_rebuild(self, position, n_owned) -> bool:
         if (self.reference_position is None or self.reference_position.shape != position.shape
                 or self.start.shape[0] != n_owned + 1):
             return True
-        if _max_displacement(position, self.reference_position, self.grid.box_length,
+        if _max_displacement(position, self.reference_position, self._static, self.grid.box_length,
                              self.grid.periodic) <= 0.5 * self.skin:
             return False
         return not (self.relative and n_owned == position.shape[0] and self.relative_motion_within(position))
@@ -479,15 +510,17 @@ class NeighbourList:
             self._motion_low = np.empty((n, dim))
             self._motion_high = np.empty((n, dim))
             self._moving = np.empty(n, dtype=np.int8)
-        all_low, all_high, slots = _motion_boxes(position, self.reference_position, self._cell, n, g.box_length,
-                                                 g.periodic, self._slot_of_cell, self._cell_of_slot,
+        all_low, all_high, slots = _motion_boxes(position, self.reference_position, self._static, self._cell, n,
+                                                 g.box_length, g.periodic, self._slot_of_cell, self._cell_of_slot,
                                                  self._motion_low, self._motion_high, self._moving)
         try:
             far_limit = 2.0 * float(np.min(g.cell_size)) - self.support
             if not float(np.sum((all_high - all_low) ** 2)) <= far_limit * far_limit:
                 return False
+            if self._static_cell is None:
+                self._static_cell = _static_cells(self._cell, self._static, n, g.total_cells)
             return _near_cells_spread(g.n_cells, g.periodic, self._slot_of_cell, self._cell_of_slot,
-                                      self._motion_low, self._motion_high, self._moving, slots,
+                                      self._static_cell, self._motion_low, self._motion_high, self._moving, slots,
                                       self.skin * self.skin) == 0
         finally:
             _clear_slots(self._slot_of_cell, self._cell_of_slot, slots)
@@ -498,6 +531,9 @@ class NeighbourList:
 
     def nbytes(self) -> int:
         arrays = [self.start, self.index, self._cell, self._counts]
+        arrays.append(self._static)
+        if self._static_cell is not None:
+            arrays.append(self._static_cell)
         if self._slot_of_cell is not None:
             arrays += [self._slot_of_cell, self._cell_of_slot, self._motion_low, self._motion_high, self._moving]
         if self.reference_position is not None:
@@ -506,11 +542,13 @@ class NeighbourList:
 
 
 @nb.njit(cache=True)
-def _max_displacement(position, reference, box_length, periodic):
-    """Largest distance any particle moved from `reference` (serial, no allocation)."""
+def _max_displacement(position, reference, static, box_length, periodic):
+    """Largest distance any particle not `static` (walls) moved from `reference` (serial, no allocation)."""
     n, dim = position.shape
     worst = 0.0
     for i in range(n):
+        if static[i]:
+            continue
         r2 = 0.0
         for d in range(dim):
             dx = minimum_image(position[i, d] - reference[i, d], box_length[d], periodic[d])
