@@ -14,8 +14,11 @@ description: Newtonian jet coiling, single inlet, Re = 0.4, L_z/D = 17.5 (paper 
 dimension: 3
 particles: {spacing: 5.0e-4, smoothing_ratio: 1.3}
 fluid: {model: newtonian, density: 1100.0, kinematic_viscosity: 0.01}
-# the paper's c = 8 m/s (Mach 0.125 at the nozzle; the jet speeds up as it falls)
-equation_of_state: {form: linear, sound_speed: 8.0}
+# c = 20 m/s, not the paper's 8: the jet reaches the floor at 1.54 m/s (Mach 0.19 at c = 8), and at the
+# default D / 8 the impact then stops the run at t = 0.061 s (density error 10.1 %, measured). At 20 m/s
+# (Mach 0.08) the impact stays below 1 % and the run costs no more: the viscous limit (5.3e-6 s at D / 8)
+# sets the step, not the acoustic one (8.1e-6 s). The paper's value: --set equation_of_state.sound_speed=8
+equation_of_state: {form: linear, sound_speed: 20.0}
 scheme:
   gradient: csph
   density_diffusion: {form: delta_sph, coefficient: 0.1}

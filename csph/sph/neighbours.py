@@ -297,6 +297,14 @@ def _motion_boxes(position, reference, static, cell, n, box_length, periodic, sl
     return all_low, all_high, slots
 
 
+@nb.njit(cache=True, inline="always")
+def _wrapped(c, n, periodic):
+    """Cell c of an axis of n cells, wrapped round a periodic axis; -1 beyond the end of an open one."""
+    if 0 <= c < n:
+        return c
+    return c % n if periodic else -1
+
+
 @nb.njit(cache=True, parallel=True)
 def _near_cells_spread(n_cells, periodic, slot_of_cell, cell_of_slot, static_cell, low, high, moving, slots,
                        limit2):
@@ -318,23 +326,17 @@ def _near_cells_spread(n_cells, periodic, slot_of_cell, cell_of_slot, static_cel
         iy = (c // nx) % ny
         iz = c // (nx * ny)
         for oz in range(-2 if dim == 3 else 0, 3 if dim == 3 else 1):
-            cz = iz + oz
-            if cz < 0 or cz >= nz:
-                if dim < 3 or not periodic[2]:
-                    continue
-                cz = cz % nz
+            cz = _wrapped(iz + oz, nz, dim == 3 and periodic[2])
+            if cz < 0:
+                continue
             for oy in range(-2, 3):
-                cy = iy + oy
-                if cy < 0 or cy >= ny:
-                    if not periodic[1]:
-                        continue
-                    cy = cy % ny
+                cy = _wrapped(iy + oy, ny, periodic[1])
+                if cy < 0:
+                    continue
                 for ox in range(-2, 3):
-                    cx = ix + ox
-                    if cx < 0 or cx >= nx:
-                        if not periodic[0]:
-                            continue
-                        cx = cx % nx
+                    cx = _wrapped(ix + ox, nx, periodic[0])
+                    if cx < 0:
+                        continue
                     other_cell = (cz * ny + cy) * nx + cx
                     other = slot_of_cell[other_cell]
                     with_zero = own_static or static_cell[other_cell] != 0

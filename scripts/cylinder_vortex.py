@@ -1,0 +1,144 @@
+"""The eddy between neighbouring cylinders of the Oldroyd-B cylinder channel, and how it changes with We
+(paper 4.1.1 (II), Fig. 6; VALIDATION.md 10: "vortex size grows with We").
+
+Runs cases/cylinder_channel_oldroyd_b.yaml (Lr = 2.5: cylinders of radius 0.02 m, 0.05 m apart, in a
+channel 0.08 m high) and a Newtonian twin of equal viscosity, then measures the recirculation in the
+space between two cylinders from the stream function of the sampled velocity:
+
+- u is sampled (Shepard, fluid and wall particles, walls at rest) on vertical lines across the cell
+  between the two cylinder centres, in the upper half of the channel, and averaged over the last
+  `--average` output times;
+- psi(x, y) = integral of u dy' from the lower boundary of the fluid on that line: the centreline
+  (a streamline, by symmetry) between the cylinders, the cylinder's surface elsewhere; both carry
+  psi = 0, and psi at the wall is the flow rate Q of the half channel;
+- an eddy is fluid whose streamlines close on themselves between the cylinders: psi < 0 there.
+
+Printed per run: the flow rate Q, its spread over the lines (a check of the sampling: it is one
+number in an incompressible flow), the eddy's strength -min(psi) / Q, its area as a share of the
+fluid between the centres, and the largest backflow on the centreline between the cylinders
+(-min u / mean velocity).
+
+We is raised by the driving force at a fixed lambda = 10 s (We = lambda U / r_c with U proportional
+to F in this Stokes flow), so a run at We 0.6 costs what one at We 0.06 does; the Newtonian twin at
+the same force tells what the force's inertia alone does (Re = U r_c / nu0 goes from about 0.02 to 0.2).
+
+    python scripts/cylinder_vortex.py [--across-gap 14] [--we 0.06,0.6] [--newtonian] [--end 60] [--average 3]
+
+The spacing is the 10 mm gap between the cylinders over --across-gap, which also divides the periodic
+cell (0.05 m) and the channel (0.08 m) into whole numbers of particles.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import time
+
+import numpy as np
+
+from csph.analysis.sampling import shepard_sample
+from csph.case.loader import load_case
+from csph.engine.simulation import Simulation
+
+LC, H, RC = 0.05, 0.08, 0.02  # cell length (Lr = 2.5), channel height, cylinder radius [m]
+XC, YC = LC / 2, H / 2  # cylinder centre [m]
+BASE_FORCE, BASE_WE = 5e-5, 0.06  # the case's body force and We
+
+
+def grid(dy: float, columns: int = 41):
+    """Vertical lines between the centres of two neighbouring cylinders (x measured from the middle of the
+    gap, which lies at x = 0 of the periodic cell), from the fluid's lower boundary to the wall."""
+    xs = np.linspace(-XC, XC, columns)[1:-1]
+    lines = []
+    for x in xs:
+        dx = XC - abs(x)  # horizontal distance to the nearer cylinder centre
+        y0 = YC + np.sqrt(max(RC**2 - dx**2, 0.0)) if dx < RC else YC
+        ys = np.arange(y0, H + 0.5 * dy, dy)
+        ys[-1] = min(ys[-1], H)
+        lines.append((x, ys))
+    return lines
+
+
+def sample_velocity(sim, lines):
+    s = sim.state
+    n = s.n_owned
+    use = (s.kind[:n] == 0) | (s.kind[:n] == 1)
+    position = s.position[:n][use]
+    u = np.where(s.kind[:n][use] == 0, s.velocity[:n][use, 0], 0.0)
+    volume = s.mass[:n][use] / s.density[:n][use]
+    points = np.concatenate([np.stack([np.mod(np.full(len(ys), x), LC), ys], axis=1) for x, ys in lines])
+    return shepard_sample(position, u, volume, points, sim.options.h, period=np.array([LC, 0.0]))
+
+
+def eddy_measures(lines, u):
+    psi_lines, q_lines, k = [], [], 0
+    for x, ys in lines:
+        ui = np.nan_to_num(u[k:k + len(ys)])
+        k += len(ys)
+        psi = np.concatenate([[0.0], np.cumsum(0.5 * (ui[1:] + ui[:-1]) * np.diff(ys))])
+        psi_lines.append(psi)
+        q_lines.append(psi[-1])
+    q = float(np.median(q_lines))
+    all_psi = np.concatenate(psi_lines)
+    # area of closed streamlines: each sample stands for dx * dy of fluid
+    inside = np.concatenate([np.r_[np.diff(ys), np.diff(ys)[-1:]] for _, ys in lines])
+    eddy_area = float(np.sum(inside[all_psi < -1e-3 * q]))
+    area = float(np.sum(inside))
+    middle = len(lines) // 2  # the line x = 0, midway between the cylinders
+    start = sum(len(ys) for _, ys in lines[:middle])
+    u_middle = u[start:start + len(lines[middle][1])]
+    mean = q / (H / 2)  # mean velocity of the half channel
+    return {
+        "flow_rate": q,
+        "flow_rate_spread": float((np.max(q_lines) - np.min(q_lines)) / q),
+        "eddy_strength": float(-min(all_psi.min(), 0.0) / q),
+        "eddy_area_share": eddy_area / area,
+        # on the line midway between the cylinders: the largest backflow and the velocity on the centreline
+        "midway_backflow": float(-min(np.nanmin(u_middle), 0.0) / mean),
+        "midway_centreline_u": float(u_middle[0] / mean),
+    }
+
+
+def run(spacing: float, model: str, we: float, end: float, average: int, dy: float):
+    force = BASE_FORCE * we / BASE_WE
+    overrides = [f"particles.spacing={spacing!r}", f"body_force=[{force!r}, 0.0]", f"time.end={end!r}"]
+    if model == "newtonian":
+        overrides += ["fluid.model=newtonian", "fluid.solvent_ratio=null", "fluid.modes=null"]
+    sim = Simulation(load_case("cases/cylinder_channel_oldroyd_b.yaml", overrides).case)
+    lines = grid(dy)
+    t0 = time.perf_counter()
+    samples = []
+    for t in np.linspace(end * (1 - 0.1 * (average - 1)), end, average) if average > 1 else [end]:
+        sim.advance_to(t)
+        samples.append(sample_velocity(sim, lines))
+    out = eddy_measures(lines, np.mean(samples, axis=0))
+    out.update(model=model, we=we if model != "newtonian" else 0.0, body_force=force, spacing=spacing,
+               fluid=int(np.count_nonzero(sim.state.kind == 0)), steps=sim.step_count,
+               seconds=round(time.perf_counter() - t0, 1))
+    return out
+
+
+def main():
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("--across-gap", type=int, default=14, help="particles across the 10 mm gap")
+    ap.add_argument("--we", default="0.06,0.6")
+    ap.add_argument("--end", type=float, default=60.0)
+    ap.add_argument("--average", type=int, default=3)
+    ap.add_argument("--newtonian", action="store_true", help="also run the Newtonian twin at each force")
+    ap.add_argument("--json")
+    args = ap.parse_args()
+    results = []
+    spacing = 0.01 / args.across_gap
+    dy = 0.25 * spacing
+    for we in (float(w) for w in args.we.split(",")):
+        for model in (("oldroyd_b", "newtonian") if args.newtonian else ("oldroyd_b",)):
+            r = run(spacing, model, we, args.end, args.average, dy)
+            results.append(r)
+            print(json.dumps(r), flush=True)
+    if args.json:
+        with open(args.json, "w") as f:
+            json.dump(results, f, indent=1)
+
+
+if __name__ == "__main__":
+    main()
