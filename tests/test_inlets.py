@@ -214,7 +214,7 @@ def test_inlets_that_face_a_wall_or_open_into_a_solid_are_refused():
 @pytest.mark.slow
 def test_the_xpp_jet_reaches_the_floor_sooner():
     """Paper 5.1: the XPP jet falls ahead of the Newtonian one at the same eta0. Measured at D / 4 in the
-    full 7 cm box: 43.0 against 42.6 mm at t = 0.04 s."""
+    full 7 cm box with the paper's c = 8 m/s: 43.0 against 42.6 mm at t = 0.04 s."""
     from pathlib import Path
 
     from csph.case.loader import load_case
