@@ -125,6 +125,22 @@ def test_plain_progress_lines_when_not_a_terminal(run_dir):
     assert "\x1b[" not in result.output  # no terminal control codes
 
 
+def test_progress_counts_rate_and_eta_from_where_this_process_started(monkeypatch):
+    """After a restart at step 100, t = 0.5 s, 10 more steps to t = 0.75 s in 100 s are 0.1 steps/s (not
+    1.1), and the 0.25 s left take another 100 s (not 33); the particle count follows the run."""
+    import io
+
+    from csph.io import progress
+
+    clock = iter([1000.0, 1100.0])
+    monkeypatch.setattr(progress._time, "perf_counter", lambda: next(clock))
+    out = io.StringIO()
+    bar = progress.Progress(1.0, 50, stream=out, start_step=100, start_time=0.5)
+    bar.update(110, 0.75, 1e-3, force=True, particles=64)
+    line = out.getvalue()
+    assert "0.1 steps/s" in line and "ETA 1:40" in line and "particles 64" in line, line
+
+
 def test_no_progress_prints_no_progress_lines(case_path, tmp_path):
     result = invoke("run", case_path, "--output", tmp_path / "out", "--no-progress", "--set", "time.max_steps=1")
     assert_ok(result)

@@ -441,7 +441,8 @@ def _run(sim, loaded, out: Path, wall0: float, setup_s: float, progress: bool, w
                             if case.output.checkpoint_every else [])
         wall_every = case.output.checkpoint_wall_every
         max_steps = sim.options.max_steps
-        bar = Progress(case.time.end, sim.particle_count, enabled=progress and root)
+        bar = Progress(case.time.end, sim.particle_count, enabled=progress and root, start_step=sim.step_count,
+                       start_time=sim.time)
         if comm.parallel:
             sim.integrator.external_flags = lambda: [
                 1.0 if requests["stop"] else 0.0, 1.0 if requests["checkpoint"] else 0.0,
@@ -453,7 +454,8 @@ def _run(sim, loaded, out: Path, wall0: float, setup_s: float, progress: bool, w
         warned = {"density": False}
 
         def on_step(s):
-            bar.update(s.step_count, s.time, s.dt)
+            # one process knows its count; under MPI the bar keeps the start's (a count needs a reduction)
+            bar.update(s.step_count, s.time, s.dt, particles=None if comm.parallel else s.state.n_owned)
             threshold = case.guard.density_warning
             if threshold is not None and not warned["density"] and s.integrator.density_error > threshold:
                 # the integrator's error is global (reduced over the ranks), so every rank agrees

@@ -8,9 +8,12 @@ import time as _time
 
 class Progress:
     def __init__(self, end_time: float, n_particles: int, enabled: bool = True, stream=None,
-                 plain_interval: float = 10.0):
+                 plain_interval: float = 10.0, start_step: int = 0, start_time: float = 0.0):
         self.end_time = end_time
         self.n_particles = n_particles
+        # where this process took the run up (a restart starts part-way): rates and ETA count from here
+        self.start_step = start_step
+        self.start_time = start_time
         self.enabled = enabled
         self.stream = stream or sys.stderr
         self.plain_interval = plain_interval
@@ -35,16 +38,21 @@ class Progress:
         return (f"step {step}  t = {t:.6g} / {self.end_time:.6g} s  dt = {dt:.3g} s  "
                 f"particles {self.n_particles}  {steps_per_s:.1f} steps/s  ETA {eta}")
 
-    def update(self, step: int, t: float, dt: float, force: bool = False):
+    def update(self, step: int, t: float, dt: float, force: bool = False, particles: int | None = None):
+        """Show the run at `step`, time t; `particles`, when given, is the current count (inflow adds
+        particles as the run goes)."""
         if not self.enabled:
             return
+        if particles is not None:
+            self.n_particles = particles
         now = _time.perf_counter()
         if not force and now - self._last_update < 0.25:
             return
         self._last_update = now
         elapsed = now - self.start_wall
-        steps_per_s = step / elapsed if elapsed > 0 else 0.0
-        remaining = (self.end_time - t) / t * elapsed if t > 0 else float("nan")
+        steps_per_s = (step - self.start_step) / elapsed if elapsed > 0 else 0.0
+        done = t - self.start_time
+        remaining = (self.end_time - t) / done * elapsed if done > 0 else float("nan")
         eta = _format_seconds(remaining)
         if self._bar is not None:
             self._bar.update(self._task, completed=min(t, self.end_time),
