@@ -16,6 +16,7 @@ import time
 import numpy as np
 
 from csph.case.schema import Case
+from csph.sph.kinds import FLUID
 
 
 # one XPP mode with the paper's jet parameters (beta0 = 0.3, r = 0.8, alpha = 0.1, lambda0b = 0.01 s)
@@ -80,9 +81,8 @@ def _loop_figures(sim, steps: int, loop: float, setup: float) -> dict:
 
     n = sim.particle_count
     nl = sim.system.neighbours
-    kind = sim.state.kind[:sim.state.n_owned]
     # fluid rows list every neighbour; wall rows only their fluid ones (csph.sph.neighbours)
-    fluid_rows = np.flatnonzero(kind == 0)
+    fluid_rows = np.flatnonzero(sim.state.kind[:sim.state.n_owned] == FLUID)
     fluid_neighbours = float(np.mean(nl.start[fluid_rows + 1] - nl.start[fluid_rows])) if len(fluid_rows) else 0.0
     return {
         "threads": numba.get_num_threads(),

@@ -39,6 +39,7 @@ import numpy as np
 from csph.analysis.sampling import shepard_sample
 from csph.case.loader import load_case
 from csph.engine.simulation import Simulation
+from csph.sph.kinds import FLUID, WALL
 
 LC, H, RC = 0.05, 0.08, 0.02  # cell length (Lr = 2.5), channel height, cylinder radius [m]
 XC, YC = LC / 2, H / 2  # cylinder centre [m]
@@ -62,9 +63,9 @@ def grid(dy: float, columns: int = 41):
 def sample_velocity(sim, lines):
     s = sim.state
     n = s.n_owned
-    use = (s.kind[:n] == 0) | (s.kind[:n] == 1)
+    use = (s.kind[:n] == FLUID) | (s.kind[:n] == WALL)
     position = s.position[:n][use]
-    u = np.where(s.kind[:n][use] == 0, s.velocity[:n][use, 0], 0.0)
+    u = np.where(s.kind[:n][use] == FLUID, s.velocity[:n][use, 0], 0.0)
     volume = s.mass[:n][use] / s.density[:n][use]
     points = np.concatenate([np.stack([np.mod(np.full(len(ys), x), LC), ys], axis=1) for x, ys in lines])
     return shepard_sample(position, u, volume, points, sim.options.h, period=np.array([LC, 0.0]))
@@ -80,10 +81,11 @@ def eddy_measures(lines, u):
         q_lines.append(psi[-1])
     q = float(np.median(q_lines))
     all_psi = np.concatenate(psi_lines)
-    # area of closed streamlines: each sample stands for dx * dy of fluid
-    inside = np.concatenate([np.r_[np.diff(ys), np.diff(ys)[-1:]] for _, ys in lines])
-    eddy_area = float(np.sum(inside[all_psi < -1e-3 * q]))
-    area = float(np.sum(inside))
+    # share of the fluid inside closed streamlines: each sample stands for dy of its line (the lines are
+    # equally spaced in x, so dx cancels)
+    sample_height = np.concatenate([np.r_[np.diff(ys), np.diff(ys)[-1:]] for _, ys in lines])
+    eddy_area = float(np.sum(sample_height[all_psi < -1e-3 * q]))
+    area = float(np.sum(sample_height))
     middle = len(lines) // 2  # the line x = 0, midway between the cylinders
     start = sum(len(ys) for _, ys in lines[:middle])
     u_middle = u[start:start + len(lines[middle][1])]
@@ -91,10 +93,10 @@ def eddy_measures(lines, u):
     return {
         "flow_rate": q,
         "flow_rate_spread": float((np.max(q_lines) - np.min(q_lines)) / q),
-        "eddy_strength": float(-min(all_psi.min(), 0.0) / q),
+        "eddy_strength": float(max(0.0, -all_psi.min()) / q),
         "eddy_area_share": eddy_area / area,
         # on the line midway between the cylinders: the largest backflow and the velocity on the centreline
-        "midway_backflow": float(-min(np.nanmin(u_middle), 0.0) / mean),
+        "midway_backflow": float(max(0.0, -np.nanmin(u_middle)) / mean),
         "midway_centreline_u": float(u_middle[0] / mean),
     }
 

@@ -256,10 +256,10 @@ def _search(position, kind, n_owned, radius, n_cells, cell_start, order, periodi
 def _motion_boxes(position, reference, static, cell, n, box_length, periodic, slot_of_cell, cell_of_slot, low,
                   high, moving):
     """Per build cell that holds particles that can move (not `static`), a slot with the box [low, high] of
-    their displacements since the build and whether any of them moved (`moving`). slot_of_cell (-1: no slot) must be
-    all -1 on entry. Returns the box of all displacements (infinite when a particle has no cell) and the
-    number of slots. A particle without a cell or with a non-finite displacement gives an infinite box
-    (the caller rebuilds)."""
+    their displacements since the build and whether any of them moved (`moving`). slot_of_cell (-1: no
+    slot) must be all -1 on entry. Returns the box of all displacements and the number of slots; a
+    particle without a cell or with a non-finite displacement makes that box infinite (the caller
+    rebuilds)."""
     dim = position.shape[1]
     all_low = np.full(dim, np.inf)
     all_high = np.full(dim, -np.inf)
@@ -532,8 +532,7 @@ class NeighbourList:
         return int(self.start[-1])
 
     def nbytes(self) -> int:
-        arrays = [self.start, self.index, self._cell, self._counts]
-        arrays.append(self._static)
+        arrays = [self.start, self.index, self._cell, self._counts, self._static]
         if self._static_cell is not None:
             arrays.append(self._static_cell)
         if self._slot_of_cell is not None:
