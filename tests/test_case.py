@@ -505,6 +505,30 @@ def test_quadratic_eos_free_surface_warning():
     assert not has_free_surface(load_case_text(dump(data)).case)
 
 
+def test_morris_viscosity_at_a_free_surface_at_low_reynolds_number_warns():
+    # the tank's free surface at Re = U L / nu = 3.1 x 0.5 / 1 (U = sqrt(2 g H), L the block's height)
+    slow = ["fluid.kinematic_viscosity=1.0"]
+    (w,) = check_case(load_case_text(VALID_TEXT, overrides=slow))[1]
+    assert w.startswith("case.yaml:") and "scheme.viscous_form: the Laplacian (morris) viscosity" in w
+    assert "use scheme.viscous_form: stress" in w
+    assert check_case(load_case_text(VALID_TEXT, overrides=slow + ["scheme.viscous_form=stress"]))[1] == []
+    # the same viscosity at a high Reynolds number, or without a free surface, does not warn
+    assert check_case(load_case_text(VALID_TEXT))[1] == []
+    data = with_("walls.0.open", [])
+    data["fluid_blocks"][0]["max"] = [1.0, 1.0]
+    data["fluid"]["kinematic_viscosity"] = 1.0
+    data["equation_of_state"]["sound_speed"] = 100.0
+    assert check_case(load_case_text(dump(data)))[1] == []
+    # a viscoelastic fluid counts only its solvent share: beta0 = 0.01 puts Re_solvent above 10
+    ve = slow + ["fluid.model=oldroyd_b", "fluid.solvent_ratio=0.01",
+                 "fluid.modes=[{relaxation_time: 0.01, share: 1.0}]"]
+    re = derive(load_case_text(VALID_TEXT, overrides=ve).case).reynolds
+    assert re / 0.01 > 10 and re < 10
+    assert not any("morris" in w for w in check_case(load_case_text(VALID_TEXT, overrides=ve))[1])
+    # an inlet's jet is a free surface
+    assert has_free_surface(load_case_text((ROOT / "cases" / "jet_2d.yaml").read_text()).case)
+
+
 # ---------------------------------------------------------------------------------------------
 # derived numbers
 

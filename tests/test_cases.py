@@ -70,6 +70,7 @@ COARSE: dict[str, list[str]] = {
                             "inlets.0.diameter=0.006", "inlets.1.diameter=0.006"],
     # the plane jets at D / 4 (1 mm), as in the stability sweep: a few hundred particles in 3 steps
     "two_inlet_2d": ["particles.spacing=1e-3"],
+    "jet_2d": ["particles.spacing=1e-3"],
     # the rings shrunk to a 3.5 cm (1.6 cm) outer radius at a spacing the gate still holds 3 particles of
     "ring_die_casting": ["particles.spacing=3.75e-3", "walls.0.radius=0.035", "inlets.0.centre=[-0.035, 0, 0.01125]"],
     # the L-shaped STL mould at 3 mm, the nozzle widened to 3 particles

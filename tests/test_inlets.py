@@ -162,7 +162,7 @@ def test_fill_measures_of_a_slot_jet():
     sim = Simulation(case)
     fill = FillMeasures(case, sim.scene)
     assert [c[0] for c in fill.columns()] == ["lost_particles", "fill_fraction", "inlet0_jet_length",
-                                             "inlet0_excursion", "inlet0_front"]
+                                             "inlet0_excursion", "inlet0_bend", "inlet0_front"]
     assert math.isclose(fill.floors[0], 0.05 + 0.5 * D0, rel_tol=1e-9)  # the floor's first wall layer
     lengths = []
     for t in (0.02, 0.04, 0.08):

@@ -13,7 +13,11 @@
   impact it stays at the floor's distance); inlet{k}_excursion, the distance from the inlet's axis of
   the centroid of the fluid between one and two diameters above the floor below the nozzle, the
   lateral excursion of the jet's contact point (0 for a straight jet, about the coil radius for a
-  coiling one; the floor is the nearest wall particle below the exit); inlet{k}_front, the farthest
+  coiling one; the floor is the nearest wall particle below the exit); inlet{k}_bend, the largest
+  distance from the inlet's axis of the jet's centroid in slices one inlet width thick, from the exit
+  down to the top of the pile (the first slice whose fluid, within four widths of the axis, is spread
+  wider than a column: RMS distance from its centroid above 1.25 widths), which sees a buckled or
+  coiling column above a pile that has buried the excursion's band; inlet{k}_front, the farthest
   fluid particle from the exit.
 """
 
@@ -116,6 +120,44 @@ def lost_mask(case: Case, position: np.ndarray, kind: np.ndarray, lower, upper, 
     return lost & fluid
 
 
+def column_bend(x: np.ndarray, s: np.ndarray, g, width: float, floor: float | None) -> float:
+    """Largest lateral offset from the inlet's axis of the jet's slice centroids above the pile.
+
+    x: the jet's fluid positions, s: their distances downstream of the exit. Slices one width thick
+    from the exit down; the column ends at the first empty slice (the falling front) or at the first
+    slice whose fluid within four widths of the axis is spread like a pile, not a column (RMS distance
+    from the slice's centroid above 1.25 widths; a round jet's is 0.35 widths, 0.29 for a slot)."""
+    depth = floor if floor is not None else (float(s.max()) if len(s) else 0.0)
+    keep = (s >= 0.0) & (s < depth)
+    if not keep.any():
+        return 0.0
+    rel = x[keep] - g.centre
+    along = s[keep]
+    lateral = rel - along[:, None] * g.normal
+    near = (lateral * lateral).sum(axis=1) <= (4.0 * width) ** 2
+    lateral, along = lateral[near], along[near]
+    slot = np.floor(along / width).astype(np.int64)
+    slices = int(depth // width) + 1
+    count = np.bincount(slot, minlength=slices).astype(float)
+    dim = x.shape[1]
+    centroid = np.zeros((slices, dim))
+    spread = np.zeros(slices)
+    for a in range(dim):
+        centroid[:, a] = np.bincount(slot, weights=lateral[:, a], minlength=slices)
+        spread += np.bincount(slot, weights=lateral[:, a] ** 2, minlength=slices)
+    filled = count > 0
+    centroid[filled] /= count[filled, None]
+    # RMS distance from the centroid: mean square distance from the axis less the centroid's square
+    spread[filled] = spread[filled] / count[filled] - (centroid[filled] ** 2).sum(axis=1)
+    spread = np.sqrt(np.maximum(spread, 0.0))
+    bend = 0.0
+    for i in range(slices):
+        if not filled[i] or spread[i] > 1.25 * width:
+            break
+        bend = max(bend, float(np.sqrt(centroid[i] @ centroid[i])))
+    return bend
+
+
 class FillMeasures:
     """The fill measures of a run: what is fixed per run (floors, the cavity) is found once."""
 
@@ -136,7 +178,8 @@ class FillMeasures:
     def columns(self) -> list[tuple[str, str]]:
         cols = [("lost_particles", "1"), ("fill_fraction", "1")]
         for k in range(len(self.geometries)):
-            cols += [(f"inlet{k}_jet_length", "m"), (f"inlet{k}_excursion", "m"), (f"inlet{k}_front", "m")]
+            cols += [(f"inlet{k}_jet_length", "m"), (f"inlet{k}_excursion", "m"), (f"inlet{k}_bend", "m"),
+                     (f"inlet{k}_front", "m")]
         return cols
 
     def measure(self, state, outside: int, time: float = 0.0) -> dict:
@@ -160,7 +203,7 @@ class FillMeasures:
                 lateral.append(np.sqrt(np.maximum((rel * rel).sum(axis=1) - along * along, 0.0)))
             owner = np.argmin(np.stack(lateral), axis=0)
         for k, (g, inlet) in enumerate(zip(self.geometries, self.case.inlets)):
-            length = excursion = front = 0.0
+            length = excursion = bend = front = 0.0
             if len(xf):
                 s = g.signed_distance(xf)
                 near = g.in_footprint(xf, 4.0 * g.half_widths[0]) & (s > 0)
@@ -177,7 +220,10 @@ class FillMeasures:
                         rel = centroid - g.centre
                         lateral = rel - (rel @ g.normal) * g.normal
                         excursion = float(np.sqrt(lateral @ lateral))
+                mine = owner == k if owner is not None else np.ones(len(xf), dtype=bool)
+                bend = column_bend(xf[mine], s[mine], g, width, floor)
             row[f"inlet{k}_jet_length"] = length
             row[f"inlet{k}_excursion"] = excursion
+            row[f"inlet{k}_bend"] = bend
             row[f"inlet{k}_front"] = front
         return row

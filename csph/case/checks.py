@@ -43,6 +43,8 @@ from csph.sph.search import search_radius
 __all__ = ["check_case", "has_free_surface"]
 
 MACH_LIMIT = 0.1
+# below this solvent Reynolds number the viscous traction at a free surface shapes the flow (jets buckle)
+MORRIS_FREE_SURFACE_RE = 10.0
 
 
 def _g(x: float) -> str:
@@ -633,7 +635,10 @@ def _time_step_errors(loaded: LoadedCase, derived) -> list[str]:
 
 
 def has_free_surface(case: Case) -> bool:
-    """Whether some fluid meets empty space (a block not filling its closed box or the domain)."""
+    """Whether some fluid meets empty space (an inlet's jet, or a block not filling its closed box or the
+    domain)."""
+    if case.inlets:
+        return True
     dim = case.dimension
     tol = 1e-9 * _scale(case)
     periodic = set(_periodic_axes(case))
@@ -758,6 +763,21 @@ def _warnings(loaded: LoadedCase, derived) -> list[str]:
                 sch.gradient,
             )
         )
+    if sch.viscous_form == "morris" and has_free_surface(case):
+        solvent = case.fluid.solvent_ratio if case.fluid.model != "newtonian" else 1.0
+        if solvent and derived.reynolds / solvent < MORRIS_FREE_SURFACE_RE:
+            re_solvent = derived.reynolds / solvent
+            out.append(
+                loaded.problem(
+                    ("scheme", "viscous_form"),
+                    f"the Laplacian (morris) viscosity treats a free surface as one of zero normal velocity "
+                    f"gradient, not zero traction, and this case has a free surface at a solvent Reynolds number "
+                    f"of {re_solvent:.3g}, below {MORRIS_FREE_SURFACE_RE:g}, where that traction shapes the flow: it "
+                    f"stiffens jets and sheets against bending, so a plane jet at Re = 0.4 that folds with the stress "
+                    f"form stayed straight (docs/method.md); use scheme.viscous_form: stress",
+                    sch.viscous_form,
+                )
+            )
     if derived.body_force_magnitude == 0:
         for j, b in enumerate(case.fluid_blocks):
             if b.hydrostatic:

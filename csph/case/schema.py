@@ -180,7 +180,9 @@ class Scheme(Section):
         description=(
             "Solvent viscous force: morris (Laplacian form of Morris, Fox & Zhu 1997) or stress (paper eq. 17: "
             "divergence of eta (L + L^T) from the SPH velocity gradient, whose nested first derivatives leave "
-            "an odd-even velocity mode undamped; see docs/method.md)."
+            "an odd-even velocity mode undamped in wall-bounded flows). morris takes a free surface as one of zero "
+            "normal velocity gradient instead of zero traction, which stiffens jets and sheets against bending: "
+            "use stress for free surfaces at low Reynolds number (csph warns below 10); docs/method.md."
         ),
     )
     precision: Literal["float64", "float32"] = Field(
