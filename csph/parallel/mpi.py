@@ -149,23 +149,46 @@ class MpiCommunicator:
         self._build_halo(state, radius, period)
         self.timers["halo"] += time.perf_counter() - t
 
+    def _counts_from(self, send: dict) -> np.ndarray:
+        """How many rows each rank sends this one, given the rows this one sends each rank (one Alltoall
+        of integers, no pickling)."""
+        out = np.zeros(self.size, dtype=np.int64)
+        for q, rows in send.items():
+            out[q] = len(rows)
+        counts = np.empty(self.size, dtype=np.int64)
+        self.comm.Alltoall(out, counts)
+        return counts
+
     def _migrate(self, state) -> None:
+        """Particles whose position lies in another rank's box move there with every per-particle array:
+        one message per array and destination, sent from contiguous buffers (no pickling), so the cost is
+        the bytes moved."""
         n = state.n_owned
         owner = self.decomposition.owner(state.position[:n])
-        names = state.row_names()
-        outgoing = []
+        send = {}
         for q in range(self.size):
-            rows = np.flatnonzero(owner == q) if q != self.rank else None
-            if rows is None or len(rows) == 0:
-                outgoing.append(None)
-            else:
-                outgoing.append({name: getattr(state, name)[rows] for name in names})
-        incoming = self.comm.alltoall(outgoing)
+            if q != self.rank:
+                rows = np.flatnonzero(owner == q)
+                if len(rows):
+                    send[q] = rows
+        counts = self._counts_from(send)
         keep = np.flatnonzero(owner == self.rank)
-        if len(keep) == n and all(part is None for part in incoming):
+        if not send and not counts.any():
             return
-        arrivals = [part for part in incoming if part is not None]
-        _set_rows(state, names, keep, arrivals, n_halo=0)
+        names = state.row_names()
+        requests, buffers = [], []
+        arrivals = {q: {} for q in range(self.size) if counts[q]}
+        for tag, name in enumerate(names):
+            array = getattr(state, name)
+            for q, rows in send.items():
+                buf = np.ascontiguousarray(array[rows])
+                buffers.append(buf)
+                requests.append(self.comm.Isend(buf, dest=q, tag=tag))
+            for q, part in arrivals.items():
+                part[name] = np.empty((int(counts[q]),) + array.shape[1:], dtype=array.dtype)
+                requests.append(self.comm.Irecv(part[name], source=q, tag=tag))
+        self.MPI.Request.Waitall(requests)
+        _set_rows(state, names, keep, [arrivals[q] for q in sorted(arrivals)], n_halo=0)
 
     def _build_halo(self, state, radius: float, period: np.ndarray) -> None:
         n = state.n_owned
@@ -176,13 +199,13 @@ class MpiCommunicator:
             rows = np.flatnonzero(self.decomposition.distance_to_box(position, q, period) < radius)
             if len(rows):
                 send[q] = rows
-        counts = self.comm.alltoall([len(send.get(q, ())) for q in range(self.size)])
+        counts = self._counts_from(send)
         recv = {}
         offset = n
         for q in range(self.size):
             if counts[q]:
-                recv[q] = (offset, counts[q])
-                offset += counts[q]
+                recv[q] = (offset, int(counts[q]))
+                offset += int(counts[q])
         self.send, self.recv = send, recv
         _grow_halo(state, offset - n)
         self.recv_rows = {q: np.arange(offset, offset + count) for q, (offset, count) in recv.items()}
