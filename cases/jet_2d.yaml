@@ -5,9 +5,11 @@
 # from the floor up and folds from side to side (buckles) once it has piled up; at Re = 40
 # (--set fluid.kinematic_viscosity=1e-4) it stays straight and splashes.
 #
-# The solvent viscosity is the stress form (paper eq. 17): the Laplacian (morris) form takes the jet's
-# surface as one of zero normal velocity gradient instead of zero traction, which stiffens the column
-# against bending, and the same jet with it stays straight (docs/scenes.md). The inlet's lateral kicks
+# The viscosity is the split form: Morris's Laplacian plus the stress form of div(eta L^T). The Laplacian
+# (morris) form alone takes the jet's surface as one of zero normal velocity gradient instead of zero
+# traction, which stiffens the column against bending, and the same jet with it stays straight; the
+# paper's stress form (eq. 17) folds too, but leaves an odd-even velocity mode undamped next to walls
+# (docs/method.md, docs/scenes.md). The inlet's lateral kicks
 # (5 % of U per released layer) seed the instability, which a jet on a lattice symmetric about its axis
 # would otherwise lack.
 #
@@ -22,7 +24,7 @@ fluid: {model: newtonian, density: 1100.0, kinematic_viscosity: 0.01}
 equation_of_state: {form: linear, sound_speed: 15.0}
 scheme:
   gradient: csph
-  viscous_form: stress
+  viscous_form: split
   density_diffusion: {form: delta_sph, coefficient: 0.1}
   particle_shifting: {form: fickian}
 time: {end: 0.45}

@@ -510,8 +510,9 @@ def test_morris_viscosity_at_a_free_surface_at_low_reynolds_number_warns():
     slow = ["fluid.kinematic_viscosity=1.0"]
     (w,) = check_case(load_case_text(VALID_TEXT, overrides=slow))[1]
     assert w.startswith("case.yaml:") and "scheme.viscous_form: the Laplacian (morris) viscosity" in w
-    assert "use scheme.viscous_form: stress" in w
-    assert check_case(load_case_text(VALID_TEXT, overrides=slow + ["scheme.viscous_form=stress"]))[1] == []
+    assert "use scheme.viscous_form: split" in w
+    for form in ("split", "stress"):
+        assert check_case(load_case_text(VALID_TEXT, overrides=slow + [f"scheme.viscous_form={form}"]))[1] == []
     # the same viscosity at a high Reynolds number, or without a free surface, does not warn
     assert check_case(load_case_text(VALID_TEXT))[1] == []
     data = with_("walls.0.open", [])

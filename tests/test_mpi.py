@@ -90,6 +90,8 @@ CONTRACT = {
                                                        "fluid_blocks.0.max=[1.2e-3, 1.0e-3]"]),
     # an inlet: releases and top-ups of reserves spread over the ranks
     "slot_inlet": (None, []),
+    # the same with the split viscosity, whose momentum pass reads the neighbours' velocity gradient
+    "slot_inlet_split": (None, ["scheme.viscous_form=split"]),
     # a moving wall: the sliding plate spans the ranks, its halo copies move with it
     "moving_plate": (CASES / "couette_moving_wall.yaml", ["particles.spacing=5e-5", "domain.max=[2e-3, 1.2e-3]",
                                                           "walls.1.max=[2e-3, 1.2e-3]",
@@ -102,7 +104,8 @@ def test_one_two_and_three_ranks_give_the_same_particles(tmp_path, name):
     case, sets = CONTRACT[name]
     if case is None:
         case = slot_file(tmp_path)
-    steps = 200 if name == "slot_inlet" else 60  # the slot releases its first layers after about 60 steps
+    inflow = name.startswith("slot_inlet")
+    steps = 200 if inflow else 60  # the slot releases its first layers after about 60 steps
     runs = {}
     for ranks in (1, 2, 3):
         out = tmp_path / f"ranks{ranks}"
@@ -115,9 +118,9 @@ def test_one_two_and_three_ranks_give_the_same_particles(tmp_path, name):
         if ranks > 1:
             log = (out / "run.log").read_text()
             assert f"{ranks} MPI ranks" in log
-            assert_one_reduction_per_step(log, out, inflow=name == "slot_inlet")
+            assert_one_reduction_per_step(log, out, inflow=inflow)
     assert runs[1]["step"] == steps
-    if name == "slot_inlet":
+    if inflow:
         assert np.count_nonzero(runs[1]["kind"] == 0) > np.count_nonzero(runs[1]["kind"] == 2)  # fluid released
     for ranks in (2, 3):
         assert_same_particles(runs[1], runs[ranks])

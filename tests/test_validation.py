@@ -76,6 +76,14 @@ def test_poiseuille_40_across_within_1_percent():
     assert poiseuille_error(40) < 0.01
 
 
+def test_poiseuille_with_the_split_viscosity_is_as_accurate_as_morris():
+    """viscous_form: split adds the stress form of div(eta L^T) to Morris's Laplacian. In a channel flow
+    u(y) that term vanishes (L^T's divergence is the gradient of div u), so split keeps Morris's 1.2 %
+    where the stress form, whose nested first derivatives let the layers' velocities alternate, is 58 %
+    off at 10 across and 27 % at 20 (measured, stop 15)."""
+    assert poiseuille_error(10, "scheme.viscous_form=split") < 0.013
+
+
 @pytest.mark.slow
 def test_poiseuille_converges_under_refinement():
     """The error falls at each doubling from 20 to 80 across (measured orders 0.69 and 0.75: the

@@ -774,7 +774,8 @@ def _warnings(loaded: LoadedCase, derived) -> list[str]:
                     f"gradient, not zero traction, and this case has a free surface at a solvent Reynolds number "
                     f"of {re_solvent:.3g}, below {MORRIS_FREE_SURFACE_RE:g}, where that traction shapes the flow: it "
                     f"stiffens jets and sheets against bending, so a plane jet at Re = 0.4 that folds with the stress "
-                    f"form stayed straight (docs/method.md); use scheme.viscous_form: stress",
+                    f"form stayed straight (docs/method.md); use scheme.viscous_form: split (Morris's damping with "
+                    f"the stress form's free surface) or stress",
                     sch.viscous_form,
                 )
             )

@@ -175,14 +175,16 @@ class Scheme(Section):
         default_factory=CsphCriterion,
         description="Which particles count as interior for gradient: csph, and when the correction is refused.",
     )
-    viscous_form: Literal["morris", "stress"] = Field(
+    viscous_form: Literal["morris", "stress", "split"] = Field(
         "morris",
         description=(
-            "Solvent viscous force: morris (Laplacian form of Morris, Fox & Zhu 1997) or stress (paper eq. 17: "
+            "Solvent viscous force: morris (Laplacian form of Morris, Fox & Zhu 1997), stress (paper eq. 17: "
             "divergence of eta (L + L^T) from the SPH velocity gradient, whose nested first derivatives leave "
-            "an odd-even velocity mode undamped in wall-bounded flows). morris takes a free surface as one of zero "
-            "normal velocity gradient instead of zero traction, which stiffens jets and sheets against bending: "
-            "use stress for free surfaces at low Reynolds number (csph warns below 10); docs/method.md."
+            "an odd-even velocity mode undamped in wall-bounded flows) or split (morris for div(eta L) plus the "
+            "stress form of div(eta L^T): the stress form's condition at free surfaces with Morris's damping). "
+            "morris takes a free surface as one of zero normal velocity gradient instead of zero traction, which "
+            "stiffens jets and sheets against bending: use split or stress for free surfaces at low Reynolds "
+            "number (csph warns below 10); docs/method.md."
         ),
     )
     precision: Literal["float64", "float32"] = Field(

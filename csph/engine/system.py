@@ -44,7 +44,7 @@ class System:
         self.walls_move = getattr(state, "wall_motion", None) is not None
         self.wall_speed = 0.0  # the largest speed a wall moves at in the coming step [m/s]
         self.neighbours = NeighbourList(self.grid, options.support, options.skin, relative=not self.comm.parallel,
-                                        boundary_fluid_only=options.viscous_form != "stress",
+                                        boundary_fluid_only=options.viscous_form == "morris",
                                         walls_move=self.walls_move)
         self.box_length = self.grid.box_length
         self.periodic = self.grid.periodic
@@ -56,13 +56,16 @@ class System:
         self.has_walls = self.comm.any(bool(np.any((state.kind == passes.WALL) | (state.kind == passes.RESERVE))))
         if options.diffusion_form == DIFFUSION_DELTA:
             state.enable_density_gradient()
-        # paper eq. (17): solvent stress from the velocity gradient; else Morris's Laplacian form
+        # paper eq. (17): solvent stress from the velocity gradient; else Morris's Laplacian form, and with
+        # split the divergence of eta L^T besides it (csph.sph.stress_momentum), which reads the gradient
         self.stress_viscosity = options.viscous_form == "stress"
+        self.split_viscosity = options.viscous_form == "split" and options.dynamic_viscosity > 0
+        needs_gradient = options.viscoelastic or self.stress_viscosity or self.split_viscosity
         self.corrected_gradient = options.gradient_mode != GRADIENT_TSPH
         if self.corrected_gradient:
             state.enable_correction()
         # the fused loop is the Newtonian TSPH path with Morris viscosity; everything else uses the separate passes
-        self.fused = not (options.viscoelastic or self.stress_viscosity or self.corrected_gradient)
+        self.fused = not (needs_gradient or self.corrected_gradient)
         if options.viscoelastic:
             state.enable_polymer(options.mode_parameters.shape[0], stress_components(state.dim),
                                  log_conformation=options.log_conformation)
@@ -83,7 +86,7 @@ class System:
         # with Morris's solvent term the momentum reads only the current polymer stress (if any), so one
         # loop gives the velocity gradient (viscoelastic runs), density rate and momentum together;
         # the stress form of the solvent (eq. 17) needs the gradient first and keeps separate passes
-        self.fused_stress = not self.fused and not self.stress_viscosity
+        self.fused_stress = not self.fused and not (self.stress_viscosity or self.split_viscosity)
         if self.fused_stress:
             self.stress_rates = stress_rates_kernel(
                 state.dim, self.corrected_gradient, options.diffusion_form, options.av_coefficient > 0,
@@ -92,11 +95,12 @@ class System:
         elif not self.fused:
             # the separate passes, compiled once for this run's options
             self.gradient_rates = gradient_rates_kernel(
-                state.dim, options.viscoelastic or self.stress_viscosity, self.corrected_gradient,
+                state.dim, needs_gradient, self.corrected_gradient,
                 options.diffusion_form, any_periodic)
             self.stress_momentum = stress_momentum_kernel(
                 state.dim, self.corrected_gradient, options.av_coefficient > 0,
-                not self.stress_viscosity and options.dynamic_viscosity > 0, any_periodic)
+                not self.stress_viscosity and options.dynamic_viscosity > 0, any_periodic,
+                transpose_viscosity=self.split_viscosity)
         self.shifting = options.shifting_coefficient > 0
         if self.shifting:
             state.enable_shifting()
@@ -234,13 +238,14 @@ class System:
                             s.density_rate)
 
     def _momentum_pass(self):
-        """Momentum (16/26) with the extra stress in s.extra_stress; Morris's solvent term unless the
-        solvent stress is already in the extra stress (viscous_form: stress)."""
+        """Momentum (16/26) with the extra stress in s.extra_stress; Morris's solvent term (and with
+        viscous_form: split the divergence of eta L^T) unless the solvent stress is already in the extra
+        stress (viscous_form: stress)."""
         o = self.options
         s = self.state
         nl = self.neighbours
         self.stress_momentum(s.position, s.velocity, s.no_slip_velocity, s.density, s.pressure, s.extra_stress,
-                             s.mass, s.kind, nl.start, nl.index, s.n_owned, o.h, self.grid.period,
+                             s.velocity_gradient, s.mass, s.kind, nl.start, nl.index, s.n_owned, o.h, self.grid.period,
                              self.grid.inverse_period, o.sound_speed, o.av_coefficient, o.av_alpha, o.av_beta,
                              0.0 if self.stress_viscosity else o.dynamic_viscosity, self.body_force,
                              s.correction, s.corrected, s.acceleration)
@@ -267,6 +272,8 @@ class System:
         if self.stress_viscosity:
             passes.newtonian_stress(s.velocity_gradient, s.kind, s.n_owned, o.dynamic_viscosity, s.extra_stress)
             self.comm.exchange_halo(s, ("extra_stress",))
+        elif self.split_viscosity:
+            self.comm.exchange_halo(s, ("velocity_gradient",))
         self._momentum_pass()
 
     def _viscoelastic_rates(self):
@@ -284,9 +291,12 @@ class System:
             self._fused_stress_rates(s.extra_stress)
         else:
             self._gradient_pass()
-            polymer.total_extra_stress(s.polymer_stress, s.velocity_gradient, o.dynamic_viscosity, s.kind, n,
+            # split: the solvent's force is Morris's plus div(eta L^T) in the momentum pass, not in the stress
+            polymer.total_extra_stress(s.polymer_stress, s.velocity_gradient,
+                                       0.0 if self.split_viscosity else o.dynamic_viscosity, s.kind, n,
                                        s.extra_stress)
-            self.comm.exchange_halo(s, ("extra_stress",))
+            self.comm.exchange_halo(s, ("extra_stress", "velocity_gradient") if self.split_viscosity
+                                    else ("extra_stress",))
             self._momentum_pass()
         if o.log_conformation:
             log_conformation.log_conformation_rates(o.polymer_model, s.velocity_gradient, s.log_conformation,

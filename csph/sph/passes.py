@@ -127,6 +127,8 @@ def momentum_rate(position, velocity, no_slip_velocity, density, pressure, extra
     # the engine calls the compiled kernel directly (csph.engine.system); this entry picks it per call
     kernel = stress_momentum_kernel(position.shape[1], correction.shape[0] > 0, av_coefficient > 0,
                                     laplacian_viscosity > 0, bool(np.any(periodic)))
-    kernel(position, velocity, no_slip_velocity, density, pressure, extra_stress, mass, kind, start, index, n_owned,
+    unread_gradient = np.zeros((0, position.shape[1] ** 2))  # read only by viscous_form: split
+    kernel(position, velocity, no_slip_velocity, density, pressure, extra_stress, unread_gradient, mass, kind, start,
+           index, n_owned,
            h, period, inverse_period, sound_speed, av_coefficient, av_alpha, av_beta, laplacian_viscosity, body_force,
            correction, corrected, acceleration)

@@ -26,23 +26,30 @@ from csph.sph.pair_geometry import (
 
 @functools.lru_cache(maxsize=None)
 def stress_momentum_kernel(dim: int, corrected_gradient: bool, artificial_viscosity: bool, laplacian_viscosity: bool,
-                           periodic: bool):
-    """Signature: (position, velocity, no_slip_velocity, density, pressure, extra_stress, mass, kind, start,
-    index, n_owned, h, period, inverse_period, sound_speed, av_coefficient, av_alpha, av_beta, viscosity,
-    body_force, correction, corrected, acceleration)."""
+                           periodic: bool, transpose_viscosity: bool = False):
+    """Signature: (position, velocity, no_slip_velocity, density, pressure, extra_stress, velocity_gradient, mass,
+    kind, start, index, n_owned, h, period, inverse_period, sound_speed, av_coefficient, av_alpha, av_beta,
+    viscosity, body_force, correction, corrected, acceleration).
+
+    `transpose_viscosity` (viscous_form: split) adds the divergence of viscosity L^T in the stress form,
+    sum_j (eta L_i^T / rho_i^2 + eta L_j^T / rho_j^2) . S_ij, to Morris's Laplacian (which discretises
+    div(eta L)): together they carry the free surface's zero-traction condition through the truncated
+    sums, as the stress form does, while the Laplacian keeps damping the odd-even velocity mode that the
+    stress form's nested first derivatives leave alone. velocity_gradient is read only then."""
     if dim not in (2, 3):
         raise ValueError(f"dimension must be 2 or 3, not {dim}")
     three = dim == 3
     kgc = bool(corrected_gradient)
     with_av = bool(artificial_viscosity)
     with_viscosity = bool(laplacian_viscosity)
+    with_transpose = bool(transpose_viscosity)
     with_period = bool(periodic)
     w0_numerator = 21.0 / (256.0 * np.pi) if three else 7.0 / (64.0 * np.pi)
 
     @nb.njit(cache=True, parallel=True, fastmath=FASTMATH)
-    def stress_momentum(position, velocity, no_slip_velocity, density, pressure, extra_stress, mass, kind, start,
-                        index, n_owned, h, period, inverse_period, sound_speed, av_coefficient, av_alpha, av_beta,
-                        viscosity, body_force, correction, corrected, acceleration):
+    def stress_momentum(position, velocity, no_slip_velocity, density, pressure, extra_stress, velocity_gradient, mass,
+                        kind, start, index, n_owned, h, period, inverse_period, sound_speed, av_coefficient, av_alpha,
+                        av_beta, viscosity, body_force, correction, corrected, acceleration):
         w0 = w0_numerator / (h * h * h) if three else w0_numerator / (h * h)
         f_scale = -10.0 * w0 / (h * h)
         inv_h = 1.0 / h
@@ -70,6 +77,25 @@ def stress_momentum_kernel(dim: int, corrected_gradient: bool, artificial_viscos
                 sxy_i = extra_stress[i, 2] * inv_rho2_i
                 sxz_i = 0.0
                 syz_i = 0.0
+            # eta L_i^T / rho_i^2, row-major: (L^T)_ab = L_ba = du_b/dx_a
+            txx_i = txy_i = txz_i = tyx_i = tyy_i = tyz_i = tzx_i = tzy_i = tzz_i = 0.0
+            if with_transpose:
+                eta_i = viscosity * inv_rho2_i
+                if three:
+                    txx_i = eta_i * velocity_gradient[i, 0]
+                    txy_i = eta_i * velocity_gradient[i, 3]
+                    txz_i = eta_i * velocity_gradient[i, 6]
+                    tyx_i = eta_i * velocity_gradient[i, 1]
+                    tyy_i = eta_i * velocity_gradient[i, 4]
+                    tyz_i = eta_i * velocity_gradient[i, 7]
+                    tzx_i = eta_i * velocity_gradient[i, 2]
+                    tzy_i = eta_i * velocity_gradient[i, 5]
+                    tzz_i = eta_i * velocity_gradient[i, 8]
+                else:
+                    txx_i = eta_i * velocity_gradient[i, 0]
+                    txy_i = eta_i * velocity_gradient[i, 2]
+                    tyx_i = eta_i * velocity_gradient[i, 1]
+                    tyy_i = eta_i * velocity_gradient[i, 3]
             use_correction = False
             c0 = c1 = c2 = c3 = c4 = c5 = c6 = c7 = c8 = 0.0
             if kgc:
@@ -103,6 +129,18 @@ def stress_momentum_kernel(dim: int, corrected_gradient: bool, artificial_viscos
                 ax += tx
                 ay += ty
                 az += tz
+                if with_transpose:
+                    eta_j = viscosity * inv_rho2_j
+                    if three:
+                        ax += ((txx_i + eta_j * velocity_gradient[j, 0]) * sx + (txy_i + eta_j * velocity_gradient[j, 3]) * sy
+                               + (txz_i + eta_j * velocity_gradient[j, 6]) * sz)
+                        ay += ((tyx_i + eta_j * velocity_gradient[j, 1]) * sx + (tyy_i + eta_j * velocity_gradient[j, 4]) * sy
+                               + (tyz_i + eta_j * velocity_gradient[j, 7]) * sz)
+                        az += ((tzx_i + eta_j * velocity_gradient[j, 2]) * sx + (tzy_i + eta_j * velocity_gradient[j, 5]) * sy
+                               + (tzz_i + eta_j * velocity_gradient[j, 8]) * sz)
+                    else:
+                        ax += (txx_i + eta_j * velocity_gradient[j, 0]) * sx + (txy_i + eta_j * velocity_gradient[j, 2]) * sy
+                        ay += (tyx_i + eta_j * velocity_gradient[j, 1]) * sx + (tyy_i + eta_j * velocity_gradient[j, 3]) * sy
                 dux = uix - velocity[j, 0]
                 duy = uiy - velocity[j, 1]
                 duz = uiz - velocity[j, 2] if three else 0.0
