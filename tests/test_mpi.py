@@ -289,3 +289,51 @@ def test_a_list_lasts_while_the_whole_flow_moves_one_way(tmp_path):
     # measured: 17 builds for 12.4 skins of travel (the plan keeps a margin of the step's reach on each side
     # of the box); 26 with the half-skin test alone
     assert builds <= 2 + travel / (0.6 * skin), (builds, travel / skin)
+
+
+SHARE_SCRIPT = """
+import json, sys
+import numpy as np
+from mpi4py import MPI
+from csph.analysis.fill import FillMeasures
+from csph.case.loader import load_case
+from csph.engine.simulation import Simulation
+from csph.parallel.mpi import MpiCommunicator
+from csph.scene.build import build_scene
+
+case = load_case(sys.argv[1], sys.argv[2:]).case
+comm = MpiCommunicator()
+sim = Simulation(case, comm=comm)
+fill = FillMeasures(case, sim.scene, comm)
+held = len(sim.scene.kind)
+gathered = MPI.COMM_WORLD.gather((held, sim.state.n_owned, sim.state.id[: sim.state.n_owned].tolist(),
+                                  fill.floors), root=0)
+if comm.rank == 0:
+    whole = build_scene(case)
+    serial = FillMeasures(case, whole)
+    ids = sorted(i for g in gathered for i in g[2])
+    print(json.dumps({"held": [g[0] for g in gathered], "owned": [g[1] for g in gathered],
+                      "total": len(whole.kind), "ids_complete": ids == list(range(len(whole.kind))),
+                      "floors": [g[3] for g in gathered], "serial_floors": serial.floors}))
+"""
+
+
+def test_each_rank_holds_only_its_share_of_the_scene(tmp_path):
+    """Rank 0 builds the scene and sends each rank its box's particles: no rank keeps the whole scene,
+    every particle arrives once with its global id, and the fill measures' floors (reduced over the
+    ranks) are the serial ones."""
+    import json
+
+    script = tmp_path / "share.py"
+    script.write_text(SHARE_SCRIPT)
+    environment = dict(os.environ, NUMBA_NUM_THREADS="1")
+    done = subprocess.run([MPIEXEC, "-n", "3", sys.executable, str(script), str(CASES / "jet_2d.yaml"),
+                           "particles.spacing=1e-3"],
+                          capture_output=True, text=True, timeout=300, env=environment, cwd=ROOT)
+    assert done.returncode == 0, done.stderr
+    result = json.loads(done.stdout.strip().splitlines()[-1])
+    assert result["held"] == result["owned"], result
+    assert sum(result["owned"]) == result["total"] and max(result["owned"]) < result["total"], result
+    assert result["ids_complete"]
+    assert result["serial_floors"][0] is not None
+    assert all(f == result["serial_floors"] for f in result["floors"]), result

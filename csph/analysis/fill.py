@@ -161,7 +161,9 @@ def column_bend(x: np.ndarray, s: np.ndarray, g, width: float, floor: float | No
 class FillMeasures:
     """The fill measures of a run: what is fixed per run (floors, the cavity) is found once."""
 
-    def __init__(self, case: Case, scene):
+    def __init__(self, case: Case, scene, comm=None):
+        """`scene`: the run's scene; under MPI (`comm`) each rank's holds its share of the particles, and
+        the floors are reduced over the ranks (every rank must construct the measures)."""
         self.case = case
         self.lower, self.upper, self.periodic = scene.lower, scene.upper, scene.periodic
         # the STL surfaces are read once per run, not at every diagnostics row
@@ -173,7 +175,10 @@ class FillMeasures:
         for g in self.geometries:
             s = g.signed_distance(wall) if len(wall) else np.zeros(0)
             below = (s > 0) & g.in_footprint(wall, 0.0) if len(wall) else np.zeros(0, dtype=bool)
-            self.floors.append(float(s[below].min()) if below.any() else None)
+            self.floors.append(float(s[below].min()) if below.any() else math.inf)
+        if comm is not None and comm.parallel and self.floors:
+            self.floors = list(comm.min_values(self.floors))
+        self.floors = [f if math.isfinite(f) else None for f in self.floors]
 
     def columns(self) -> list[tuple[str, str]]:
         cols = [("lost_particles", "1"), ("fill_fraction", "1")]

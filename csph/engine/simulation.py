@@ -22,26 +22,28 @@ class Simulation:
         """`comm`: an MpiCommunicator to run as one of several ranks (csph.parallel.mpi); default serial."""
         self.case = case
         self.options = options_from_case(case)
-        self.scene = scene if scene is not None else build_scene(case)
-        sc = self.scene
-        ids = np.arange(len(sc.kind), dtype=np.int64)
-        # every rank builds the whole (deterministic) scene and keeps the particles in its box
-        mine = slice(None)
         if comm is not None and comm.parallel:
-            comm.decompose(sc.position, sc.kind, sc.lower, sc.upper, sc.periodic)
-            mine = np.flatnonzero(comm.mine(sc.position))
-        self.state = ParticleState(sc.position[mine], sc.velocity[mine], sc.density[mine], sc.mass[mine],
-                                   sc.kind[mine], ids[mine], real=np.float32 if self.options.float32 else np.float64)
+            # rank 0 builds the whole scene and sends each rank the particles in its box
+            self.scene = comm.distribute_scene(lambda: scene if scene is not None else build_scene(case))
+            ids = self.scene.ids
+            total = self.scene.global_count
+        else:
+            self.scene = scene if scene is not None else build_scene(case)
+            ids = np.arange(len(self.scene.kind), dtype=np.int64)
+            total = len(ids)
+        sc = self.scene
+        self.state = ParticleState(sc.position, sc.velocity, sc.density, sc.mass,
+                                   sc.kind, ids, real=np.float32 if self.options.float32 else np.float64)
         self.inflow = None
         if sc.inlet is not None:
-            self.state.enable_inlets(sc.inlet[mine])
+            self.state.enable_inlets(sc.inlet)
             self.inflow = Inflow(case, sc.inlet_geometries)
             if comm is not None and comm.parallel:
                 self.inflow.comm = comm
-                self.inflow.next_id = len(sc.kind)  # ids are global: the next after the whole scene's
+                self.inflow.next_id = total  # ids are global: the next after the whole scene's
         self.wall_motions = None
         if sc.wall_motion is not None:
-            self.state.enable_wall_motion(sc.wall_motion[mine])
+            self.state.enable_wall_motion(sc.wall_motion)
             self.wall_motions = WallMotions(sc.motions)
         self.last_conformation = (-1, -1, 0.0)
         try:

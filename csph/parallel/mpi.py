@@ -85,6 +85,14 @@ class MpiCommunicator:
         self.reductions += 1
         return self.comm.allreduce(value, op=self.MPI.SUM)
 
+    def min_values(self, values) -> np.ndarray:
+        """Element-wise minimum over the ranks."""
+        self.reductions += 1
+        local = np.asarray(values, dtype=np.float64)
+        out = np.empty_like(local)
+        self.comm.Allreduce(local, out, op=self.MPI.MIN)
+        return out
+
     def min(self, value: float) -> float:
         self.reductions += 1
         return self.comm.allreduce(value, op=self.MPI.MIN)
@@ -101,6 +109,79 @@ class MpiCommunicator:
         """Boxes from the full set of particles (the initial scene, the same on every rank)."""
         self.region = (np.asarray(lower, float), np.asarray(upper, float), np.asarray(periodic, bool))
         self.decomposition = bisect(position, particle_weights(kind), self.size, *self.region)
+
+    # the scene's per-particle arrays, as distribute_scene sends them
+    SCENE_ROWS = ("position", "velocity", "density", "mass", "kind", "inlet", "wall_motion")
+
+    def distribute_scene(self, build):
+        """Rank 0 builds the scene (`build()`), cuts the boxes from it and sends each rank the particles in
+        its box; every rank returns a Scene holding only its share, with `ids` (their global ids, the
+        index in the whole scene) and `global_count` (the whole scene's particles); its `counts` are the
+        whole scene's too, as the log reports them. So the whole scene is held once, on rank 0 and during
+        set-up, not on every rank.
+
+        A case error on rank 0 (the scene cannot be built) is raised on every rank."""
+        from csph.errors import CaseError
+        from csph.scene.build import Scene
+
+        scene = None
+        description = None
+        if self.rank == 0:
+            try:
+                scene = build()
+            except CaseError as e:
+                description = ("error", e.messages)
+            else:
+                self.decompose(scene.position, scene.kind, scene.lower, scene.upper, scene.periodic)
+                owner = self.decomposition.owner(scene.position)
+                order = np.argsort(owner, kind="stable")
+                bounds = np.searchsorted(owner[order], np.arange(self.size + 1))
+                rows = {name: (getattr(scene, name).dtype, getattr(scene, name).shape[1:])
+                        for name in self.SCENE_ROWS if getattr(scene, name) is not None}
+                description = ("scene", {
+                    "decomposition": self.decomposition, "region": self.region, "bounds": bounds, "rows": rows,
+                    "lower": scene.lower, "upper": scene.upper, "periodic": scene.periodic, "notes": scene.notes,
+                    "inlet_geometries": scene.inlet_geometries, "surfaces": scene.surfaces,
+                    "motions": scene.motions, "counts": scene.counts, "count": len(scene.kind)})
+        status, info = self.comm.bcast(description, root=0)
+        if status == "error":
+            raise CaseError(info)
+        self.decomposition, self.region = info["decomposition"], info["region"]
+        bounds = info["bounds"]
+        lo, hi = int(bounds[self.rank]), int(bounds[self.rank + 1])
+        share = {}
+        if self.rank == 0:
+            requests, buffers = [], []
+            for tag, name in enumerate(info["rows"]):
+                array = getattr(scene, name)
+                for q in range(1, self.size):
+                    part = np.ascontiguousarray(array[order[bounds[q]: bounds[q + 1]]])
+                    buffers.append(part)
+                    requests.append(self.comm.Isend(part, dest=q, tag=tag))
+                share[name] = array[order[lo:hi]]
+            ids = order[lo:hi].astype(np.int64)
+            self.MPI.Request.Waitall(requests)
+        else:
+            for tag, (name, (dtype, tail)) in enumerate(info["rows"].items()):
+                share[name] = np.empty((hi - lo,) + tuple(tail), dtype=dtype)
+                self.comm.Recv(share[name], source=0, tag=tag)
+            ids = None
+        # the ids go in a message of their own: only rank 0 knows the order
+        if self.rank == 0:
+            requests = [self.comm.Isend(np.ascontiguousarray(order[bounds[q]: bounds[q + 1]].astype(np.int64)),
+                                        dest=q, tag=len(info["rows"])) for q in range(1, self.size)]
+            self.MPI.Request.Waitall(requests)
+        else:
+            ids = np.empty(hi - lo, dtype=np.int64)
+            self.comm.Recv(ids, source=0, tag=len(info["rows"]))
+        del scene
+        local = Scene(**share, lower=info["lower"], upper=info["upper"], periodic=info["periodic"],
+                      notes=info["notes"], inlet_geometries=info["inlet_geometries"], surfaces=info["surfaces"],
+                      motions=info["motions"])
+        local.ids = ids
+        local.counts = info["counts"]
+        local.global_count = info["count"]
+        return local
 
     def mine(self, position: np.ndarray) -> np.ndarray:
         return self.decomposition.owner(position) == self.rank
