@@ -9,6 +9,7 @@ particles: {spacing: 1.0e-3, smoothing_ratio: 1.3}
 fluid: {model: newtonian, density: 1000.0, kinematic_viscosity: 1.0e-3}
 equation_of_state: {form: linear, sound_speed: 15.0}
 scheme:
+  viscous_form: split   # Morris's damping with a zero-traction free surface, so the jet can bend (docs/method.md)
   density_diffusion: {form: delta_sph, coefficient: 0.1}
 time: {end: 0.3}
 body_force: [0.0, 0.0, -9.81]

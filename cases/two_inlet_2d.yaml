@@ -22,6 +22,7 @@ fluid:
 # the paper has c = 8 m/s; the jets hit the floor at sqrt(U^2 + 2 g L_z) = 1.55 m/s, so c = 15 m/s keeps Ma near 0.1
 equation_of_state: {form: linear, sound_speed: 15.0}
 scheme:
+  viscous_form: split   # Morris's damping with a zero-traction free surface, so the jet can bend (docs/method.md)
   gradient: csph
   density_diffusion: {form: delta_sph, coefficient: 0.1}
   particle_shifting: {form: fickian}

@@ -25,10 +25,11 @@ XPP_FLUID = dict(model="xpp", solvent_ratio=0.3,
 
 
 def bench_case(particles: int, model: str = "newtonian", gradient: str = "tsph", precision: str = "float64",
-               polymer_stress_form: str = "direct") -> Case:
+               polymer_stress_form: str = "direct", viscous_form: str = "morris") -> Case:
     """A closed 3D box, fluid at rest with hydrostatic pressure filling its lower 80%, h = 1.3 d0;
     Newtonian or one XPP mode, with the plain (tsph) or a corrected (kgc, csph) gradient, in double or
-    single precision, with the direct or the log-conformation polymer update."""
+    single precision, with the direct or the log-conformation polymer update and the solvent viscosity
+    in the morris, stress or split form."""
     # fluid block n x n x 0.8 n cells; choose n so that the fluid has about `particles` particles
     n = max(6, round((particles / 0.8) ** (1 / 3)))
     d0 = 1.0 / n
@@ -37,7 +38,7 @@ def bench_case(particles: int, model: str = "newtonian", gradient: str = "tsph",
         particles=dict(spacing=d0, smoothing_ratio=1.3),
         fluid=dict(density=1000.0, kinematic_viscosity=1e-6, **(XPP_FLUID if model == "xpp" else {})),
         equation_of_state=dict(form="tait", sound_speed=30.0),
-        scheme=dict(gradient=gradient, precision=precision,
+        scheme=dict(gradient=gradient, precision=precision, viscous_form=viscous_form,
                     **({"polymer_stress_form": polymer_stress_form} if model == "xpp" else {}),
                     density_diffusion=dict(form="molteni_colagrossi", coefficient=0.1),
                     artificial_viscosity=dict(coefficient=0.1, alpha=0.2)),
@@ -49,12 +50,12 @@ def bench_case(particles: int, model: str = "newtonian", gradient: str = "tsph",
 
 
 def _measure(particles: int, steps: int, model: str = "newtonian", gradient: str = "tsph",
-             precision: str = "float64") -> dict:
+             precision: str = "float64", viscous_form: str = "morris") -> dict:
     """Run in this process (its thread count fixed by NUMBA_NUM_THREADS)."""
     t0 = time.perf_counter()
     from csph.engine.simulation import Simulation
 
-    case = bench_case(particles, model, gradient, precision)
+    case = bench_case(particles, model, gradient, precision, viscous_form=viscous_form)
     sim = Simulation(case)
     sim.step()  # everything compiled and warm
     setup = time.perf_counter() - t0
@@ -99,7 +100,7 @@ def _loop_figures(sim, steps: int, loop: float, setup: float) -> dict:
 
 
 def _measure_interleaved(particles: int, steps: int, variants, rounds: int = 3) -> list[dict]:
-    """Several variants (model, gradient[, precision[, polymer_stress_form]]) in this process: each
+    """Several variants (model, gradient[, precision[, polymer_stress_form[, viscous_form]]]) in this process: each
     timed loop of `steps` steps is run `rounds` times, the variants taking turns, and the fastest round
     of each counts."""
     from csph.engine.simulation import Simulation
@@ -120,12 +121,12 @@ def _measure_interleaved(particles: int, steps: int, variants, rounds: int = 3) 
             best[k] = min(best[k], time.perf_counter() - t1)
     return [dict(_loop_figures(sim, steps, loop, setup), model=variant[0], gradient=variant[1],
                  precision=sim.case.scheme.precision, polymer_stress_form=sim.case.scheme.polymer_stress_form,
-                 rounds=rounds)
+                 viscous_form=sim.case.scheme.viscous_form, rounds=rounds)
             for variant, sim, loop, setup in zip(variants, sims, best, startup)]
 
 
 def main(particles: int = 100_000, threads: list[int] | None = None, steps: int = 20, model: str = "newtonian",
-         gradient: str = "tsph", precision: str = "float64") -> list[dict]:
+         gradient: str = "tsph", precision: str = "float64", viscous_form: str = "morris") -> list[dict]:
     """Measure each thread count in a fresh process: cold start (compile) and warm start (cache)."""
     from rich.console import Console
     from rich.table import Table
@@ -137,15 +138,15 @@ def main(particles: int = 100_000, threads: list[int] | None = None, steps: int 
     with tempfile.TemporaryDirectory() as cache:
         # cold start: an empty numba cache, so every kernel compiles
         env = dict(os.environ, NUMBA_NUM_THREADS=str(threads[0]), NUMBA_CACHE_DIR=cache)
-        code = f"import json, csph.bench as b; print(json.dumps(b._measure({particles}, 1, {model!r}, {gradient!r}, {precision!r})))"
+        code = f"import json, csph.bench as b; print(json.dumps(b._measure({particles}, 1, {model!r}, {gradient!r}, {precision!r}, {viscous_form!r})))"
         out = subprocess.run([sys.executable, "-c", code], env=env, capture_output=True, text=True, check=True)
         cold = json.loads(out.stdout.strip().splitlines()[-1])["startup_seconds"]
     for k, nt in enumerate(threads):
         env = dict(os.environ, NUMBA_NUM_THREADS=str(nt))
-        code = f"import json, csph.bench as b; print(json.dumps(b._measure({particles}, {steps}, {model!r}, {gradient!r}, {precision!r})))"
+        code = f"import json, csph.bench as b; print(json.dumps(b._measure({particles}, {steps}, {model!r}, {gradient!r}, {precision!r}, {viscous_form!r})))"
         out = subprocess.run([sys.executable, "-c", code], env=env, capture_output=True, text=True, check=True)
         results.append(json.loads(out.stdout.strip().splitlines()[-1]))
-    label = ("Newtonian" if model == "newtonian" else "XPP (1 mode)") + " " + gradient.upper()
+    label = ("Newtonian" if model == "newtonian" else "XPP (1 mode)") + " " + gradient.upper() + f", {viscous_form} viscosity"
     table = Table(title=f"csph bench: 3D box with walls, {label}, h = 1.3 d0, {precision}, {steps} steps")
     for col in ("threads", "particles (fluid)", "particle-steps/s", "per thread", "neighbours/fluid particle",
                 "bytes/particle", "rebuild / evaluation", "start-up s"):
@@ -217,7 +218,10 @@ def suite(threads: list[int] | None = None, steps: int = 10, particles: int = 10
         out = subprocess.run([sys.executable, "-c", code], env=env, capture_output=True, text=True, check=True)
         return json.loads(out.stdout.strip().splitlines()[-1])
 
-    variants = [("newtonian", "tsph"), ("newtonian", "csph"), ("xpp", "csph")]
+    # the split viscosity (for free surfaces at low Re) needs the velocity gradient, so it loses the fused loop
+    variants = [("newtonian", "tsph"), ("newtonian", "tsph", "float64", "direct", "split"), ("newtonian", "csph"),
+                ("xpp", "csph")]
+    labels = [(v[0], v[1], v[4] if len(v) > 4 else "morris") for v in variants]
     box = {}
     for nt in threads:
         # the variants side by side in one process, their timed loops interleaved, so that the machine's
@@ -225,8 +229,8 @@ def suite(threads: list[int] | None = None, steps: int = 10, particles: int = 10
         code = (f"import json, csph.bench as b; "
                 f"print(json.dumps(b._measure_interleaved({particles}, {steps}, {variants!r})))")
         for r in run(code, nt):
-            box[(r["model"], r["gradient"], nt)] = r
-    box = {k: box[k] for k in sorted(box, key=lambda k: (variants.index(k[:2]), k[2]))}
+            box[(r["model"], r["gradient"], r["viscous_form"], nt)] = r
+    box = {k: box[k] for k in sorted(box, key=lambda k: (labels.index(k[:3]), k[3]))}
     drops = {}
     for gradient in ("tsph", "csph"):
         for nt in threads:
@@ -234,12 +238,12 @@ def suite(threads: list[int] | None = None, steps: int = 10, particles: int = 10
             drops[(gradient, nt)] = run(code, nt)
     table = Table(title=f"csph bench --suite: 3D box with walls ({particles} fluid), best of 3 interleaved "
                         f"rounds of {steps} steps")
-    for col in ("model", "gradient", "threads", "particle-steps/s", "of Newtonian TSPH", "evaluation ms",
-                "bytes/particle"):
+    for col in ("model", "gradient", "viscosity", "threads", "particle-steps/s", "of Newtonian TSPH",
+                "evaluation ms", "bytes/particle"):
         table.add_column(col, justify="right")
-    for (model, gradient, nt), r in box.items():
-        base = box[("newtonian", "tsph", nt)]["particle_steps_per_second"]
-        table.add_row(model, gradient, str(nt), f"{r['particle_steps_per_second']:.3g}",
+    for (model, gradient, viscous, nt), r in box.items():
+        base = box[("newtonian", "tsph", "morris", nt)]["particle_steps_per_second"]
+        table.add_row(model, gradient, viscous, str(nt), f"{r['particle_steps_per_second']:.3g}",
                       f"{r['particle_steps_per_second'] / base:.0%}", f"{r['evaluation_seconds'] * 1e3:.0f}",
                       f"{r['bytes_per_particle']:.0f}")
     Console().print(table)
@@ -250,7 +254,7 @@ def suite(threads: list[int] | None = None, steps: int = 10, particles: int = 10
         t1.add_row(gradient, str(nt), str(r["particles"]), f"{r['seconds_per_step']:.3f}",
                    f"{1000 * r['seconds_per_step']:.0f}", f"{PAPER_TABLE1_SECONDS:.0f}")
     Console().print(t1)
-    results = {"box": [dict(r, model=k[0], gradient=k[1]) for k, r in box.items()],
+    results = {"box": [dict(r, model=k[0], gradient=k[1], viscous_form=k[2]) for k, r in box.items()],
                "table1": list(drops.values())}
     print(json.dumps(results))
     return results

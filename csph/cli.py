@@ -563,6 +563,7 @@ def bench(
     model: Annotated[str, typer.Option("--model", help="newtonian or xpp (one mode).")] = "newtonian",
     gradient: Annotated[str, typer.Option("--gradient", help="tsph, kgc or csph.")] = "tsph",
     precision: Annotated[str, typer.Option("--precision", help="float64 or float32 (scheme.precision).")] = "float64",
+    viscosity: Annotated[str, typer.Option("--viscosity", help="morris, stress or split (scheme.viscous_form).")] = "morris",
     run_suite: Annotated[
         bool, typer.Option("--suite", help="Newtonian TSPH and CSPH, XPP CSPH and the paper's Table 1 drop, "
                                            "side by side (takes several minutes).")
@@ -587,7 +588,9 @@ def bench(
         raise CsphError(f"--gradient: expected tsph, kgc or csph (got {gradient!r})")
     if precision not in ("float64", "float32"):
         raise CsphError(f"--precision: expected float64 or float32 (got {precision!r})")
-    kwargs: dict = {"model": model, "gradient": gradient, "precision": precision}
+    if viscosity not in ("morris", "stress", "split"):
+        raise CsphError(f"--viscosity: expected morris, stress or split (got {viscosity!r})")
+    kwargs: dict = {"model": model, "gradient": gradient, "precision": precision, "viscous_form": viscosity}
     if particles is not None:
         kwargs["particles"] = particles
     if threads is not None:

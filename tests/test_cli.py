@@ -269,12 +269,15 @@ def test_bench_passes_options(monkeypatch):
     result = invoke("bench", "--particles", "1000", "--threads", "1,2", "--steps", "5")
     assert result.exit_code == 0, result.output
     assert calls == [{"particles": 1000, "threads": [1, 2], "steps": 5, "model": "newtonian", "gradient": "tsph",
-                      "precision": "float64"}]
+                      "precision": "float64", "viscous_form": "morris"}]
     result = invoke("bench")
-    assert result.exit_code == 0 and calls[-1] == {"model": "newtonian", "gradient": "tsph", "precision": "float64"}
-    result = invoke("bench", "--model", "xpp", "--gradient", "csph", "--precision", "float32")
-    assert result.exit_code == 0 and calls[-1] == {"model": "xpp", "gradient": "csph", "precision": "float32"}
+    assert result.exit_code == 0 and calls[-1] == {"model": "newtonian", "gradient": "tsph", "precision": "float64",
+                                                   "viscous_form": "morris"}
+    result = invoke("bench", "--model", "xpp", "--gradient", "csph", "--precision", "float32", "--viscosity", "split")
+    assert result.exit_code == 0 and calls[-1] == {"model": "xpp", "gradient": "csph", "precision": "float32",
+                                                   "viscous_form": "split"}
     assert_user_error(invoke("bench", "--precision", "half"), "--precision: expected float64 or float32")
+    assert_user_error(invoke("bench", "--viscosity", "cross"), "--viscosity: expected morris, stress or split")
     result = invoke("bench", "--threads", "one")
     assert_user_error(result, "--threads: expected a comma-separated list")
     assert_user_error(invoke("bench", "--model", "giesekus"), "--model: expected newtonian or xpp")

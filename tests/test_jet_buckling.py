@@ -8,7 +8,7 @@ diagnostics' inlet0_bend: the largest offset from the nozzle's axis of the colum
 D thick, from the exit down to the top of the pile (csph.analysis.fill.column_bend).
 
 Measured at D / 4 in the test's 4 cm box (stop 15), median over t = 0.15 to 0.3 s, CSPH:
-- Re 0.4: 2.16 mm with the case's split viscosity, 1.85 mm with the stress form, 1.48 mm with the stress
+- Re 0.4: 2.80 mm with the case's split viscosity, 1.85 mm with the stress form, 1.48 mm with the stress
   form and TSPH;
 - Re 40: 0.24 mm (split), 0.28 mm (stress).
 With the Laplacian (morris) viscosity the Re 0.4 jet gives 0.39 mm here and at most 0.13 mm at D / 8
@@ -51,7 +51,7 @@ TIMES = np.round(np.arange(0.15, 0.3001, 0.01), 6)
 def test_a_plane_jet_at_low_reynolds_number_folds_and_at_high_does_not():
     folding = bends([], TIMES)
     straight = bends(["fluid.kinematic_viscosity=1e-4"], TIMES)
-    # Re = 0.4: the column swings by more than D / 4 (measured: 0.54 D)
+    # Re = 0.4: the column swings by more than D / 4 (measured: 0.70 D)
     assert np.median(folding) > D / 4, folding
     # Re = 40: it stays within D / 8 of the axis (measured: D / 17)
     assert np.median(straight) < D / 8, straight

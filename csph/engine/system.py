@@ -44,7 +44,7 @@ class System:
         self.walls_move = getattr(state, "wall_motion", None) is not None
         self.wall_speed = 0.0  # the largest speed a wall moves at in the coming step [m/s]
         self.neighbours = NeighbourList(self.grid, options.support, options.skin, relative=not self.comm.parallel,
-                                        boundary_fluid_only=options.viscous_form == "morris",
+                                        boundary_fluid_only=options.viscous_form != "stress",
                                         walls_move=self.walls_move)
         self.box_length = self.grid.box_length
         self.periodic = self.grid.periodic

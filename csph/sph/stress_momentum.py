@@ -35,7 +35,8 @@ def stress_momentum_kernel(dim: int, corrected_gradient: bool, artificial_viscos
     sum_j (eta L_i^T / rho_i^2 + eta L_j^T / rho_j^2) . S_ij, to Morris's Laplacian (which discretises
     div(eta L)): together they carry the free surface's zero-traction condition through the truncated
     sums, as the stress form does, while the Laplacian keeps damping the odd-even velocity mode that the
-    stress form's nested first derivatives leave alone. velocity_gradient is read only then."""
+    stress form's nested first derivatives leave alone. velocity_gradient is read only then, and only
+    for fluid particles."""
     if dim not in (2, 3):
         raise ValueError(f"dimension must be 2 or 3, not {dim}")
     three = dim == 3
@@ -130,7 +131,9 @@ def stress_momentum_kernel(dim: int, corrected_gradient: bool, artificial_viscos
                 ay += ty
                 az += tz
                 if with_transpose:
-                    eta_j = viscosity * inv_rho2_j
+                    # a wall neighbour adds no L_j^T: at a no-slip wall L^T . n = grad(u . n) is zero, and the
+                    # walls' rows hold only their fluid neighbours, so their gradient is not the wall's
+                    eta_j = viscosity * inv_rho2_j if kind[j] == FLUID else 0.0
                     if three:
                         ax += ((txx_i + eta_j * velocity_gradient[j, 0]) * sx + (txy_i + eta_j * velocity_gradient[j, 3]) * sy
                                + (txz_i + eta_j * velocity_gradient[j, 6]) * sz)
