@@ -264,10 +264,13 @@ def test_each_jet_owns_the_fluid_nearest_its_axis():
     data["inlets"] = [dict(data["inlets"][0], centre=[0.01, 0.05]), dict(data["inlets"][0], centre=[0.03, 0.05])]
     case = loaded(data).case
     fill = FillMeasures(case, build_scene(case))
-    # two straight jets landing on their axes, 1.5 slot widths above the floor
-    z = 0.05 + 0.5 * D0 - 0.009
-    x = np.array([[0.0095, z], [0.0105, z], [0.0295, z], [0.0305, z]])
-    state = SimpleNamespace(n_owned=4, position=x, kind=np.zeros(4, np.int8), mass=np.full(4, 1e-3))
+    # two straight columns on their axes from the exits down to 1.5 slot widths above the floor, falling
+    # at the inlet speed: were the fluid not split between the jets, each centroid would be 1 cm off
+    heights = np.arange(0.05 - 0.0005, 0.05 + 0.5 * D0 - 0.009, -0.0005)
+    x = np.array([[a + da, z] for z in heights for a in (0.01, 0.03) for da in (-0.0005, 0.0005)])
+    n = len(x)
+    state = SimpleNamespace(n_owned=n, position=x, kind=np.zeros(n, np.int8), mass=np.full(n, 1e-3),
+                            velocity=np.tile([0.0, -1.0], (n, 1)))
     row = fill.measure(state, 0)
     assert row["inlet0_excursion"] < 1e-9 and row["inlet1_excursion"] < 1e-9
 

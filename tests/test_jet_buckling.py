@@ -3,17 +3,16 @@ Reynolds number and large fall height, and stays straight at high Reynolds numbe
 
 cases/jet_2d.yaml at D / 4: a slot jet of D = 4 mm falling 7 cm (L_z / D = 17.5) at U = 1 m/s. At
 Re = 0.4 (Cruickshank's criterion: buckling below Re of about 1.2 and above H / D of about 7.2) the
-column above the pile swings from side to side; at Re = 40 it stays on the axis. The measure is
-diagnostics' inlet0_bend: the largest offset from the nozzle's axis of the column's centroid in slices
-D thick, from the exit down to the top of the pile (csph.analysis.fill.column_bend).
+column swings from side to side as it lays down its folds; at Re = 40 it stays on the axis. The measure
+is diagnostics' inlet0_bend (csph.analysis.fill.jet_column): the largest offset from the nozzle's axis
+of the moving column's centroid, in slices D thick from the exit down to where it meets the pile.
 
-Measured at D / 4 in the test's 4 cm box (stop 15), median over t = 0.15 to 0.3 s, CSPH:
-- Re 0.4: 2.80 mm with the case's split viscosity, 1.85 mm with the stress form, 1.48 mm with the stress
-  form and TSPH;
-- Re 40: 0.24 mm (split), 0.28 mm (stress).
-With the Laplacian (morris) viscosity the Re 0.4 jet gives 0.39 mm here and at most 0.13 mm at D / 8
-(5 cm box), where the stress form gives 1.1 to 2.5 mm: morris stiffens the column against bending,
-which is why the case uses split and csph warns about morris for free surfaces at low Reynolds number.
+Measured at D / 4 in the test's 4 cm box (stop 15), median over t = 0.15 to 0.3 s:
+- Re 0.4: 2.08 mm with the case's split viscosity (CSPH), 1.72 mm with the stress form;
+- Re 40: 0.51 mm;
+- Re 0.4 with the Laplacian (morris) viscosity: 0.39 mm. Morris's condition at the free surface (zero
+  normal velocity gradient, not zero traction) stiffens the column against bending, which is why the
+  case uses split and csph warns about morris for free surfaces at low Reynolds number.
 """
 
 from __future__ import annotations
@@ -51,32 +50,42 @@ TIMES = np.round(np.arange(0.15, 0.3001, 0.01), 6)
 def test_a_plane_jet_at_low_reynolds_number_folds_and_at_high_does_not():
     folding = bends([], TIMES)
     straight = bends(["fluid.kinematic_viscosity=1e-4"], TIMES)
-    # Re = 0.4: the column swings by more than D / 4 (measured: 0.70 D)
+    # Re = 40 stays within D / 4 of the axis (the issue's bound; measured D / 8), Re = 0.4 swings wider than
+    # that (measured 0.52 D) and by more than twice as much (measured 4 times)
+    assert np.median(straight) < D / 4, straight
     assert np.median(folding) > D / 4, folding
-    # Re = 40: it stays within D / 8 of the axis (measured: D / 17)
-    assert np.median(straight) < D / 8, straight
+    assert np.median(folding) > 2 * np.median(straight), (folding, straight)
 
 
-def test_the_bend_measure_sees_a_column_off_the_axis_and_stops_at_the_pile():
+def test_the_jet_column_measure_follows_the_moving_column_and_leaves_out_the_pile():
     from types import SimpleNamespace
 
-    from csph.analysis.fill import column_bend
+    from csph.analysis.fill import jet_column
 
     g = SimpleNamespace(centre=np.array([0.0, 0.1]), normal=np.array([0.0, -1.0]))
     d0 = D / 8
-    # a column D wide from the exit down to 6 cm, shifted by x(s) = 1 mm * s / 6 cm, on a pile 10 D wide
+    # a column D wide from the exit down to 6 cm, shifted by x(s) = 1 mm * s / 6 cm and falling at 0.5 m/s,
+    # on a pile 10 D wide (resting) below it
     s_col = np.arange(0.0, 0.06, d0)
     lateral = np.arange(-D / 2 + d0 / 2, D / 2, d0)
     col = np.array([[a + 1e-3 * s / 0.06, 0.1 - s] for s in s_col for a in lateral])
     pile = np.array([[a, y] for y in np.arange(0.0, 0.1 - 0.06, d0) for a in np.arange(-5 * D, 5 * D, d0)])
-    x = np.vstack([col, pile])
-    s = (x - g.centre) @ g.normal
-    bend = column_bend(x, s, g, D, 0.1)
-    # the lowest column slice, its centre about 0.058 m below the exit, is about 0.97 mm off
-    assert 0.9e-3 < bend < 1.0e-3, bend
-    # the pile's slices are spread wide and are not counted: a pile off the axis does not count
-    shifted = np.vstack([col, pile + [3 * D, 0.0]])
-    assert abs(column_bend(shifted, (shifted - g.centre) @ g.normal, g, D, 0.1) - bend) < 1e-12
-    # a straight column on the axis has no bend
+
+    def measure(column, rest, column_speed=0.5):
+        x = np.vstack([column, rest])
+        u = np.vstack([np.tile([0.0, -column_speed], (len(column), 1)), np.zeros((len(rest), 2))])
+        return jet_column(x, u, (x - g.centre) @ g.normal, g, D, 0.1, 1.0)
+
+    contact, bend = measure(col, pile)
+    # the lowest column slice, its particles 0.056 to 0.0595 m below the exit, is 0.9625 mm off
+    assert abs(contact - 0.9625e-3) < 1e-9 and abs(bend - contact) < 1e-12
+    # the resting pile does not count, wherever it lies
+    assert measure(col, pile + [3 * D, 0.0]) == (contact, bend)
+    # a straight column has no offset; a column slower than a tenth of the inlet speed is no jet
     straight = np.array([[a, 0.1 - s] for s in s_col for a in lateral])
-    assert column_bend(straight, (straight - g.centre) @ g.normal, g, D, 0.1) < 1e-12
+    assert measure(straight, pile) == (0.0, 0.0)
+    assert measure(col, pile, column_speed=0.05) == (0.0, 0.0)
+    # a column swinging back: the contact point is back on the axis, the bend keeps the largest offset
+    back = np.array([[a + 1e-3 * np.sin(np.pi * s / 0.06), 0.1 - s] for s in s_col for a in lateral])
+    contact, bend = measure(back, pile)
+    assert contact < 0.15e-3 and abs(bend - 1e-3) < 0.01e-3  # the lowest slice: sin(0.96 pi) mm

@@ -10,15 +10,12 @@
   volume, or the round containers', less the obstacles inside them).
 - per inlet k, with s the distance from the exit along the inflow direction:
   inlet{k}_jet_length, the largest s of its jet (the front's distance from the nozzle; after the first
-  impact it stays at the floor's distance); inlet{k}_excursion, the distance from the inlet's axis of
-  the centroid of the fluid between one and two diameters above the floor below the nozzle, the
-  lateral excursion of the jet's contact point (0 for a straight jet, about the coil radius for a
-  coiling one; the floor is the nearest wall particle below the exit); inlet{k}_bend, the largest
-  distance from the inlet's axis of the jet's centroid in slices one inlet width thick, from the exit
-  down to the top of the pile (the first slice whose fluid, within four widths of the axis, is spread
-  wider than a column: RMS distance from its centroid above 1.25 widths), which sees a buckled or
-  coiling column above a pile that has buried the excursion's band; inlet{k}_front, the farthest
-  fluid particle from the exit.
+  impact it stays at the floor's distance); inlet{k}_excursion and inlet{k}_bend, the lateral offsets
+  from the inlet's axis of the jet's centroid in its lowest slice (the contact point, where it meets
+  the floor or the pile) and the largest over its slices (csph.analysis.fill.jet_column: the jet is
+  the fluid near the axis moving downstream faster than a tenth of the inlet speed and than sideways, in slices one
+  inlet width thick): 0 for a straight jet, about the coil radius for a coiling one; inlet{k}_front,
+  the farthest fluid particle from the exit.
 """
 
 from __future__ import annotations
@@ -27,7 +24,7 @@ import math
 
 import numpy as np
 
-from csph.case.derived import motion_displacement
+from csph.case.derived import inlet_peak_speed, motion_displacement
 from csph.case.schema import BlockWall, BoxWall, Case, CylinderWall, PlaneWall, StlWall
 from csph.scene.curved import axial_radial
 from csph.scene.stl import enclosed_volume, stl_fluid_side, stl_surfaces
@@ -120,42 +117,43 @@ def lost_mask(case: Case, position: np.ndarray, kind: np.ndarray, lower, upper, 
     return lost & fluid
 
 
-def column_bend(x: np.ndarray, s: np.ndarray, g, width: float, floor: float | None) -> float:
-    """Largest lateral offset from the inlet's axis of the jet's slice centroids above the pile.
+def jet_column(x: np.ndarray, u: np.ndarray, s: np.ndarray, g, width: float, depth: float, speed: float):
+    """(contact, bend): the lateral offsets from the inlet's axis of the jet's centroid in its lowest
+    slice (the contact point) and the largest over its slices.
 
-    x: the jet's fluid positions, s: their distances downstream of the exit. Slices one width thick
-    from the exit down; the column ends at the first empty slice (the falling front) or at the first
-    slice whose fluid within four widths of the axis is spread like a pile, not a column (RMS distance
-    from the slice's centroid above 1.25 widths; a round jet's is 0.35 widths, 0.29 for a slot)."""
-    depth = floor if floor is not None else (float(s.max()) if len(s) else 0.0)
-    keep = (s >= 0.0) & (s < depth)
+    x, u: the jet's fluid positions and velocities; s: their distances downstream of the exit. The jet
+    is the fluid within four widths of the axis that moves downstream faster than a tenth of the inlet
+    speed and faster than sideways: the pile or pool it lands in, which rests or spreads, is left out.
+    Slices one width thick from the exit down to `depth` (the floor); the column ends at the first
+    slice that holds no column: fewer than 3 such particles or a quarter of the most in a slice above
+    (the falling front, or stray moving particles of the pile), or spread like a pool, not a column
+    (RMS distance from the slice's centroid above 1.5 widths; a round jet's is 0.35 widths)."""
+    down = u @ g.normal
+    sideways = np.sqrt(np.maximum((u * u).sum(axis=1) - down * down, 0.0))
+    keep = (s >= 0.0) & (s < depth) & (down > 0.1 * speed) & (down > sideways)
     if not keep.any():
-        return 0.0
-    rel = x[keep] - g.centre
+        return 0.0, 0.0
     along = s[keep]
-    lateral = rel - along[:, None] * g.normal
+    lateral = x[keep] - g.centre - along[:, None] * g.normal
     near = (lateral * lateral).sum(axis=1) <= (4.0 * width) ** 2
     lateral, along = lateral[near], along[near]
     slot = np.floor(along / width).astype(np.int64)
     slices = int(depth // width) + 1
     count = np.bincount(slot, minlength=slices).astype(float)
-    dim = x.shape[1]
-    centroid = np.zeros((slices, dim))
-    spread = np.zeros(slices)
-    for a in range(dim):
-        centroid[:, a] = np.bincount(slot, weights=lateral[:, a], minlength=slices)
-        spread += np.bincount(slot, weights=lateral[:, a] ** 2, minlength=slices)
-    filled = count > 0
-    centroid[filled] /= count[filled, None]
-    # RMS distance from the centroid: mean square distance from the axis less the centroid's square
-    spread[filled] = spread[filled] / count[filled] - (centroid[filled] ** 2).sum(axis=1)
-    spread = np.sqrt(np.maximum(spread, 0.0))
-    bend = 0.0
+    filled = np.maximum(count, 1.0)
+    centroid = np.stack([np.bincount(slot, weights=lateral[:, a], minlength=slices)
+                         for a in range(x.shape[1])], axis=1) / filled[:, None]
+    square = np.bincount(slot, weights=(lateral * lateral).sum(axis=1), minlength=slices) / filled
+    spread = np.sqrt(np.maximum(square - (centroid * centroid).sum(axis=1), 0.0))
+    contact = bend = 0.0
+    most = 0.0
     for i in range(slices):
-        if not filled[i] or spread[i] > 1.25 * width:
+        if count[i] < max(3.0, 0.25 * most) or spread[i] > 1.5 * width:
             break
-        bend = max(bend, float(np.sqrt(centroid[i] @ centroid[i])))
-    return bend
+        most = max(most, count[i])
+        contact = float(np.sqrt(centroid[i] @ centroid[i]))
+        bend = max(bend, contact)
+    return contact, bend
 
 
 class FillMeasures:
@@ -170,6 +168,7 @@ class FillMeasures:
         self.surfaces = scene.surfaces if scene.surfaces is not None else stl_surfaces(case)
         self.cavity = cavity_volume(case, self.surfaces)
         self.geometries = scene.inlet_geometries or []
+        self.speeds = [inlet_peak_speed(inlet, case.dimension) for inlet in case.inlets]
         self.floors = []
         wall = scene.position[scene.kind == WALL]
         for g in self.geometries:
@@ -198,6 +197,7 @@ class FillMeasures:
         volume = float(state.mass[:n][fluid].sum() / self.case.fluid.density)
         row["fill_fraction"] = volume / self.cavity if self.cavity else 0.0
         xf = x[fluid]
+        uf = state.velocity[:n][fluid]
         # each fluid particle belongs to the jet whose axis is nearest (two jets side by side)
         owner = None
         if len(self.geometries) > 1 and len(xf):
@@ -216,17 +216,9 @@ class FillMeasures:
                 front = float(np.sqrt(((xf - g.centre) ** 2).sum(axis=1)).max())
                 floor = self.floors[k]
                 width = 2.0 * g.half_widths[0]
-                if floor is not None:
-                    band = (s >= floor - 2.0 * width) & (s <= floor - width)
-                    if owner is not None:
-                        band &= owner == k
-                    if band.any():
-                        centroid = xf[band].mean(axis=0)
-                        rel = centroid - g.centre
-                        lateral = rel - (rel @ g.normal) * g.normal
-                        excursion = float(np.sqrt(lateral @ lateral))
+                depth = floor if floor is not None else (float(s.max()) if len(s) else 0.0)
                 mine = owner == k if owner is not None else np.ones(len(xf), dtype=bool)
-                bend = column_bend(xf[mine], s[mine], g, width, floor)
+                excursion, bend = jet_column(xf[mine], uf[mine], s[mine], g, width, depth, self.speeds[k])
             row[f"inlet{k}_jet_length"] = length
             row[f"inlet{k}_excursion"] = excursion
             row[f"inlet{k}_bend"] = bend
