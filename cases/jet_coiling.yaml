@@ -20,7 +20,7 @@ fluid: {model: newtonian, density: 1100.0, kinematic_viscosity: 0.01}
 # sets the step, not the acoustic one (8.1e-6 s). The paper's value: --set equation_of_state.sound_speed=8
 equation_of_state: {form: linear, sound_speed: 20.0}
 scheme:
-  viscous_form: split   # Morris's damping with a zero-traction free surface, so the jet can bend (docs/method.md)
+  viscous_form: stress  # paper eq. 17: a zero-traction free surface, so the jet can buckle; docs/scenes.md
   gradient: csph
   density_diffusion: {form: delta_sph, coefficient: 0.1}
   particle_shifting: {form: fickian}

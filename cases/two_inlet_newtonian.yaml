@@ -16,7 +16,7 @@ particles: {spacing: 5.0e-4, smoothing_ratio: 1.3}
 fluid: {model: newtonian, density: 1100.0, kinematic_viscosity: 0.01}
 equation_of_state: {form: linear, sound_speed: 8.0}   # the paper's c = 8 m/s
 scheme:
-  viscous_form: split   # Morris's damping with a zero-traction free surface, so the jet can bend (docs/method.md)
+  viscous_form: stress  # paper eq. 17: a zero-traction free surface, so the jet can buckle; docs/scenes.md
   gradient: csph
   density_diffusion: {form: delta_sph, coefficient: 0.1}
   particle_shifting: {form: fickian}
