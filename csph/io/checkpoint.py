@@ -247,11 +247,15 @@ def read_checkpoint(path: Path, load: bool = True, verify: bool = True) -> dict:
 
 def read_share(path: Path, keep) -> dict:
     """The rows of every per-particle dataset for which keep(position, kind) is True, read block by block:
-    one rank's share of a checkpoint, plus the positions and kinds of all particles that keep needs."""
+    one rank's share of a checkpoint. `keep` is called on blocks of rows, so no rank holds more than a
+    block of the other ranks' particles."""
     with _open(Path(path)) as f:
         n = int(f.attrs["n_owned"])
         group = f["state"]
-        mask = np.asarray(keep(group["position"][:n], group["kind"][:n]), dtype=bool)
+        mask = np.zeros(n, dtype=bool)
+        for start in range(0, n, BLOCK_ROWS):
+            stop = min(start + BLOCK_ROWS, n)
+            mask[start:stop] = keep(group["position"][start:stop], group["kind"][start:stop])
         out = {}
         for name, ds in group.items():
             if ds.ndim == 0 or ds.shape[0] != n:  # arrays this run does not carry have no rows
@@ -260,6 +264,18 @@ def read_share(path: Path, keep) -> dict:
                      for start in range(0, n, BLOCK_ROWS)]
             out[name] = np.concatenate(parts) if parts else np.zeros((0,) + ds.shape[1:], dtype=ds.dtype)
     return out
+
+
+def checkpoint_decomposition(path: Path, comm, lower, upper, periodic) -> None:
+    """Rank 0 cuts the boxes from a checkpoint's particles (their positions and kinds) and every rank
+    gets them: only rank 0 reads every particle's position."""
+    cut = None
+    if comm.rank == 0:
+        with _open(Path(path)) as f:
+            n = int(f.attrs["n_owned"])
+            comm.decompose(f["state"]["position"][:n], f["state"]["kind"][:n], lower, upper, periodic)
+        cut = (comm.decomposition, comm.region)
+    comm.decomposition, comm.region = comm.bcast(cut)
 
 
 def restore_simulation(data: dict, case, comm=None):
@@ -273,13 +289,9 @@ def restore_simulation(data: dict, case, comm=None):
     total = int(data["n_owned"])
     if comm is not None and comm.parallel:
         sc = sim.scene
-
-        def keep(position, kind):
-            comm.decompose(position, kind, sc.lower, sc.upper, sc.periodic)
-            return comm.mine(position)
-
-        # each rank reads its own rows only (and every particle's position and kind, to cut the boxes)
-        share = read_share(data["path"], keep)
+        # the boxes are cut on rank 0 from the checkpoint's particles; each rank reads its own rows only
+        checkpoint_decomposition(data["path"], comm, sc.lower, sc.upper, sc.periodic)
+        share = read_share(data["path"], lambda position, kind: comm.mine(position))
         for name in s.row_names():
             if name in share:
                 setattr(s, name, np.ascontiguousarray(share[name]))
