@@ -13,8 +13,9 @@
   impact it stays at the floor's distance); inlet{k}_excursion and inlet{k}_bend, the lateral offsets
   from the inlet's axis of the jet's centroid in its lowest slice (the contact point, where it meets
   the floor or the pile) and the largest over its slices (csph.analysis.fill.jet_column: the jet is
-  the fluid near the axis moving downstream faster than a tenth of the inlet speed and than sideways, in slices one
-  inlet width thick): 0 for a straight jet, about the coil radius for a coiling one; inlet{k}_front,
+  the fluid near the axis moving downstream faster than a tenth of the inlet speed and than sideways,
+  in slices one inlet width thick): 0 for a straight jet, about the coil radius for a coiling one;
+  inlet{k}_front,
   the farthest fluid particle from the exit.
 """
 

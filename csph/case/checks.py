@@ -765,8 +765,8 @@ def _warnings(loaded: LoadedCase, derived) -> list[str]:
         )
     if sch.viscous_form == "morris" and has_free_surface(case):
         solvent = case.fluid.solvent_ratio if case.fluid.model != "newtonian" else 1.0
-        if solvent and derived.reynolds / solvent < MORRIS_FREE_SURFACE_RE:
-            re_solvent = derived.reynolds / solvent
+        re_solvent = derived.reynolds / solvent if solvent else math.inf  # UCM: no solvent, no Morris term
+        if re_solvent < MORRIS_FREE_SURFACE_RE:
             out.append(
                 loaded.problem(
                     ("scheme", "viscous_form"),

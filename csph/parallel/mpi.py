@@ -138,6 +138,7 @@ class MpiCommunicator:
                 bounds = np.searchsorted(owner[order], np.arange(self.size + 1))
                 rows = {name: (getattr(scene, name).dtype, getattr(scene, name).shape[1:])
                         for name in self.SCENE_ROWS if getattr(scene, name) is not None}
+                rows["ids"] = (np.dtype(np.int64), ())
                 description = ("scene", {
                     "decomposition": self.decomposition, "region": self.region, "bounds": bounds, "rows": rows,
                     "lower": scene.lower, "upper": scene.upper, "periodic": scene.periodic, "notes": scene.notes,
@@ -151,29 +152,22 @@ class MpiCommunicator:
         lo, hi = int(bounds[self.rank]), int(bounds[self.rank + 1])
         share = {}
         if self.rank == 0:
+            # the global ids travel as one more row: only rank 0 knows the order
+            arrays = {name: getattr(scene, name) for name in info["rows"] if name != "ids"}
+            arrays["ids"] = np.arange(len(scene.kind), dtype=np.int64)
             requests, buffers = [], []
             for tag, name in enumerate(info["rows"]):
-                array = getattr(scene, name)
                 for q in range(1, self.size):
-                    part = np.ascontiguousarray(array[order[bounds[q]: bounds[q + 1]]])
+                    part = np.ascontiguousarray(arrays[name][order[bounds[q]: bounds[q + 1]]])
                     buffers.append(part)
                     requests.append(self.comm.Isend(part, dest=q, tag=tag))
-                share[name] = array[order[lo:hi]]
-            ids = order[lo:hi].astype(np.int64)
+                share[name] = arrays[name][order[lo:hi]]
             self.MPI.Request.Waitall(requests)
         else:
             for tag, (name, (dtype, tail)) in enumerate(info["rows"].items()):
                 share[name] = np.empty((hi - lo,) + tuple(tail), dtype=dtype)
                 self.comm.Recv(share[name], source=0, tag=tag)
-            ids = None
-        # the ids go in a message of their own: only rank 0 knows the order
-        if self.rank == 0:
-            requests = [self.comm.Isend(np.ascontiguousarray(order[bounds[q]: bounds[q + 1]].astype(np.int64)),
-                                        dest=q, tag=len(info["rows"])) for q in range(1, self.size)]
-            self.MPI.Request.Waitall(requests)
-        else:
-            ids = np.empty(hi - lo, dtype=np.int64)
-            self.comm.Recv(ids, source=0, tag=len(info["rows"]))
+        ids = share.pop("ids")
         del scene
         local = Scene(**share, lower=info["lower"], upper=info["upper"], periodic=info["periodic"],
                       notes=info["notes"], inlet_geometries=info["inlet_geometries"], surfaces=info["surfaces"],
