@@ -1,11 +1,17 @@
 # Oldroyd-B flow past a periodic array of cylinders confined in a channel (paper 4.1.1 (II), Fig. 5-7;
 # Liu et al. 1998, Quesada & Ellero 2012; VALIDATION.md 10). Cylinders of radius r_c = 0.02 m on the
 # centreline of a channel of half height L_H = 0.04 m (blockage 0.5), L_c = Lr r_c apart along the
-# periodic x axis, the fluid driven by a body force F = 5e-5 m/s^2. eta0 = 0.1 Pa s, beta0 = 0.2.
-# We = lambda U / r_c with the published U = 1.2e-4 m/s: We = 0.06 gives lambda = 10 s.
+# periodic x axis, the fluid driven by a body force F. eta0 = 0.1 Pa s, beta0 = 0.2.
+# We = lambda U / r_c and Re = U r_c / nu0 with U the mean velocity (flow rate over channel height). The paper
+# gives U = 1.2e-4 m/s, Re = 0.024, We = 0.06 and F = 5e-5 m/s^2, which do not hold together: at F = 5e-5 the
+# mean velocity of this geometry is 1.2e-5 m/s (csph, and the finite-difference Stokes solve of
+# scripts/cylinder_stokes_reference.py, within 2 %). So this case keeps U, Re and We and takes the force that
+# drives that U, F = 4.9e-4 m/s^2; lambda = 10 s gives We = 0.06.
 #   Lr = 2.5 (the default, L_c = 0.05 m) or Lr = 6 (L_c = 0.12 m):
 #     --set domain.max=[0.12,0.08] --set fluid_blocks.0.max=[0.12,0.08] --set walls.2.centre=[0.06,0.04]
-#   We = 0.6 or 1:   --set fluid.modes.0.relaxation_time=100   (or 166.67), and time.end about 5 lambda
+#   We = 0.6 or 1:   --set fluid.modes.0.relaxation_time=100   (or 166.67), and time.end about 5 lambda;
+#     or, at 1/10 of the steps, raise U instead (Re 0.24 or 0.4; scripts/cylinder_vortex.py does this):
+#     --set body_force=[4.9e-3,0] --set equation_of_state.sound_speed=0.2   (8.2e-3 and 0.26 for We 1)
 #   the paper's 71 particles across the channel: --set particles.spacing=0.0011267606
 #   the log-conformation update (docs/models.md): --set scheme.polymer_stress_form=log_conformation
 name: cylinder_channel_oldroyd_b
@@ -20,13 +26,13 @@ fluid:
   modes:
     - {relaxation_time: 10.0, share: 1.0}
 # the published c = 0.02 m/s leaves the viscous pressures at several % of rho0 c^2 (see cylinder_array.yaml)
-equation_of_state: {form: linear, sound_speed: 0.05}
+equation_of_state: {form: linear, sound_speed: 0.1}
 scheme:
   gradient: csph
   artificial_viscosity: {coefficient: 0.0}
   particle_shifting: {form: fickian}
 time: {end: 60.0}                  # 6 relaxation times
-body_force: [5.0e-5, 0.0]
+body_force: [4.9e-4, 0.0]
 domain: {min: [0.0, 0.0], max: [0.05, 0.08], periodic: [true, false]}
 walls:
   - {type: plane, point: [0.0, 0.0], normal: [0.0, 1.0]}

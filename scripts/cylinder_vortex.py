@@ -18,11 +18,15 @@ number in an incompressible flow), the eddy's strength -min(psi) / Q, its area a
 fluid between the centres, and the largest backflow on the centreline between the cylinders
 (-min u / mean velocity).
 
-We is raised by the driving force at a fixed lambda = 10 s (We = lambda U / r_c with U proportional
-to F in this Stokes flow), so a run at We 0.6 costs what one at We 0.06 does; the Newtonian twin at
-the same force tells what the force's inertia alone does (Re = U r_c / nu0 goes from about 0.02 to 0.2).
-
-    python scripts/cylinder_vortex.py [--across-gap 14] [--we 0.06,0.6] [--newtonian] [--end 60] [--average 3]
+We = lambda U / r_c, with U the measured mean velocity of the channel (flow rate over height), is raised
+by the driving force at a fixed lambda = 10 s (U is proportional to F in this Stokes flow), so a run at
+We 0.6 costs what one at We 0.06 does. The published pair F = 5e-5 m/s^2, U = 1.2e-4 m/s does not hold
+together: at that force the mean velocity is 1.2e-5 m/s (SPH, and the finite-difference reference
+scripts/cylinder_stokes_reference.py to 2 %), so the force of We 0.06 here is 4.9e-4 m/s^2, which gives the
+published U and Re = 0.024. The sound speed grows as the square root of the force, which keeps the density
+error of the pressure field where the case's is. The Newtonian twin at the same force tells what the
+force's inertia alone does (Re goes from 0.024 to 0.4); the reference says it moves the Newtonian eddy by
+less than 0.5 %.
 
 The spacing is the 10 mm gap between the cylinders over --across-gap, which also divides the periodic
 cell (0.05 m) and the channel (0.08 m) into whole numbers of particles.
@@ -43,7 +47,9 @@ from csph.sph.kinds import FLUID, WALL
 
 LC, H, RC = 0.05, 0.08, 0.02  # cell length (Lr = 2.5), channel height, cylinder radius [m]
 XC, YC = LC / 2, H / 2  # cylinder centre [m]
-BASE_FORCE, BASE_WE = 5e-5, 0.06  # the case's body force and We
+LAMBDA = 10.0  # the case's relaxation time [s]
+MEAN_VELOCITY_PER_FORCE = 0.2439  # [m/s per m/s^2], Stokes flow of this geometry (cylinder_stokes_reference)
+CASE_FORCE, CASE_SOUND_SPEED = 5e-5, 0.05  # the case file's [m/s^2], [m/s]
 
 
 def grid(dy: float, columns: int = 41):
@@ -84,7 +90,7 @@ def eddy_measures(lines, u):
     # share of the fluid inside closed streamlines: each sample stands for dy of its line (the lines are
     # equally spaced in x, so dx cancels)
     sample_height = np.concatenate([np.r_[np.diff(ys), np.diff(ys)[-1:]] for _, ys in lines])
-    eddy_area = float(np.sum(sample_height[all_psi < -1e-3 * q]))
+    eddy_area = float(np.sum(sample_height[all_psi < -1e-4 * q]))
     area = float(np.sum(sample_height))
     middle = len(lines) // 2  # the line x = 0, midway between the cylinders
     start = sum(len(ys) for _, ys in lines[:middle])
@@ -101,20 +107,31 @@ def eddy_measures(lines, u):
     }
 
 
-def run(spacing: float, model: str, we: float, end: float, average: int, dy: float):
-    force = BASE_FORCE * we / BASE_WE
-    overrides = [f"particles.spacing={spacing!r}", f"body_force=[{force!r}, 0.0]", f"time.end={end!r}"]
+def run(spacing: float, model: str, we: float, end: float, average: int, window: float, dy: float):
+    force = we * RC / LAMBDA / MEAN_VELOCITY_PER_FORCE
+    # the case's density error (0.13 % at We 1 of the published U) comes from rho0 c^2 against the pressures
+    # the force drives; c grows as sqrt(F), at 1 / 2.5 of the case's ratio (about 1 % density error)
+    sound_speed = float(CASE_SOUND_SPEED * np.sqrt(force / CASE_FORCE) / 2.5)
+    overrides = [f"particles.spacing={spacing!r}", f"body_force=[{force!r}, 0.0]", f"time.end={end!r}",
+                 f"equation_of_state.sound_speed={sound_speed!r}"]
     if model == "newtonian":
         overrides += ["fluid.model=newtonian", "fluid.solvent_ratio=null", "fluid.modes=null"]
     sim = Simulation(load_case("cases/cylinder_channel_oldroyd_b.yaml", overrides).case)
     lines = grid(dy)
     t0 = time.perf_counter()
     samples = []
-    for t in np.linspace(end * (1 - 0.1 * (average - 1)), end, average) if average > 1 else [end]:
+    density_error = 0.0
+    for t in np.linspace(end - window, end, average) if average > 1 else [end]:
         sim.advance_to(t)
         samples.append(sample_velocity(sim, lines))
+        fluid = sim.state.kind[:sim.state.n_owned] == FLUID
+        density_error = max(density_error,
+                            float(np.abs(sim.state.density[:sim.state.n_owned][fluid] / 1000.0 - 1.0).max()))
     out = eddy_measures(lines, np.mean(samples, axis=0))
-    out.update(model=model, we=we if model != "newtonian" else 0.0, body_force=force, spacing=spacing,
+    measured_we = LAMBDA * out["flow_rate"] / (H / 2) / RC
+    out.update(model=model, we=measured_we if model != "newtonian" else 0.0, we_of_the_force=measured_we,
+               reynolds=out["flow_rate"] / (H / 2) * RC / 1e-4, density_error=density_error,
+               body_force=force, sound_speed=sound_speed, spacing=spacing,
                fluid=int(np.count_nonzero(sim.state.kind == 0)), steps=sim.step_count,
                seconds=round(time.perf_counter() - t0, 1))
     return out
@@ -125,16 +142,20 @@ def main():
     ap.add_argument("--across-gap", type=int, default=14, help="particles across the 10 mm gap")
     ap.add_argument("--we", default="0.06,0.6")
     ap.add_argument("--end", type=float, default=60.0)
-    ap.add_argument("--average", type=int, default=3)
+    ap.add_argument("--average", type=int, default=13, help="samples averaged, equally spaced over --window")
+    ap.add_argument("--window", type=float, default=12.0, help="the last seconds of the run averaged over")
     ap.add_argument("--newtonian", action="store_true", help="also run the Newtonian twin at each force")
+    ap.add_argument("--only-newtonian", action="store_true",
+                    help="run only the Newtonian twin (to run the pair as two processes, one per core)")
     ap.add_argument("--json")
     args = ap.parse_args()
     results = []
     spacing = 0.01 / args.across_gap
     dy = 0.25 * spacing
     for we in (float(w) for w in args.we.split(",")):
-        for model in (("oldroyd_b", "newtonian") if args.newtonian else ("oldroyd_b",)):
-            r = run(spacing, model, we, args.end, args.average, dy)
+        models = ("oldroyd_b", "newtonian") if args.newtonian else ("oldroyd_b",)
+        for model in ("newtonian",) if args.only_newtonian else models:
+            r = run(spacing, model, we, args.end, args.average, args.window, dy)
             results.append(r)
             print(json.dumps(r), flush=True)
     if args.json:

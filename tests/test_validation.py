@@ -360,11 +360,41 @@ def cylinder_channel_mean_velocity(spacing, t, *overrides):
 NEWTONIAN = ("fluid.model=newtonian", "fluid.modes=[]", "fluid.solvent_ratio=null")
 
 
+def stokes_reference():
+    """scripts/cylinder_stokes_reference.py: the same geometry on a staggered finite-difference grid."""
+    import importlib.util
+    path = Path(__file__).resolve().parents[1] / "scripts" / "cylinder_stokes_reference.py"
+    spec = importlib.util.spec_from_file_location("cylinder_stokes_reference", path)
+    module = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(module)
+    return module
+
+
+def test_cylinder_channel_stokes_reference_is_second_order_on_poiseuille():
+    # the reference solver itself, on the channel without its cylinder: 3.1e-4 at 10 cells across the
+    # gap (80 across the channel), 7.8e-5 at 20
+    reference = stokes_reference()
+    coarse, fine = reference.channel_check(10), reference.channel_check(20)
+    assert abs(fine) < 1e-4 and 3.5 < coarse / fine < 4.5, (coarse, fine)
+
+
+def test_cylinder_channel_newtonian_flow_rate_against_finite_differences():
+    # Newtonian flow at the case's force against the Stokes solve of the same geometry (Re 0.024, so the
+    # inertia changes the flow rate by less than 1e-3): csph at 32 across the channel +1.3 %; the reference
+    # changes by 0.02 % from 20 to 40 cells across the gap.
+    reference = stokes_reference()
+    g, x, _, _ = reference.solve(20, 0.0)
+    mean_velocity_per_force = reference.measures(g, x)["flow_rate"] / (reference.H / 2)
+    force = load_case(CASES / "cylinder_channel_oldroyd_b.yaml").case.body_force[0]
+    csph = cylinder_channel_mean_velocity(0.0025, 60.0, *NEWTONIAN)
+    assert abs(csph / (mean_velocity_per_force * force) - 1.0) < 0.03, (csph, mean_velocity_per_force * force)
+
+
 @pytest.mark.parametrize("spacing,t,tolerance", [
-    # At We = 0.06 (Wi of the actual flow below 0.01) the Oldroyd-B flow rate is the Newtonian one to O(Wi^2):
-    # measured +10.7 % at 32 across the channel (the polymer stress in the 8-particle gaps beside the
-    # cylinder is under-resolved), +0.3 % at the paper's 71 across. Without the polymer stress the flow
-    # would be 5 times faster.
+    # At We = 0.06 the Oldroyd-B flow rate is the Newtonian one to O(We^2): measured +11.4 % at 32 across
+    # the channel (the polymer stress in the 8-particle gaps beside the cylinder is under-resolved). At the
+    # paper's 71 across it was +0.3 % at the published force, one tenth of the case's (We 0.006). Without the
+    # polymer stress the flow would be 5 times faster.
     pytest.param(0.0025, 60.0, 0.13, id="coarse"),
     pytest.param(0.0011267606, 30.0, 0.02, id="paper", marks=pytest.mark.slow),
 ])
