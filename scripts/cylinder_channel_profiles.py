@@ -6,7 +6,10 @@ line over the cylinder centre (x = x_c, from the cylinder to the wall), the vert
 cylinders, and the 45-degree line from the cylinder centre, and prints the largest difference of each
 profile between successive resolutions, relative to the profile's range on the finest.
 
-    python scripts/cylinder_channel_profiles.py [--across 24,32,48] [--end 50]
+    python scripts/cylinder_channel_profiles.py [--across 24,32,48] [--end 50] [--force 5e-5]
+
+--force overrides the case's body force; the figures in docs/validation.md up to stop 15 were taken at
+the paper's F = 5e-5 m/s^2, a tenth of the case's present force (see the case file).
 """
 
 from __future__ import annotations
@@ -36,11 +39,13 @@ def paths(points=40):
     return {"over_cylinder": over, "between_cylinders": between, "diagonal_45": diagonal[keep]}
 
 
-def run(across: int, end: float):
+def run(across: int, end: float, force: float | None = None):
     d0 = H / across
-    case = load_case("cases/cylinder_channel_oldroyd_b.yaml", [
-        f"particles.spacing={d0!r}", f"domain.max=[{LC}, {H}]", f"fluid_blocks.0.max=[{LC}, {H}]",
-        f"walls.2.centre=[{XC}, {YC}]"]).case
+    overrides = [f"particles.spacing={d0!r}", f"domain.max=[{LC}, {H}]", f"fluid_blocks.0.max=[{LC}, {H}]",
+                 f"walls.2.centre=[{XC}, {YC}]"]
+    if force is not None:
+        overrides.append(f"body_force=[{force!r}, 0.0]")
+    case = load_case("cases/cylinder_channel_oldroyd_b.yaml", overrides).case
     sim = Simulation(case)
     sim.advance_to(end)
     s = sim.state
@@ -60,9 +65,10 @@ def main():
     ap = argparse.ArgumentParser()
     ap.add_argument("--across", default="24,32,48")
     ap.add_argument("--end", type=float, default=50.0)
+    ap.add_argument("--force", type=float, help="body force [m/s^2] instead of the case's")
     args = ap.parse_args()
     levels = [int(x) for x in args.across.split(",")]
-    results = {n: run(n, args.end) for n in levels}
+    results = {n: run(n, args.end, args.force) for n in levels}
     finest = results[levels[-1]][0]
     report = {"mean_velocity": {n: results[n][1] for n in levels}, "fluid": {n: results[n][2] for n in levels},
               "differences": {}}
