@@ -30,6 +30,11 @@ equation_of_state: {form: linear, sound_speed: 0.1}
 scheme:
   gradient: csph
   artificial_viscosity: {coefficient: 0.0}
+  # No density diffusion: this flow has no free surface and runs at Ma 0.001, and the Molteni-Colagrossi
+  # term's flux near the walls (about zeta h lap(p) / c0) halves the weak eddy between the cylinders at
+  # c0 = 0.063; without it the eddy matches the finite-difference Stokes solve to 4 % (docs/validation.md).
+  # The paper's scheme has it: --set scheme.density_diffusion.form=molteni_colagrossi
+  density_diffusion: {form: none}
   particle_shifting: {form: fickian}
 time: {end: 60.0}                  # 6 relaxation times
 body_force: [4.9e-4, 0.0]

@@ -20,11 +20,8 @@ Each thread count runs in its own process; compilation and set-up are not timed.
 from __future__ import annotations
 
 import argparse
-import json
-import os
-import subprocess
-import sys
-import time
+
+from compare_pysph import run_worker, time_csph
 
 G = 9.81
 DP = 0.0085
@@ -50,28 +47,6 @@ def csph_case() -> dict:
     }
 
 
-def run_worker(steps: int) -> None:
-    from csph.case.schema import Case
-    from csph.engine.simulation import Simulation
-
-    sim = Simulation(Case.model_validate(csph_case()))
-    sim.step()  # compiled and warm
-    t = time.perf_counter()
-    for _ in range(steps):
-        sim.step()
-    seconds = time.perf_counter() - t
-    print(json.dumps({"seconds": seconds, "counts": sim.scene.counts, "steps": steps, "time": sim.time}))
-
-
-def run_csph(threads: int, steps: int) -> dict:
-    env = dict(os.environ, NUMBA_NUM_THREADS=str(threads))
-    done = subprocess.run([sys.executable, __file__, "--worker", str(steps)], capture_output=True, text=True,
-                          env=env)
-    if done.returncode != 0:
-        sys.exit(f"csph failed:\n{done.stderr[-3000:]}")
-    return json.loads(done.stdout.strip().splitlines()[-1])
-
-
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
     parser.add_argument("--threads", default="1,2")
@@ -79,13 +54,13 @@ def main() -> None:
     parser.add_argument("--worker", type=int, help=argparse.SUPPRESS)
     args = parser.parse_args()
     if args.worker:
-        run_worker(args.worker)
+        time_csph(csph_case(), args.worker)
         return
     print("| code | threads | particles (fluid) | steps | seconds | particle-steps/s, all | fluid only "
           "| force evaluations x particles / s |")
     print("|---|---|---|---|---|---|---|---|")
     for threads in (int(t) for t in args.threads.split(",")):
-        ours = run_csph(threads, args.steps)
+        ours = run_worker(__file__, "--worker", threads, args.steps)
         total, fluid = sum(ours["counts"].values()), ours["counts"]["fluid"]
         rate = total * ours["steps"] / ours["seconds"]
         fluid_rate = fluid * ours["steps"] / ours["seconds"]

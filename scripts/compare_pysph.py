@@ -84,26 +84,32 @@ def csph_case() -> dict:
     }
 
 
-def run_csph_worker(steps: int) -> None:
+def time_csph(case: dict, steps: int) -> None:
+    """Print, as JSON, the seconds `steps` steps of the case take after one warm-up step, its particle counts
+    and the time reached (run in a worker process whose NUMBA_NUM_THREADS the caller set)."""
     from csph.case.schema import Case
     from csph.engine.simulation import Simulation
 
-    sim = Simulation(Case.model_validate(csph_case()))
+    sim = Simulation(Case.model_validate(case))
     sim.step()  # compiled and warm
     t = time.perf_counter()
     for _ in range(steps):
         sim.step()
     seconds = time.perf_counter() - t
-    print(json.dumps({"seconds": seconds, "counts": sim.scene.counts, "steps": steps}))
+    print(json.dumps({"seconds": seconds, "counts": sim.scene.counts, "steps": steps, "time": sim.time}))
 
 
-def run_csph(threads: int, steps: int) -> dict:
+def run_worker(script: str, flag: str, threads: int, steps: int) -> dict:
+    """Run `script flag steps` in a fresh process on `threads` numba threads; return its JSON line."""
     env = dict(os.environ, NUMBA_NUM_THREADS=str(threads))
-    done = subprocess.run([sys.executable, __file__, "--csph-worker", str(steps)], capture_output=True, text=True,
-                          env=env)
+    done = subprocess.run([sys.executable, script, flag, str(steps)], capture_output=True, text=True, env=env)
     if done.returncode != 0:
         sys.exit(f"csph failed:\n{done.stderr[-3000:]}")
     return json.loads(done.stdout.strip().splitlines()[-1])
+
+
+def run_csph(threads: int, steps: int) -> dict:
+    return run_worker(__file__, "--csph-worker", threads, steps)
 
 
 def main() -> None:
@@ -114,7 +120,7 @@ def main() -> None:
     parser.add_argument("--csph-worker", type=int, help=argparse.SUPPRESS)
     args = parser.parse_args()
     if args.csph_worker:
-        run_csph_worker(args.csph_worker)
+        time_csph(csph_case(), args.csph_worker)
         return
     pysph = ensure_pysph(args.venv)
     peer = run_pysph(pysph, args.threads, args.steps)

@@ -9,7 +9,8 @@ profile between successive resolutions, relative to the profile's range on the f
     python scripts/cylinder_channel_profiles.py [--across 24,32,48] [--end 50] [--force 5e-5]
 
 --force overrides the case's body force; the figures in docs/validation.md up to stop 15 were taken at
-the paper's F = 5e-5 m/s^2, a tenth of the case's present force (see the case file).
+the paper's F = 5e-5 m/s^2, a tenth of the case's present force (see the case file), and with the
+Molteni-Colagrossi density diffusion the case has since dropped.
 """
 
 from __future__ import annotations

@@ -217,7 +217,8 @@ def main():
         t0 = time.perf_counter()
         g, x, iterations, change = solve(cells, args.force)
         r = measures(g, x)
-        r.update(cells_across_gap=cells, grid=[g.nx, g.ny], force=args.force, picard_iterations=iterations, picard_last_change=change,
+        r.update(cells_across_gap=cells, grid=[g.nx, g.ny], force=args.force, picard_iterations=iterations,
+                 picard_last_change=change,
                  reynolds=(r["flow_rate"] / (H / 2)) * RC / NU if args.force > 0 else 0.0,
                  seconds=round(time.perf_counter() - t0, 1))
         results.append(r)

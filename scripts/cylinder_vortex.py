@@ -28,6 +28,9 @@ error of the pressure field where the case's is. The Newtonian twin at the same 
 force's inertia alone does (Re goes from 0.024 to 0.4); the reference says it moves the Newtonian eddy by
 less than 0.5 %.
 
+The case has no density diffusion: its Molteni-Colagrossi term halves the Newtonian eddy at the smaller
+sound speeds (docs/validation.md); `--set scheme.density_diffusion.form=molteni_colagrossi` puts it back.
+
 The spacing is the 10 mm gap between the cylinders over --across-gap, which also divides the periodic
 cell (0.05 m) and the channel (0.08 m) into whole numbers of particles.
 """
@@ -49,7 +52,8 @@ LC, H, RC = 0.05, 0.08, 0.02  # cell length (Lr = 2.5), channel height, cylinder
 XC, YC = LC / 2, H / 2  # cylinder centre [m]
 LAMBDA = 10.0  # the case's relaxation time [s]
 MEAN_VELOCITY_PER_FORCE = 0.2439  # [m/s per m/s^2], Stokes flow of this geometry (cylinder_stokes_reference)
-CASE_FORCE, CASE_SOUND_SPEED = 5e-5, 0.05  # the case file's [m/s^2], [m/s]
+# a force and sound speed whose density error was measured, 0.13 % (docs/stability.md) [m/s^2], [m/s]
+CASE_FORCE, CASE_SOUND_SPEED = 5e-5, 0.05
 
 
 def grid(dy: float, columns: int = 41):
@@ -107,15 +111,17 @@ def eddy_measures(lines, u):
     }
 
 
-def run(spacing: float, model: str, we: float, end: float, average: int, window: float, dy: float):
+def run(spacing: float, model: str, we: float, end: float, average: int, window: float, dy: float,
+        extra: tuple[str, ...] = ()):
     force = we * RC / LAMBDA / MEAN_VELOCITY_PER_FORCE
-    # the case's density error (0.13 % at We 1 of the published U) comes from rho0 c^2 against the pressures
-    # the force drives; c grows as sqrt(F), at 1 / 2.5 of the case's ratio (about 1 % density error)
+    # the density error comes from rho0 c^2 against the pressures the force drives; c grows as sqrt(F), at
+    # 1 / 2.5 of the measured pair's ratio (about 1 % density error)
     sound_speed = float(CASE_SOUND_SPEED * np.sqrt(force / CASE_FORCE) / 2.5)
     overrides = [f"particles.spacing={spacing!r}", f"body_force=[{force!r}, 0.0]", f"time.end={end!r}",
                  f"equation_of_state.sound_speed={sound_speed!r}"]
     if model == "newtonian":
         overrides += ["fluid.model=newtonian", "fluid.solvent_ratio=null", "fluid.modes=null"]
+    overrides += list(extra)  # after the script's own, so that they win
     sim = Simulation(load_case("cases/cylinder_channel_oldroyd_b.yaml", overrides).case)
     lines = grid(dy)
     t0 = time.perf_counter()
@@ -129,7 +135,7 @@ def run(spacing: float, model: str, we: float, end: float, average: int, window:
                             float(np.abs(sim.state.density[:sim.state.n_owned][fluid] / 1000.0 - 1.0).max()))
     out = eddy_measures(lines, np.mean(samples, axis=0))
     measured_we = LAMBDA * out["flow_rate"] / (H / 2) / RC
-    out.update(model=model, we=measured_we if model != "newtonian" else 0.0, we_of_the_force=measured_we,
+    out.update(density_diffusion=sim.case.scheme.density_diffusion.form, model=model, we=measured_we if model != "newtonian" else 0.0, we_of_the_force=measured_we,
                reynolds=out["flow_rate"] / (H / 2) * RC / 1e-4, density_error=density_error,
                body_force=force, sound_speed=sound_speed, spacing=spacing,
                fluid=int(np.count_nonzero(sim.state.kind == 0)), steps=sim.step_count,
@@ -147,6 +153,8 @@ def main():
     ap.add_argument("--newtonian", action="store_true", help="also run the Newtonian twin at each force")
     ap.add_argument("--only-newtonian", action="store_true",
                     help="run only the Newtonian twin (to run the pair as two processes, one per core)")
+    ap.add_argument("--set", action="append", default=[], metavar="KEY=VALUE",
+                    help="a further case override (repeatable), e.g. equation_of_state.sound_speed=0.2")
     ap.add_argument("--json")
     args = ap.parse_args()
     results = []
@@ -155,7 +163,8 @@ def main():
     for we in (float(w) for w in args.we.split(",")):
         models = ("oldroyd_b", "newtonian") if args.newtonian else ("oldroyd_b",)
         for model in ("newtonian",) if args.only_newtonian else models:
-            r = run(spacing, model, we, args.end, args.average, args.window, dy)
+            r = run(spacing, model, we, args.end, args.average, args.window, dy, tuple(args.set))
+            r["overrides"] = args.set
             results.append(r)
             print(json.dumps(r), flush=True)
     if args.json:

@@ -360,14 +360,18 @@ def cylinder_channel_mean_velocity(spacing, t, *overrides):
 NEWTONIAN = ("fluid.model=newtonian", "fluid.modes=[]", "fluid.solvent_ratio=null")
 
 
-def stokes_reference():
-    """scripts/cylinder_stokes_reference.py: the same geometry on a staggered finite-difference grid."""
+def script_module(name):
     import importlib.util
-    path = Path(__file__).resolve().parents[1] / "scripts" / "cylinder_stokes_reference.py"
-    spec = importlib.util.spec_from_file_location("cylinder_stokes_reference", path)
+    path = Path(__file__).resolve().parents[1] / "scripts" / f"{name}.py"
+    spec = importlib.util.spec_from_file_location(name, path)
     module = importlib.util.module_from_spec(spec)
     spec.loader.exec_module(module)
     return module
+
+
+def stokes_reference():
+    """scripts/cylinder_stokes_reference.py: the same geometry on a staggered finite-difference grid."""
+    return script_module("cylinder_stokes_reference")
 
 
 def test_cylinder_channel_stokes_reference_is_second_order_on_poiseuille():
@@ -380,8 +384,9 @@ def test_cylinder_channel_stokes_reference_is_second_order_on_poiseuille():
 
 def test_cylinder_channel_newtonian_flow_rate_against_finite_differences():
     # Newtonian flow at the case's force against the Stokes solve of the same geometry (Re 0.024, so the
-    # inertia changes the flow rate by less than 1e-3): csph at 32 across the channel +1.3 %; the reference
-    # changes by 0.02 % from 20 to 40 cells across the gap.
+    # inertia changes the flow rate by less than 1e-3): csph at 32 across the channel -0.4 % (+1.3 % with
+    # Molteni-Colagrossi density diffusion); the reference changes by 0.05 % from 20 to 40 cells across
+    # the gap.
     reference = stokes_reference()
     g, x, _, _ = reference.solve(20, 0.0)
     mean_velocity_per_force = reference.measures(g, x)["flow_rate"] / (reference.H / 2)
@@ -391,8 +396,9 @@ def test_cylinder_channel_newtonian_flow_rate_against_finite_differences():
 
 
 @pytest.mark.parametrize("spacing,t,tolerance", [
-    # At We = 0.06 the Oldroyd-B flow rate is the Newtonian one to O(We^2): measured +11.4 % at 32 across
-    # the channel (the polymer stress in the 8-particle gaps beside the cylinder is under-resolved). At the
+    # At We = 0.06 the Oldroyd-B flow rate is the Newtonian one to O(We^2): measured +12.3 % at 32 across
+    # the channel (+11.4 % with Molteni-Colagrossi density diffusion; the polymer stress in the 8-particle
+    # gaps beside the cylinder is under-resolved). At the
     # paper's 71 across it was +0.3 % at the published force, one tenth of the case's (We 0.006). Without the
     # polymer stress the flow would be 5 times faster.
     pytest.param(0.0025, 60.0, 0.13, id="coarse"),
@@ -402,3 +408,23 @@ def test_cylinder_channel_oldroyd_b_flow_rate_at_low_weissenberg(spacing, t, tol
     elastic = cylinder_channel_mean_velocity(spacing, t)
     newtonian = cylinder_channel_mean_velocity(spacing, t, *NEWTONIAN)
     assert abs(elastic / newtonian - 1.0) < tolerance, (elastic, newtonian)
+
+
+@pytest.mark.slow
+@pytest.mark.timeout(5400)
+def test_cylinder_channel_eddy_grows_with_weissenberg():
+    # The eddy in the neck between two cylinders (paper Fig. 6), 20 particles across the 10 mm gap, We 0.6
+    # by the force at lambda = 10 s, against the Newtonian twin at the same force (about 25 minutes each on
+    # one thread). Measured: backflow midway between the cylinders 2.5 % of the mean velocity and 6.7 % of
+    # the fluid between the centres in the eddy (Oldroyd-B), against 0.98 % and 4.7 % (Newtonian at the
+    # force of We 0.06) and 0.94 % and 4.6 % in the finite-difference Stokes solve.
+    vortex = script_module("cylinder_vortex")
+    spacing = 0.01 / 20
+    elastic = vortex.run(spacing, "oldroyd_b", 0.6, 60.0, 13, 12.0, 0.25 * spacing)
+    newtonian = vortex.run(spacing, "newtonian", 0.6, 60.0, 13, 12.0, 0.25 * spacing)
+    reference = stokes_reference()
+    g, x, _, _ = reference.solve(20, 0.0)
+    stokes = reference.measures(g, x)
+    assert abs(newtonian["midway_backflow"] / stokes["midway_backflow"] - 1.0) < 0.15, (newtonian, stokes)
+    assert elastic["midway_backflow"] > 2.0 * newtonian["midway_backflow"], (elastic, newtonian)
+    assert elastic["eddy_area_share"] > 1.25 * newtonian["eddy_area_share"], (elastic, newtonian)
