@@ -50,6 +50,16 @@ def solid_fraction(x, y, dx, dy, radius=RC, sub=6):
     return inside / sub**2
 
 
+def next_in_x(a):
+    """The neighbour at i + 1 of each entry (periodic in x, the first axis)."""
+    return np.roll(a, -1, axis=0)
+
+
+def previous_in_x(a):
+    """The neighbour at i - 1 of each entry (periodic in x)."""
+    return np.roll(a, 1, axis=0)
+
+
 class Grid:
     """Index maps of the staggered unknowns: u (nx x ny, periodic in x), v (nx x (ny - 1) interior faces),
     p (nx x ny)."""
@@ -71,7 +81,7 @@ class Grid:
 
 
 def assemble(g: Grid, mu: float, permeability: float, advecting_u=None, advecting_v=None):
-    nx, ny, dx, dy = g.nx, g.ny, g.dx, g.dy
+    dx, dy = g.dx, g.dy
     rows, cols, vals = [], [], []
 
     def add(r, c, v):
@@ -80,8 +90,7 @@ def assemble(g: Grid, mu: float, permeability: float, advecting_u=None, advectin
         cols.append(c.ravel())
         vals.append(np.broadcast_to(v, r.shape).ravel().astype(float))
 
-    ip = lambda a: np.roll(a, -1, axis=0)  # noqa: E731  (neighbour at i + 1, periodic)
-    im = lambda a: np.roll(a, 1, axis=0)  # noqa: E731
+    ip, im = next_in_x, previous_in_x
     # --- x momentum on u faces
     chi_u = solid_fraction(g.xu, g.yu, dx, dy, g.radius)
     u = g.u
@@ -107,10 +116,9 @@ def assemble(g: Grid, mu: float, permeability: float, advecting_u=None, advectin
     add(v, g.p[:, 1:], 1 / dy)
     add(v, g.p[:, :-1], -1 / dy)
     # --- inertia, Oseen form with the previous iterate's velocity (first-order upwind)
-    if advecting_u is not None:
-        uc, vc = advecting_u, advecting_v  # on u faces: u itself, v averaged to the face
-        for field, adv in ((u, (uc["u"], uc["v"])), (v, (vc["u"], vc["v"]))):
-            au, av = adv
+    if advecting_u is not None:  # on u faces: u itself and v averaged to the face; on v faces the reverse
+        for field, (au, av) in ((u, (advecting_u["u"], advecting_u["v"])),
+                                (v, (advecting_v["u"], advecting_v["v"]))):
             pos, neg = np.maximum(au, 0) / dx, np.minimum(au, 0) / dx
             add(field, field, RHO * (pos - neg))
             add(field, im(field), -RHO * pos)
@@ -125,21 +133,18 @@ def assemble(g: Grid, mu: float, permeability: float, advecting_u=None, advectin
     add(pc, u, -1 / dx)
     add(pc[:, :-1], v, 1 / dy)  # the face above cell j is v face j + 1, stored at column j
     add(pc[:, 1:], v, -1 / dy)
-    a = sp.csr_matrix((np.concatenate(vals), (np.concatenate(rows), np.concatenate(cols))),
-                      shape=(g.size, g.size))
+    rows, cols, vals = np.concatenate(rows), np.concatenate(cols), np.concatenate(vals)
     pin = int(g.p[-1, -1])
-    a = a.tolil()
-    a[pin, :] = 0
-    a[pin, pin] = 1.0
-    return a.tocsr()
+    other = rows != pin
+    rows, cols, vals = np.r_[rows[other], pin], np.r_[cols[other], pin], np.r_[vals[other], 1.0]
+    return sp.csr_matrix((vals, (rows, cols)), shape=(g.size, g.size))
 
 
 def advecting_velocities(g: Grid, x):
     u = x[g.u]
     v = np.zeros((g.nx, g.ny + 1))
     v[:, 1:-1] = x[g.v]
-    im = lambda a: np.roll(a, 1, axis=0)  # noqa: E731
-    ip = lambda a: np.roll(a, -1, axis=0)  # noqa: E731
+    ip, im = next_in_x, previous_in_x
     # v at u faces: average of the four v faces around it
     v_at_u = 0.25 * (v[:, :-1] + v[:, 1:] + im(v[:, :-1]) + im(v[:, 1:]))
     # u at v faces (interior): average of the four u faces around it
@@ -175,10 +180,9 @@ def measures(g: Grid, x):
     q = float(np.median(psi[:, -1]))
     y_nodes = YC + np.arange(psi.shape[1]) * g.dy
     x_faces = g.dx * np.arange(g.nx)
-    # between the two cylinder centres: |x - 0| <= XC, with x = 0 (= LC) midway between cylinders
-    dist = np.minimum(x_faces, LC - x_faces)  # distance from the midway line
-    fluid = ((x_faces[:, None] - XC) ** 2 + (y_nodes[None, :] - YC) ** 2) > RC**2
-    between = np.broadcast_to((dist <= XC)[:, None], fluid.shape) & fluid
+    # the periodic cell runs from one cylinder centre's midway line to the next, so all of its fluid lies
+    # between two neighbouring centres
+    between = ((x_faces[:, None] - XC) ** 2 + (y_nodes[None, :] - YC) ** 2) > RC**2
     eddy = between & (psi < -1e-4 * q)  # the threshold of scripts/cylinder_vortex.py
     midway = u[0, ny_half:]
     mean = q / (H / 2)

@@ -126,17 +126,19 @@ def run(spacing: float, model: str, we: float, end: float, average: int, window:
     lines = grid(dy)
     t0 = time.perf_counter()
     samples = []
+    density, viscosity = sim.case.fluid.density, sim.case.fluid.kinematic_viscosity
     density_error = 0.0
     for t in np.linspace(end - window, end, average) if average > 1 else [end]:
         sim.advance_to(t)
         samples.append(sample_velocity(sim, lines))
         fluid = sim.state.kind[:sim.state.n_owned] == FLUID
         density_error = max(density_error,
-                            float(np.abs(sim.state.density[:sim.state.n_owned][fluid] / 1000.0 - 1.0).max()))
+                            float(np.abs(sim.state.density[:sim.state.n_owned][fluid] / density - 1.0).max()))
     out = eddy_measures(lines, np.mean(samples, axis=0))
     measured_we = LAMBDA * out["flow_rate"] / (H / 2) / RC
-    out.update(density_diffusion=sim.case.scheme.density_diffusion.form, model=model, we=measured_we if model != "newtonian" else 0.0, we_of_the_force=measured_we,
-               reynolds=out["flow_rate"] / (H / 2) * RC / 1e-4, density_error=density_error,
+    out.update(density_diffusion=sim.case.scheme.density_diffusion.form, model=model,
+               we=measured_we if model != "newtonian" else 0.0, we_of_the_force=measured_we,
+               reynolds=out["flow_rate"] / (H / 2) * RC / viscosity, density_error=density_error,
                body_force=force, sound_speed=sound_speed, spacing=spacing,
                fluid=int(np.count_nonzero(sim.state.kind == 0)), steps=sim.step_count,
                seconds=round(time.perf_counter() - t0, 1))

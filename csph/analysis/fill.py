@@ -15,8 +15,7 @@
   the floor or the pile) and the largest over its slices (csph.analysis.fill.jet_column: the jet is
   the fluid near the axis moving downstream faster than a tenth of the inlet speed and than sideways,
   in slices one inlet width thick): 0 for a straight jet, about the coil radius for a coiling one;
-  inlet{k}_front,
-  the farthest fluid particle from the exit.
+  inlet{k}_front, the farthest fluid particle from the exit.
 """
 
 from __future__ import annotations
