@@ -134,6 +134,13 @@ def test_a_checkpoint_of_two_ranks_restarts_on_three_then_on_one(tmp_path):
     assert done.returncode == 0, done.stderr
     done = csph(2, "run", case, "-o", pieces, "--no-progress", "--set", "time.max_steps=40")
     assert done.returncode == 0, done.stderr
+    import h5py
+
+    from csph.io.checkpoint import WRITER_MPIO, WRITER_RANK0, read_checkpoint
+
+    # with a parallel h5py (a site or Debian build) the ranks write together; with the pip wheels, rank 0
+    written = sorted((pieces / "checkpoints").glob("checkpoint_*.h5"))[-1]
+    assert read_checkpoint(written, load=False)["writer"] == (WRITER_MPIO if h5py.get_config().mpi else WRITER_RANK0)
     done = csph(3, "restart", pieces, "--no-progress", "--set", "time.max_steps=80")
     assert done.returncode == 0, done.stderr
     assert "written on 2 rank(s) and continues on 3" in (pieces / "run.log").read_text()

@@ -50,7 +50,7 @@ def write_checkpoint(path: Path, sim, resolved_case_yaml: str, run_state: dict |
     nl = sim.system.neighbours
     size = sum(a.nbytes for a in vars(s).values() if isinstance(a, np.ndarray))
     with atomic_h5(path, size) as f:
-        _write_attributes(f, sim, resolved_case_yaml, run_state, int(s.n_owned))
+        _write_attributes(f, sim, resolved_case_yaml, run_state, int(s.n_owned), WRITER_SERIAL)
         g = f.create_group("state")
         for name, array in vars(s).items():
             if isinstance(array, np.ndarray):
@@ -63,8 +63,13 @@ def write_checkpoint(path: Path, sim, resolved_case_yaml: str, run_state: dict |
     return path
 
 
-def _write_attributes(f, sim, resolved_case_yaml: str, run_state: dict | None, n_owned: int) -> None:
+# how a checkpoint's rows reached the file, recorded in it (`csph info` shows it)
+WRITER_SERIAL, WRITER_RANK0, WRITER_MPIO = "serial", "rank 0, one rank's share at a time", "mpio (every rank its rows)"
+
+
+def _write_attributes(f, sim, resolved_case_yaml: str, run_state: dict | None, n_owned: int, writer: str) -> None:
     f.attrs["format"] = FORMAT
+    f.attrs["writer"] = writer
     f.attrs["format_version"] = FORMAT_VERSION
     f.attrs["csph_version"] = __version__
     f.attrs["time"] = float(sim.time)
@@ -116,7 +121,7 @@ def _write_mpio(path: Path, sim, resolved_case_yaml: str, run_state: dict | None
     failure = None
     try:
         with h5py.File(tmp, "w", driver="mpio", comm=comm.comm) as f:
-            _write_attributes(f, sim, resolved_case_yaml, run_state, total)
+            _write_attributes(f, sim, resolved_case_yaml, run_state, total, WRITER_MPIO)
             group = f.create_group("state")
             datasets = [group.create_dataset(name, shape=(total,) + getattr(s, name).shape[1:],
                                              dtype=getattr(s, name).dtype) for name in names]
@@ -163,7 +168,7 @@ def _write_parallel(path: Path, sim, resolved_case_yaml: str, run_state: dict | 
         size = sum(getattr(s, name)[: s.n_owned].nbytes for name in names) * comm.size
         try:
             with atomic_h5(path, size) as f:
-                _write_attributes(f, sim, resolved_case_yaml, run_state, total)
+                _write_attributes(f, sim, resolved_case_yaml, run_state, total, WRITER_RANK0)
                 g = f.create_group("state")
                 digests = {name: hashlib.sha256() for name in names}
                 datasets = {name: g.create_dataset(name, shape=(total,) + getattr(s, name).shape[1:],

@@ -24,9 +24,10 @@ def _checkpoint_line(path: Path) -> tuple[str, dict | None]:
         kind = f["state/kind"][: int(data["n_owned"])]
     kinds = np.bincount(kind.astype(np.int64), minlength=3)
     counts = ", ".join(f"{int(c)} {KIND_NAMES[k]}" for k, c in enumerate(kinds) if c)
+    writer = f" by {data['writer']}" if int(data.get("ranks", 1)) > 1 and "writer" in data else ""
     return (f"{path.name}: step {int(data['step'])}, t = {float(data['time']):.6g} s, {counts}; csph "
             f"{data['csph_version']}, format {data['format_version']}, written on {int(data.get('ranks', 1))} "
-            f"rank(s); checksums valid"), data
+            f"rank(s){writer}; checksums valid"), data
 
 
 def _run_status(log: Path) -> str | None:
