@@ -18,6 +18,7 @@ from __future__ import annotations
 import argparse
 import json
 import os
+import shutil
 import subprocess
 import sys
 import tempfile
@@ -120,7 +121,8 @@ def main() -> None:
     folder = Path(tempfile.mkdtemp(prefix="csph-scaling-case-"))
     case_file = folder / "case.yaml"
     case_file.write_text(yaml.safe_dump(case))
-    mpiexec = str(Path(sys.executable).parent / "mpiexec")
+    # the mpiexec of this environment (the mpich wheel's), else the one on PATH (a site or Debian MPI)
+    mpiexec = shutil.which("mpiexec", path=str(Path(sys.executable).parent)) or shutil.which("mpiexec")
     results = []
     layouts = [tuple(int(x) for x in (r.split("x") if "x" in r else (r, "1"))) for r in args.ranks.split(",")]
     for round_ in range(args.rounds):
