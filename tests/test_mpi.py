@@ -305,42 +305,62 @@ from mpi4py import MPI
 from csph.analysis.fill import FillMeasures
 from csph.case.loader import load_case
 from csph.engine.simulation import Simulation
-from csph.parallel.mpi import MpiCommunicator
-from csph.scene.build import build_scene
+from csph.parallel.mpi import MpiCommunicator, particle_weights
+import csph.scene.build as build
 
-case = load_case(sys.argv[1], sys.argv[2:]).case
+sample, chunk = int(sys.argv[1]), int(sys.argv[2])  # the cut's fluid sample and the lattice chunk
+if sample:
+    MpiCommunicator.CUT_SAMPLE = sample
+if chunk:
+    build.CHUNK_POINTS = chunk
+case = load_case(sys.argv[3], sys.argv[4:]).case
 comm = MpiCommunicator()
 sim = Simulation(case, comm=comm)
 fill = FillMeasures(case, sim.scene, comm)
 held = len(sim.scene.kind)
-gathered = MPI.COMM_WORLD.gather((held, sim.state.n_owned, sim.state.id[: sim.state.n_owned].tolist(),
-                                  fill.floors), root=0)
+n = sim.state.n_owned
+rows = {name: getattr(sim.state, name)[:n] for name in ("position", "velocity", "density", "mass", "kind")}
+load = float(particle_weights(rows["kind"]).sum())  # the weighted count the cut balances
+gathered = MPI.COMM_WORLD.gather((held, n, sim.state.id[:n], rows, fill.floors, load), root=0)
 if comm.rank == 0:
-    whole = build_scene(case)
+    whole = build.build_scene(case)
     serial = FillMeasures(case, whole)
-    ids = sorted(i for g in gathered for i in g[2])
+    ids = np.concatenate([g[2] for g in gathered])
+    order = np.argsort(ids)
+    same = all(np.array_equal(np.concatenate([g[3][name] for g in gathered])[order],
+                              getattr(whole, name).astype(getattr(sim.state, name).dtype))
+               for name in rows)
     print(json.dumps({"held": [g[0] for g in gathered], "owned": [g[1] for g in gathered],
-                      "total": len(whole.kind), "ids_complete": ids == list(range(len(whole.kind))),
-                      "floors": [g[3] for g in gathered], "serial_floors": serial.floors}))
+                      "total": len(whole.kind), "ids_complete": ids[order].tolist() == list(range(len(whole.kind))),
+                      "same_rows": same, "floors": [g[4] for g in gathered], "serial_floors": serial.floors,
+                      "loads": [g[5] for g in gathered]}))
 """
 
 
-def test_each_rank_holds_only_its_share_of_the_scene(tmp_path):
-    """Rank 0 builds the scene and sends each rank its box's particles: no rank keeps the whole scene,
-    every particle arrives once with its global id, and the fill measures' floors (reduced over the
-    ranks) are the serial ones."""
+@pytest.mark.parametrize("case, sets, sample, chunk", [
+    # an inlet case with walls and reserves (no fluid at the start): the cut from every particle
+    ("jet_2d.yaml", ["particles.spacing=1e-3"], 0, 0),
+    # a fluid block (1,653 particles) cut from every 5th, built in chunks of 500 lattice points
+    ("dam_break.yaml", ["particles.spacing=0.002"], 300, 500),
+])
+def test_each_rank_builds_and_holds_only_its_share_of_the_scene(tmp_path, case, sets, sample, chunk):
+    """Each rank builds its own share of the scene: no rank holds the whole scene, every particle is
+    held once with its global id and the serial scene's values, the shares balance when the cut comes
+    from a sample, and the fill measures' floors (reduced over the ranks) are the serial ones."""
     import json
 
     script = tmp_path / "share.py"
     script.write_text(SHARE_SCRIPT)
     environment = dict(os.environ, NUMBA_NUM_THREADS="1")
-    done = subprocess.run([MPIEXEC, "-n", "3", sys.executable, str(script), str(CASES / "jet_2d.yaml"),
-                           "particles.spacing=1e-3"],
+    done = subprocess.run([MPIEXEC, "-n", "3", sys.executable, str(script), str(sample), str(chunk),
+                           str(CASES / case), *sets],
                           capture_output=True, text=True, timeout=300, env=environment, cwd=ROOT)
     assert done.returncode == 0, done.stderr
     result = json.loads(done.stdout.strip().splitlines()[-1])
     assert result["held"] == result["owned"], result
     assert sum(result["owned"]) == result["total"] and max(result["owned"]) < result["total"], result
-    assert result["ids_complete"]
-    assert result["serial_floors"][0] is not None
+    assert result["ids_complete"] and result["same_rows"], result
+    if sample:
+        loads = result["loads"]
+        assert max(loads) < 1.1 * sum(loads) / 3, result  # balanced to 10 % from the sample
     assert all(f == result["serial_floors"] for f in result["floors"]), result

@@ -23,8 +23,8 @@ class Simulation:
         self.case = case
         self.options = options_from_case(case)
         if comm is not None and comm.parallel:
-            # rank 0 builds the whole scene and sends each rank the particles in its box
-            self.scene = comm.distribute_scene(lambda: scene if scene is not None else build_scene(case))
+            # each rank builds its own share of the scene; a scene given whole is cut by rank 0
+            self.scene = comm.build_share(case) if scene is None else comm.distribute_scene(lambda: scene)
             ids = self.scene.ids
             total = self.scene.global_count
         else:

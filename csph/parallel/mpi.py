@@ -113,6 +113,43 @@ class MpiCommunicator:
     # the scene's per-particle arrays, as distribute_scene sends them
     SCENE_ROWS = ("position", "velocity", "density", "mass", "kind", "inlet", "wall_motion")
 
+    # fluid particles of the scene sample that places the first cut (every k-th by global id)
+    CUT_SAMPLE = 200_000
+
+    def build_share(self, case):
+        """Every rank builds its own share of the case's scene (csph.scene.build.build_scene with a
+        `share`), so none holds the whole scene, at set-up or after. Two passes over the lattice, the
+        same on every rank: the first keeps the walls, the reserves and every k-th fluid particle, which
+        give the boxes (each sampled fluid particle weighing k); the second keeps the particles in this
+        rank's box. Returns a Scene as distribute_scene does.
+
+        A case error is raised on every rank with the lowest failing rank's messages (the build is the
+        same everywhere, so all fail alike; the exchange only guards against a rank left waiting)."""
+        from csph.errors import CaseError
+        from csph.scene.build import build_scene
+        from csph.sph.kinds import FLUID
+
+        failure, scene = None, None
+        try:
+            d0 = case.particles.spacing
+            lattice = sum(float(np.prod([(b.max[a] - b.min[a]) / d0 for a in range(case.dimension)]))
+                          for b in case.fluid_blocks)
+            stride = max(1, int(lattice // self.CUT_SAMPLE))
+            sample = build_scene(case, share=lambda pos, kind, ids: (kind != FLUID) | (ids % stride == 0))
+            weights = particle_weights(sample.kind) * np.where(sample.kind == FLUID, float(stride), 1.0)
+            self.region = (np.asarray(sample.lower, float), np.asarray(sample.upper, float),
+                           np.asarray(sample.periodic, bool))
+            self.decomposition = bisect(sample.position, weights, self.size, *self.region)
+            del sample
+            scene = build_scene(case, share=lambda pos, kind, ids: self.decomposition.owner(pos) == self.rank)
+        except CaseError as e:
+            failure = e.messages
+        failures = self.comm.allgather(failure)
+        first = next((f for f in failures if f is not None), None)
+        if first is not None:
+            raise CaseError(first)
+        return scene
+
     def distribute_scene(self, build):
         """Rank 0 builds the scene (`build()`), cuts the boxes from it and sends each rank the particles in
         its box; every rank returns a Scene holding only its share, with `ids` (their global ids, the

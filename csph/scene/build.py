@@ -59,8 +59,8 @@ class Scene:
         }
 
     def release_particles(self) -> None:
-        """Drop the per-particle arrays once the run's state and measures are set up: under MPI every rank
-        built the whole scene, and keeping it would hold the whole run's particles on each rank."""
+        """Drop the per-particle arrays once the run's state and measures are set up: the state holds
+        them (its own share under MPI), and a second copy would double the memory of set-up."""
         for name in ("position", "velocity", "density", "mass", "kind", "inlet", "wall_motion"):
             setattr(self, name, None)
 
@@ -75,8 +75,21 @@ def _grid(axes_points: list[np.ndarray]) -> np.ndarray:
     return np.stack([m.ravel() for m in mesh], axis=1)
 
 
-def _cylinder_block_points(case: Case, block):
-    """Lattice points of a cylinder block, and the volume each carries (None: the lattice cell)."""
+# lattice points generated at a time: a block is produced in slabs along its outermost lattice axis, so
+# that a rank building its share of a large scene never holds a whole block
+CHUNK_POINTS = 1_000_000
+
+
+def _slabs(outer: np.ndarray, inner_count: int):
+    """Consecutive runs of the outermost axis' points, each run with about CHUNK_POINTS points in all."""
+    step = max(1, CHUNK_POINTS // max(inner_count, 1))
+    for start in range(0, len(outer), step):
+        yield outer[start: start + step]
+
+
+def _cylinder_block_chunks(case: Case, block):
+    """Lattice points of a cylinder block in lattice order, in chunks, each with the volume its points
+    carry (None: the lattice cell)."""
     dim = case.dimension
     d0 = case.particles.spacing
     lo = np.asarray(block.min, dtype=float)
@@ -89,42 +102,60 @@ def _cylinder_block_points(case: Case, block):
         r, th, area = annulus_rings(radius, block.inner_radius, d0, d0)
         plane = np.stack([r * np.cos(th), r * np.sin(th)], axis=1)
         if dim == 2:
-            return centre + plane, area
-        along = _lattice_1d(lo[axis], hi[axis], d0)
-        pos = np.empty((len(along) * len(plane), 3))
-        pos[:, axis] = np.repeat(along, len(plane))
-        for k, a in enumerate(cross):
-            pos[:, a] = np.tile(centre[a] + plane[:, k], len(along))
-        return pos, np.tile(area, len(along)) * d0
-    pos = _grid([_lattice_1d(lo[a], hi[a], d0) for a in range(dim)])
-    rr = np.sqrt(((pos[:, cross] - centre[cross]) ** 2).sum(axis=1))
-    return pos[(rr <= radius) & (rr >= block.inner_radius)], None
+            yield centre + plane, area
+            return
+        for along in _slabs(_lattice_1d(lo[axis], hi[axis], d0), len(plane)):
+            pos = np.empty((len(along) * len(plane), 3))
+            pos[:, axis] = np.repeat(along, len(plane))
+            for k, a in enumerate(cross):
+                pos[:, a] = np.tile(centre[a] + plane[:, k], len(along))
+            yield pos, np.tile(area, len(along)) * d0
+        return
+    axes = [_lattice_1d(lo[a], hi[a], d0) for a in range(dim)]
+    for outer in _slabs(axes[0], int(np.prod([len(x) for x in axes[1:]]))):
+        pos = _grid([outer] + axes[1:])
+        rr = np.sqrt(((pos[:, cross] - centre[cross]) ** 2).sum(axis=1))
+        yield pos[(rr <= radius) & (rr >= block.inner_radius)], None
 
 
-def _block_particles(case: Case, block, notes: list[str]):
+def _block_chunks(case: Case, block, notes: list[str]):
+    """The block's lattice points in lattice order, in chunks of about CHUNK_POINTS: (positions, volume
+    of each or None for the lattice cell)."""
+    if block.type == "cylinder":
+        yield from _cylinder_block_chunks(case, block)
+        return
     dim = case.dimension
     d0 = case.particles.spacing
-    volume = None
-    if block.type == "cylinder":
-        pos, volume = _cylinder_block_points(case, block)
-    else:
-        axes = []
-        for a in range(dim):
-            pts = _lattice_1d(block.min[a], block.max[a], d0)
-            width = block.max[a] - block.min[a]
-            if abs(len(pts) * d0 - width) > 1e-6 * max(width, d0):
-                notes.append(
-                    f"fluid block {AXES[a]}-extent {width:.6g} m is not a multiple of the spacing {d0:.6g} m; "
-                    f"it holds {len(pts)} particles ({len(pts) * d0:.6g} m)"
-                )
-            axes.append(pts)
-        pos = _grid(axes)
+    axes = []
+    for a in range(dim):
+        pts = _lattice_1d(block.min[a], block.max[a], d0)
+        width = block.max[a] - block.min[a]
+        if abs(len(pts) * d0 - width) > 1e-6 * max(width, d0):
+            notes.append(
+                f"fluid block {AXES[a]}-extent {width:.6g} m is not a multiple of the spacing {d0:.6g} m; "
+                f"it holds {len(pts)} particles ({len(pts) * d0:.6g} m)"
+            )
+        axes.append(pts)
     lo = np.asarray(block.min, dtype=float)
     hi = np.asarray(block.max, dtype=float)
     centre = 0.5 * (lo + hi)
     semi_axes = 0.5 * (hi - lo)
-    if block.type == "ellipsoid":
-        pos = pos[(((pos - centre) / semi_axes) ** 2).sum(axis=1) <= 1.0]
+    for outer in _slabs(axes[0], int(np.prod([len(x) for x in axes[1:]]))):
+        pos = _grid([outer] + axes[1:])
+        if block.type == "ellipsoid":
+            pos = pos[(((pos - centre) / semi_axes) ** 2).sum(axis=1) <= 1.0]
+        yield pos, None
+
+
+def _block_fields(case: Case, block, pos: np.ndarray, volume):
+    """Velocity, density and mass of a block's lattice points `pos` (each a function of its position
+    alone, so a block may be produced in chunks); `volume`: each point's volume, None for d0^dim."""
+    dim = case.dimension
+    d0 = case.particles.spacing
+    lo = np.asarray(block.min, dtype=float)
+    hi = np.asarray(block.max, dtype=float)
+    centre = 0.5 * (lo + hi)
+    semi_axes = 0.5 * (hi - lo)
     vel = np.zeros_like(pos)
     v = block.velocity
     if isinstance(v, UniformVelocity):
@@ -194,7 +225,7 @@ def _block_particles(case: Case, block, notes: list[str]):
     mass = rho0 * cell
     if block.hydrostatic:
         mass = density * cell
-    return pos, vel, density, mass
+    return vel, density, mass
 
 
 def _rest_pressure(case: Case) -> float:
@@ -346,8 +377,14 @@ def clear_of_block(points: np.ndarray, wall: BlockWall, d0: float) -> np.ndarray
     return ~inside
 
 
-def build_scene(case: Case) -> Scene:
-    """Particles of the case: fluid blocks first, then walls, each in lattice order."""
+def build_scene(case: Case, share=None) -> Scene:
+    """Particles of the case: fluid blocks first, then walls, then inlet reserves, each in lattice order;
+    a particle's global id is its index in that order (`scene.ids`).
+
+    `share`: None for every particle, or a function (position, kind, ids) -> bool mask of the rows to
+    keep. Under MPI each rank keeps its own (csph.parallel.mpi), so it holds its share of the fluid and
+    one chunk of a block at a time, never the whole scene. Everything else (the ids, `counts`, the
+    notes and the search region) is the whole scene's either way."""
     dim = case.dimension
     d0 = case.particles.spacing
     h = case.particles.smoothing_ratio * d0
@@ -355,41 +392,61 @@ def build_scene(case: Case) -> Scene:
     periodic = _periodic(case)
     surfaces = stl_surfaces(case)  # each STL file read and checked once
     dom_lo, dom_hi = _domain_bounds(case, surfaces)
+    # the extent of every particle, kept or not: the search region must be the same on every rank
+    extent_lo, extent_hi = np.full(dim, np.inf), np.full(dim, -np.inf)
 
-    parts = [_block_particles(case, b, notes) for b in case.fluid_blocks]
-    if not parts:
-        parts = [(np.zeros((0, dim)), np.zeros((0, dim)), np.zeros(0), np.zeros(0))]
+    def extend(points):
+        if len(points):
+            np.minimum(extent_lo, points.min(axis=0), out=extent_lo)
+            np.maximum(extent_hi, points.max(axis=0), out=extent_hi)
+
     layers = wall_layer_count(case)
     shaped = [(i, w) for i, w in enumerate(case.walls) if isinstance(w, (CylinderWall, StlWall, BlockWall))]
-    if shaped:
-        # fluid lattice points on the solid side of a curved or STL wall (or nearer than d0/2 to a curved
-        # one) are left out
-        for j, part in enumerate(parts):
-            keep = np.ones(len(part[0]), dtype=bool)
-            for i, w in shaped:
-                if isinstance(w, StlWall):
-                    keep &= stl_fluid_side(part[0], surfaces[i], w.fluid)
-                elif isinstance(w, BlockWall):
-                    keep &= clear_of_block(part[0], w, d0)
-                else:
-                    keep &= clear_of_cylinder(part[0], w, dim, d0, dom_lo, dom_hi, periodic)
-            dropped = int(len(keep) - keep.sum())
-            if dropped:
-                notes.append(
-                    f"fluid block {j}: {dropped} of its {len(keep)} lattice points lie on the solid side of a "
-                    f"curved, STL or block wall (or nearer than d0/2 to a curved or block one) and were left out"
-                )
-                parts[j] = tuple(x[keep] for x in part)
-                if not keep.any():
-                    raise CaseError([
-                        f"fluid_blocks.{j}: every one of its {len(keep)} lattice points lies on the solid side of a "
-                        f"curved, STL or block wall, or nearer than d0/2 = {0.5 * d0:.4g} m to one ({', '.join(f'walls.{i}' for i, _ in shaped)}); "
-                        f"move the block to the fluid side of the walls"
-                    ])
-    fluid_pos = np.concatenate([p[0] for p in parts])
-    fluid_vel = np.concatenate([p[1] for p in parts])
-    fluid_rho = np.concatenate([p[2] for p in parts])
-    fluid_mass = np.concatenate([p[3] for p in parts])
+    fluid_rows: list[tuple] = []  # (position, velocity, density, mass, ids) of the kept chunks
+    n_fluid = 0
+    for j, block in enumerate(case.fluid_blocks):
+        lattice = kept_in_block = 0
+        for pos, volume in _block_chunks(case, block, notes):
+            lattice += len(pos)
+            if shaped:
+                # fluid lattice points on the solid side of a curved or STL wall (or nearer than d0/2 to a
+                # curved one) are left out
+                inside = np.ones(len(pos), dtype=bool)
+                for i, w in shaped:
+                    if isinstance(w, StlWall):
+                        inside &= stl_fluid_side(pos, surfaces[i], w.fluid)
+                    elif isinstance(w, BlockWall):
+                        inside &= clear_of_block(pos, w, d0)
+                    else:
+                        inside &= clear_of_cylinder(pos, w, dim, d0, dom_lo, dom_hi, periodic)
+                pos = pos[inside]
+                volume = volume[inside] if volume is not None else None
+            extend(pos)
+            ids = n_fluid + kept_in_block + np.arange(len(pos), dtype=np.int64)
+            kept_in_block += len(pos)
+            mine = slice(None) if share is None else share(pos, np.full(len(pos), FLUID, np.int8), ids)
+            pos, ids = pos[mine], ids[mine]
+            volume = volume[mine] if volume is not None else None
+            fluid_rows.append((pos, *_block_fields(case, block, pos, volume), ids))
+        dropped = lattice - kept_in_block
+        if dropped:
+            notes.append(
+                f"fluid block {j}: {dropped} of its {lattice} lattice points lie on the solid side of a "
+                f"curved, STL or block wall (or nearer than d0/2 to a curved or block one) and were left out"
+            )
+            if not kept_in_block:
+                raise CaseError([
+                    f"fluid_blocks.{j}: every one of its {lattice} lattice points lies on the solid side of a "
+                    f"curved, STL or block wall, or nearer than d0/2 = {0.5 * d0:.4g} m to one ({', '.join(f'walls.{i}' for i, _ in shaped)}); "
+                    f"move the block to the fluid side of the walls"
+                ])
+        n_fluid += kept_in_block
+    if fluid_rows:
+        fluid_pos, fluid_vel, fluid_rho, fluid_mass, fluid_ids = (np.concatenate(c) for c in zip(*fluid_rows))
+    else:
+        fluid_pos, fluid_vel = np.zeros((0, dim)), np.zeros((0, dim))
+        fluid_rho, fluid_mass, fluid_ids = np.zeros(0), np.zeros(0), np.zeros(0, dtype=np.int64)
+    del fluid_rows
 
     # plane walls span the domain along their tangential axes (periodic or not)
     plane_lo = dom_lo.copy()
@@ -470,6 +527,25 @@ def build_scene(case: Case) -> Scene:
     if problems:
         raise CaseError(problems)
     reserve_pos, reserve_vel, reserve_mass, reserve_inlet = reservoir_particles(case, geometries)
+    counts = {"fluid": n_fluid, "wall": len(wall_pos), "inlet_reserve": len(reserve_pos)}
+    extend(wall_pos)
+    extend(reserve_pos)
+    # the search region: from every particle's extent (below), and each moving wall's sweep from its
+    # particles, all of them on every rank
+    swept_extent = []
+    for k, motion in enumerate(motions):
+        swept = wall_pos[wall_motion == k]
+        if len(swept):
+            shift = motion_displacement(motion, 0.0, case.time.end)
+            swept_extent += [swept.min(axis=0)[None, :] + shift, swept.max(axis=0)[None, :] + shift]
+    wall_ids = n_fluid + np.arange(len(wall_pos), dtype=np.int64)
+    reserve_ids = n_fluid + len(wall_pos) + np.arange(len(reserve_pos), dtype=np.int64)
+    if share is not None:
+        mine = share(wall_pos, np.full(len(wall_pos), WALL, np.int8), wall_ids)
+        wall_pos, wall_mass, wall_motion, wall_ids = wall_pos[mine], wall_mass[mine], wall_motion[mine], wall_ids[mine]
+        mine = share(reserve_pos, np.full(len(reserve_pos), RESERVE, np.int8), reserve_ids)
+        reserve_pos, reserve_vel, reserve_mass, reserve_inlet, reserve_ids = (
+            reserve_pos[mine], reserve_vel[mine], reserve_mass[mine], reserve_inlet[mine], reserve_ids[mine])
 
     position = np.concatenate([fluid_pos, wall_pos, reserve_pos])
     wall_vel = np.zeros_like(wall_pos)
@@ -490,7 +566,7 @@ def build_scene(case: Case) -> Scene:
     # overflows the walls by more than the margin is stopped by the left-domain check, whose message
     # names `domain` as the way to widen the region.
     support = 2.0 * h
-    reach = [position]
+    reach = [extent_lo[None, :], extent_hi[None, :]] if np.isfinite(extent_lo).all() else []
     t_end = case.time.end
     g = _body_force(case)
     contained_lo, contained_hi = _containment(case, surfaces)
@@ -498,26 +574,25 @@ def build_scene(case: Case) -> Scene:
         travel = inlet_peak_speed(spec, dim) * t_end
         jet_end = geo.centre + travel * geo.normal + 0.5 * g * t_end**2
         reach.append(np.clip(jet_end, contained_lo, contained_hi)[None, :])
-    for k, motion in enumerate(motions):
-        # a moving wall sweeps from where it starts to where it is at the end time
-        swept = wall_pos[wall_motion == k]
-        if len(swept):
-            shift = motion_displacement(motion, 0.0, t_end)
-            reach += [swept.min(axis=0)[None, :] + shift, swept.max(axis=0)[None, :] + shift]
-    reach = np.concatenate(reach)
+    reach += swept_extent  # a moving wall sweeps from where it starts to where it is at the end time
+    reach = np.concatenate(reach) if reach else np.zeros((0, dim))
     lower = np.empty(dim)
     upper = np.empty(dim)
     for a in range(dim):
         if periodic[a]:
             lower[a], upper[a] = dom_lo[a], dom_hi[a]
         else:
-            lo = min(reach[:, a].min(), dom_lo[a])
-            hi = max(reach[:, a].max(), dom_hi[a])
+            lo = float(np.min(reach[:, a], initial=dom_lo[a]))
+            hi = float(np.max(reach[:, a], initial=dom_hi[a]))
             margin = 0.25 * (hi - lo) + 2.0 * support
             lower[a], upper[a] = lo - margin, hi + margin
     motion_rows = None
     if motions:
         motion_rows = np.concatenate([np.full(len(fluid_pos), -1, np.int16), wall_motion,
                                       np.full(len(reserve_pos), -1, np.int16)])
-    return Scene(position, velocity, density, mass, kind, lower, upper, periodic, notes, inlet, geometries or None,
-                 surfaces, motion_rows, motions or None)
+    scene = Scene(position, velocity, density, mass, kind, lower, upper, periodic, notes, inlet,
+                  geometries or None, surfaces, motion_rows, motions or None)
+    scene.ids = np.concatenate([fluid_ids, wall_ids, reserve_ids])
+    scene.counts = counts
+    scene.global_count = n_fluid + counts["wall"] + counts["inlet_reserve"]
+    return scene
