@@ -8,9 +8,9 @@ profile between successive resolutions, relative to the profile's range on the f
 
     python scripts/cylinder_channel_profiles.py [--across 24,32,48] [--end 50] [--force 5e-5]
 
---force overrides the case's body force; the figures in docs/validation.md up to stop 15 were taken at
-the paper's F = 5e-5 m/s^2, a tenth of the case's present force (see the case file), and with the
-Molteni-Colagrossi density diffusion the case has since dropped.
+--force overrides the case's body force. docs/validation.md's figures (stop 17) are at the case's force
+and without density diffusion, as the case is; before stop 17 they were taken at the paper's
+F = 5e-5 m/s^2, a tenth of it, with the Molteni-Colagrossi diffusion the case has since dropped.
 """
 
 from __future__ import annotations

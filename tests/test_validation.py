@@ -398,8 +398,9 @@ def test_cylinder_channel_newtonian_flow_rate_against_finite_differences():
 @pytest.mark.parametrize("spacing,t,tolerance", [
     # At We = 0.06 the Oldroyd-B flow rate is the Newtonian one to O(We^2): measured +12.3 % at 32 across
     # the channel (+11.4 % with Molteni-Colagrossi density diffusion; the polymer stress in the 8-particle
-    # gaps beside the cylinder is under-resolved). At the paper's 71 across it was +0.3 % at the published
-    # force, one tenth of the case's (We 0.006). Without the polymer stress the flow would be 5 times faster.
+    # gaps beside the cylinder is under-resolved). At the paper's 71 across, t = 30 s: +1.7 % (stop 17; mean
+    # velocity 1.217e-4 m/s, the published U); +0.3 % at a tenth of the force (We 0.006, stop 15). Without
+    # the polymer stress the flow would be 5 times faster.
     pytest.param(0.0025, 60.0, 0.13, id="coarse"),
     pytest.param(0.0011267606, 30.0, 0.02, id="paper", marks=pytest.mark.slow),
 ])
