@@ -1,12 +1,16 @@
 """Convergence of the Oldroyd-B cylinder-channel profiles under refinement (paper Fig. 7; VALIDATION.md 10).
 
-Runs cases/cylinder_channel_oldroyd_b.yaml at Lr = 6 (L_c = 0.12 m), We = 0.06 at three resolutions,
+Runs cases/cylinder_channel_oldroyd_b.yaml at Lr = 6 (L_c = 0.12 m) at several resolutions and We,
 samples u, tau_xy and N1 = tau_xx - tau_yy (Shepard interpolation) along the paper's paths: the vertical
 line over the cylinder centre (x = x_c, from the cylinder to the wall), the vertical line midway between
 cylinders, and the 45-degree line from the cylinder centre, and prints the largest difference of each
 profile between successive resolutions, relative to the profile's range on the finest.
 
     python scripts/cylinder_channel_profiles.py [--across 24,32,48] [--end 50] [--force 5e-5]
+    python scripts/cylinder_channel_profiles.py --we 0.06,0.6,1 --across 24,32,48,64
+
+--we sets the force for lambda U / r_c at Lr = 6 (MEAN_VELOCITY_PER_FORCE) and raises the sound speed as
+sqrt(F); without it the case's force gives We 0.125 here (its U is twice that of Lr = 2.5).
 
 --force overrides the case's body force. docs/validation.md's figures (stop 17) are at the case's force
 and without density diffusion, as the case is; before stop 17 they were taken at the paper's
@@ -40,12 +44,30 @@ def paths(points=40):
     return {"over_cylinder": over, "between_cylinders": between, "diagonal_45": diagonal[keep]}
 
 
-def run(across: int, end: float, force: float | None = None):
+LAMBDA = 10.0  # the case's relaxation time [s]
+# mean velocity per unit body force of this geometry (Lr = 6), measured by csph at 96 across
+# [m/s per m/s^2]; the case's force and sound speed [m/s^2], [m/s]
+MEAN_VELOCITY_PER_FORCE = 0.507
+CASE_FORCE, CASE_SOUND_SPEED = 4.92e-4, 0.1
+
+
+def force_of(we: float) -> tuple[float, float]:
+    """The body force that gives `we` = lambda U / r_c at Lr = 6, and a sound speed growing as sqrt(F) so
+    that the density error stays that of the case."""
+    force = we * RC / LAMBDA / MEAN_VELOCITY_PER_FORCE
+    return force, float(CASE_SOUND_SPEED * np.sqrt(force / CASE_FORCE))
+
+
+def run(across: int, end: float, force: float | None = None, sound_speed: float | None = None,
+        extra: tuple[str, ...] = ()):
     d0 = H / across
     overrides = [f"particles.spacing={d0!r}", f"domain.max=[{LC}, {H}]", f"fluid_blocks.0.max=[{LC}, {H}]",
                  f"walls.2.centre=[{XC}, {YC}]"]
     if force is not None:
         overrides.append(f"body_force=[{force!r}, 0.0]")
+    if sound_speed is not None:
+        overrides.append(f"equation_of_state.sound_speed={sound_speed!r}")
+    overrides += list(extra)
     case = load_case("cases/cylinder_channel_oldroyd_b.yaml", overrides).case
     sim = Simulation(case)
     sim.advance_to(end)
@@ -62,14 +84,7 @@ def run(across: int, end: float, force: float | None = None):
     return out, mean, int(fluid.sum())
 
 
-def main():
-    ap = argparse.ArgumentParser()
-    ap.add_argument("--across", default="24,32,48")
-    ap.add_argument("--end", type=float, default=50.0)
-    ap.add_argument("--force", type=float, help="body force [m/s^2] instead of the case's")
-    args = ap.parse_args()
-    levels = [int(x) for x in args.across.split(",")]
-    results = {n: run(n, args.end, args.force) for n in levels}
+def convergence(levels, results) -> dict:
     finest = results[levels[-1]][0]
     report = {"mean_velocity": {n: results[n][1] for n in levels}, "fluid": {n: results[n][2] for n in levels},
               "differences": {}}
@@ -81,7 +96,28 @@ def main():
                 diffs.append(float(np.nanmax(np.abs(results[a][0][name][:, k] - results[b][0][name][:, k]))) / scale)
             report["differences"][f"{name}.{field}"] = {f"{a}->{b}": d for (a, b), d in
                                                         zip(zip(levels[:-1], levels[1:]), diffs)}
-    print(json.dumps(report, indent=1))
+    return report
+
+
+def main():
+    ap = argparse.ArgumentParser()
+    ap.add_argument("--across", default="24,32,48")
+    ap.add_argument("--end", type=float, default=50.0)
+    ap.add_argument("--we", help="Weissenberg numbers (lambda U / r_c), comma-separated: each sets the force "
+                                 "and the sound speed (force_of); the measured We is reported")
+    ap.add_argument("--force", type=float, help="body force [m/s^2] instead of the case's (without --we)")
+    ap.add_argument("--set", action="append", default=[], metavar="KEY=VALUE", help="a further case override")
+    args = ap.parse_args()
+    levels = [int(x) for x in args.across.split(",")]
+    settings = ([(float(w), *force_of(float(w))) for w in args.we.split(",")] if args.we
+                else [(None, args.force, None)])
+    for we, force, sound_speed in settings:
+        results = {n: run(n, args.end, force, sound_speed, tuple(args.set)) for n in levels}
+        report = convergence(levels, results)
+        finest_mean = results[levels[-1]][1]
+        report.update(we_asked=we, we_measured=LAMBDA * finest_mean / RC, body_force=force, sound_speed=sound_speed,
+                      overrides=args.set)
+        print(json.dumps(report, indent=1), flush=True)
 
 
 if __name__ == "__main__":
