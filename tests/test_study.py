@@ -3,6 +3,8 @@
 from __future__ import annotations
 
 import csv
+
+import pytest
 from pathlib import Path
 
 from typer.testing import CliRunner
@@ -50,3 +52,27 @@ def test_a_study_of_a_case_without_reference_or_with_a_bad_key_is_refused(tmp_pa
     r = runner.invoke(app, ["study", str(CASES / "taylor_green.yaml"), "--vary", "particles.spacing", "-o",
                             str(tmp_path / "s")])
     assert r.exit_code == 2 and "expected KEY=V1,V2" in r.output
+
+
+def test_the_spin_down_reference_of_a_study_is_the_validation_measure():
+    # csph study measures spin-down as tests/test_validation.py does: 3.55 % at 10 rings
+    from csph.analysis.study_references import REFERENCES
+    from csph.case.loader import load_case
+    from csph.engine.simulation import Simulation
+
+    case = load_case(Path(__file__).resolve().parents[1] / "cases" / "spin_down.yaml", ("particles.spacing=0.1",)).case
+    error, _ = REFERENCES["spin_down"](Simulation(case))
+    assert 0.03 < error < 0.04, error
+
+
+def test_the_cylinder_channel_reference_refuses_another_geometry():
+    from csph.analysis.study_references import REFERENCES
+    from csph.case.loader import load_case
+    from csph.engine.simulation import Simulation
+    from csph.errors import CsphError
+
+    case = load_case(Path(__file__).resolve().parents[1] / "cases" / "cylinder_channel_oldroyd_b.yaml",
+                     ("particles.spacing=0.005", "domain.max=[0.12, 0.08]", "fluid_blocks.0.max=[0.12, 0.08]",
+                      "walls.2.centre=[0.06, 0.04]")).case
+    with pytest.raises(CsphError, match="another geometry"):
+        REFERENCES["cylinder_channel_oldroyd_b"](Simulation(case))

@@ -9,14 +9,17 @@ from __future__ import annotations
 import numpy as np
 
 from csph.analysis.references import (
+    cylinder_array_darcy_velocity,
     drop_semi_axes,
     ellipsoid_drop,
     oldroyd_b_poiseuille_startup,
     poiseuille_startup,
+    spin_down_velocity,
     surge_front,
     surge_front_data,
     taylor_green_decay_rate,
 )
+from csph.errors import CsphError
 from csph.io.diagnostics import measure
 
 
@@ -100,6 +103,68 @@ def dam_break(sim):
     return worst, "largest |front - Martin & Moyce| / Martin & Moyce (a = 2.25 in) for T < 3"
 
 
+def spin_down(sim):
+    """The azimuthal velocity of fluid spun down by a resting circular wall, against the Bessel series,
+    over t = 0.1 to 0.8 s (the same measure as tests/test_validation.py)."""
+    wall = next(w for w in sim.case.walls if w.type == "cylinder")
+    radius, centre = wall.radius, np.asarray(wall.centre, dtype=float)
+    omega = sim.case.fluid_blocks[0].velocity.angular_velocity
+    nu = sim.case.fluid.kinematic_viscosity
+    worst = 0.0
+    for t in [t for t in (0.1, 0.2, 0.4, 0.8) if t <= sim.case.time.end] or [sim.case.time.end]:
+        sim.advance_to(t)
+        fluid = sim.state.kind[: sim.state.n_owned] == 0
+        x = sim.state.position[fluid] - centre
+        u = sim.state.velocity[fluid]
+        r = np.sqrt((x**2).sum(axis=1))
+        u_theta = (x[:, 0] * u[:, 1] - x[:, 1] * u[:, 0]) / np.maximum(r, 1e-12)
+        worst = max(worst, float(np.abs(u_theta - spin_down_velocity(r, t, omega, radius, nu)).max()))
+    return worst / (omega * radius), "largest |u_theta - Bessel series| / (Omega R) over t = 0.1 to 0.8 s"
+
+
+def _mean_velocity(sim, area: float) -> float:
+    s = sim.state
+    fluid = s.kind[: s.n_owned] == 0
+    return float((s.mass[: s.n_owned][fluid] / s.density[: s.n_owned][fluid] * s.velocity[: s.n_owned][fluid, 0]).sum()
+                 / area)
+
+
+def cylinder_array(sim):
+    """The Darcy velocity of the periodic square array of cylinders at the end time against Sangani &
+    Acrivos (1982)."""
+    c = sim.case
+    wall = next(w for w in c.walls if w.type == "cylinder")
+    period = c.domain.max[0] - c.domain.min[0]
+    sim.advance_to(c.time.end)
+    exact = cylinder_array_darcy_velocity(c.body_force[0], c.fluid.kinematic_viscosity, period, wall.radius)
+    return (abs(_mean_velocity(sim, period**2) / exact - 1.0),
+            "|Darcy velocity / Sangani & Acrivos - 1| at the end time")
+
+
+# the Stokes flow of the cylinder channel (Lr = 2.5: a 0.05 m cell of a 0.08 m channel, r_c = 0.02 m) by
+# scripts/cylinder_stokes_reference.py: mean velocity per unit body force at nu = 1e-4 m^2/s, 20 and 40
+# cells across the gap agreeing to 0.05 % [m/s per m/s^2]
+CYLINDER_CHANNEL_MEAN_VELOCITY_PER_FORCE = 0.2439
+CYLINDER_CHANNEL_GEOMETRY = (0.05, 0.08, 0.02, 1e-4)
+
+
+def cylinder_channel(sim):
+    """The mean velocity of the cylinder channel at the end time against the finite-difference Stokes
+    solve of the geometry; at the case's We 0.06 an Oldroyd-B fluid differs from it by O(We^2), 0.4 %."""
+    c = sim.case
+    wall = next(w for w in c.walls if w.type == "cylinder")
+    length, height = c.domain.max[0] - c.domain.min[0], c.domain.max[1] - c.domain.min[1]
+    geometry = (length, height, wall.radius, c.fluid.kinematic_viscosity)
+    if not np.allclose(geometry, CYLINDER_CHANNEL_GEOMETRY, rtol=1e-9):
+        raise CsphError(f"study: the cylinder channel's reference holds for (cell, height, radius, nu) = "
+                         f"{CYLINDER_CHANNEL_GEOMETRY}, not {geometry}; run scripts/cylinder_stokes_reference.py "
+                         f"for another geometry")
+    sim.advance_to(c.time.end)
+    exact = CYLINDER_CHANNEL_MEAN_VELOCITY_PER_FORCE * c.body_force[0]
+    return (abs(_mean_velocity(sim, length * height) / exact - 1.0),
+            "|mean velocity / finite-difference Stokes - 1| at the end time")
+
+
 REFERENCES = {
     "poiseuille_newtonian": poiseuille_newtonian,
     "poiseuille_oldroyd_b": poiseuille_oldroyd_b,
@@ -107,4 +172,7 @@ REFERENCES = {
     "drop_2d": elliptical_drop,
     "drop_stretch": elliptical_drop,
     "dam_break": dam_break,
+    "spin_down": spin_down,
+    "cylinder_array": cylinder_array,
+    "cylinder_channel_oldroyd_b": cylinder_channel,
 }
