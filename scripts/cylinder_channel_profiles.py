@@ -59,7 +59,7 @@ def force_of(we: float) -> tuple[float, float]:
 
 
 def run(across: int, end: float, force: float | None = None, sound_speed: float | None = None,
-        extra: tuple[str, ...] = ()):
+        extra: tuple[str, ...] = (), average: int = 1, window: float = 5.0):
     d0 = H / across
     overrides = [f"particles.spacing={d0!r}", f"domain.max=[{LC}, {H}]", f"fluid_blocks.0.max=[{LC}, {H}]",
                  f"walls.2.centre=[{XC}, {YC}]"]
@@ -70,17 +70,23 @@ def run(across: int, end: float, force: float | None = None, sound_speed: float 
     overrides += list(extra)
     case = load_case("cases/cylinder_channel_oldroyd_b.yaml", overrides).case
     sim = Simulation(case)
-    sim.advance_to(end)
-    s = sim.state
-    fluid = s.kind == 0
-    tau = s.polymer_stress[fluid, 0]
-    fields = np.stack([s.velocity[fluid, 0], tau[:, 2], tau[:, 0] - tau[:, 1]], axis=1)
-    volume = s.mass[fluid] / s.density[fluid]
-    out = {}
-    for name, pts in paths().items():
-        out[name] = shepard_sample(s.position[fluid], fields, volume, pts, case.particles.spacing
-                                   * case.particles.smoothing_ratio, period=np.array([LC, 0.0]))
-    mean = float((volume * s.velocity[fluid, 0]).sum() / (LC * H))
+    # the profiles and the mean velocity averaged over `average` samples equally spaced over the last
+    # `window` seconds (one sample at `end` by default): a single snapshot carries the particles' noise
+    times = [end] if average <= 1 else list(np.linspace(end - window, end, average))
+    out, means = {}, []
+    for t in times:
+        sim.advance_to(t)
+        s = sim.state
+        fluid = s.kind == 0
+        tau = s.polymer_stress[fluid, 0]
+        fields = np.stack([s.velocity[fluid, 0], tau[:, 2], tau[:, 0] - tau[:, 1]], axis=1)
+        volume = s.mass[fluid] / s.density[fluid]
+        for name, pts in paths().items():
+            sample = shepard_sample(s.position[fluid], fields, volume, pts, case.particles.spacing
+                                    * case.particles.smoothing_ratio, period=np.array([LC, 0.0])) / len(times)
+            out[name] = out[name] + sample if name in out else sample
+        means.append(float((volume * s.velocity[fluid, 0]).sum() / (LC * H)))
+    mean = float(np.mean(means))
     return out, mean, int(fluid.sum())
 
 
@@ -107,16 +113,19 @@ def main():
                                  "and the sound speed (force_of); the measured We is reported")
     ap.add_argument("--force", type=float, help="body force [m/s^2] instead of the case's (without --we)")
     ap.add_argument("--set", action="append", default=[], metavar="KEY=VALUE", help="a further case override")
+    ap.add_argument("--average", type=int, default=1, help="samples averaged over the last --window seconds")
+    ap.add_argument("--window", type=float, default=5.0)
     args = ap.parse_args()
     levels = [int(x) for x in args.across.split(",")]
     settings = ([(float(w), *force_of(float(w))) for w in args.we.split(",")] if args.we
                 else [(None, args.force, None)])
     for we, force, sound_speed in settings:
-        results = {n: run(n, args.end, force, sound_speed, tuple(args.set)) for n in levels}
+        results = {n: run(n, args.end, force, sound_speed, tuple(args.set), args.average, args.window)
+                   for n in levels}
         report = convergence(levels, results)
         finest_mean = results[levels[-1]][1]
         report.update(we_asked=we, we_measured=LAMBDA * finest_mean / RC, body_force=force, sound_speed=sound_speed,
-                      overrides=args.set)
+                      overrides=args.set, average=args.average, window=args.window)
         print(json.dumps(report, indent=1), flush=True)
 
 
