@@ -43,6 +43,7 @@ import time
 
 import numpy as np
 
+from csph.analysis.study_references import CYLINDER_CHANNEL_MEAN_VELOCITY_PER_FORCE
 from csph.analysis.sampling import shepard_sample
 from csph.case.loader import load_case
 from csph.engine.simulation import Simulation
@@ -51,7 +52,8 @@ from csph.sph.kinds import FLUID, WALL
 LC, H, RC = 0.05, 0.08, 0.02  # cell length (Lr = 2.5), channel height, cylinder radius [m]
 XC, YC = LC / 2, H / 2  # cylinder centre [m]
 LAMBDA = 10.0  # the case's relaxation time [s]
-MEAN_VELOCITY_PER_FORCE = 0.2439  # [m/s per m/s^2], Stokes flow of this geometry (cylinder_stokes_reference)
+# [m/s per m/s^2], Stokes flow of this geometry (scripts/cylinder_stokes_reference.py)
+MEAN_VELOCITY_PER_FORCE = CYLINDER_CHANNEL_MEAN_VELOCITY_PER_FORCE
 # a force and sound speed whose density error was measured, 0.13 % (docs/stability.md) [m/s^2], [m/s]
 CASE_FORCE, CASE_SOUND_SPEED = 5e-5, 0.05
 

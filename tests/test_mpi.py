@@ -360,6 +360,8 @@ def test_each_rank_builds_and_holds_only_its_share_of_the_scene(tmp_path, case, 
     assert result["held"] == result["owned"], result
     assert sum(result["owned"]) == result["total"] and max(result["owned"]) < result["total"], result
     assert result["ids_complete"] and result["same_rows"], result
+    if case == "jet_2d.yaml":
+        assert result["serial_floors"][0] is not None  # the inlet's floor was found
     if sample:
         loads = result["loads"]
         assert max(loads) < 1.1 * sum(loads) / 3, result  # balanced to 10 % from the sample

@@ -3,10 +3,9 @@
 from __future__ import annotations
 
 import csv
-
-import pytest
 from pathlib import Path
 
+import pytest
 from typer.testing import CliRunner
 
 from csph.cli import app
@@ -60,7 +59,7 @@ def test_the_spin_down_reference_of_a_study_is_the_validation_measure():
     from csph.case.loader import load_case
     from csph.engine.simulation import Simulation
 
-    case = load_case(Path(__file__).resolve().parents[1] / "cases" / "spin_down.yaml", ("particles.spacing=0.1",)).case
+    case = load_case(CASES / "spin_down.yaml", ("particles.spacing=0.1",)).case
     error, _ = REFERENCES["spin_down"](Simulation(case))
     assert 0.03 < error < 0.04, error
 
@@ -71,7 +70,7 @@ def test_the_cylinder_channel_reference_refuses_another_geometry():
     from csph.engine.simulation import Simulation
     from csph.errors import CsphError
 
-    case = load_case(Path(__file__).resolve().parents[1] / "cases" / "cylinder_channel_oldroyd_b.yaml",
+    case = load_case(CASES / "cylinder_channel_oldroyd_b.yaml",
                      ("particles.spacing=0.005", "domain.max=[0.12, 0.08]", "fluid_blocks.0.max=[0.12, 0.08]",
                       "walls.2.centre=[0.06, 0.04]")).case
     with pytest.raises(CsphError, match="another geometry"):

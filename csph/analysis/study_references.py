@@ -123,10 +123,10 @@ def spin_down(sim):
 
 
 def _mean_velocity(sim, area: float) -> float:
-    s = sim.state
-    fluid = s.kind[: s.n_owned] == 0
-    return float((s.mass[: s.n_owned][fluid] / s.density[: s.n_owned][fluid] * s.velocity[: s.n_owned][fluid, 0]).sum()
-                 / area)
+    """The fluid's volume flux along x over `area`: its mean velocity over the whole cell."""
+    s, n = sim.state, sim.state.n_owned
+    fluid = s.kind[:n] == 0
+    return float((s.mass[:n][fluid] / s.density[:n][fluid] * s.velocity[:n][fluid, 0]).sum() / area)
 
 
 def cylinder_array(sim):

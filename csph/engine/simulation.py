@@ -25,13 +25,10 @@ class Simulation:
         if comm is not None and comm.parallel:
             # each rank builds its own share of the scene; a scene given whole is cut by rank 0
             self.scene = comm.build_share(case) if scene is None else comm.distribute_scene(lambda: scene)
-            ids = self.scene.ids
-            total = self.scene.global_count
         else:
             self.scene = scene if scene is not None else build_scene(case)
-            ids = np.arange(len(self.scene.kind), dtype=np.int64)
-            total = len(ids)
         sc = self.scene
+        ids, total = sc.ids, sc.global_count  # global ids: the index in the whole scene's order
         self.state = ParticleState(sc.position, sc.velocity, sc.density, sc.mass,
                                    sc.kind, ids, real=np.float32 if self.options.float32 else np.float64)
         self.inflow = None

@@ -87,6 +87,13 @@ def _slabs(outer: np.ndarray, inner_count: int):
         yield outer[start: start + step]
 
 
+def _grid_chunks(axes_points: list[np.ndarray]):
+    """The points of `_grid(axes_points)`, in its order, in slabs along the first axis."""
+    inner = int(np.prod([len(x) for x in axes_points[1:]]))
+    for outer in _slabs(axes_points[0], inner):
+        yield _grid([outer] + axes_points[1:])
+
+
 def _cylinder_block_chunks(case: Case, block):
     """Lattice points of a cylinder block in lattice order, in chunks, each with the volume its points
     carry (None: the lattice cell)."""
@@ -111,9 +118,7 @@ def _cylinder_block_chunks(case: Case, block):
                 pos[:, a] = np.tile(centre[a] + plane[:, k], len(along))
             yield pos, np.tile(area, len(along)) * d0
         return
-    axes = [_lattice_1d(lo[a], hi[a], d0) for a in range(dim)]
-    for outer in _slabs(axes[0], int(np.prod([len(x) for x in axes[1:]]))):
-        pos = _grid([outer] + axes[1:])
+    for pos in _grid_chunks([_lattice_1d(lo[a], hi[a], d0) for a in range(dim)]):
         rr = np.sqrt(((pos[:, cross] - centre[cross]) ** 2).sum(axis=1))
         yield pos[(rr <= radius) & (rr >= block.inner_radius)], None
 
@@ -140,8 +145,7 @@ def _block_chunks(case: Case, block, notes: list[str]):
     hi = np.asarray(block.max, dtype=float)
     centre = 0.5 * (lo + hi)
     semi_axes = 0.5 * (hi - lo)
-    for outer in _slabs(axes[0], int(np.prod([len(x) for x in axes[1:]]))):
-        pos = _grid([outer] + axes[1:])
+    for pos in _grid_chunks(axes):
         if block.type == "ellipsoid":
             pos = pos[(((pos - centre) / semi_axes) ** 2).sum(axis=1) <= 1.0]
         yield pos, None
