@@ -8,6 +8,7 @@ profile between successive resolutions, relative to the profile's range on the f
 
     python scripts/cylinder_channel_profiles.py [--across 24,32,48] [--end 50] [--force 5e-5]
     python scripts/cylinder_channel_profiles.py --we 0.06,0.6,1 --across 24,32,48,64
+    python scripts/cylinder_channel_profiles.py --we 0.6 --across 64,96 --cache runs/profiles   # resumable
 
 --we sets the force for lambda U / r_c at Lr = 6 (MEAN_VELOCITY_PER_FORCE) and raises the sound speed as
 sqrt(F); without it the case's force gives We 0.125 here (its U is twice that of Lr = 2.5).
@@ -20,7 +21,10 @@ F = 5e-5 m/s^2, a tenth of it, with the Molteni-Colagrossi diffusion the case ha
 from __future__ import annotations
 
 import argparse
+import hashlib
 import json
+import time
+from pathlib import Path
 
 import numpy as np
 
@@ -90,6 +94,28 @@ def run(across: int, end: float, force: float | None = None, sound_speed: float 
     return out, mean, int(fluid.sum())
 
 
+def cached_run(cache: Path | None, across: int, end: float, force, sound_speed, extra, average, window):
+    """`run`, kept in `cache` (one .npz per run, named by a hash of its settings) so that a finer level can
+    be added later without running the coarser ones again."""
+    settings = dict(across=across, end=end, force=force, sound_speed=sound_speed, extra=list(extra),
+                    average=average, window=window)
+    key = hashlib.sha1(json.dumps(settings, sort_keys=True).encode()).hexdigest()[:16]
+    path = cache / f"profiles_{across}_{key}.npz" if cache is not None else None
+    if path is not None and path.exists():
+        data = np.load(path, allow_pickle=False)
+        meta = json.loads(str(data["meta"]))
+        return {name: data[name] for name in meta["paths"]}, meta["mean"], meta["fluid"]
+    start = time.perf_counter()
+    profiles, mean, fluid = run(across, end, force, sound_speed, extra, average, window)
+    seconds = time.perf_counter() - start
+    print(f"# {across} across: {fluid} fluid particles, {seconds:.0f} s", flush=True)
+    if path is not None:
+        cache.mkdir(parents=True, exist_ok=True)
+        meta = dict(settings, paths=list(profiles), mean=mean, fluid=fluid, seconds=seconds)
+        np.savez(path, meta=json.dumps(meta), **profiles)
+    return profiles, mean, fluid
+
+
 def convergence(levels, results) -> dict:
     finest = results[levels[-1]][0]
     report = {"mean_velocity": {n: results[n][1] for n in levels}, "fluid": {n: results[n][2] for n in levels},
@@ -115,13 +141,15 @@ def main():
     ap.add_argument("--set", action="append", default=[], metavar="KEY=VALUE", help="a further case override")
     ap.add_argument("--average", type=int, default=1, help="samples averaged over the last --window seconds")
     ap.add_argument("--window", type=float, default=5.0)
+    ap.add_argument("--cache", type=Path, help="folder keeping each run's profiles, so a rerun with a further "
+                                                "--across level runs only the new one")
     args = ap.parse_args()
     levels = [int(x) for x in args.across.split(",")]
     settings = ([(float(w), *force_of(float(w))) for w in args.we.split(",")] if args.we
                 else [(None, args.force, None)])
     for we, force, sound_speed in settings:
-        results = {n: run(n, args.end, force, sound_speed, tuple(args.set), args.average, args.window)
-                   for n in levels}
+        results = {n: cached_run(args.cache, n, args.end, force, sound_speed, tuple(args.set), args.average,
+                                 args.window) for n in levels}
         report = convergence(levels, results)
         finest_mean = results[levels[-1]][1]
         report.update(we_asked=we, we_measured=LAMBDA * finest_mean / RC, body_force=force, sound_speed=sound_speed,
