@@ -25,11 +25,12 @@ XPP_FLUID = dict(model="xpp", solvent_ratio=0.3,
 
 
 def bench_case(particles: int, model: str = "newtonian", gradient: str = "tsph", precision: str = "float64",
-               polymer_stress_form: str = "direct", viscous_form: str = "morris") -> Case:
+               polymer_stress_form: str = "direct", viscous_form: str = "morris",
+               integrator: str = "predictor_corrector") -> Case:
     """A closed 3D box, fluid at rest with hydrostatic pressure filling its lower 80%, h = 1.3 d0;
     Newtonian or one XPP mode, with the plain (tsph) or a corrected (kgc, csph) gradient, in double or
     single precision, with the direct or the log-conformation polymer update and the solvent viscosity
-    in the morris, stress or split form."""
+    in the morris, stress or split form, advanced by the predictor-corrector or the extrapolated midpoint."""
     # fluid block n x n x 0.8 n cells; choose n so that the fluid has about `particles` particles
     n = max(6, round((particles / 0.8) ** (1 / 3)))
     d0 = 1.0 / n
@@ -42,7 +43,7 @@ def bench_case(particles: int, model: str = "newtonian", gradient: str = "tsph",
                     **({"polymer_stress_form": polymer_stress_form} if model == "xpp" else {}),
                     density_diffusion=dict(form="molteni_colagrossi", coefficient=0.1),
                     artificial_viscosity=dict(coefficient=0.1, alpha=0.2)),
-        time=dict(end=1.0), body_force=[0.0, 0.0, -9.81],
+        time=dict(end=1.0, integrator=integrator), body_force=[0.0, 0.0, -9.81],
         walls=[dict(type="box", min=[0, 0, 0], max=[1.0, 1.0, 1.0])],
         fluid_blocks=[dict(min=[0, 0, 0], max=[1.0, 1.0, 0.8 * n * d0], hydrostatic=True)],
         output=dict(every=1.0),
@@ -50,19 +51,21 @@ def bench_case(particles: int, model: str = "newtonian", gradient: str = "tsph",
 
 
 def _measure(particles: int, steps: int, model: str = "newtonian", gradient: str = "tsph",
-             precision: str = "float64", viscous_form: str = "morris") -> dict:
+             precision: str = "float64", viscous_form: str = "morris", integrator: str = "predictor_corrector") -> dict:
     """Run in this process (its thread count fixed by NUMBA_NUM_THREADS)."""
     t0 = time.perf_counter()
     from csph.engine.simulation import Simulation
 
-    case = bench_case(particles, model, gradient, precision, viscous_form=viscous_form)
+    case = bench_case(particles, model, gradient, precision, viscous_form=viscous_form, integrator=integrator)
     sim = Simulation(case)
     sim.step()  # everything compiled and warm
     setup = time.perf_counter() - t0
+    evaluations = sim.system.evaluations
     t1 = time.perf_counter()
     for _ in range(steps):
         sim.step()
     loop = time.perf_counter() - t1
+    evaluations = sim.system.evaluations - evaluations
     nl = sim.system.neighbours
     # one neighbour-list rebuild (sort by cell, count, fill): the fluid here is at rest, so the timed
     # loop rebuilds rarely; a flowing case rebuilds every few steps (see neighbour_builds in a run)
@@ -73,10 +76,11 @@ def _measure(particles: int, steps: int, model: str = "newtonian", gradient: str
         st.permute(nl.spatial_order(st.position, st.kind, st.n_owned))
         nl.build(st.position, st.kind, st.n_owned)
     rebuild = (time.perf_counter() - t2) / rebuilds
-    return dict(_loop_figures(sim, steps, loop, setup), neighbour_builds=nl.builds - rebuilds, rebuild_seconds=rebuild)
+    return dict(_loop_figures(sim, steps, loop, setup, evaluations), neighbour_builds=nl.builds - rebuilds,
+                rebuild_seconds=rebuild)
 
 
-def _loop_figures(sim, steps: int, loop: float, setup: float) -> dict:
+def _loop_figures(sim, steps: int, loop: float, setup: float, evaluations: int) -> dict:
     """The bench's figures of a timed loop of `steps` steps that took `loop` seconds."""
     import numba
 
@@ -95,12 +99,15 @@ def _loop_figures(sim, steps: int, loop: float, setup: float) -> dict:
         "neighbours_per_fluid_particle": fluid_neighbours,
         "bytes_per_particle": (sim.state.nbytes() + nl.nbytes()) / n,
         "startup_seconds": setup,
-        "evaluation_seconds": loop / steps / 2,
+        "integrator": sim.case.time.integrator,
+        "evaluations_per_step": evaluations / steps,
+        "evaluation_seconds": loop / evaluations,
     }
 
 
 def _measure_interleaved(particles: int, steps: int, variants, rounds: int = 3) -> list[dict]:
-    """Several variants (model, gradient[, precision[, polymer_stress_form[, viscous_form]]]) in this process: each
+    """Several variants (model, gradient[, precision[, polymer_stress_form[, viscous_form[, integrator]]]]) in this
+    process: each
     timed loop of `steps` steps is run `rounds` times, the variants taking turns, and the fastest round
     of each counts."""
     from csph.engine.simulation import Simulation
@@ -113,20 +120,24 @@ def _measure_interleaved(particles: int, steps: int, variants, rounds: int = 3) 
         startup.append(time.perf_counter() - t0)
         sims.append(sim)
     best = [float("inf")] * len(sims)
+    evaluations = [0] * len(sims)
     for _ in range(rounds):
         for k, sim in enumerate(sims):
+            before = sim.system.evaluations
             t1 = time.perf_counter()
             for _ in range(steps):
                 sim.step()
             best[k] = min(best[k], time.perf_counter() - t1)
-    return [dict(_loop_figures(sim, steps, loop, setup), model=variant[0], gradient=variant[1],
+            evaluations[k] = sim.system.evaluations - before
+    return [dict(_loop_figures(sim, steps, loop, setup, count), model=variant[0], gradient=variant[1],
                  precision=sim.case.scheme.precision, polymer_stress_form=sim.case.scheme.polymer_stress_form,
                  viscous_form=sim.case.scheme.viscous_form, rounds=rounds)
-            for variant, sim, loop, setup in zip(variants, sims, best, startup)]
+            for variant, sim, loop, setup, count in zip(variants, sims, best, startup, evaluations)]
 
 
 def main(particles: int = 100_000, threads: list[int] | None = None, steps: int = 20, model: str = "newtonian",
-         gradient: str = "tsph", precision: str = "float64", viscous_form: str = "morris") -> list[dict]:
+         gradient: str = "tsph", precision: str = "float64", viscous_form: str = "morris",
+         integrator: str = "predictor_corrector") -> list[dict]:
     """Measure each thread count in a fresh process: cold start (compile) and warm start (cache)."""
     from rich.console import Console
     from rich.table import Table
@@ -138,16 +149,17 @@ def main(particles: int = 100_000, threads: list[int] | None = None, steps: int 
     with tempfile.TemporaryDirectory() as cache:
         # cold start: an empty numba cache, so every kernel compiles
         env = dict(os.environ, NUMBA_NUM_THREADS=str(threads[0]), NUMBA_CACHE_DIR=cache)
-        code = f"import json, csph.bench as b; print(json.dumps(b._measure({particles}, 1, {model!r}, {gradient!r}, {precision!r}, {viscous_form!r})))"
+        code = f"import json, csph.bench as b; print(json.dumps(b._measure({particles}, 1, {model!r}, {gradient!r}, {precision!r}, {viscous_form!r}, {integrator!r})))"
         out = subprocess.run([sys.executable, "-c", code], env=env, capture_output=True, text=True, check=True)
         cold = json.loads(out.stdout.strip().splitlines()[-1])["startup_seconds"]
     for k, nt in enumerate(threads):
         env = dict(os.environ, NUMBA_NUM_THREADS=str(nt))
-        code = f"import json, csph.bench as b; print(json.dumps(b._measure({particles}, {steps}, {model!r}, {gradient!r}, {precision!r}, {viscous_form!r})))"
+        code = f"import json, csph.bench as b; print(json.dumps(b._measure({particles}, {steps}, {model!r}, {gradient!r}, {precision!r}, {viscous_form!r}, {integrator!r})))"
         out = subprocess.run([sys.executable, "-c", code], env=env, capture_output=True, text=True, check=True)
         results.append(json.loads(out.stdout.strip().splitlines()[-1]))
     label = ("Newtonian" if model == "newtonian" else "XPP (1 mode)") + " " + gradient.upper() + f", {viscous_form} viscosity"
-    table = Table(title=f"csph bench: 3D box with walls, {label}, h = 1.3 d0, {precision}, {steps} steps")
+    table = Table(title=f"csph bench: 3D box with walls, {label}, h = 1.3 d0, {precision}, {integrator}, "
+                        f"{steps} steps")
     for col in ("threads", "particles (fluid)", "particle-steps/s", "per thread", "neighbours/fluid particle",
                 "bytes/particle", "rebuild / evaluation", "start-up s"):
         table.add_column(col, justify="right")
@@ -159,7 +171,8 @@ def main(particles: int = 100_000, threads: list[int] | None = None, steps: int 
                       f"{r['startup_seconds']:.1f}")
     Console().print(table)
     print(f"start-up (set-up, compilation or cache load, first step): cold {cold:.1f} s with an empty numba "
-          f"cache; the table's figures are warm (cache loaded). A step is two evaluations; a neighbour-list "
+          f"cache; the table's figures are warm (cache loaded). A step is {results[0]['evaluations_per_step']:.0f} "
+          f"evaluation(s); a neighbour-list "
           f"rebuild (sort by cell and search) comes every few steps in a flowing case, rarely in this resting box")
     for r in results:
         r["cold_startup_seconds"] = cold
@@ -203,6 +216,10 @@ def _measure_table1(gradient: str, steps: int) -> dict:
 
 
 PAPER_TABLE1_SECONDS = 2430.0  # CSPH, 1,000 steps, 5 CPUs (the paper's Table 1)
+# the suite's Newtonian TSPH figures (predictor-corrector) recorded when the engine issue ended, stop 15,
+# idle machine [particle-steps/s by thread count]: issue 7's speed target is twice these
+ENGINE_ISSUE_TSPH = {1: 9.74e5, 2: 1.79e6}
+INTEGRATOR_LABELS = {"predictor_corrector": "PC", "extrapolated_midpoint": "EM"}
 
 
 def suite(threads: list[int] | None = None, steps: int = 10, particles: int = 100_000, table1_steps: int = 20):
@@ -219,9 +236,11 @@ def suite(threads: list[int] | None = None, steps: int = 10, particles: int = 10
         return json.loads(out.stdout.strip().splitlines()[-1])
 
     # the split viscosity (for free surfaces at low Re) needs the velocity gradient, so it loses the fused loop
-    variants = [("newtonian", "tsph"), ("newtonian", "tsph", "float64", "direct", "split"), ("newtonian", "csph"),
-                ("xpp", "csph")]
-    labels = [(v[0], v[1], v[4] if len(v) > 4 else "morris") for v in variants]
+    # the extrapolated midpoint evaluates once a step (csph.engine.integrator)
+    variants = [("newtonian", "tsph"), ("newtonian", "tsph", "float64", "direct", "morris", "extrapolated_midpoint"),
+                ("newtonian", "tsph", "float64", "direct", "split"), ("newtonian", "csph"), ("xpp", "csph")]
+    labels = [(v[0], v[1], v[4] if len(v) > 4 else "morris", v[5] if len(v) > 5 else "predictor_corrector")
+              for v in variants]
     box = {}
     for nt in threads:
         # the variants side by side in one process, their timed loops interleaved, so that the machine's
@@ -229,8 +248,8 @@ def suite(threads: list[int] | None = None, steps: int = 10, particles: int = 10
         code = (f"import json, csph.bench as b; "
                 f"print(json.dumps(b._measure_interleaved({particles}, {steps}, {variants!r})))")
         for r in run(code, nt):
-            box[(r["model"], r["gradient"], r["viscous_form"], nt)] = r
-    box = {k: box[k] for k in sorted(box, key=lambda k: (labels.index(k[:3]), k[3]))}
+            box[(r["model"], r["gradient"], r["viscous_form"], r["integrator"], nt)] = r
+    box = {k: box[k] for k in sorted(box, key=lambda k: (labels.index(k[:4]), k[4]))}
     drops = {}
     for gradient in ("tsph", "csph"):
         for nt in threads:
@@ -238,14 +257,14 @@ def suite(threads: list[int] | None = None, steps: int = 10, particles: int = 10
             drops[(gradient, nt)] = run(code, nt)
     table = Table(title=f"csph bench --suite: 3D box with walls ({particles} fluid), best of 3 interleaved "
                         f"rounds of {steps} steps")
-    for col in ("model", "gradient", "viscosity", "threads", "particle-steps/s", "of Newtonian TSPH",
+    for col in ("model", "gradient", "viscosity", "integrator", "threads", "particle-steps/s", "of Newtonian TSPH",
                 "evaluation ms", "bytes/particle"):
         table.add_column(col, justify="right")
-    for (model, gradient, viscous, nt), r in box.items():
-        base = box[("newtonian", "tsph", "morris", nt)]["particle_steps_per_second"]
-        table.add_row(model, gradient, viscous, str(nt), f"{r['particle_steps_per_second']:.3g}",
-                      f"{r['particle_steps_per_second'] / base:.0%}", f"{r['evaluation_seconds'] * 1e3:.0f}",
-                      f"{r['bytes_per_particle']:.0f}")
+    for (model, gradient, viscous, integrator, nt), r in box.items():
+        base = box[("newtonian", "tsph", "morris", "predictor_corrector", nt)]["particle_steps_per_second"]
+        table.add_row(model, gradient, viscous, INTEGRATOR_LABELS[integrator], str(nt),
+                      f"{r['particle_steps_per_second']:.3g}", f"{r['particle_steps_per_second'] / base:.0%}",
+                      f"{r['evaluation_seconds'] * 1e3:.0f}", f"{r['bytes_per_particle']:.0f}")
     Console().print(table)
     t1 = Table(title=f"paper Table 1: 3D drop, dt = 1e-5 s, {table1_steps} timed steps scaled to 1,000")
     for col in ("gradient", "threads", "particles", "s per step", "1,000 steps s", "paper (CSPH, 5 CPUs) s"):
@@ -254,6 +273,9 @@ def suite(threads: list[int] | None = None, steps: int = 10, particles: int = 10
         t1.add_row(gradient, str(nt), str(r["particles"]), f"{r['seconds_per_step']:.3f}",
                    f"{1000 * r['seconds_per_step']:.0f}", f"{PAPER_TABLE1_SECONDS:.0f}")
     Console().print(t1)
+    print("Newtonian TSPH when the engine issue ended (stop 15, idle machine): "
+          + ", ".join(f"{v:.3g} on {nt} thread(s)" for nt, v in ENGINE_ISSUE_TSPH.items())
+          + "; issue 7 asks for twice that")
     results = {"box": [dict(r, model=k[0], gradient=k[1], viscous_form=k[2]) for k, r in box.items()],
                "table1": list(drops.values())}
     print(json.dumps(results))

@@ -564,6 +564,8 @@ def bench(
     gradient: Annotated[str, typer.Option("--gradient", help="tsph, kgc or csph.")] = "tsph",
     precision: Annotated[str, typer.Option("--precision", help="float64 or float32 (scheme.precision).")] = "float64",
     viscosity: Annotated[str, typer.Option("--viscosity", help="morris, stress or split (scheme.viscous_form).")] = "morris",
+    integrator: Annotated[str, typer.Option(
+        "--integrator", help="predictor_corrector or extrapolated_midpoint (time.integrator).")] = "predictor_corrector",
     run_suite: Annotated[
         bool, typer.Option("--suite", help="Newtonian TSPH and CSPH, XPP CSPH and the paper's Table 1 drop, "
                                            "side by side (takes several minutes).")
@@ -590,7 +592,10 @@ def bench(
         raise CsphError(f"--precision: expected float64 or float32 (got {precision!r})")
     if viscosity not in ("morris", "stress", "split"):
         raise CsphError(f"--viscosity: expected morris, stress or split (got {viscosity!r})")
-    kwargs: dict = {"model": model, "gradient": gradient, "precision": precision, "viscous_form": viscosity}
+    if integrator not in ("predictor_corrector", "extrapolated_midpoint"):
+        raise CsphError(f"--integrator: expected predictor_corrector or extrapolated_midpoint (got {integrator!r})")
+    kwargs: dict = {"model": model, "gradient": gradient, "precision": precision, "viscous_form": viscosity,
+                    "integrator": integrator}
     if particles is not None:
         kwargs["particles"] = particles
     if threads is not None:

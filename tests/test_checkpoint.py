@@ -23,13 +23,16 @@ def by_id(sim):
     return {name: getattr(s, name)[order] for name in ("position", "velocity", "density", "kind", "mass")}
 
 
-@pytest.mark.parametrize("which", ["slot_inlet", "slot_inlet_float32", "xpp_csph_channel",
-                                   "xpp_csph_channel_log_conformation", "moving_gate"])
+@pytest.mark.parametrize("which", ["slot_inlet", "slot_inlet_float32", "slot_inlet_extrapolated", "xpp_csph_channel",
+                                   "xpp_csph_channel_log_conformation", "xpp_csph_channel_extrapolated",
+                                   "moving_gate"])
 def test_restored_run_is_bit_identical(tmp_path, which):
     if which.startswith("slot_inlet"):
         data = slot_case()  # inflow appends particles and turns reserves into fluid
         if which.endswith("float32"):
             data.setdefault("scheme", {})["precision"] = "float32"
+        if which.endswith("extrapolated"):
+            data["time"]["integrator"] = "extrapolated_midpoint"  # its rate history crosses the checkpoint
         case = loaded(data).case
     elif which == "moving_gate":
         # the gate starts and stops after the checkpoint (60 steps are about 3 ms)
@@ -37,10 +40,12 @@ def test_restored_run_is_bit_identical(tmp_path, which):
                                                          "walls.1.motion={velocity: [0.0, 2.0], start: 0.0018, end: 0.0025}"]).case
     else:
         form = "log_conformation" if which.endswith("log_conformation") else "direct"
+        integrator = "extrapolated_midpoint" if which.endswith("extrapolated") else "predictor_corrector"
         case = load_case(CASES / "poiseuille_xpp.yaml", ["particles.spacing=1e-4", "domain.max=[1.2e-3, 1.0e-3]",
                                                          "fluid_blocks.0.max=[1.2e-3, 1.0e-3]",
                                                          "scheme.particle_shifting.form=fickian",
-                                                         f"scheme.polymer_stress_form={form}"]).case
+                                                         f"scheme.polymer_stress_form={form}",
+                                                         f"time.integrator={integrator}"]).case
     # 200 steps of the slot (3 ms) hold two layer releases with their top-ups, across the checkpoint
     steps = 200 if which.startswith("slot_inlet") else 60
     if which == "moving_gate":
@@ -74,6 +79,35 @@ def test_restored_run_is_bit_identical(tmp_path, which):
     else:
         assert resumed.inflow.injected_volumes() == straight.inflow.injected_volumes() != [0.0]
         assert straight.state.n > first.state.n  # particles were added after the checkpoint
+
+
+@pytest.mark.parametrize("written_by, restarted_with", [("extrapolated_midpoint", "predictor_corrector"),
+                                                         ("predictor_corrector", "extrapolated_midpoint")])
+def test_a_restart_may_change_the_integrator(tmp_path, written_by, restarted_with):
+    """The predictor-corrector restarting from the extrapolated midpoint's checkpoint evaluates the rates of
+    the state it reads (the file holds a midpoint's); the other way round the predictor-corrector's rates are
+    the state's, and the extrapolated midpoint's first step takes them as they are."""
+    def case_of(integrator):
+        data = slot_case()
+        data["time"]["integrator"] = integrator
+        return loaded(data).case
+
+    first = Simulation(case_of(written_by))
+    for _ in range(30):
+        first.step()
+    path = write_checkpoint(tmp_path / "checkpoint.h5", first, "name: x\n")
+    resumed = restore_simulation(read_checkpoint(path), case_of(restarted_with))
+    s = resumed.state
+    rates = s.acceleration[: s.n_owned].copy(), s.density_rate[: s.n_owned].copy()
+    resumed.system.evaluate()
+    fresh = s.acceleration[: s.n_owned], s.density_rate[: s.n_owned]
+    fluid = s.kind[: s.n_owned] == 0
+    assert np.array_equal(rates[0][fluid], fresh[0][fluid]) and np.array_equal(rates[1][fluid], fresh[1][fluid])
+    if restarted_with == "extrapolated_midpoint":
+        assert resumed.integrator.history_age is None and resumed.integrator.rate_age == 0.0
+    for _ in range(30):
+        resumed.step()
+    assert resumed.step_count == 60 and np.all(np.isfinite(s.velocity))
 
 
 def test_a_damaged_checkpoint_is_refused(tmp_path):

@@ -268,14 +268,18 @@ def test_bench_passes_options(monkeypatch):
     monkeypatch.setitem(sys.modules, "csph.bench", module)
     result = invoke("bench", "--particles", "1000", "--threads", "1,2", "--steps", "5")
     assert result.exit_code == 0, result.output
+    pc = {"integrator": "predictor_corrector"}
     assert calls == [{"particles": 1000, "threads": [1, 2], "steps": 5, "model": "newtonian", "gradient": "tsph",
-                      "precision": "float64", "viscous_form": "morris"}]
+                      "precision": "float64", "viscous_form": "morris", **pc}]
     result = invoke("bench")
     assert result.exit_code == 0 and calls[-1] == {"model": "newtonian", "gradient": "tsph", "precision": "float64",
-                                                   "viscous_form": "morris"}
-    result = invoke("bench", "--model", "xpp", "--gradient", "csph", "--precision", "float32", "--viscosity", "split")
+                                                   "viscous_form": "morris", **pc}
+    result = invoke("bench", "--model", "xpp", "--gradient", "csph", "--precision", "float32", "--viscosity", "split",
+                    "--integrator", "extrapolated_midpoint")
     assert result.exit_code == 0 and calls[-1] == {"model": "xpp", "gradient": "csph", "precision": "float32",
-                                                   "viscous_form": "split"}
+                                                   "viscous_form": "split", "integrator": "extrapolated_midpoint"}
+    assert_user_error(invoke("bench", "--integrator", "euler"),
+                      "--integrator: expected predictor_corrector or extrapolated_midpoint")
     assert_user_error(invoke("bench", "--precision", "half"), "--precision: expected float64 or float32")
     assert_user_error(invoke("bench", "--viscosity", "cross"), "--viscosity: expected morris, stress or split")
     result = invoke("bench", "--threads", "one")

@@ -97,10 +97,14 @@ def test_artificial_viscosity_never_adds_kinetic_energy(seed, dim, alpha, beta):
     assert power <= 1e-12 * float(np.sum(mass[:, None] * np.abs(vel * acc)))
 
 
-def test_predictor_corrector_is_second_order_in_time():
-    """Fixed steps dt, dt/2, dt/4 against dt/16 on a smooth periodic flow: error ratio near 4."""
+@pytest.mark.parametrize("integrator, evaluations_per_step", [("predictor_corrector", 2),
+                                                              ("extrapolated_midpoint", 1)])
+def test_the_integrators_are_second_order_in_time(integrator, evaluations_per_step):
+    """Fixed steps dt, dt/2, dt/4 against dt/16 on a smooth periodic flow: error ratio near 4, with two
+    evaluations a step (predictor-corrector) or one (extrapolated midpoint)."""
     def final_state(dt):
         case = periodic_box_case(dim=2, n=12, step=dt)
+        case = case.model_copy(update={"time": case.time.model_copy(update={"integrator": integrator})})
         sim = Simulation(case)
         rng = np.random.default_rng(3)
         s = sim.state
@@ -110,8 +114,11 @@ def test_predictor_corrector_is_second_order_in_time():
         sim.system.evaluate()
         sim.integrator._measure()
         del rng
+        evaluations = sim.system.evaluations
         sim.advance_to(0.02)
-        return s.position.copy(), s.velocity.copy()
+        assert sim.system.evaluations - evaluations == evaluations_per_step * sim.step_count
+        order = np.argsort(s.id)
+        return s.position[order], s.velocity[order]
 
     dt0 = 2e-3
     ref_x, ref_v = final_state(dt0 / 16)
@@ -121,6 +128,30 @@ def test_predictor_corrector_is_second_order_in_time():
         errors.append(np.abs(v - ref_v).max())
     orders = np.log2(np.array(errors[:-1]) / np.array(errors[1:]))
     assert np.all(orders > 1.8), (errors, orders)
+
+
+def test_the_extrapolated_midpoint_bound_on_the_negative_real_axis():
+    """dt |lambda| = 2/3 bounds the extrapolated midpoint's stability for a damped mode y' = lambda y, the
+    figure its viscous and relaxation limits are scaled by: run through the integrator's own extrapolation
+    and midpoint update (a scalar ODE standing for one mode), it decays just inside and grows just outside."""
+    from csph.engine.integrator import extrapolate_rates
+    from csph.case.derived import EXTRAPOLATED_REAL_AXIS_BOUND
+
+    def amplitude(z, steps=400):
+        y, rate, previous = 1.0, np.array([-z * 1.0]), np.zeros(1)  # dt = 1, lambda = -z
+        age, history_age = 0.0, None
+        for _ in range(steps):
+            ratio = 0.0 if history_age is None else age / (history_age - age)
+            extrapolate_rates(rate, previous, 1, ratio)
+            midpoint = y + 0.5 * rate[0]
+            rate[0] = -z * midpoint
+            y = y + rate[0]
+            history_age, age = age + 1.0, 0.5
+        return abs(y)
+
+    bound = EXTRAPOLATED_REAL_AXIS_BOUND
+    assert amplitude(0.97 * bound) < 1e-3
+    assert amplitude(1.03 * bound) > 1e3
 
 
 def test_spatial_sorting_does_not_change_the_result(monkeypatch):

@@ -92,6 +92,8 @@ CONTRACT = {
     "slot_inlet": (None, []),
     # the same with the split viscosity, whose momentum pass reads the neighbours' velocity gradient
     "slot_inlet_split": (None, ["scheme.viscous_form=split"]),
+    # the extrapolated midpoint: its rate history migrates with the particles and starts at zero for new ones
+    "slot_inlet_extrapolated": (None, ["time.integrator=extrapolated_midpoint"]),
     # a moving wall: the sliding plate spans the ranks, its halo copies move with it
     "moving_plate": (CASES / "couette_moving_wall.yaml", ["particles.spacing=5e-5", "domain.max=[2e-3, 1.2e-3]",
                                                           "walls.1.max=[2e-3, 1.2e-3]",

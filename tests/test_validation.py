@@ -120,9 +120,12 @@ def test_taylor_green_decay_rate_within_2_percent(spacing):
 
 # --- dam break (VALIDATION 9) ----------------------------------------------------------------
 
-def dam_break_errors(n_across):
+def dam_break_errors(n_across, *overrides, sims=None):
+    """The front's relative error at Martin & Moyce's points T < 3; the run is appended to `sims` if given."""
     a = 0.05715
-    sim = sim_of("dam_break.yaml", f"particles.spacing={a / n_across!r}")
+    sim = sim_of("dam_break.yaml", f"particles.spacing={a / n_across!r}", *overrides)
+    if sims is not None:
+        sims.append(sim)
     data = surge_front_data()["MM_a2.25in"]
     scale = np.sqrt(2 * 9.81 / a)
     errors = []
@@ -137,6 +140,25 @@ def test_dam_break_front_coarse():
     # measured at a/20: +8 to +15 % (the front leads Martin & Moyce's points); the 5 % target is not met
     assert np.abs(errors).max() < 0.2, errors
     assert np.all(errors > -0.05), errors
+
+
+def test_the_extrapolated_midpoint_gives_the_predictor_correctors_answers_with_fewer_evaluations():
+    """time.integrator: extrapolated_midpoint against the default on two references. The dam break is set by
+    the acoustic limit: the same steps with one evaluation each (measured at a/20: the front's errors agree
+    to 5e-6, with 3,108 evaluations against 6,215). Poiseuille is set by the viscous limit, a third of the
+    predictor-corrector's: three times the steps (measured at 20 across: 1.195 % both, 4,268 evaluations
+    against 2,847)."""
+    sims = []
+    em = "time.integrator=extrapolated_midpoint"
+    front, front_em = dam_break_errors(20, sims=sims), dam_break_errors(20, em, sims=sims)
+    channel, channel_em = poiseuille_error(20, sims=sims), poiseuille_error(20, em, sims=sims)
+    dam, dam_em, pipe, pipe_em = sims
+    assert np.abs(front_em - front).max() < 1e-3, (front, front_em)
+    assert dam_em.step_count == dam.step_count
+    assert dam_em.system.evaluations <= 0.51 * dam.system.evaluations
+    assert abs(channel_em - channel) < 0.05 * channel and channel_em < 0.015, (channel, channel_em)
+    assert pipe_em.step_count > 2.9 * pipe.step_count
+    assert pipe_em.system.evaluations < 1.6 * pipe.system.evaluations
 
 
 def dam_break_time_origin_fit(n_across):

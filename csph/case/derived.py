@@ -7,6 +7,10 @@ nu the kinematic viscosity and g = |body_force|:
     viscous   dt_v = viscous_factor * h^2 / nu
     force     dt_f = force_factor * sqrt(h / g)        (only when g > 0)
 
+With `time.integrator: extrapolated_midpoint` the limits set by damped modes (viscous, and the
+relaxation limit of a polymer) are a third of these: its stability bound on the negative real axis,
+dt |lambda| <= 2/3, against the predictor-corrector's 2, which the factors were set for.
+
 A fixed `time.step` must not exceed the smallest of them. The adaptive step
 uses the same limits with the acoustic one taken at the current maximum speed,
 h / (c + max|u|); its first value is estimated here with max|u| = U, the
@@ -36,6 +40,16 @@ import numpy as np
 from csph.case.schema import Case, FluidBlock, LinearVelocity, RotationVelocity, TaylorGreenVelocity, UniformVelocity
 
 __all__ = ["Derived", "derive", "block_max_speed", "reference_velocity", "reference_length", "lattice_count"]
+
+# the extrapolated midpoint (time.integrator) is stable on the negative real axis for dt |lambda| <= 2/3: its
+# amplification matrix has the eigenvalue -1 there (tests/test_engine.py); the predictor-corrector's bound is 2
+EXTRAPOLATED_REAL_AXIS_BOUND = 2.0 / 3.0
+
+
+def damped_limit_scale(integrator: str) -> float:
+    """Scale of the viscous and relaxation limits for `integrator` (time.integrator), relative to the
+    predictor-corrector's."""
+    return EXTRAPOLATED_REAL_AXIS_BOUND / 2.0 if integrator == "extrapolated_midpoint" else 1.0
 
 
 @dataclass(frozen=True)
@@ -230,7 +244,8 @@ def derive(case: Case) -> Derived:
     length, l_src = reference_length(case)
 
     dt_a = t.acoustic_factor * h / c
-    dt_v = t.viscous_factor * h * h / nu
+    damped = damped_limit_scale(t.integrator)
+    dt_v = damped * t.viscous_factor * h * h / nu
     dt_f = t.force_factor * math.sqrt(h / g) if g > 0 else None
     limits = {"acoustic": dt_a, "viscous": dt_v}
     if dt_f is not None:
@@ -241,7 +256,7 @@ def derive(case: Case) -> Derived:
         # as the engine's relaxation limit (csph.engine.options.Options.relaxation_limit)
         times = [m.relaxation_time * (m.stretch_ratio if case.fluid.model == "xpp" and m.stretch_ratio else 1.0)
                  for m in case.fluid.modes]
-        dt_r = 0.25 * min(times)
+        dt_r = 0.25 * damped * min(times)
         limits["relaxation"] = dt_r
         wi = max(m.relaxation_time for m in case.fluid.modes) * u / length
     binding = min(limits, key=limits.__getitem__)

@@ -231,8 +231,13 @@ class Time(Section):
     acoustic_factor: float = Field(0.25, gt=0, le=0.5, description="dt <= factor * h / (c + max|u|) [-].")
     viscous_factor: float = Field(0.125, gt=0, le=0.25, description="dt <= factor * h^2 / nu0 [-].")
     force_factor: float = Field(0.25, gt=0, le=0.5, description="dt <= factor * sqrt(h / max|a|) [-].")
-    integrator: Literal["predictor_corrector"] = Field(
-        "predictor_corrector", description="Second-order midpoint predictor-corrector (Monaghan)."
+    integrator: Literal["predictor_corrector", "extrapolated_midpoint"] = Field(
+        "predictor_corrector",
+        description="predictor_corrector: second-order midpoint predictor-corrector (Monaghan), two "
+        "evaluations a step. extrapolated_midpoint: the same midpoint step with one evaluation, its predictor "
+        "extrapolating the last two midpoint rates (second order); about half the cost of a step where the "
+        "acoustic limit sets it, but its viscous and relaxation limits are a third of the predictor-corrector's "
+        "(docs/method.md).",
     )
     max_steps: int | None = Field(None, gt=0, description="Stop after this many steps even before the end time.")
 

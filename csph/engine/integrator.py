@@ -1,8 +1,20 @@
-"""Second-order midpoint predictor-corrector (Monaghan 1989; PAPER-NOTES, time integration).
+"""Time integration (PAPER-NOTES, time integration); the paper's printed pair (32)-(33) is only first
+order and is not used.
 
+`predictor_corrector` (the default): the second-order midpoint predictor-corrector of Monaghan (1989),
 X^{n+1/2} = X^n + dt/2 Gamma(X^n);  X^{n+1} = X^n + dt Gamma(X^{n+1/2}),
-which equals X~ = X^n + dt/2 Gamma(X^{n+1/2}), X^{n+1} = 2 X~ - X^n.
-The paper's printed pair (32)-(33) is only first-order and is not used.
+which equals X~ = X^n + dt/2 Gamma(X^{n+1/2}), X^{n+1} = 2 X~ - X^n. Two evaluations a step: at the
+midpoint and at the end, whose rates start the next step.
+
+`extrapolated_midpoint`: the same midpoint step with one evaluation. The predictor takes Gamma(X^n)
+extrapolated linearly in time from the last two midpoint evaluations, Gamma^{n-1/2} and Gamma^{n-3/2}.
+That estimate is off by O(dt^2), so the midpoint is off by O(dt^3) and the step stays second order. Its
+linear stability region is smaller: for y' = lambda y it is stable on the negative real axis only for
+dt |lambda| <= 2/3 (the predictor-corrector: 2), so the limits set by damped modes (viscosity, polymer
+relaxation) shrink to a third (csph.case.derived.damped_limit_scale); on the imaginary axis, where the
+predictor-corrector grows slowly at any step, it damps up to dt |lambda| = 0.77. Where the acoustic
+limit sets the step (most flows above Re ~ 10), a step costs about half as much; where viscosity does, a
+unit of simulated time costs about 1.5 times as much.
 """
 
 from __future__ import annotations
@@ -77,6 +89,21 @@ def advance_polymer(polymer_stress, polymer_stress_start, polymer_stress_rate, k
         for m in range(modes):
             for c in range(comps):
                 polymer_stress[i, m, c] = polymer_stress_start[i, m, c] + dt * polymer_stress_rate[i, m, c]
+
+
+@nb.njit(cache=True, parallel=True)
+def extrapolate_rates(rate, rate_previous, n, ratio):
+    """rate <- rate + ratio (rate - rate_previous) and rate_previous <- the old rate, rows 0..n-1 of an
+    array of any trailing shape: the predictor's estimate of the rates at the step's start, and the
+    history the next step extrapolates from."""
+    flat = rate.reshape(rate.shape[0], -1)
+    flat_previous = rate_previous.reshape(rate.shape[0], -1)
+    width = flat.shape[1]
+    for i in nb.prange(n):
+        for c in range(width):
+            current = flat[i, c]
+            flat[i, c] = current + ratio * (current - flat_previous[i, c])
+            flat_previous[i, c] = current
 
 
 @nb.njit(cache=True)
@@ -174,7 +201,7 @@ class PredictorCorrector:
         o = self.system.options
         limits = {
             "acoustic": o.acoustic_factor * o.h / (o.sound_speed + max(self.umax, self.system.wall_speed)),
-            "viscous": o.viscous_factor * o.h**2 / o.kinematic_viscosity,
+            "viscous": o.damped_limit_scale * o.viscous_factor * o.h**2 / o.kinematic_viscosity,
         }
         if self.amax > 0:
             limits["force"] = o.force_factor * math.sqrt(o.h / self.amax)
@@ -237,3 +264,79 @@ class PredictorCorrector:
         self._measure()
         sys.planned_rebuild = None  # evaluations outside a step decide for themselves
 
+
+
+class ExtrapolatedMidpoint(PredictorCorrector):
+    """The midpoint step with one evaluation (module docstring): the predictor extrapolates the rates of
+    the last two midpoint evaluations to the step's start.
+
+    `rate_age` is how long before now the rates in the state were evaluated, `history_age` the same for
+    the rates before them (None: no history, and the rates are taken as they are, exact at the first
+    step, where they were evaluated now)."""
+
+    def __init__(self, system):
+        system.state.enable_rate_history()
+        self.rate_age = 0.0
+        self.history_age: float | None = None
+        self.previous_amax = 0.0
+        super().__init__(system)
+
+    def _rate_pairs(self):
+        s = self.system.state
+        pairs = [(s.acceleration, s.acceleration_previous), (s.density_rate, s.density_rate_previous)]
+        if self.system.options.viscoelastic:
+            pairs.append((s.polymer_stress_rate, s.polymer_stress_rate_previous))
+        return pairs
+
+    def extrapolation_ratio(self) -> float:
+        """How far past the last midpoint the rates are extrapolated, in units of the spacing between the
+        last two: at most 1 (steps of any sizes)."""
+        if self.history_age is None:
+            return 0.0
+        return self.rate_age / (self.history_age - self.rate_age)
+
+    def _measure(self):
+        evaluations = self.system.evaluations
+        super()._measure()
+        if self.system.evaluations != evaluations:
+            # (MPI) a stale list had every rank evaluate again, at the step's end: those rates are now's,
+            # and the midpoint's were wrong, so there is no history to extrapolate from
+            self.rate_age, self.history_age = 0.0, None
+
+    def step(self, dt: float):
+        """One step of size dt with one evaluation, at the midpoint."""
+        sys = self.system
+        s = sys.state
+        n = s.n_owned
+        g = sys.grid
+        polymer = sys.options.viscoelastic
+        ratio = self.extrapolation_ratio()
+        if sys.comm.parallel:
+            # the extrapolated acceleration is at most 1 + 2 ratio <= 3 times the largest of the last two
+            sys.plan_step(dt, self.displacement, self.umax, 3.0 * max(self.amax, self.previous_amax),
+                          self.largest_shift, self.displacement_box)
+        save_start(s.position, s.velocity, s.density, s.position_start, s.velocity_start, s.density_start, n)
+        if polymer:
+            save_polymer_start(*self._polymer_pair(), n)
+        for rate, previous in self._rate_pairs():
+            extrapolate_rates(rate, previous, n, ratio)
+        advance(s.position, s.velocity, s.density, s.position_start, s.velocity_start, s.density_start,
+                s.acceleration, s.density_rate, s.kind, n, 0.5 * dt, self.lower, g.box_length, g.periodic,
+                sys.walls_move)
+        if polymer:
+            self._advance_polymer(n, 0.5 * dt)
+        sys.evaluate()
+        n = s.n_owned  # under MPI the evaluation's rebuild may have migrated particles (with their history)
+        advance(s.position, s.velocity, s.density, s.position_start, s.velocity_start, s.density_start,
+                s.acceleration, s.density_rate, s.kind, n, dt, self.lower, g.box_length, g.periodic, sys.walls_move)
+        if polymer:
+            self._advance_polymer(n, dt)
+        self.history_age = self.rate_age + dt
+        self.rate_age = 0.5 * dt
+        if sys.shifting:
+            sys.shift_particles(dt, self.umax)
+            if sys.stale:
+                raise RuntimeError("neighbour list stale before the shift, against the step's rebuild plan")
+        self.previous_amax = self.amax
+        self._measure()
+        sys.planned_rebuild = None

@@ -10,6 +10,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from csph.case.derived import damped_limit_scale
 from csph.case.schema import Case
 from csph.physics.eos import EOS_CODES
 from csph.physics.rheology import MODEL_CODES, XPP, mode_parameters
@@ -56,6 +57,14 @@ class Options:
     shifting_coefficient: float  # 0 when shifting is off
     shifting_anticlumping: float
     shifting_max: float  # [m]
+    integrator: str = "predictor_corrector"  # time.integrator
+
+    @property
+    def damped_limit_scale(self) -> float:
+        """Scale of the limits set by damped modes (viscous diffusion, polymer relaxation): the integrator's
+        stability bound on the negative real axis, over the predictor-corrector's (which the factors of
+        eq. 34 were set for): 1/3 for the extrapolated midpoint (csph.case.derived)."""
+        return damped_limit_scale(self.integrator)
 
     @property
     def support(self) -> float:
@@ -68,7 +77,7 @@ class Options:
             return None
         p = self.mode_parameters
         times = p[:, 1] * (p[:, 2] if self.polymer_model == XPP else 1.0)
-        return 0.25 * float(times.min())
+        return 0.25 * self.damped_limit_scale * float(times.min())
 
     @property
     def viscoelastic(self) -> bool:
@@ -82,7 +91,7 @@ class Options:
         """Time-step limits known before the run (paper eq. 34 plus the body-force limit)."""
         limits = {
             "acoustic": self.acoustic_factor * self.h / self.sound_speed,
-            "viscous": self.viscous_factor * self.h**2 / self.kinematic_viscosity,
+            "viscous": self.damped_limit_scale * self.viscous_factor * self.h**2 / self.kinematic_viscosity,
         }
         relaxation = self.relaxation_limit()
         if relaxation is not None:
@@ -137,4 +146,5 @@ def options_from_case(case: Case) -> Options:
         shifting_coefficient=sch.particle_shifting.coefficient if sch.particle_shifting.form == "fickian" else 0.0,
         shifting_anticlumping=sch.particle_shifting.anticlumping,
         shifting_max=sch.particle_shifting.max_per_step * d0,
+        integrator=case.time.integrator,
     )

@@ -6,7 +6,7 @@ import numpy as np
 
 from csph.case.schema import Case
 from csph.engine.inflow import Inflow
-from csph.engine.integrator import PredictorCorrector
+from csph.engine.integrator import ExtrapolatedMidpoint, PredictorCorrector
 from csph.engine.options import options_from_case
 from csph.engine.state import ParticleState
 from csph.engine.system import System
@@ -49,7 +49,8 @@ class Simulation:
             raise CaseError([f"domain.periodic: {e}."]) from None
         if self.wall_motions is not None:
             self.system.wall_speed = self.wall_motions.largest_speed(0.0)
-        self.integrator = PredictorCorrector(self.system)
+        integrator = ExtrapolatedMidpoint if self.options.integrator == "extrapolated_midpoint" else PredictorCorrector
+        self.integrator = integrator(self.system)
         if self.system.comm.parallel:
             # from the first step on, the guard's local flags travel in the step's reduction
             self.integrator.local_checks = lambda: local_checks(self)

@@ -71,6 +71,10 @@ class ParticleState:
                 names += ["log_conformation", "log_conformation_start"]
             else:
                 names.append("polymer_stress_start")
+        if "rate_history" in self.enabled:
+            names += ["acceleration_previous", "density_rate_previous"]
+            if self.polymer_stress is not None:
+                names.append("polymer_stress_rate_previous")
         if getattr(self, "inlet", None) is not None:
             names.append("inlet")
         if getattr(self, "wall_motion", None) is not None:
@@ -144,6 +148,15 @@ class ParticleState:
             self.log_conformation_start = np.zeros_like(self.polymer_stress)
         else:
             self.polymer_stress_start = np.zeros_like(self.polymer_stress)
+
+    def enable_rate_history(self):
+        """The rates of the evaluation before the last (time.integrator: extrapolated_midpoint), which the
+        next step's predictor extrapolates from; unlike the rates they travel with the particles."""
+        self.enabled.add("rate_history")
+        self.acceleration_previous = np.zeros_like(self.acceleration)
+        self.density_rate_previous = np.zeros_like(self.density_rate)
+        if self.polymer_stress is not None:
+            self.polymer_stress_rate_previous = np.zeros_like(self.polymer_stress_rate)
 
     def enable_correction(self):
         self.enabled |= {"correction", "corrected"}

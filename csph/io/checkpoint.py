@@ -78,8 +78,11 @@ def _write_attributes(f, sim, resolved_case_yaml: str, run_state: dict | None, n
     f.attrs["case_yaml"] = resolved_case_yaml
     f.attrs["ranks"] = int(sim.system.comm.size)
     it = sim.integrator
-    f.attrs["integrator"] = json.dumps({"umax": it.umax, "amax": it.amax, "density_error": it.density_error,
-                                        "finite": bool(it.finite)})
+    measures = {"umax": it.umax, "amax": it.amax, "density_error": it.density_error, "finite": bool(it.finite)}
+    if hasattr(it, "rate_age"):
+        # the extrapolated midpoint's history: how old the rates in the state are
+        measures.update(rate_age=it.rate_age, history_age=it.history_age, previous_amax=it.previous_amax)
+    f.attrs["integrator"] = json.dumps(measures)
     f.attrs["n_owned"] = n_owned
     for key, value in (run_state or {"snapshot_index": 0, "wall_seconds": 0.0}).items():
         f.attrs[key] = value
@@ -297,9 +300,15 @@ def restore_simulation(data: dict, case, comm=None):
         # the boxes are cut on rank 0 from the checkpoint's particles; each rank reads its own rows only
         checkpoint_decomposition(data["path"], comm, sc.lower, sc.upper, sc.periodic)
         share = read_share(data["path"], lambda position, kind: comm.mine(position))
+        rows = len(share["id"])
         for name in s.row_names():
             if name in share:
                 setattr(s, name, np.ascontiguousarray(share[name]))
+            else:
+                # an array the writer's run did not carry (the rate history, restarting the extrapolated
+                # midpoint from a predictor-corrector's checkpoint): zero, as at a run's start
+                array = getattr(s, name)
+                setattr(s, name, np.zeros((rows,) + array.shape[1:], dtype=array.dtype))
         s.n_owned = len(share["id"])
         # the halo rows and the neighbour list are built afresh from the new boxes
         sim.system.neighbours.reference_position = None
@@ -308,6 +317,9 @@ def restore_simulation(data: dict, case, comm=None):
             # the serial run had added no layer yet: the next id is the same on every rank
             largest = int(share["id"].max()) if len(share["id"]) else -1
             sim.inflow.next_id = int(comm.comm.allreduce(largest, op=comm.MPI.MAX)) + 1
+        if _fresh_rates_needed(sim, data):
+            sim.system.evaluate()
+            sim.integrator._measure()
         return sim
     for name, array in data["state"].items():
         setattr(s, name, np.array(array))
@@ -322,7 +334,16 @@ def restore_simulation(data: dict, case, comm=None):
         nl.reference_position = np.array(reference)
     else:
         nl.reference_position = None  # a checkpoint written under MPI: build the list afresh
+    if _fresh_rates_needed(sim, data):
+        sim.system.evaluate()
+        sim.integrator._measure()
     return sim
+
+
+def _fresh_rates_needed(sim, data: dict) -> bool:
+    """A predictor-corrector restarting from the extrapolated midpoint's checkpoint: the rates there are a
+    midpoint's, not the present state's, so they are evaluated afresh."""
+    return not hasattr(sim.integrator, "rate_age") and "rate_age" in json.loads(data["integrator"])
 
 
 def _restore_scalars(sim, data: dict) -> None:
@@ -332,6 +353,14 @@ def _restore_scalars(sim, data: dict) -> None:
     it = json.loads(data["integrator"])
     sim.integrator.umax, sim.integrator.amax = it["umax"], it["amax"]
     sim.integrator.density_error, sim.integrator.finite = it["density_error"], it["finite"]
+    if hasattr(sim.integrator, "rate_age"):
+        if "rate_age" in it:
+            sim.integrator.rate_age, sim.integrator.history_age = it["rate_age"], it["history_age"]
+            sim.integrator.previous_amax = it["previous_amax"]
+        else:
+            # written by the predictor-corrector: its rates are the present state's, exact for a first step
+            sim.integrator.rate_age, sim.integrator.history_age = 0.0, None
+            sim.integrator.previous_amax = sim.integrator.amax
     if sim.inflow is not None and "inflow" in data:
         from csph.engine.inflow import InletState
 
