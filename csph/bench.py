@@ -180,7 +180,7 @@ def main(particles: int = 100_000, threads: list[int] | None = None, steps: int 
     return results
 
 
-def table1_case(gradient: str) -> Case:
+def table1_case(gradient: str, integrator: str = "predictor_corrector") -> Case:
     """The paper's Table 1 case: the 3D stretching drop (radius 0.5 m, d0 = 0.0167 m, about 113,000 particles)
     with the divergence-free field of PAPER-NOTES, fixed steps of 1e-5 s. c = 540 m/s makes that step
     stable (0.25 h / c >= 1e-5); Fickian shifting keeps CSPH stable in 3D (docs/validation.md)."""
@@ -191,7 +191,7 @@ def table1_case(gradient: str) -> Case:
         equation_of_state=dict(form="linear", sound_speed=540.0),
         scheme=dict(gradient=gradient, density_diffusion=dict(form="delta_sph", coefficient=0.1),
                     artificial_viscosity=dict(coefficient=0.0), particle_shifting=dict(form="fickian")),
-        time=dict(end=0.01, step=1e-5),
+        time=dict(end=0.01, step=1e-5, integrator=integrator),
         domain=dict(min=[-0.8, -0.8, -2.0], max=[0.8, 0.8, 2.0]),
         fluid_blocks=[dict(type="ellipsoid", min=[-0.5] * 3, max=[0.5] * 3, drop_pressure=True,
                            velocity=dict(type="linear", origin=[0.0] * 3,
@@ -200,18 +200,19 @@ def table1_case(gradient: str) -> Case:
     ))
 
 
-def _measure_table1(gradient: str, steps: int) -> dict:
+def _measure_table1(gradient: str, steps: int, integrator: str = "predictor_corrector") -> dict:
     import numba
 
     from csph.engine.simulation import Simulation
 
-    sim = Simulation(table1_case(gradient))
+    sim = Simulation(table1_case(gradient, integrator))
     sim.step()
     t1 = time.perf_counter()
     for _ in range(steps):
         sim.step()
     per_step = (time.perf_counter() - t1) / steps
-    return {"threads": numba.get_num_threads(), "gradient": gradient, "particles": sim.particle_count,
+    return {"threads": numba.get_num_threads(), "gradient": gradient, "integrator": integrator,
+            "particles": sim.particle_count,
             "seconds_per_step": per_step, "neighbour_builds": sim.system.neighbours.builds}
 
 
@@ -251,10 +252,12 @@ def suite(threads: list[int] | None = None, steps: int = 10, particles: int = 10
             box[(r["model"], r["gradient"], r["viscous_form"], r["integrator"], nt)] = r
     box = {k: box[k] for k in sorted(box, key=lambda k: (labels.index(k[:4]), k[4]))}
     drops = {}
-    for gradient in ("tsph", "csph"):
+    for gradient, integrator in (("tsph", "predictor_corrector"), ("csph", "predictor_corrector"),
+                                 ("csph", "extrapolated_midpoint")):
         for nt in threads:
-            code = f"import json, csph.bench as b; print(json.dumps(b._measure_table1({gradient!r}, {table1_steps})))"
-            drops[(gradient, nt)] = run(code, nt)
+            code = (f"import json, csph.bench as b; "
+                    f"print(json.dumps(b._measure_table1({gradient!r}, {table1_steps}, {integrator!r})))")
+            drops[(gradient, integrator, nt)] = run(code, nt)
     table = Table(title=f"csph bench --suite: 3D box with walls ({particles} fluid), best of 3 interleaved "
                         f"rounds of {steps} steps")
     for col in ("model", "gradient", "viscosity", "integrator", "threads", "particle-steps/s", "of Newtonian TSPH",
@@ -267,10 +270,11 @@ def suite(threads: list[int] | None = None, steps: int = 10, particles: int = 10
                       f"{r['evaluation_seconds'] * 1e3:.0f}", f"{r['bytes_per_particle']:.0f}")
     Console().print(table)
     t1 = Table(title=f"paper Table 1: 3D drop, dt = 1e-5 s, {table1_steps} timed steps scaled to 1,000")
-    for col in ("gradient", "threads", "particles", "s per step", "1,000 steps s", "paper (CSPH, 5 CPUs) s"):
+    for col in ("gradient", "integrator", "threads", "particles", "s per step", "1,000 steps s",
+                "paper (CSPH, 5 CPUs) s"):
         t1.add_column(col, justify="right")
-    for (gradient, nt), r in drops.items():
-        t1.add_row(gradient, str(nt), str(r["particles"]), f"{r['seconds_per_step']:.3f}",
+    for (gradient, integrator, nt), r in drops.items():
+        t1.add_row(gradient, INTEGRATOR_LABELS[integrator], str(nt), str(r["particles"]), f"{r['seconds_per_step']:.3f}",
                    f"{1000 * r['seconds_per_step']:.0f}", f"{PAPER_TABLE1_SECONDS:.0f}")
     Console().print(t1)
     print("Newtonian TSPH when the engine issue ended (stop 15, idle machine): "
