@@ -8,7 +8,9 @@ equation_of_state: {form: tait, sound_speed: 20.0}
 scheme:
   density_diffusion: {form: delta_sph, coefficient: 0.1}
   artificial_viscosity: {coefficient: 0.1, alpha: 0.2}
-time: {end: 0.2}
+# The acoustic limit sets this case's step, so the one-evaluation integrator halves its cost with the same
+# front (docs/method.md): --set time.integrator=extrapolated_midpoint
+time: {end: 0.2, integrator: predictor_corrector}
 body_force: [0.0, -9.81]
 walls:
   - {type: box, min: [0.0, 0.0], max: [0.3429, 0.1715], open: [+y]}

@@ -265,6 +265,18 @@ def validate(case: CaseArgument, set_: SetOption = None) -> None:
         row("time step", f"fixed {_s(d.dt)} s")
     else:
         row("time step", f"adaptive, first about {_s(d.dt)} s (max speed taken as U)")
+    if c.time.integrator == "extrapolated_midpoint":
+        # the predictor-corrector's limits are the damped ones three times over; it evaluates twice a step
+        from csph.case.derived import damped_limit_scale
+
+        scale = 1.0 / damped_limit_scale("extrapolated_midpoint")
+        pc_step = min(v * (scale if k in ("viscous", "relaxation") else 1.0) for k, v in d.limits.items())
+        ratio = pc_step / (2.0 * min(d.limits.values()))
+        row("integrator", "extrapolated midpoint: one evaluation a step; its viscous and relaxation limits are a "
+            f"third of the predictor-corrector's; with the limits above it needs {ratio:.2g} times the "
+            "predictor-corrector's evaluations (below 1: cheaper)")
+    else:
+        row("integrator", "predictor-corrector: two evaluations a step")
     steps = f"{d.estimated_steps:,}"
     if c.time.max_steps is not None and d.estimated_steps >= c.time.max_steps:
         steps += " (time.max_steps)"

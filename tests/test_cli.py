@@ -103,6 +103,20 @@ def test_validate_summarises_a_viscoelastic_case():
     assert f"({765 + 96 + 33} B per particle)" in out
 
 
+@pytest.mark.parametrize("case, ratio", [("poiseuille_newtonian", "1.5"), ("dam_break", "0.5")])
+def test_validate_gives_the_extrapolated_midpoints_limits_and_cost(case, ratio):
+    """A third of the viscous limit, and the evaluations against the predictor-corrector's: more where
+    viscosity sets the step (the channel), half where the acoustic limit does (the dam break)."""
+    path = Path(__file__).resolve().parent.parent / "cases" / f"{case}.yaml"
+    plain = " ".join(invoke("validate", path).stdout.split())
+    result = invoke("validate", path, "--set", "time.integrator=extrapolated_midpoint")
+    assert result.exit_code == 0, result.output
+    out = " ".join(result.stdout.split())
+    assert f"needs {ratio} times the predictor-corrector's evaluations" in out
+    viscous = [float(text.split("viscous ")[1].split(" s")[0]) for text in (plain, out)]
+    assert viscous[1] == pytest.approx(viscous[0] / 3, rel=1e-3)
+
+
 def test_validate_names_the_moving_walls():
     case = Path(__file__).resolve().parent.parent / "cases" / "dam_break_gate.yaml"
     result = invoke("validate", case, "--set", "walls.1.motion={velocity: [0.0, 1.2], start: 0.01, end: 0.1}")
