@@ -22,7 +22,7 @@ import yaml
 from csph.errors import CsphError
 
 COLUMNS = ("variant", "status", "error", "max_density_error", "run_seconds", "wall_seconds", "setup_seconds", "steps", "particles",
-           "particle_steps",
+           "particle_steps", "evaluations",
            "peak_memory_bytes", "state_bytes", "pareto")
 
 
@@ -101,14 +101,15 @@ def _write_tables(out: Path, rows, keys, base) -> None:
     measure_text = next((r["measure"] for r in rows if r.get("measure")), "")
     lines = [f"# Study of {base.case.name}", "", measure_text, "",
              "| " + " | ".join(list(keys) + ["status", "error", "max density error", "run s", "particle-steps",
-                                             "peak memory MB", "Pareto"]) + " |",
-             "|" + "---|" * (len(keys) + 7)]
+                                             "evaluations", "peak memory MB", "Pareto"]) + " |",
+             "|" + "---|" * (len(keys) + 8)]
     for r in rows:
         finished = r.get("status") == "finished"
         lines.append("| " + " | ".join([str(r["choice"][k]) for k in keys] + [
             r.get("status", "?"), f"{r['error']:.3g}" if finished else "-",
             f"{r['max_density_error']:.3g}" if finished and "max_density_error" in r else "-",
             f"{r['run_seconds']:.2f}" if finished else "-", f"{r['particle_steps']:.3g}" if finished else "-",
+            str(r["evaluations"]) if finished and "evaluations" in r else "-",
             f"{r['peak_memory_bytes'] / 1e6:.0f}" if finished else "-", "yes" if r.get("pareto") else ""]) + " |")
     failed = [r for r in rows if r.get("status") != "finished"]
     for r in failed:
@@ -178,6 +179,9 @@ def run_variant(case: str, result_file: str, overrides) -> None:
                   "run_seconds": wall - setup, "max_density_error": float(peak["density_error"]),
                   "setup_seconds": setup, "steps": sim.step_count, "particles": sim.particle_count,
                   "particle_steps": sim.step_count * sim.particle_count,
+                  # right-hand-side evaluations: the cost in units that do not drift with the machine (two a
+                  # step for the predictor-corrector, one for the extrapolated midpoint)
+                  "evaluations": sim.system.evaluations,
                   "state_bytes": sim.state.nbytes() + sim.system.neighbours.nbytes()}
     except SimulationError as e:
         result = {"status": "blow-up", "message": str(e)}
