@@ -154,13 +154,19 @@ def test_the_extrapolated_midpoint_bound_on_the_negative_real_axis():
     assert amplitude(1.03 * bound) > 1e3
 
 
-def test_spatial_sorting_does_not_change_the_result(monkeypatch):
+@pytest.mark.parametrize("case_file, overrides", [
+    ("dam_break.yaml", [*COARSE_DAM, "time.end=0.02"]),
+    ("taylor_green.yaml", ["particles.spacing=0.04", "time.end=0.03", "time.integrator=extrapolated_midpoint"]),
+])
+def test_spatial_sorting_does_not_change_the_result(monkeypatch, case_file, overrides):
     """Sorting particles by cell at each rebuild only reorders them: the same particles (by id)
-    end in the same places as without sorting, to round-off."""
+    end in the same places as without sorting, to round-off. With the extrapolated midpoint and shifting,
+    the shift's rebuild falls between the evaluation and the next step's predictor, so the rates must
+    travel with the particles (they once did not: 1e-4 off in 10 steps of the shifted Taylor-Green vortex)."""
     from csph.engine.state import ParticleState
 
     def run():
-        case = load_case(CASES / "dam_break.yaml", [*COARSE_DAM, "time.end=0.02"]).case
+        case = load_case(CASES / case_file, overrides).case
         sim = Simulation(case)
         sim.advance_to(case.time.end)
         order = np.argsort(sim.state.id)

@@ -69,6 +69,17 @@ def advance(position, velocity, density, position_start, velocity_start, density
 
 
 @nb.njit(cache=True, parallel=True)
+def restore_start(position, velocity, density, position_start, velocity_start, density_start, n):
+    """The state back to its start-of-step copy (a step taken again)."""
+    dim = position.shape[1]
+    for i in nb.prange(n):
+        for d in range(dim):
+            position[i, d] = position_start[i, d]
+            velocity[i, d] = velocity_start[i, d]
+        density[i] = density_start[i]
+
+
+@nb.njit(cache=True, parallel=True)
 def save_polymer_start(polymer_stress, polymer_stress_start, n):
     modes = polymer_stress.shape[1]
     comps = polymer_stress.shape[2]
@@ -187,14 +198,19 @@ class PredictorCorrector:
             if not finite:
                 umax = amax = error = float("nan")
             if stale:
-                # some rank's last evaluation ran on a list the plan wrongly kept: every rank rebuilds and
-                # evaluates again, then measures afresh
-                sys.stale = False
-                sys.neighbours.reference_position = None
-                sys.evaluate()
-                self._measure()
+                self._recover_stale()
                 return
         self.umax, self.amax, self.density_error, self.finite = umax, amax, error, finite
+
+    def _recover_stale(self):
+        """(MPI) Some rank's last evaluation ran on a list the plan wrongly kept: every rank rebuilds and
+        evaluates again, then measures afresh. (The plan covers the midpoint evaluation; only the final one,
+        after the shift, can miss.)"""
+        sys = self.system
+        sys.stale = False
+        sys.neighbours.reference_position = None
+        sys.evaluate()
+        self._measure()
 
     def step_limits(self) -> dict[str, float]:
         """Current stability limits: acoustic (with the flow speed), viscous and force."""
@@ -279,6 +295,7 @@ class ExtrapolatedMidpoint(PredictorCorrector):
         self.rate_age = 0.0
         self.history_age: float | None = None
         self.previous_amax = 0.0
+        self._step_size: float | None = None  # the step being taken, for a redo (_recover_stale)
         super().__init__(system)
 
     def _rate_pairs(self):
@@ -295,26 +312,52 @@ class ExtrapolatedMidpoint(PredictorCorrector):
             return 0.0
         return self.rate_age / (self.history_age - self.rate_age)
 
-    def _measure(self):
-        evaluations = self.system.evaluations
-        super()._measure()
-        if self.system.evaluations != evaluations:
-            # (MPI) a stale list had every rank evaluate again, at the step's end: those rates are now's,
-            # and the midpoint's were wrong, so there is no history to extrapolate from
+    def _recover_stale(self):
+        """(MPI) Some rank's evaluation in the step ran on a list the plan wrongly kept. The step's one
+        evaluation is its midpoint, so the step itself is wrong: every rank takes the state back to the
+        step's start, rebuilds, evaluates there (exact rates, no history) and takes the step again, each
+        evaluation deciding its rebuild with a reduction of its own. Outside a step, as the predictor-corrector."""
+        sys = self.system
+        if self._step_size is None:
+            super()._recover_stale()
             self.rate_age, self.history_age = 0.0, None
+            return
+        s = sys.state
+        n = s.n_owned
+        restore_start(s.position, s.velocity, s.density, s.position_start, s.velocity_start, s.density_start, n)
+        if sys.options.viscoelastic:
+            current, start = self._polymer_pair()
+            current[:n] = start[:n]
+            if sys.options.log_conformation:
+                polymer_stress_from_log(s.log_conformation, sys.options.mode_parameters, s.kind, n, s.polymer_stress)
+        sys.stale = False
+        sys.planned_rebuild = None
+        sys.neighbours.reference_position = None
+        sys.evaluate()
+        self.rate_age, self.history_age = 0.0, None
+        self._take_step(self._step_size)
+        self._measure()
 
     def step(self, dt: float):
         """One step of size dt with one evaluation, at the midpoint."""
+        sys = self.system
+        if sys.comm.parallel:
+            # the extrapolated acceleration is at most 1 + 2 ratio <= 3 times the largest of the last two
+            sys.plan_step(dt, self.displacement, self.umax, 3.0 * max(self.amax, self.previous_amax),
+                          self.largest_shift, self.displacement_box)
+        self._step_size = dt
+        self._take_step(dt)
+        self._measure()
+        self._step_size = None
+        sys.planned_rebuild = None
+
+    def _take_step(self, dt: float):
         sys = self.system
         s = sys.state
         n = s.n_owned
         g = sys.grid
         polymer = sys.options.viscoelastic
         ratio = self.extrapolation_ratio()
-        if sys.comm.parallel:
-            # the extrapolated acceleration is at most 1 + 2 ratio <= 3 times the largest of the last two
-            sys.plan_step(dt, self.displacement, self.umax, 3.0 * max(self.amax, self.previous_amax),
-                          self.largest_shift, self.displacement_box)
         save_start(s.position, s.velocity, s.density, s.position_start, s.velocity_start, s.density_start, n)
         if polymer:
             save_polymer_start(*self._polymer_pair(), n)
@@ -334,9 +377,6 @@ class ExtrapolatedMidpoint(PredictorCorrector):
         self.history_age = self.rate_age + dt
         self.rate_age = 0.5 * dt
         if sys.shifting:
+            # a stale list here means the midpoint's was too: the step's reduction redoes the step
             sys.shift_particles(dt, self.umax)
-            if sys.stale:
-                raise RuntimeError("neighbour list stale before the shift, against the step's rebuild plan")
         self.previous_amax = self.amax
-        self._measure()
-        sys.planned_rebuild = None

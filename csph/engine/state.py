@@ -20,6 +20,8 @@ class ParticleState:
     RECOMPUTED = frozenset({"no_slip_velocity", "velocity_gradient", "extra_stress", "density_rate",
                             "acceleration", "density_gradient", "shift", "polymer_stress_rate", "correction", "corrected"})
 
+    CARRIED_RATES = frozenset({"acceleration", "density_rate", "polymer_stress_rate"})
+
     def __init__(self, position, velocity, density, mass, kind, ids, pressure=None, real=np.float64):
         """`real`: the floating-point type of every per-particle field but the positions and the density
         (and their start-of-step copies), which stay float64 (scheme.precision: float32 is mixed
@@ -99,8 +101,11 @@ class ParticleState:
         Global ids travel with their particles, so output stays identifiable by id.
         """
         n_owned = self.n_owned
+        # the extrapolated midpoint starts a step from the last evaluation's rates, and a rebuild may come
+        # between (the shift's), so with a rate history the rates travel too
+        skipped = self.RECOMPUTED - self.CARRIED_RATES if "rate_history" in self.enabled else self.RECOMPUTED
         for name, array in vars(self).items():
-            if name in self.RECOMPUTED:
+            if name in skipped:
                 continue
             if isinstance(array, np.ndarray) and array.ndim >= 1 and array.shape[0] == self.n:
                 array[:n_owned] = array[order]
