@@ -16,6 +16,8 @@ CASES = Path(__file__).resolve().parents[1] / "cases"
 @pytest.mark.parametrize("case,sets,check", [
     # Ma = 0.3 on the dam break: 10.3 % compression at the wall's foot at t = 0.065 s
     ("dam_break.yaml", ["equation_of_state.sound_speed=3.53"], "density-error"),
+    # the same with one evaluation a step: the guard's measures come from the midpoint evaluation
+    ("dam_break.yaml", ["equation_of_state.sound_speed=3.53", "time.integrator=extrapolated_midpoint"], "density-error"),
     # h = d0 on the Taylor-Green vortex at 25 across: the particles clump at the stagnation points by t = 0.12 s
     ("taylor_green.yaml", ["particles.smoothing_ratio=1.0", "particles.spacing=0.04", "time.end=0.5"], "density-error"),
 ])
@@ -32,6 +34,8 @@ def test_extreme_runs_are_stopped_by_the_guard_with_their_cause(tmp_path, case, 
     # Ma = 0.1 on the dam break, before the surge reaches the far wall: 1.9 % at most (at the impact, t = 0.23 s,
     # the guard stops it: docs/stability.md)
     ("dam_break.yaml", ["equation_of_state.sound_speed=10.6", "time.end=0.15"], 0.03),
+    ("dam_break.yaml", ["equation_of_state.sound_speed=10.6", "time.end=0.15", "time.integrator=extrapolated_midpoint"],
+     0.03),
     # We = 100 in the start-up Oldroyd-B channel, CSPH: bounded, 1.4e-4
     ("poiseuille_oldroyd_b.yaml", ["fluid.modes.0.relaxation_time=4000", "particles.spacing=1e-4",
                                    "domain.max=[1.2e-3, 1.0e-3]", "fluid_blocks.0.max=[1.2e-3, 1.0e-3]",
