@@ -117,31 +117,138 @@ def extrapolate_rates(rate, rate_previous, n, ratio):
             flat_previous[i, c] = current
 
 
-@nb.njit(cache=True)
-def fluid_extremes(velocity, acceleration, density, kind, n, rest_density):
+@nb.njit(cache=True, parallel=True)
+def advance_with_extremes(position, velocity, density, position_start, velocity_start, density_start,
+                          acceleration, density_rate, kind, n, dt, lower, box_length, periodic, moving_walls,
+                          rest_density, partial):
+    """`advance`, and in the same pass fluid_extremes' chunk maxima of the advanced state into `partial`
+    (the extrapolated midpoint's step ends with this advance and no evaluation, so its measures can be
+    taken here; `reduce_extremes` finishes them)."""
+    dim = position.shape[1]
+    chunks = partial.shape[0]
+    for c in nb.prange(chunks):
+        u2max = 0.0
+        a2max = 0.0
+        emax = 0.0
+        finite = 1.0
+        for i in range(c * n // chunks, (c + 1) * n // chunks):
+            k = kind[i]
+            if k == RESERVE:
+                for d in range(dim):
+                    position[i, d] = position_start[i, d] + dt * velocity[i, d]
+                continue
+            if moving_walls and k == WALL:
+                for d in range(dim):
+                    x = position_start[i, d] + dt * velocity[i, d]
+                    if periodic[d]:
+                        x = lower[d] + (x - lower[d]) % box_length[d]
+                    position[i, d] = x
+                continue
+            if k != FLUID:
+                continue
+            su = 0.0
+            sa = 0.0
+            for d in range(dim):
+                x = position_start[i, d] + dt * velocity[i, d]
+                if periodic[d]:
+                    x = lower[d] + (x - lower[d]) % box_length[d]
+                position[i, d] = x
+                velocity[i, d] = velocity_start[i, d] + dt * acceleration[i, d]
+                su += velocity[i, d] * velocity[i, d]  # as stored (float32 runs round it)
+                sa += acceleration[i, d] * acceleration[i, d]
+            density[i] = density_start[i] + dt * density_rate[i]
+            e = abs(density[i] - rest_density) / rest_density
+            if not (np.isfinite(su) and np.isfinite(sa) and np.isfinite(e)):
+                finite = 0.0
+            u2max = max(u2max, su)
+            a2max = max(a2max, sa)
+            emax = max(emax, e)
+        partial[c, 0] = u2max
+        partial[c, 1] = a2max
+        partial[c, 2] = emax
+        partial[c, 3] = finite
+
+
+@nb.njit(cache=True, parallel=True)
+def predict_extrapolated(position, velocity, density, position_start, velocity_start, density_start,
+                         acceleration, density_rate, acceleration_previous, density_rate_previous, kind, n,
+                         half_dt, ratio, lower, box_length, periodic, moving_walls):
+    """The extrapolated midpoint's predictor in one pass over the particles: save_start, extrapolate_rates
+    of the acceleration and the density rate, and advance by half_dt with the extrapolated rates (the
+    three kernels one after the other give the same numbers; this reads and writes each row once)."""
+    dim = position.shape[1]
+    for i in nb.prange(n):
+        for d in range(dim):
+            position_start[i, d] = position[i, d]
+            velocity_start[i, d] = velocity[i, d]
+            current = acceleration[i, d]
+            acceleration[i, d] = current + ratio * (current - acceleration_previous[i, d])
+            acceleration_previous[i, d] = current
+        density_start[i] = density[i]
+        current = density_rate[i]
+        density_rate[i] = current + ratio * (current - density_rate_previous[i])
+        density_rate_previous[i] = current
+        k = kind[i]
+        if k == FLUID or k == RESERVE or (moving_walls and k == WALL):
+            for d in range(dim):
+                x = position_start[i, d] + half_dt * velocity[i, d]
+                if periodic[d] and k != RESERVE:
+                    x = lower[d] + (x - lower[d]) % box_length[d]
+                position[i, d] = x
+        if k == FLUID:
+            for d in range(dim):
+                velocity[i, d] = velocity_start[i, d] + half_dt * acceleration[i, d]
+            density[i] = density_start[i] + half_dt * density_rate[i]
+
+
+@nb.njit(cache=True, parallel=True)
+def fluid_extremes(velocity, acceleration, density, kind, n, rest_density, partial):
     """(max |u|, max |a|, max |rho - rho0| / rho0, all finite) over fluid particles.
 
-    A serial pass: it allocates nothing and costs O(n), small beside the pair loops.
-    """
+    The rows are cut into as many contiguous chunks as `partial` has rows (a work array the integrator
+    allocates once), each chunk's maxima found in parallel, then reduced: maxima do not depend on the
+    order, so the result is the serial one."""
     dim = velocity.shape[1]
+    chunks = partial.shape[0]
+    for c in nb.prange(chunks):
+        u2max = 0.0
+        a2max = 0.0
+        emax = 0.0
+        finite = 1.0
+        for i in range(c * n // chunks, (c + 1) * n // chunks):
+            if kind[i] != FLUID:
+                continue
+            su = 0.0
+            sa = 0.0
+            for d in range(dim):
+                su += velocity[i, d] * velocity[i, d]
+                sa += acceleration[i, d] * acceleration[i, d]
+            e = abs(density[i] - rest_density) / rest_density
+            if not (np.isfinite(su) and np.isfinite(sa) and np.isfinite(e)):
+                finite = 0.0
+            u2max = max(u2max, su)
+            a2max = max(a2max, sa)
+            emax = max(emax, e)
+        partial[c, 0] = u2max
+        partial[c, 1] = a2max
+        partial[c, 2] = emax
+        partial[c, 3] = finite
+    return reduce_extremes(partial)
+
+
+@nb.njit(cache=True)
+def reduce_extremes(partial):
+    """(max |u|, max |a|, max density error, all finite) from the chunk maxima of fluid_extremes or
+    advance_with_extremes."""
     u2max = 0.0
     a2max = 0.0
     emax = 0.0
     finite = True
-    for i in range(n):
-        if kind[i] != FLUID:
-            continue
-        su = 0.0
-        sa = 0.0
-        for d in range(dim):
-            su += velocity[i, d] * velocity[i, d]
-            sa += acceleration[i, d] * acceleration[i, d]
-        e = abs(density[i] - rest_density) / rest_density
-        if not (np.isfinite(su) and np.isfinite(sa) and np.isfinite(e)):
-            finite = False
-        u2max = max(u2max, su)
-        a2max = max(a2max, sa)
-        emax = max(emax, e)
+    for c in range(partial.shape[0]):
+        u2max = max(u2max, partial[c, 0])
+        a2max = max(a2max, partial[c, 1])
+        emax = max(emax, partial[c, 2])
+        finite = finite and partial[c, 3] == 1.0
     return math.sqrt(u2max), math.sqrt(a2max), emax, finite
 
 
@@ -166,14 +273,21 @@ class PredictorCorrector:
         self.displacement = math.inf  # largest displacement since the neighbour list was built, all ranks
         self.displacement_box = None  # per axis lowest and highest displacement since then, all ranks
         self.largest_shift = 0.0  # largest shift of the last step, all ranks
+        self._extremes_work = np.zeros((4 * nb.get_num_threads(), 4))  # fluid_extremes' chunk maxima
+        self._extremes_taken = False  # whether _extremes_work holds the present state's
         system.evaluate()
         self._measure()
 
     def _measure(self):
         s = self.system.state
         o = self.system.options
-        umax, amax, error, finite = fluid_extremes(s.velocity, s.acceleration, s.density, s.kind, s.n_owned,
-                                                   o.rest_density)
+        if self._extremes_taken:
+            # the step's last pass took them (advance_with_extremes)
+            umax, amax, error, finite = reduce_extremes(self._extremes_work)
+            self._extremes_taken = False
+        else:
+            umax, amax, error, finite = fluid_extremes(s.velocity, s.acceleration, s.density, s.kind, s.n_owned,
+                                                       o.rest_density, self._extremes_work)
         comm = self.system.comm
         if comm.parallel:
             # one reduction gives every rank the same step size, the same guard verdicts and the same
@@ -358,20 +472,19 @@ class ExtrapolatedMidpoint(PredictorCorrector):
         g = sys.grid
         polymer = sys.options.viscoelastic
         ratio = self.extrapolation_ratio()
-        save_start(s.position, s.velocity, s.density, s.position_start, s.velocity_start, s.density_start, n)
+        predict_extrapolated(s.position, s.velocity, s.density, s.position_start, s.velocity_start, s.density_start,
+                             s.acceleration, s.density_rate, s.acceleration_previous, s.density_rate_previous,
+                             s.kind, n, 0.5 * dt, ratio, self.lower, g.box_length, g.periodic, sys.walls_move)
         if polymer:
             save_polymer_start(*self._polymer_pair(), n)
-        for rate, previous in self._rate_pairs():
-            extrapolate_rates(rate, previous, n, ratio)
-        advance(s.position, s.velocity, s.density, s.position_start, s.velocity_start, s.density_start,
-                s.acceleration, s.density_rate, s.kind, n, 0.5 * dt, self.lower, g.box_length, g.periodic,
-                sys.walls_move)
-        if polymer:
+            extrapolate_rates(s.polymer_stress_rate, s.polymer_stress_rate_previous, n, ratio)
             self._advance_polymer(n, 0.5 * dt)
         sys.evaluate()
         n = s.n_owned  # under MPI the evaluation's rebuild may have migrated particles (with their history)
-        advance(s.position, s.velocity, s.density, s.position_start, s.velocity_start, s.density_start,
-                s.acceleration, s.density_rate, s.kind, n, dt, self.lower, g.box_length, g.periodic, sys.walls_move)
+        advance_with_extremes(s.position, s.velocity, s.density, s.position_start, s.velocity_start, s.density_start,
+                              s.acceleration, s.density_rate, s.kind, n, dt, self.lower, g.box_length, g.periodic,
+                              sys.walls_move, sys.options.rest_density, self._extremes_work)
+        self._extremes_taken = True  # the shift below moves positions only
         if polymer:
             self._advance_polymer(n, dt)
         self.history_age = self.rate_age + dt

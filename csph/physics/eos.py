@@ -23,7 +23,15 @@ def pressure_of_density(form: int, rho: float, rho0: float, c: float, p_b: float
         return c * c * (rho - rho0) + p_b
     if form == EOS_QUADRATIC:
         return c * c * rho * rho / (2.0 * rho0)
-    return rho0 * c * c / gamma * ((rho / rho0) ** gamma - 1.0) + p_b
+    x = rho / rho0
+    if gamma == 7.0:
+        # Tait's usual exponent by three multiplications: a general power costs a libm call per particle,
+        # as much as a fifth of the evaluation outside the pair loops (the result differs in the last bits)
+        x2 = x * x
+        power = x2 * x2 * x2 * x
+    else:
+        power = x ** gamma
+    return rho0 * c * c / gamma * (power - 1.0) + p_b
 
 
 @nb.njit(cache=True, parallel=True)
