@@ -38,45 +38,44 @@ def save_start(position, velocity, density, position_start, velocity_start, dens
         density_start[i] = density[i]
 
 
+@nb.njit(cache=True, inline="always")
+def advance_row(position, velocity, density, position_start, velocity_start, density_start, acceleration,
+                density_rate, kind, i, dt, lower, box_length, periodic, moving_walls) -> bool:
+    """Row i of `advance`; whether it is a fluid row."""
+    dim = position.shape[1]
+    k = kind[i]
+    if k == RESERVE:
+        for d in range(dim):
+            position[i, d] = position_start[i, d] + dt * velocity[i, d]
+        return False
+    if moving_walls and k == WALL:
+        for d in range(dim):
+            x = position_start[i, d] + dt * velocity[i, d]
+            if periodic[d]:
+                x = lower[d] + (x - lower[d]) % box_length[d]
+            position[i, d] = x
+        return False
+    if k != FLUID:
+        return False
+    for d in range(dim):
+        x = position_start[i, d] + dt * velocity[i, d]
+        if periodic[d]:
+            x = lower[d] + (x - lower[d]) % box_length[d]
+        position[i, d] = x
+        velocity[i, d] = velocity_start[i, d] + dt * acceleration[i, d]
+    density[i] = density_start[i] + dt * density_rate[i]
+    return True
+
+
 @nb.njit(cache=True, parallel=True)
 def advance(position, velocity, density, position_start, velocity_start, density_start,
             acceleration, density_rate, kind, n, dt, lower, box_length, periodic, moving_walls):
     """x = x0 + dt u, u = u0 + dt a, rho = rho0 + dt drho/dt for fluid particles, u the current velocity;
     inlet reserves move at their prescribed velocity; walls stay, or with `moving_walls` move at theirs
     (zero for the walls that rest)."""
-    dim = position.shape[1]
     for i in nb.prange(n):
-        if kind[i] == RESERVE:
-            for d in range(dim):
-                position[i, d] = position_start[i, d] + dt * velocity[i, d]
-            continue
-        if moving_walls and kind[i] == WALL:
-            for d in range(dim):
-                x = position_start[i, d] + dt * velocity[i, d]
-                if periodic[d]:
-                    x = lower[d] + (x - lower[d]) % box_length[d]
-                position[i, d] = x
-            continue
-        if kind[i] != FLUID:
-            continue
-        for d in range(dim):
-            x = position_start[i, d] + dt * velocity[i, d]
-            if periodic[d]:
-                x = lower[d] + (x - lower[d]) % box_length[d]
-            position[i, d] = x
-            velocity[i, d] = velocity_start[i, d] + dt * acceleration[i, d]
-        density[i] = density_start[i] + dt * density_rate[i]
-
-
-@nb.njit(cache=True, parallel=True)
-def restore_start(position, velocity, density, position_start, velocity_start, density_start, n):
-    """The state back to its start-of-step copy (a step taken again)."""
-    dim = position.shape[1]
-    for i in nb.prange(n):
-        for d in range(dim):
-            position[i, d] = position_start[i, d]
-            velocity[i, d] = velocity_start[i, d]
-        density[i] = density_start[i]
+        advance_row(position, velocity, density, position_start, velocity_start, density_start, acceleration,
+                    density_rate, kind, i, dt, lower, box_length, periodic, moving_walls)
 
 
 @nb.njit(cache=True, parallel=True)
@@ -117,6 +116,31 @@ def extrapolate_rates(rate, rate_previous, n, ratio):
             flat_previous[i, c] = current
 
 
+@nb.njit(cache=True, inline="always")
+def open_chunk(partial, c):
+    """Start chunk c's maxima (|u|^2, |a|^2, density error, all finite)."""
+    partial[c, 0] = 0.0
+    partial[c, 1] = 0.0
+    partial[c, 2] = 0.0
+    partial[c, 3] = 1.0
+
+
+@nb.njit(cache=True, inline="always")
+def fold_fluid_row(partial, c, velocity, acceleration, density, i, rest_density):
+    """Fold fluid row i into chunk c's maxima."""
+    su = 0.0
+    sa = 0.0
+    for d in range(velocity.shape[1]):
+        su += velocity[i, d] * velocity[i, d]
+        sa += acceleration[i, d] * acceleration[i, d]
+    e = abs(density[i] - rest_density) / rest_density
+    if not (np.isfinite(su) and np.isfinite(sa) and np.isfinite(e)):
+        partial[c, 3] = 0.0
+    partial[c, 0] = max(partial[c, 0], su)
+    partial[c, 1] = max(partial[c, 1], sa)
+    partial[c, 2] = max(partial[c, 2], e)
+
+
 @nb.njit(cache=True, parallel=True)
 def advance_with_extremes(position, velocity, density, position_start, velocity_start, density_start,
                           acceleration, density_rate, kind, n, dt, lower, box_length, periodic, moving_walls,
@@ -124,49 +148,14 @@ def advance_with_extremes(position, velocity, density, position_start, velocity_
     """`advance`, and in the same pass fluid_extremes' chunk maxima of the advanced state into `partial`
     (the extrapolated midpoint's step ends with this advance and no evaluation, so its measures can be
     taken here; `reduce_extremes` finishes them)."""
-    dim = position.shape[1]
     chunks = partial.shape[0]
     for c in nb.prange(chunks):
-        u2max = 0.0
-        a2max = 0.0
-        emax = 0.0
-        finite = 1.0
+        open_chunk(partial, c)
         for i in range(c * n // chunks, (c + 1) * n // chunks):
-            k = kind[i]
-            if k == RESERVE:
-                for d in range(dim):
-                    position[i, d] = position_start[i, d] + dt * velocity[i, d]
-                continue
-            if moving_walls and k == WALL:
-                for d in range(dim):
-                    x = position_start[i, d] + dt * velocity[i, d]
-                    if periodic[d]:
-                        x = lower[d] + (x - lower[d]) % box_length[d]
-                    position[i, d] = x
-                continue
-            if k != FLUID:
-                continue
-            su = 0.0
-            sa = 0.0
-            for d in range(dim):
-                x = position_start[i, d] + dt * velocity[i, d]
-                if periodic[d]:
-                    x = lower[d] + (x - lower[d]) % box_length[d]
-                position[i, d] = x
-                velocity[i, d] = velocity_start[i, d] + dt * acceleration[i, d]
-                su += velocity[i, d] * velocity[i, d]  # as stored (float32 runs round it)
-                sa += acceleration[i, d] * acceleration[i, d]
-            density[i] = density_start[i] + dt * density_rate[i]
-            e = abs(density[i] - rest_density) / rest_density
-            if not (np.isfinite(su) and np.isfinite(sa) and np.isfinite(e)):
-                finite = 0.0
-            u2max = max(u2max, su)
-            a2max = max(a2max, sa)
-            emax = max(emax, e)
-        partial[c, 0] = u2max
-        partial[c, 1] = a2max
-        partial[c, 2] = emax
-        partial[c, 3] = finite
+            if advance_row(position, velocity, density, position_start, velocity_start, density_start,
+                           acceleration, density_rate, kind, i, dt, lower, box_length, periodic, moving_walls):
+                # as stored: a float32 run's velocity is rounded
+                fold_fluid_row(partial, c, velocity, acceleration, density, i, rest_density)
 
 
 @nb.njit(cache=True, parallel=True)
@@ -206,33 +195,14 @@ def fluid_extremes(velocity, acceleration, density, kind, n, rest_density, parti
     """(max |u|, max |a|, max |rho - rho0| / rho0, all finite) over fluid particles.
 
     The rows are cut into as many contiguous chunks as `partial` has rows (a work array the integrator
-    allocates once), each chunk's maxima found in parallel, then reduced: maxima do not depend on the
-    order, so the result is the serial one."""
-    dim = velocity.shape[1]
+    allocates once, a cache line per chunk), each chunk's maxima found in parallel, then reduced: maxima
+    do not depend on the order, so the result is the serial one."""
     chunks = partial.shape[0]
     for c in nb.prange(chunks):
-        u2max = 0.0
-        a2max = 0.0
-        emax = 0.0
-        finite = 1.0
+        open_chunk(partial, c)
         for i in range(c * n // chunks, (c + 1) * n // chunks):
-            if kind[i] != FLUID:
-                continue
-            su = 0.0
-            sa = 0.0
-            for d in range(dim):
-                su += velocity[i, d] * velocity[i, d]
-                sa += acceleration[i, d] * acceleration[i, d]
-            e = abs(density[i] - rest_density) / rest_density
-            if not (np.isfinite(su) and np.isfinite(sa) and np.isfinite(e)):
-                finite = 0.0
-            u2max = max(u2max, su)
-            a2max = max(a2max, sa)
-            emax = max(emax, e)
-        partial[c, 0] = u2max
-        partial[c, 1] = a2max
-        partial[c, 2] = emax
-        partial[c, 3] = finite
+            if kind[i] == FLUID:
+                fold_fluid_row(partial, c, velocity, acceleration, density, i, rest_density)
     return reduce_extremes(partial)
 
 
@@ -273,7 +243,8 @@ class PredictorCorrector:
         self.displacement = math.inf  # largest displacement since the neighbour list was built, all ranks
         self.displacement_box = None  # per axis lowest and highest displacement since then, all ranks
         self.largest_shift = 0.0  # largest shift of the last step, all ranks
-        self._extremes_work = np.zeros((4 * nb.get_num_threads(), 4))  # fluid_extremes' chunk maxima
+        # fluid_extremes' chunk maxima, 8 columns so that each chunk has a cache line of its own
+        self._extremes_work = np.zeros((4 * nb.get_num_threads(), 8))
         self._extremes_taken = False  # whether _extremes_work holds the present state's
         system.evaluate()
         self._measure()
@@ -438,7 +409,8 @@ class ExtrapolatedMidpoint(PredictorCorrector):
             return
         s = sys.state
         n = s.n_owned
-        restore_start(s.position, s.velocity, s.density, s.position_start, s.velocity_start, s.density_start, n)
+        # back to the start: save_start with the copies as the source
+        save_start(s.position_start, s.velocity_start, s.density_start, s.position, s.velocity, s.density, n)
         if sys.options.viscoelastic:
             current, start = self._polymer_pair()
             current[:n] = start[:n]
