@@ -9,6 +9,7 @@ profile between successive resolutions, relative to the profile's range on the f
     python scripts/cylinder_channel_profiles.py [--across 24,32,48] [--end 50] [--force 5e-5]
     python scripts/cylinder_channel_profiles.py --we 0.06,0.6,1 --across 24,32,48,64
     python scripts/cylinder_channel_profiles.py --we 0.6 --across 64,96 --cache runs/profiles   # resumable
+    python scripts/cylinder_channel_profiles.py --we 1 --across 96 --series 2 --end 80   # the start-up's settling
 
 --we sets the force for lambda U / r_c at Lr = 6 (MEAN_VELOCITY_PER_FORCE) and raises the sound speed as
 sqrt(F); without it the case's force gives We 0.125 here (its U is twice that of Lr = 2.5).
@@ -62,8 +63,7 @@ def force_of(we: float) -> tuple[float, float]:
     return force, float(CASE_SOUND_SPEED * np.sqrt(force / CASE_FORCE))
 
 
-def run(across: int, end: float, force: float | None = None, sound_speed: float | None = None,
-        extra: tuple[str, ...] = (), average: int = 1, window: float = 5.0):
+def case_of(across: int, force: float | None = None, sound_speed: float | None = None, extra: tuple[str, ...] = ()):
     d0 = H / across
     overrides = [f"particles.spacing={d0!r}", f"domain.max=[{LC}, {H}]", f"fluid_blocks.0.max=[{LC}, {H}]",
                  f"walls.2.centre=[{XC}, {YC}]"]
@@ -72,7 +72,25 @@ def run(across: int, end: float, force: float | None = None, sound_speed: float 
     if sound_speed is not None:
         overrides.append(f"equation_of_state.sound_speed={sound_speed!r}")
     overrides += list(extra)
-    case = load_case("cases/cylinder_channel_oldroyd_b.yaml", overrides).case
+    return load_case("cases/cylinder_channel_oldroyd_b.yaml", overrides).case
+
+
+def series(across: int, end: float, every: float, force=None, sound_speed=None, extra=()):
+    """The mean velocity (and the We it gives) every `every` seconds up to `end`: whether the start-up has
+    settled where the profiles are sampled."""
+    sim = Simulation(case_of(across, force, sound_speed, extra))
+    for t in np.arange(every, end + 1e-9, every):
+        sim.advance_to(float(t))
+        s = sim.state
+        fluid = s.kind == 0
+        volume = s.mass[fluid] / s.density[fluid]
+        mean = float((volume * s.velocity[fluid, 0]).sum() / (LC * H))
+        print(json.dumps({"t": float(t), "mean_velocity": mean, "we": LAMBDA * mean / RC}), flush=True)
+
+
+def run(across: int, end: float, force: float | None = None, sound_speed: float | None = None,
+        extra: tuple[str, ...] = (), average: int = 1, window: float = 5.0):
+    case = case_of(across, force, sound_speed, extra)
     sim = Simulation(case)
     # the profiles and the mean velocity averaged over `average` samples equally spaced over the last
     # `window` seconds (one sample at `end` by default): a single snapshot carries the particles' noise
@@ -143,10 +161,18 @@ def main():
     ap.add_argument("--window", type=float, default=5.0)
     ap.add_argument("--cache", type=Path, help="folder keeping each run's profiles, so a rerun with a further "
                                                 "--across level runs only the new one")
+    ap.add_argument("--series", type=float, metavar="SECONDS",
+                    help="instead of the profiles, print the mean velocity every SECONDS up to --end, at each level")
     args = ap.parse_args()
     levels = [int(x) for x in args.across.split(",")]
     settings = ([(float(w), *force_of(float(w))) for w in args.we.split(",")] if args.we
                 else [(None, args.force, None)])
+    if args.series:
+        for we, force, sound_speed in settings:
+            for n in levels:
+                print(f"# We {we}, {n} across", flush=True)
+                series(n, args.end, args.series, force, sound_speed, tuple(args.set))
+        return
     for we, force, sound_speed in settings:
         results = {n: cached_run(args.cache, n, args.end, force, sound_speed, tuple(args.set), args.average,
                                  args.window) for n in levels}
