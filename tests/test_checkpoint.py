@@ -159,6 +159,12 @@ def test_csph_restart_continues_a_run_bit_for_bit(tmp_path):
             assert np.array_equal(da[name], db[name]), name
     # the latest checkpoints are kept (2 by default), the oldest removed
     assert len(list((part / "checkpoints").glob("checkpoint_*.h5"))) == 2
+    # the integrator may change on restart (test_a_restart_may_change_the_integrator has the rates)
+    r = runner.invoke(app, ["restart", str(part), "--set", "time.end=0.005", "--set",
+                            "time.integrator=extrapolated_midpoint", "--no-progress"])
+    assert r.exit_code == 0, r.output
+    newest = sorted((part / "checkpoints").glob("checkpoint_*.h5"))[-1]
+    assert "integrator: extrapolated_midpoint" in read_checkpoint(newest, load=False)["case_yaml"]
 
 
 def _slot_case_file(tmp_path, end):

@@ -48,10 +48,12 @@ def _output_schedule(end: float, snapshot_every: float, diagnostics_every: float
 
 
 # what a restart may change: when the run ends, what it writes, the guard's thresholds, the step's
-# safety factors (so that a run the guard stopped can go on from its last checkpoint with a smaller step),
+# safety factors and integrator (so that a run the guard stopped can go on from its last checkpoint with a
+# smaller step, or a run can change to the integrator its binding limit favours),
 # and an inlet's perturbation (it acts only on the layers released from then on, so a jet that stayed
 # symmetric can be seeded later). Each entry covers the fields below it; N stands for any list index.
-ALLOWED_ON_RESTART = ("time.end", "time.max_steps", "time.step", "time.acoustic_factor", "time.viscous_factor",
+ALLOWED_ON_RESTART = ("time.end", "time.max_steps", "time.step", "time.integrator", "time.acoustic_factor",
+                      "time.viscous_factor",
                       "time.force_factor", "output.every", "output.diagnostics_every", "output.checkpoint_every",
                       "output.checkpoint_wall_every", "output.checkpoints_kept", "guard.", "inlets.N.perturbation")
 

@@ -300,15 +300,10 @@ def restore_simulation(data: dict, case, comm=None):
         # the boxes are cut on rank 0 from the checkpoint's particles; each rank reads its own rows only
         checkpoint_decomposition(data["path"], comm, sc.lower, sc.upper, sc.periodic)
         share = read_share(data["path"], lambda position, kind: comm.mine(position))
-        rows = len(share["id"])
         for name in s.row_names():
             if name in share:
                 setattr(s, name, np.ascontiguousarray(share[name]))
-            else:
-                # an array the writer's run did not carry (the rate history, restarting the extrapolated
-                # midpoint from a predictor-corrector's checkpoint): zero, as at a run's start
-                array = getattr(s, name)
-                setattr(s, name, np.zeros((rows,) + array.shape[1:], dtype=array.dtype))
+        _zero_missing_rows(s, share, len(share["id"]))
         s.n_owned = len(share["id"])
         # the halo rows and the neighbour list are built afresh from the new boxes
         sim.system.neighbours.reference_position = None
@@ -323,6 +318,7 @@ def restore_simulation(data: dict, case, comm=None):
         return sim
     for name, array in data["state"].items():
         setattr(s, name, np.array(array))
+    _zero_missing_rows(s, data["state"], len(data["state"]["id"]))
     s.n_owned = total
     _restore_scalars(sim, data)
     nl = sim.system.neighbours
@@ -338,6 +334,16 @@ def restore_simulation(data: dict, case, comm=None):
         sim.system.evaluate()
         sim.integrator._measure()
     return sim
+
+
+def _zero_missing_rows(state, present, rows: int) -> None:
+    """Arrays this run carries that the checkpoint's writer did not (the rate history, restarting the
+    extrapolated midpoint from a predictor-corrector's checkpoint): `rows` rows of zeros, as at a run's
+    start, in place of the scene-sized ones the restored state was built with."""
+    for name in state.row_names():
+        if name not in present:
+            array = getattr(state, name)
+            setattr(state, name, np.zeros((rows,) + array.shape[1:], dtype=array.dtype))
 
 
 def _fresh_rates_needed(sim, data: dict) -> bool:
