@@ -156,6 +156,11 @@ def _bytes_per_particle(case) -> int:
         extra += arrays * len(case.fluid.modes) * components * real
     if case.scheme.gradient != "tsph":
         extra += case.dimension**2 * real + 1  # A^-1 and the branch flag
+    if case.time.integrator == "extrapolated_midpoint":
+        # the rates before the last: acceleration and density rate (and the polymer stress rate)
+        extra += (case.dimension + 1) * real
+        if case.fluid.model != "newtonian" and case.fluid.modes:
+            extra += len(case.fluid.modes) * (4 if case.dimension == 2 else 6) * real
     base = BYTES_PER_PARTICLE if real == 8 else BYTES_PER_PARTICLE_FLOAT32
     return int(base) + extra
 

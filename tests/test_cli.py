@@ -113,6 +113,8 @@ def test_validate_gives_the_extrapolated_midpoints_limits_and_cost(case, ratio):
     assert result.exit_code == 0, result.output
     out = " ".join(result.stdout.split())
     assert f"needs {ratio} times the predictor-corrector's evaluations" in out
+    # the rates before the last, 3 in 2D (measured by csph bench in 3D: 699 against 667 B, 4 rates)
+    assert f"({765 + 3 * 8} B per particle)" in out
     viscous = [float(text.split("viscous ")[1].split(" s")[0]) for text in (plain, out)]
     assert viscous[1] == pytest.approx(viscous[0] / 3, rel=1e-3)
 
