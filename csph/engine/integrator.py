@@ -383,13 +383,6 @@ class ExtrapolatedMidpoint(PredictorCorrector):
         self._step_size: float | None = None  # the step being taken, for a redo (_recover_stale)
         super().__init__(system)
 
-    def _rate_pairs(self):
-        s = self.system.state
-        pairs = [(s.acceleration, s.acceleration_previous), (s.density_rate, s.density_rate_previous)]
-        if self.system.options.viscoelastic:
-            pairs.append((s.polymer_stress_rate, s.polymer_stress_rate_previous))
-        return pairs
-
     def extrapolation_ratio(self) -> float:
         """How far past the last midpoint the rates are extrapolated, in units of the spacing between the
         last two: at most 1 (steps of any sizes)."""
