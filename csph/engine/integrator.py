@@ -177,17 +177,8 @@ def predict_extrapolated(position, velocity, density, position_start, velocity_s
         current = density_rate[i]
         density_rate[i] = current + ratio * (current - density_rate_previous[i])
         density_rate_previous[i] = current
-        k = kind[i]
-        if k == FLUID or k == RESERVE or (moving_walls and k == WALL):
-            for d in range(dim):
-                x = position_start[i, d] + half_dt * velocity[i, d]
-                if periodic[d] and k != RESERVE:
-                    x = lower[d] + (x - lower[d]) % box_length[d]
-                position[i, d] = x
-        if k == FLUID:
-            for d in range(dim):
-                velocity[i, d] = velocity_start[i, d] + half_dt * acceleration[i, d]
-            density[i] = density_start[i] + half_dt * density_rate[i]
+        advance_row(position, velocity, density, position_start, velocity_start, density_start, acceleration,
+                    density_rate, kind, i, half_dt, lower, box_length, periodic, moving_walls)
 
 
 @nb.njit(cache=True, parallel=True)
