@@ -78,24 +78,45 @@ def case_of(across: int, force: float | None = None, sound_speed: float | None =
 def series(across: int, end: float, every: float, force=None, sound_speed=None, extra=()):
     """The mean velocity (and the We it gives) every `every` seconds up to `end`: whether the start-up has
     settled where the profiles are sampled."""
-    sim = Simulation(case_of(across, force, sound_speed, extra))
+    case = case_of(across, force, sound_speed, extra)
+    sim = Simulation(case)
+    h = case.particles.spacing * case.particles.smoothing_ratio
     for t in np.arange(every, end + 1e-9, every):
         sim.advance_to(float(t))
         s = sim.state
         fluid = s.kind == 0
         volume = s.mass[fluid] / s.density[fluid]
         mean = float((volume * s.velocity[fluid, 0]).sum() / (LC * H))
-        print(json.dumps({"t": float(t), "mean_velocity": mean, "we": LAMBDA * mean / RC}), flush=True)
+        above, below = gap_flows(s.position[fluid], s.velocity[fluid], volume, h)
+        print(json.dumps({"t": float(t), "mean_velocity": mean, "we": LAMBDA * mean / RC,
+                          "gap_above": above, "gap_below": below}), flush=True)
+
+
+def gap_flows(position, velocity, volume, h):
+    """Flow rates [m^2/s] through the gaps above and below the cylinder (over the vertical line x = x_c)."""
+    rates = []
+    for lo, hi in ((YC + RC, H), (0.0, YC - RC)):
+        ys = np.linspace(lo, hi, 81)
+        pts = np.stack([np.full_like(ys, XC), ys], axis=1)
+        u = shepard_sample(position, velocity[:, :1], volume, pts, h, period=np.array([LC, 0.0]))[:, 0]
+        rates.append(float(np.trapezoid(np.nan_to_num(u), ys)))
+    return rates
 
 
 def run(across: int, end: float, force: float | None = None, sound_speed: float | None = None,
-        extra: tuple[str, ...] = (), average: int = 1, window: float = 5.0):
+        extra: tuple[str, ...] = (), average: int = 1, window: float = 5.0, align: bool = False):
+    """The profiles, mean velocity and fluid count; with `align`, also each path's profile taken on the branch
+    where the gap above the cylinder carries the larger flow ("<path>.aligned": each sample mirrored in y = y_c
+    where the gap below carries more, tau_xy changing sign), since at We 1 the flow breaks its up-down symmetry,
+    to either side in turn (docs/validation.md). Also returned: the mean ratio of the larger gap flow to the
+    smaller."""
     case = case_of(across, force, sound_speed, extra)
     sim = Simulation(case)
+    h = case.particles.spacing * case.particles.smoothing_ratio
     # the profiles and the mean velocity averaged over `average` samples equally spaced over the last
     # `window` seconds (one sample at `end` by default): a single snapshot carries the particles' noise
     times = [end] if average <= 1 else list(np.linspace(end - window, end, average))
-    out, means = {}, []
+    out, means, ratios = {}, [], []
     for t in times:
         sim.advance_to(t)
         s = sim.state
@@ -103,41 +124,51 @@ def run(across: int, end: float, force: float | None = None, sound_speed: float 
         tau = s.polymer_stress[fluid, 0]
         fields = np.stack([s.velocity[fluid, 0], tau[:, 2], tau[:, 0] - tau[:, 1]], axis=1)
         volume = s.mass[fluid] / s.density[fluid]
+        above, below = gap_flows(s.position[fluid], s.velocity[fluid], volume, h)
+        ratios.append(max(above, below) / min(above, below))
         for name, pts in paths().items():
-            sample = shepard_sample(s.position[fluid], fields, volume, pts, case.particles.spacing
-                                    * case.particles.smoothing_ratio, period=np.array([LC, 0.0])) / len(times)
-            out[name] = out[name] + sample if name in out else sample
+            sample = shepard_sample(s.position[fluid], fields, volume, pts, h, period=np.array([LC, 0.0]))
+            out[name] = out.get(name, 0.0) + sample / len(times)
+            if align:
+                if below > above:
+                    pts = np.stack([pts[:, 0], H - pts[:, 1]], axis=1)
+                    sample = shepard_sample(s.position[fluid], fields, volume, pts, h, period=np.array([LC, 0.0]))
+                    sample[:, 1] *= -1.0
+                out[name + ".aligned"] = out.get(name + ".aligned", 0.0) + sample / len(times)
         means.append(float((volume * s.velocity[fluid, 0]).sum() / (LC * H)))
     mean = float(np.mean(means))
-    return out, mean, int(fluid.sum())
+    return out, mean, int(fluid.sum()), float(np.mean(ratios))
 
 
-def cached_run(cache: Path | None, across: int, end: float, force, sound_speed, extra, average, window):
+def cached_run(cache: Path | None, across: int, end: float, force, sound_speed, extra, average, window, align):
     """`run`, kept in `cache` (one .npz per run, named by a hash of its settings) so that a finer level can
     be added later without running the coarser ones again."""
     settings = dict(across=across, end=end, force=force, sound_speed=sound_speed, extra=list(extra),
                     average=average, window=window)
+    if align:
+        settings["align"] = True  # (runs without it keep their earlier names)
     key = hashlib.sha1(json.dumps(settings, sort_keys=True).encode()).hexdigest()[:16]
     path = cache / f"profiles_{across}_{key}.npz" if cache is not None else None
     if path is not None and path.exists():
         data = np.load(path, allow_pickle=False)
         meta = json.loads(str(data["meta"]))
-        return {name: data[name] for name in meta["paths"]}, meta["mean"], meta["fluid"]
+        return ({name: data[name] for name in meta["paths"]}, meta["mean"], meta["fluid"],
+                meta.get("gap_ratio", float("nan")))
     start = time.perf_counter()
-    profiles, mean, fluid = run(across, end, force, sound_speed, extra, average, window)
+    profiles, mean, fluid, gap_ratio = run(across, end, force, sound_speed, extra, average, window, align)
     seconds = time.perf_counter() - start
     print(f"# {across} across: {fluid} fluid particles, {seconds:.0f} s", flush=True)
     if path is not None:
         cache.mkdir(parents=True, exist_ok=True)
-        meta = dict(settings, paths=list(profiles), mean=mean, fluid=fluid, seconds=seconds)
+        meta = dict(settings, paths=list(profiles), mean=mean, fluid=fluid, seconds=seconds, gap_ratio=gap_ratio)
         np.savez(path, meta=json.dumps(meta), **profiles)
-    return profiles, mean, fluid
+    return profiles, mean, fluid, gap_ratio
 
 
 def convergence(levels, results) -> dict:
     finest = results[levels[-1]][0]
     report = {"mean_velocity": {n: results[n][1] for n in levels}, "fluid": {n: results[n][2] for n in levels},
-              "differences": {}}
+              "gap_ratio": {n: results[n][3] for n in levels}, "differences": {}}
     for name in finest:
         for k, field in enumerate(("u", "tau_xy", "N1")):
             scale = float(np.nanmax(finest[name][:, k]) - np.nanmin(finest[name][:, k])) or 1.0
@@ -159,6 +190,8 @@ def main():
     ap.add_argument("--set", action="append", default=[], metavar="KEY=VALUE", help="a further case override")
     ap.add_argument("--average", type=int, default=1, help="samples averaged over the last --window seconds")
     ap.add_argument("--window", type=float, default=5.0)
+    ap.add_argument("--align", action="store_true",
+                    help="take each sample on the branch where the gap above the cylinder carries more flow")
     ap.add_argument("--cache", type=Path, help="folder keeping each run's profiles, so a rerun with a further "
                                                 "--across level runs only the new one")
     ap.add_argument("--series", type=float, metavar="SECONDS",
@@ -175,7 +208,7 @@ def main():
         return
     for we, force, sound_speed in settings:
         results = {n: cached_run(args.cache, n, args.end, force, sound_speed, tuple(args.set), args.average,
-                                 args.window) for n in levels}
+                                 args.window, args.align) for n in levels}
         report = convergence(levels, results)
         finest_mean = results[levels[-1]][1]
         report.update(we_asked=we, we_measured=LAMBDA * finest_mean / RC, body_force=force, sound_speed=sound_speed,

@@ -85,9 +85,12 @@ def assert_one_reduction_per_step(log: str, out: Path, inflow: bool) -> None:
 CONTRACT = {
     # Newtonian TSPH, periodic on both axes (no walls): the vortex crosses every rank boundary
     "taylor_green_periodic": (CASES / "taylor_green.yaml", ["particles.spacing=0.04"]),
-    # XPP with the corrected gradient (CSPH) between walls, periodic along the channel
+    # XPP with the corrected gradient (CSPH) between walls, periodic along the channel; shifted, with the
+    # shifted particles' velocity, density and stress Taylor-corrected from their neighbours' (halo) values
     "xpp_csph_walls": (CASES / "poiseuille_xpp.yaml", ["particles.spacing=5e-5", "domain.max=[1.2e-3, 1.0e-3]",
-                                                       "fluid_blocks.0.max=[1.2e-3, 1.0e-3]"]),
+                                                       "fluid_blocks.0.max=[1.2e-3, 1.0e-3]",
+                                                       "scheme.particle_shifting.form=fickian",
+                                                       "scheme.particle_shifting.correct_fields=true"]),
     # an inlet: releases and top-ups of reserves spread over the ranks
     "slot_inlet": (None, []),
     # the same with the split viscosity, whose momentum pass reads the neighbours' velocity gradient

@@ -365,6 +365,75 @@ def test_shifting_displacement(dim, periodic):
         np.testing.assert_allclose(shift, want, rtol=1e-9, atol=1e-9 * np.abs(want).max())
 
 
+@pytest.mark.parametrize("dim,periodic", CASES)
+def test_shift_correction_carries_linear_fields_to_the_new_positions(dim, periodic):
+    """Velocity, density and polymer stress that are linear in space take their values at the shifted
+    positions (to round-off), next to the walls too, where the fluid-only support is cut; without the
+    correction they are off by |delta_r| |grad phi|."""
+    from csph.sph.shifting import apply_field_increments, shifted_field_increments
+
+    s = particle_set(dim, periodic)
+    n = len(s["kind"])
+    extent = np.full(dim, 0.9)
+    period = np.where(s["per"], extent, 0.0)
+    inverse = np.where(s["per"], 1 / extent, 0.0)
+    rng = np.random.default_rng(7)
+    fluid = s["kind"] == 0
+    # linear fields; along a periodic axis a linear field cannot be periodic, so there they vary only
+    # across it
+    axes = np.where(s["per"], 0.0, 1.0)
+    x = s["position"]
+    u_slope = rng.normal(size=(dim, dim)) * axes
+    rho_slope = rng.normal(size=dim) * axes * 50
+    comps = 4 if dim == 2 else 6  # xx, yy, xy, zz in 2D
+    tau_slope = rng.normal(size=(2, comps, dim)) * axes * 10
+    velocity = x @ u_slope.T
+    density = 1000 + x @ rho_slope
+    polymer = np.einsum("mcd,nd->nmc", tau_slope, x)
+    # shifted: the particles whose support is cut only by the walls below (those at the set's outer faces,
+    # a free surface, are never shifted)
+    inner = np.all((x > 2 * s["h"]) & (x < 0.9 - 2 * s["h"]) | s["per"], axis=1)
+    inner |= fluid & np.all((x > 2 * s["h"]) & (x < 0.9 - 2 * s["h"]) | s["per"] | (np.arange(dim) == dim - 1),
+                            axis=1) & (x[:, -1] < 0.5)
+    shift = rng.uniform(-0.01, 0.01, size=(n, dim)) * (fluid & inner)[:, None]
+    shift[np.flatnonzero(fluid)[::5]] = 0.0  # unshifted particles keep their values
+    du, drho, dtau = np.zeros_like(velocity), np.zeros(n), np.zeros_like(polymer)
+    shifted_field_increments(x, density, s["mass"], s["kind"], s["nl"].start, s["nl"].index, n, s["h"], period,
+                             inverse, shift, velocity, polymer, du, drho, dtau)
+    before = velocity.copy()
+    apply_field_increments(velocity, density, polymer, du, drho, dtau, n, np.zeros(0))
+    moved = x + shift
+    near_wall = fluid & inner & (x[:, -1] < 0.2 + 2 * s["h"])
+    assert near_wall.sum() >= 8
+    np.testing.assert_allclose(velocity[fluid], (moved @ u_slope.T)[fluid], atol=1e-12)
+    np.testing.assert_allclose(density[fluid], (1000 + moved @ rho_slope)[fluid], rtol=1e-14)
+    np.testing.assert_allclose(polymer[fluid], np.einsum("mcd,nd->nmc", tau_slope, moved)[fluid], atol=1e-12)
+    assert np.abs(before[near_wall] - (moved @ u_slope.T)[near_wall]).max() > 1e-3  # what the correction removed
+    np.testing.assert_array_equal(du[~fluid], 0.0)
+
+
+@pytest.mark.parametrize("dim", [2, 3])
+def test_shift_correction_of_the_direct_stress_keeps_the_conformation_positive(dim):
+    """Where tau + increment would leave I + tau/G0 outside the positive-definite cone, that mode keeps its
+    value; the other mode, and velocity and density, take their increments."""
+    from csph.sph.shifting import apply_field_increments
+
+    comps = 4 if dim == 2 else 6
+    g0 = np.array([2.0, 5.0])
+    tau = np.zeros((1, 2, comps))
+    tau[0, :, 0] = [-1.9, 1.0]  # mode 0: c_xx = 0.05, nearly singular
+    dtau = np.zeros_like(tau)
+    dtau[0, :, 0] = -0.2  # would make mode 0's c_xx = -0.05; mode 1's stays 1.16
+    velocity, density = np.zeros((1, dim)), np.array([1000.0])
+    apply_field_increments(velocity, density, tau, np.ones((1, dim)), np.array([0.5]), dtau, 1, g0)
+    np.testing.assert_array_equal(tau[0, :, 0], [-1.9, 0.8])
+    np.testing.assert_array_equal(velocity, 1.0)
+    assert density[0] == 1000.5
+    # psi = log(I + tau/G0) (no moduli): any symmetric tensor, so every increment is taken
+    apply_field_increments(velocity, density, tau, np.ones((1, dim)), np.array([0.5]), dtau, 1, np.zeros(0))
+    np.testing.assert_allclose(tau[0, :, 0], [-2.1, 0.6])
+
+
 # --- kernel-gradient correction (paper eq. 24) and CSPH (28) -----------------------------------
 
 def corrections(s, mode, completeness=0.95, conditioning=0.0, walls_are_boundary=True):

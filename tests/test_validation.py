@@ -3,6 +3,7 @@
 Coarse versions run in CI; full resolutions are marked slow (`pytest -m slow`).
 """
 
+import functools
 from pathlib import Path
 
 import numpy as np
@@ -95,8 +96,9 @@ def test_poiseuille_converges_under_refinement():
 
 # --- Taylor-Green vortex (VALIDATION 6) ------------------------------------------------------
 
-def taylor_green_rate(spacing):
-    sim = sim_of("taylor_green.yaml", f"particles.spacing={spacing}")
+@functools.lru_cache(maxsize=None)  # the coarse rate is shared by two tests
+def taylor_green_rate(spacing, *overrides):
+    sim = sim_of("taylor_green.yaml", f"particles.spacing={spacing}", *overrides)
     times, energy = [], []
     for k in range(6):
         if k:
@@ -116,6 +118,16 @@ def test_taylor_green_decay_rate_within_2_percent(spacing):
     rate = taylor_green_rate(spacing)
     exact = taylor_green_decay_rate(0.01, 1.0)
     assert abs(rate - exact) < 0.02 * exact
+
+
+def test_taylor_green_with_the_shifted_fields_corrected_decays_at_the_same_rate():
+    """With particle_shifting.correct_fields the shifted particles take their velocity from their neighbours
+    (a first-order Taylor increment): the decay rate stays within 2 % (measured -0.65 % at 80 x 80 against
+    -0.37 % without; +1.40 % against +1.77 % at 50 x 50), and the run differs from the uncorrected one."""
+    exact = taylor_green_decay_rate(0.01, 1.0)
+    rate = taylor_green_rate(0.0125, "scheme.particle_shifting.correct_fields=true")
+    assert abs(rate - exact) < 0.02 * exact
+    assert rate != taylor_green_rate(0.0125)
 
 
 # --- dam break (VALIDATION 9) ----------------------------------------------------------------

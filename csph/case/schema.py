@@ -140,6 +140,16 @@ class ParticleShifting(Section):
     max_per_step: float = Field(
         0.1, gt=0, le=0.5, description="Largest shift of a particle in one step, as a fraction of the spacing d0 [-]."
     )
+    correct_fields: bool = Field(
+        False,
+        description=(
+            "Carry velocity, density and polymer stress to each particle's shifted position by the first-order "
+            "Taylor increment delta_r . grad(phi), with the renormalised gradient over fluid neighbours (Lind "
+            "et al. 2012; Xenakis et al. 2015). Without it a shifted particle keeps its values, an error of "
+            "|delta_r| |grad phi| a step that accumulates where particles stay long, as in the stress strand "
+            "behind a cylinder (docs/method.md). Costs one more neighbour pass a step."
+        ),
+    )
 
 
 class CsphCriterion(Section):

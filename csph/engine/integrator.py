@@ -440,7 +440,9 @@ class ExtrapolatedMidpoint(PredictorCorrector):
         advance_with_extremes(s.position, s.velocity, s.density, s.position_start, s.velocity_start, s.density_start,
                               s.acceleration, s.density_rate, s.kind, n, dt, self.lower, g.box_length, g.periodic,
                               sys.walls_move, sys.options.rest_density, self._extremes_work)
-        self._extremes_taken = True  # the shift below moves positions only
+        # the shift below moves positions (and with correct_fields nudges velocity and density by delta_r .
+        # grad phi, under a tenth of a spacing's change of them): the extremes stand
+        self._extremes_taken = True
         if polymer:
             self._advance_polymer(n, dt)
         self.history_age = self.rate_age + dt

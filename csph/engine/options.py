@@ -57,6 +57,7 @@ class Options:
     shifting_coefficient: float  # 0 when shifting is off
     shifting_anticlumping: float
     shifting_max: float  # [m]
+    shifting_corrects_fields: bool  # Taylor-correct velocity, density and polymer stress to the shifted position
     integrator: str = "predictor_corrector"  # time.integrator
 
     @property
@@ -146,5 +147,6 @@ def options_from_case(case: Case) -> Options:
         shifting_coefficient=sch.particle_shifting.coefficient if sch.particle_shifting.form == "fickian" else 0.0,
         shifting_anticlumping=sch.particle_shifting.anticlumping,
         shifting_max=sch.particle_shifting.max_per_step * d0,
+        shifting_corrects_fields=sch.particle_shifting.form == "fickian" and sch.particle_shifting.correct_fields,
         integrator=case.time.integrator,
     )

@@ -22,10 +22,12 @@ from csph.sph.stress_rates import stress_rates_kernel
 from csph.sph.wall_values import wall_values_kernel
 from csph.sph.neighbours import NeighbourGrid, NeighbourList
 from csph.sph.passes import DIFFUSION_DELTA, FLUID
-from csph.sph.shifting import apply_shift, largest_norm, shifting_displacement
+from csph.sph.shifting import (apply_field_increments, apply_shift, largest_norm, shifted_field_increments,
+                               shifting_displacement)
 
 
 _NO_POLYMER = np.zeros((0, 0, 0))
+_NO_MODULI = np.zeros(0)
 _NO_STRESS = np.zeros((0, 0))
 
 
@@ -104,6 +106,7 @@ class System:
         self.shifting = options.shifting_coefficient > 0
         if self.shifting:
             state.enable_shifting()
+        self._shift_increments = None  # buffers of _correct_shifted_fields, sized on first use
         self.evaluations = 0
         # MPI: whether the neighbour list is rebuilt during a step is decided once, at the step's start, from
         # the previous step's one reduction (plan_step); None: each evaluation decides with a reduction of its own
@@ -179,9 +182,37 @@ class System:
         shifting_displacement(s.position, s.density, s.mass, s.kind, nl.start, nl.index, s.n_owned, o.h, o.spacing,
                               self.grid.period, self.grid.inverse_period, o.shifting_coefficient * o.h * speed * dt,
                               o.shifting_anticlumping, o.shifting_max, s.shift)
+        if o.shifting_corrects_fields:
+            self._correct_shifted_fields(nl)
         apply_shift(s.position, s.shift, s.kind, s.n_owned, self.grid.lower, self.grid.box_length, self.periodic)
         if self.comm.parallel:
             self.largest_shift = largest_norm(s.shift, s.kind, s.n_owned)
+
+    def _correct_shifted_fields(self, nl):
+        """Carry velocity, density and the polymer field to the shifted positions (first-order Taylor), from
+        the values before any of them moves."""
+        o = self.options
+        s = self.state
+        polymer = _NO_POLYMER
+        if o.viscoelastic:
+            polymer = s.log_conformation if o.log_conformation else s.polymer_stress
+        self.comm.exchange_halo(s, ("velocity", "log_conformation" if o.log_conformation else "polymer_stress")
+                                if o.viscoelastic else ("velocity",), moving_only=True)
+        n = s.n_owned
+        if self._shift_increments is None or self._shift_increments[0].shape[0] < n:
+            rows = s.n
+            self._shift_increments = (np.zeros((rows, s.dim), dtype=s.velocity.dtype), np.zeros(rows),
+                                      np.zeros((rows,) + polymer.shape[1:], dtype=polymer.dtype)
+                                      if polymer.shape[0] else _NO_POLYMER)
+        du, drho, dpolymer = self._shift_increments
+        shifted_field_increments(s.position, s.density, s.mass, s.kind, nl.start, nl.index, n, o.h,
+                                 self.grid.period, self.grid.inverse_period, s.shift, s.velocity, polymer,
+                                 du, drho, dpolymer)
+        moduli = (o.mode_parameters[:, 0].copy() if o.viscoelastic and not o.log_conformation else _NO_MODULI)
+        apply_field_increments(s.velocity, s.density, polymer, du, drho, dpolymer, n, moduli)
+        if o.viscoelastic and o.log_conformation:
+            log_conformation.polymer_stress_from_log(s.log_conformation, o.mode_parameters, s.kind, n,
+                                                     s.polymer_stress)
 
     def evaluate(self):
         """Rates (acceleration, density_rate) of the current state."""

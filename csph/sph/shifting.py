@@ -13,8 +13,11 @@ R = 0.2 the anti-clumping term of Monaghan (2000) and the shift capped at `max_s
 particles count in C, so fluid is not pushed into walls. A particle with a truncated kernel
 support (position divergence -sum_j V_j x_ij . grad_i W_ij below dim - 0.5, Lind et al.'s free-
 surface test) is not shifted: at a free surface C falls off outwards and shifting would push the
-surface out. Velocity and density are not re-interpolated to the new positions (the shifts are a
-small fraction of a spacing each step; Sun et al. 2017 likewise neglect the ALE terms).
+surface out. By default velocity, density and polymer stress are not re-interpolated to the new
+positions (the shifts are a small fraction of a spacing each step; Sun et al. 2017 likewise neglect
+the ALE terms). With `correct_fields` they are carried there by the first-order Taylor increment
+(shifted_field_increments; Lind et al. 2012, Xenakis et al. 2015): where particles stay long in a
+steep stress field, as in the strand behind a cylinder, the neglected increments add up.
 """
 
 from __future__ import annotations
@@ -111,3 +114,157 @@ def largest_norm(shift, kind, n_owned):
             r2 += shift[i, d] * shift[i, d]
         worst = max(worst, r2)
     return math.sqrt(worst)
+
+
+@nb.njit(cache=True, parallel=True, fastmath=FASTMATH)
+def shifted_field_increments(position, density, mass, kind, start, index, n_owned, h, period, inverse_period, shift,
+                             velocity, polymer, velocity_increment, density_increment, polymer_increment):
+    """The first-order Taylor increments delta_r_i . grad(phi)_i of velocity, density and the carried polymer
+    field (tau, or psi under the log-conformation; an empty array in Newtonian runs) at each shifted particle.
+
+    The gradient is the renormalised one over fluid neighbours only, grad phi_i = L_i^-T sum_j V_j
+    (phi_j - phi_i) grad_i W_ij with L_i = sum_j V_j (x_j - x_i) (x) grad_i W_ij, so the increment
+    is exact for a linear field even where the support is cut by a wall or a free surface (wall
+    particles carry the wall's values, not the fluid's). It is written as e_i . sum_j V_j (phi_j -
+    phi_i) grad_i W_ij with e_i = L_i^-1 delta_r_i, one weight per neighbour for all fields. Where
+    L_i is near singular (det below 0.1; 1 for a full support) the particle keeps its values."""
+    dim = position.shape[1]
+    three = dim == 3
+    modes = polymer.shape[1]
+    comps = polymer.shape[2]
+    has_polymer = polymer.shape[0] > 0
+    w0 = kernel_factor(dim, h)
+    f_scale = -10.0 * w0 / (h * h)
+    inv_h = 1.0 / h
+    for i in nb.prange(n_owned):
+        for d in range(dim):
+            velocity_increment[i, d] = 0.0
+        density_increment[i] = 0.0
+        if has_polymer:
+            for m in range(modes):
+                for c in range(comps):
+                    polymer_increment[i, m, c] = 0.0
+        if kind[i] != FLUID:
+            continue
+        sx = shift[i, 0]
+        sy = shift[i, 1]
+        sz = shift[i, 2] if three else 0.0
+        if sx == 0.0 and sy == 0.0 and sz == 0.0:
+            continue
+        # L_i = -sum_j V_j F_j dx (x) dx, symmetric
+        lxx = 0.0
+        lxy = 0.0
+        lxz = 0.0
+        lyy = 0.0
+        lyz = 0.0
+        lzz = 0.0
+        for s in range(start[i], start[i + 1]):
+            j = index[s]
+            if kind[j] != FLUID:
+                continue
+            dx = position[i, 0] - position[j, 0]
+            dx -= period[0] * np.rint(dx * inverse_period[0])
+            dy = position[i, 1] - position[j, 1]
+            dy -= period[1] * np.rint(dy * inverse_period[1])
+            dz = 0.0
+            if three:
+                dz = position[i, 2] - position[j, 2]
+                dz -= period[2] * np.rint(dz * inverse_period[2])
+            q = np.sqrt(dx * dx + dy * dy + dz * dz) * inv_h
+            t = max(2.0 - q, 0.0)
+            f = -f_scale * t * t * t * mass[j] / density[j]
+            lxx += f * dx * dx
+            lxy += f * dx * dy
+            lyy += f * dy * dy
+            if three:
+                lxz += f * dx * dz
+                lyz += f * dy * dz
+                lzz += f * dz * dz
+        # e = L^-1 shift
+        if three:
+            c00 = lyy * lzz - lyz * lyz
+            c01 = lxz * lyz - lxy * lzz
+            c02 = lxy * lyz - lxz * lyy
+            det = lxx * c00 + lxy * c01 + lxz * c02
+            if det < 0.1:
+                continue
+            c11 = lxx * lzz - lxz * lxz
+            c12 = lxy * lxz - lxx * lyz
+            c22 = lxx * lyy - lxy * lxy
+            ex = (c00 * sx + c01 * sy + c02 * sz) / det
+            ey = (c01 * sx + c11 * sy + c12 * sz) / det
+            ez = (c02 * sx + c12 * sy + c22 * sz) / det
+        else:
+            det = lxx * lyy - lxy * lxy
+            if det < 0.1:
+                continue
+            ex = (lyy * sx - lxy * sy) / det
+            ey = (lxx * sy - lxy * sx) / det
+            ez = 0.0
+        for s in range(start[i], start[i + 1]):
+            j = index[s]
+            if kind[j] != FLUID:
+                continue
+            dx = position[i, 0] - position[j, 0]
+            dx -= period[0] * np.rint(dx * inverse_period[0])
+            dy = position[i, 1] - position[j, 1]
+            dy -= period[1] * np.rint(dy * inverse_period[1])
+            dz = 0.0
+            if three:
+                dz = position[i, 2] - position[j, 2]
+                dz -= period[2] * np.rint(dz * inverse_period[2])
+            q = np.sqrt(dx * dx + dy * dy + dz * dz) * inv_h
+            t = max(2.0 - q, 0.0)
+            # V_j e . grad_i W_ij
+            weight = f_scale * t * t * t * mass[j] / density[j] * (ex * dx + ey * dy + ez * dz)
+            for d in range(dim):
+                velocity_increment[i, d] += weight * (velocity[j, d] - velocity[i, d])
+            density_increment[i] += weight * (density[j] - density[i])
+            if has_polymer:
+                for m in range(modes):
+                    for c in range(comps):
+                        polymer_increment[i, m, c] += weight * (polymer[j, m, c] - polymer[i, m, c])
+
+
+@nb.njit(cache=True, parallel=True)
+def apply_field_increments(velocity, density, polymer, velocity_increment, density_increment, polymer_increment,
+                           n_owned, moduli):
+    """Add the increments. `moduli`: each mode's G0 where `polymer` is tau (the direct form), empty where it is
+    psi = log(I + tau/G0): a linear extrapolation of tau can leave the positive-definite cone of I + tau/G0
+    where it is nearly singular, so there a mode whose shifted conformation would not be positive definite
+    keeps its value (psi is any symmetric tensor)."""
+    dim = velocity.shape[1]
+    has_polymer = polymer.shape[0] > 0
+    check = moduli.shape[0] > 0
+    for i in nb.prange(n_owned):
+        for d in range(dim):
+            velocity[i, d] += velocity_increment[i, d]
+        density[i] += density_increment[i]
+        if has_polymer:
+            for m in range(polymer.shape[1]):
+                if check and not _conformation_stays_positive(dim, polymer[i, m], polymer_increment[i, m],
+                                                              moduli[m]):
+                    continue
+                for c in range(polymer.shape[2]):
+                    polymer[i, m, c] += polymer_increment[i, m, c]
+
+
+@nb.njit(cache=True)
+def _conformation_stays_positive(dim, tau, increment, modulus):
+    """Whether I + (tau + increment)/G0 is positive definite (leading minors; tau in symmetric storage xx, yy,
+    xy, zz in 2D and xx, yy, zz, xy, xz, yz in 3D)."""
+    g = 1.0 / modulus
+    if dim == 2:
+        a = 1.0 + (tau[0] + increment[0]) * g
+        b = 1.0 + (tau[1] + increment[1]) * g
+        d = (tau[2] + increment[2]) * g
+        c = 1.0 + (tau[3] + increment[3]) * g if tau.shape[0] > 3 else 1.0
+        return a > 0.0 and a * b - d * d > 0.0 and c > 0.0
+    a = 1.0 + (tau[0] + increment[0]) * g
+    b = 1.0 + (tau[1] + increment[1]) * g
+    c = 1.0 + (tau[2] + increment[2]) * g
+    d = (tau[3] + increment[3]) * g
+    e = (tau[4] + increment[4]) * g
+    f = (tau[5] + increment[5]) * g
+    det = a * (b * c - f * f) - d * (d * c - f * e) + e * (d * f - b * e)
+    return a > 0.0 and a * b - d * d > 0.0 and det > 0.0
