@@ -10,6 +10,13 @@ profile between successive resolutions, relative to the profile's range on the f
     python scripts/cylinder_channel_profiles.py --we 0.06,0.6,1 --across 24,32,48,64
     python scripts/cylinder_channel_profiles.py --we 0.6 --across 64,96 --cache runs/profiles   # resumable
     python scripts/cylinder_channel_profiles.py --we 1 --across 96 --series 2 --end 80   # the start-up's settling
+    python scripts/cylinder_channel_profiles.py --we 1 --across 48,64,96 --end 150 --average 26 --window 100 \
+        --align --set scheme.density_diffusion.form=delta_sph --cache runs/profiles   # stop 19's long averages
+
+Each report gives the gap flow ratio: the mean over the samples of the larger of the flow rates through the
+gaps above and below the cylinder over the smaller (1 for the symmetric flow; at We 1 csph's flow swings from
+one gap to the other, the less the finer the particles). --align adds each path's profile taken on the
+branch whose upper gap carries more (mirrored otherwise), as "<path>.aligned".
 
 --we sets the force for lambda U / r_c at Lr = 6 (MEAN_VELOCITY_PER_FORCE) and raises the sound speed as
 sqrt(F); without it the case's force gives We 0.125 here (its U is twice that of Lr = 2.5).
