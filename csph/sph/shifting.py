@@ -30,6 +30,7 @@ import numpy as np
 from csph.physics.kernels import kernel_factor
 from csph.sph.compile import FASTMATH
 from csph.sph.kinds import FLUID
+from csph.sph.pair_geometry import pair_offset
 
 
 @nb.njit(cache=True, parallel=True, fastmath=FASTMATH)
@@ -162,16 +163,8 @@ def shifted_field_increments(position, density, mass, kind, start, index, n_owne
             j = index[s]
             if kind[j] != FLUID:
                 continue
-            dx = position[i, 0] - position[j, 0]
-            dx -= period[0] * np.rint(dx * inverse_period[0])
-            dy = position[i, 1] - position[j, 1]
-            dy -= period[1] * np.rint(dy * inverse_period[1])
-            dz = 0.0
-            if three:
-                dz = position[i, 2] - position[j, 2]
-                dz -= period[2] * np.rint(dz * inverse_period[2])
-            q = np.sqrt(dx * dx + dy * dy + dz * dz) * inv_h
-            t = max(2.0 - q, 0.0)
+            dx, dy, dz = pair_offset(position, i, j, three, True, period, inverse_period)
+            t = max(2.0 - np.sqrt(dx * dx + dy * dy + dz * dz) * inv_h, 0.0)
             f = -f_scale * t * t * t * mass[j] / density[j]
             lxx += f * dx * dx
             lxy += f * dx * dy
@@ -205,16 +198,8 @@ def shifted_field_increments(position, density, mass, kind, start, index, n_owne
             j = index[s]
             if kind[j] != FLUID:
                 continue
-            dx = position[i, 0] - position[j, 0]
-            dx -= period[0] * np.rint(dx * inverse_period[0])
-            dy = position[i, 1] - position[j, 1]
-            dy -= period[1] * np.rint(dy * inverse_period[1])
-            dz = 0.0
-            if three:
-                dz = position[i, 2] - position[j, 2]
-                dz -= period[2] * np.rint(dz * inverse_period[2])
-            q = np.sqrt(dx * dx + dy * dy + dz * dz) * inv_h
-            t = max(2.0 - q, 0.0)
+            dx, dy, dz = pair_offset(position, i, j, three, True, period, inverse_period)
+            t = max(2.0 - np.sqrt(dx * dx + dy * dy + dz * dz) * inv_h, 0.0)
             # V_j e . grad_i W_ij
             weight = f_scale * t * t * t * mass[j] / density[j] * (ex * dx + ey * dy + ez * dz)
             for d in range(dim):
