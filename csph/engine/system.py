@@ -107,6 +107,9 @@ class System:
         if self.shifting:
             state.enable_shifting()
         self._shift_increments = None  # buffers of _correct_shifted_fields, sized on first use
+        # each mode's G0 where the carried polymer field is tau (its shifted value must stay positive definite)
+        self._shift_moduli = (np.ascontiguousarray(options.mode_parameters[:, 0])
+                              if options.viscoelastic and not options.log_conformation else _NO_MODULI)
         self.evaluations = 0
         # MPI: whether the neighbour list is rebuilt during a step is decided once, at the step's start, from
         # the previous step's one reduction (plan_step); None: each evaluation decides with a reduction of its own
@@ -193,11 +196,9 @@ class System:
         the values before any of them moves."""
         o = self.options
         s = self.state
-        polymer = _NO_POLYMER
-        if o.viscoelastic:
-            polymer = s.log_conformation if o.log_conformation else s.polymer_stress
-        self.comm.exchange_halo(s, ("velocity", "log_conformation" if o.log_conformation else "polymer_stress")
-                                if o.viscoelastic else ("velocity",), moving_only=True)
+        carried = ("log_conformation" if o.log_conformation else "polymer_stress",) if o.viscoelastic else ()
+        polymer = getattr(s, carried[0]) if carried else _NO_POLYMER
+        self.comm.exchange_halo(s, ("velocity",) + carried, moving_only=True)
         n = s.n_owned
         if self._shift_increments is None or self._shift_increments[0].shape[0] < n:
             rows = s.n
@@ -208,8 +209,7 @@ class System:
         shifted_field_increments(s.position, s.density, s.mass, s.kind, nl.start, nl.index, n, o.h,
                                  self.grid.period, self.grid.inverse_period, s.shift, s.velocity, polymer,
                                  du, drho, dpolymer)
-        moduli = (o.mode_parameters[:, 0].copy() if o.viscoelastic and not o.log_conformation else _NO_MODULI)
-        apply_field_increments(s.velocity, s.density, polymer, du, drho, dpolymer, n, moduli)
+        apply_field_increments(s.velocity, s.density, polymer, du, drho, dpolymer, n, self._shift_moduli)
         if o.viscoelastic and o.log_conformation:
             log_conformation.polymer_stress_from_log(s.log_conformation, o.mode_parameters, s.kind, n,
                                                      s.polymer_stress)
