@@ -8,7 +8,7 @@ profile between successive resolutions, relative to the profile's range on the f
 
     python scripts/cylinder_channel_profiles.py [--across 24,32,48] [--end 50] [--force 5e-5]
     python scripts/cylinder_channel_profiles.py --we 0.06,0.6,1 --across 24,32,48,64
-    python scripts/cylinder_channel_profiles.py --we 0.6 --across 64,96 --cache runs/profiles   # resumable
+    python scripts/cylinder_channel_profiles.py --we 0.6 --across 64,96 --cache runs/profiles   # resumable (below)
     python scripts/cylinder_channel_profiles.py --we 1 --across 96 --series 2 --end 80   # the start-up's settling
     python scripts/cylinder_channel_profiles.py --we 1 --across 48,64,96 --end 150 --average 26 --window 100 \
         --align --set scheme.density_diffusion.form=delta_sph --cache runs/profiles   # stop 19's long averages
@@ -39,6 +39,7 @@ import numpy as np
 from csph.analysis.sampling import shepard_sample
 from csph.case.loader import load_case
 from csph.engine.simulation import Simulation
+from csph.io.checkpoint import read_checkpoint, restore_simulation, write_checkpoint
 
 LC, H, RC = 0.12, 0.08, 0.02
 XC, YC = LC / 2, H / 2
@@ -111,21 +112,59 @@ def gap_flows(position, velocity, volume, h):
 
 
 def run(across: int, end: float, force: float | None = None, sound_speed: float | None = None,
-        extra: tuple[str, ...] = (), average: int = 1, window: float = 5.0, align: bool = False):
+        extra: tuple[str, ...] = (), average: int = 1, window: float = 5.0, align: bool = False,
+        resume: Path | None = None, every: float = 10.0):
     """The profiles, mean velocity and fluid count; with `align`, also each path's profile taken on the branch
     where the gap above the cylinder carries the larger flow ("<path>.aligned": each sample mirrored in y = y_c
     where the gap below carries more, tau_xy changing sign), since at We 1 the flow breaks its up-down symmetry,
     to either side in turn (docs/validation.md). Also returned: the mean ratio of the larger gap flow to the
-    smaller."""
+    smaller.
+
+    With `resume` (a path without suffix), the run writes a checkpoint (resume.h5) and its samples so far
+    (resume.npz) every `every` seconds of simulated time and after each sample, and a later call with the same
+    `resume` goes on from there: a fine level can take several sessions."""
     case = case_of(across, force, sound_speed, extra)
-    sim = Simulation(case)
     h = case.particles.spacing * case.particles.smoothing_ratio
     # the profiles and the mean velocity averaged over `average` samples equally spaced over the last
     # `window` seconds (one sample at `end` by default): a single snapshot carries the particles' noise
     times = [end] if average <= 1 else list(np.linspace(end - window, end, average))
-    out, means, ratios = {}, [], []
-    for t in times:
+    out, means, ratios, done, earlier_seconds = {}, [], [], 0, 0.0
+    start = time.perf_counter()
+    if resume is not None and resume.with_suffix(".h5").exists() and resume.with_suffix(".npz").exists():
+        sim = restore_simulation(read_checkpoint(resume.with_suffix(".h5")), case)
+        partial = np.load(resume.with_suffix(".npz"), allow_pickle=False)
+        meta = json.loads(str(partial["meta"]))
+        means, ratios, done, earlier_seconds = meta["means"], meta["ratios"], meta["done"], meta["seconds"]
+        out = {name: partial[name] for name in meta["paths"]}
+        print(f"# {across} across: resumed at t = {sim.time:.6g} s with {done} of {len(times)} samples", flush=True)
+    else:
+        sim = Simulation(case)
+
+    def save():
+        if resume is None:
+            return
+        resume.parent.mkdir(parents=True, exist_ok=True)
+        # the samples first: a checkpoint is never newer than the samples that go with it
+        meta = dict(means=means, ratios=ratios, done=done, paths=list(out), time=sim.time,
+                    seconds=earlier_seconds + time.perf_counter() - start)
+        np.savez(resume.with_suffix(".tmp.npz"), meta=json.dumps(meta), **out)
+        if resume.with_suffix(".h5").exists():
+            # the old checkpoint must not pair with the new samples if the write below is cut short
+            resume.with_suffix(".h5").unlink()
+        resume.with_suffix(".tmp.npz").replace(resume.with_suffix(".npz"))
+        write_checkpoint(resume.with_suffix(".h5"), sim, case.model_dump_json())
+
+    def advance(t):
+        while resume is not None and sim.time < t - 1e-12:
+            # checkpoints at multiples of `every`: the same times whether the run was resumed or not
+            stop = min(t, (np.floor(sim.time / every + 1e-9) + 1.0) * every)
+            sim.advance_to(float(stop))
+            if stop < t:
+                save()
         sim.advance_to(t)
+
+    for t in times[done:]:
+        advance(t)
         s = sim.state
         fluid = s.kind == 0
         tau = s.polymer_stress[fluid, 0]
@@ -143,11 +182,16 @@ def run(across: int, end: float, force: float | None = None, sound_speed: float 
                     sample[:, 1] *= -1.0
                 out[name + ".aligned"] = out.get(name + ".aligned", 0.0) + sample / len(times)
         means.append(float((volume * s.velocity[fluid, 0]).sum() / (LC * H)))
+        done += 1
+        save()
+    fluid = sim.state.kind == 0
     mean = float(np.mean(means))
-    return out, mean, int(fluid.sum()), float(np.mean(ratios))
+    seconds = earlier_seconds + time.perf_counter() - start  # over every session the run took
+    return out, mean, int(fluid.sum()), float(np.mean(ratios)), seconds
 
 
-def cached_run(cache: Path | None, across: int, end: float, force, sound_speed, extra, average, window, align):
+def cached_run(cache: Path | None, across: int, end: float, force, sound_speed, extra, average, window, align,
+               every: float = 10.0):
     """`run`, kept in `cache` (one .npz per run, named by a hash of its settings) so that a finer level can
     be added later without running the coarser ones again."""
     settings = dict(across=across, end=end, force=force, sound_speed=sound_speed, extra=list(extra),
@@ -161,14 +205,16 @@ def cached_run(cache: Path | None, across: int, end: float, force, sound_speed, 
         meta = json.loads(str(data["meta"]))
         return ({name: data[name] for name in meta["paths"]}, meta["mean"], meta["fluid"],
                 meta.get("gap_ratio", float("nan")))
-    start = time.perf_counter()
-    profiles, mean, fluid, gap_ratio = run(across, end, force, sound_speed, extra, average, window, align)
-    seconds = time.perf_counter() - start
+    resume = cache / f"partial_{across}_{key}" if cache is not None else None
+    profiles, mean, fluid, gap_ratio, seconds = run(across, end, force, sound_speed, extra, average, window, align, resume,
+                                           every)
     print(f"# {across} across: {fluid} fluid particles, {seconds:.0f} s", flush=True)
     if path is not None:
         cache.mkdir(parents=True, exist_ok=True)
         meta = dict(settings, paths=list(profiles), mean=mean, fluid=fluid, seconds=seconds, gap_ratio=gap_ratio)
         np.savez(path, meta=json.dumps(meta), **profiles)
+        for suffix in (".h5", ".npz"):
+            resume.with_suffix(suffix).unlink(missing_ok=True)
     return profiles, mean, fluid, gap_ratio
 
 
@@ -201,6 +247,9 @@ def main():
                     help="take each sample on the branch where the gap above the cylinder carries more flow")
     ap.add_argument("--cache", type=Path, help="folder keeping each run's profiles, so a rerun with a further "
                                                 "--across level runs only the new one")
+    ap.add_argument("--checkpoint-every", type=float, default=10.0, metavar="SECONDS",
+                    help="with --cache, a run writes a checkpoint every SECONDS of simulated time and a rerun "
+                         "goes on from the last one")
     ap.add_argument("--series", type=float, metavar="SECONDS",
                     help="instead of the profiles, print the mean velocity every SECONDS up to --end, at each level")
     args = ap.parse_args()
@@ -215,7 +264,7 @@ def main():
         return
     for we, force, sound_speed in settings:
         results = {n: cached_run(args.cache, n, args.end, force, sound_speed, tuple(args.set), args.average,
-                                 args.window, args.align) for n in levels}
+                                 args.window, args.align, args.checkpoint_every) for n in levels}
         report = convergence(levels, results)
         finest_mean = results[levels[-1]][1]
         report.update(we_asked=we, we_measured=LAMBDA * finest_mean / RC, body_force=force, sound_speed=sound_speed,
