@@ -38,6 +38,7 @@ import numpy as np
 
 from csph.analysis.sampling import shepard_sample
 from csph.case.loader import load_case
+from csph.engine.options import shifting_detects_surfaces
 from csph.engine.simulation import Simulation
 from csph.io.checkpoint import read_checkpoint, restore_simulation, write_checkpoint
 
@@ -198,6 +199,10 @@ def cached_run(cache: Path | None, across: int, end: float, force, sound_speed, 
                     average=average, window=window)
     if align:
         settings["align"] = True  # (runs without it keep their earlier names)
+    if not shifting_detects_surfaces(case_of(across, force, sound_speed, extra)):
+        # since stop 20 a confined case shifts every particle (free_surface: auto); runs from before, which left
+        # particles in voids unshifted, keep their names
+        settings["shifts_voids"] = True
     key = hashlib.sha1(json.dumps(settings, sort_keys=True).encode()).hexdigest()[:16]
     path = cache / f"profiles_{across}_{key}.npz" if cache is not None else None
     if path is not None and path.exists():

@@ -144,9 +144,10 @@ def momentum_rate(position, velocity, ghost, density, pressure, stress_full, mas
 
 
 def shifting_displacement(position, density, mass, kind, h, spacing, box_length, periodic, diffusivity,
-                          anticlumping, max_shift):
+                          anticlumping, max_shift, detect_surface=True):
     """Fickian shift -D sum_j V_j (1 + R (W_ij / W(d0))^4) grad_i W_ij for fluid particles with a full
-    kernel support (position divergence >= dim - 0.5), capped at max_shift."""
+    kernel support (position divergence >= dim - 0.5; all of them without `detect_surface`), capped at
+    max_shift."""
     dim = position.shape[1]
     x, r = pairs(position, box_length, periodic)
     g = grad_w(x, r, h, dim)
@@ -158,7 +159,7 @@ def shifting_displacement(position, density, mass, kind, h, spacing, box_length,
         sel[i] = False
         grad_c = np.einsum("j,j,ja->a", vol[sel], 1 + anticlumping * w[i, sel] ** 4, g[i, sel])
         divergence = -np.einsum("j,ja,ja->", vol[sel], x[i, sel], g[i, sel])
-        if divergence < dim - 0.5:
+        if detect_surface and divergence < dim - 0.5:
             continue
         s = -diffusivity * grad_c
         length = np.linalg.norm(s)

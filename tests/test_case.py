@@ -720,3 +720,17 @@ def test_quadratic_eos_with_xpp_is_a_warning():
     data["equation_of_state"]["form"] = "quadratic"
     errors, warnings = check_case(load_case_text(dump(data), "case.yaml", ()))
     assert errors == [] and any("cannot balance the XPP model's normal-stress differences" in w for w in warnings)
+
+
+@pytest.mark.parametrize("name,mode,detects", [
+    ("cylinder_channel_oldroyd_b.yaml", "auto", False),   # fluid fills the walls and the periodic sides
+    ("taylor_green.yaml", "auto", False),                 # periodic on every side
+    ("jet_2d.yaml", "auto", True),                        # an inlet's jet
+    ("cylinder_channel_oldroyd_b.yaml", "detect", True),
+    ("jet_2d.yaml", "none", False),
+])
+def test_shifting_leaves_truncated_supports_alone_only_where_the_case_has_a_free_surface(name, mode, detects):
+    from csph.engine.options import options_from_case
+
+    case = load_case(ROOT / "cases" / name, [f"scheme.particle_shifting.free_surface={mode}"]).case
+    assert options_from_case(case).shifting_surface_divergence == (case.dimension - 0.5 if detects else -math.inf)

@@ -354,14 +354,17 @@ def test_shifting_displacement(dim, periodic):
     period = np.where(s["per"], extent, 0.0)
     inverse = np.where(s["per"], 1 / extent, 0.0)
     d0 = 0.1
-    # the cap binds for some particles and not for others
-    for max_shift in (1.0, 0.002):
+    # the cap binds for some particles and not for others; with free_surface: none (surface divergence -inf)
+    # the particles the test leaves out at the set's edges are shifted too
+    for max_shift, detect in ((1.0, True), (0.002, True), (1.0, False)):
         shift = np.zeros((n, dim))
         shifting_displacement(s["position"], s["density"], s["mass"], s["kind"], s["nl"].start, s["nl"].index, n,
-                              s["h"], d0, period, inverse, 1e-3, 0.2, max_shift, shift)
+                              s["h"], d0, period, inverse, 1e-3, 0.2, max_shift, dim - 0.5 if detect else -np.inf,
+                              shift)
         want = ref.shifting_displacement(s["position"], s["density"], s["mass"], s["kind"], s["h"], d0, s["box"],
-                                         s["per"], 1e-3, 0.2, max_shift)
-        assert np.abs(want).max() > 0 and np.any(np.all(want == 0, axis=1) & (s["kind"] == 0))
+                                         s["per"], 1e-3, 0.2, max_shift, detect)
+        unshifted = np.all(want == 0, axis=1) & (s["kind"] == 0)
+        assert np.abs(want).max() > 0 and (np.any(unshifted) if detect else not np.any(unshifted))
         np.testing.assert_allclose(shift, want, rtol=1e-9, atol=1e-9 * np.abs(want).max())
 
 

@@ -57,6 +57,7 @@ class Options:
     shifting_coefficient: float  # 0 when shifting is off
     shifting_anticlumping: float
     shifting_max: float  # [m]
+    shifting_surface_divergence: float  # below it a particle counts as at a free surface and is not shifted
     shifting_corrects_fields: bool  # Taylor-correct velocity, density and polymer stress to the shifted position
     integrator: str = "predictor_corrector"  # time.integrator
 
@@ -103,6 +104,15 @@ class Options:
         return limits
 
 
+def shifting_detects_surfaces(case: Case) -> bool:
+    """Whether particle shifting leaves particles with a truncated support unshifted, as at a free surface
+    (scheme.particle_shifting.free_surface; auto: where the case has a free surface)."""
+    from csph.case.checks import has_free_surface
+
+    mode = case.scheme.particle_shifting.free_surface
+    return mode == "detect" or (mode == "auto" and has_free_surface(case))
+
+
 def options_from_case(case: Case) -> Options:
     d0 = case.particles.spacing
     h = case.particles.smoothing_ratio * d0
@@ -147,6 +157,7 @@ def options_from_case(case: Case) -> Options:
         shifting_coefficient=sch.particle_shifting.coefficient if sch.particle_shifting.form == "fickian" else 0.0,
         shifting_anticlumping=sch.particle_shifting.anticlumping,
         shifting_max=sch.particle_shifting.max_per_step * d0,
+        shifting_surface_divergence=case.dimension - 0.5 if shifting_detects_surfaces(case) else -math.inf,
         shifting_corrects_fields=sch.particle_shifting.form == "fickian" and sch.particle_shifting.correct_fields,
         integrator=case.time.integrator,
     )

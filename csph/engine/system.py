@@ -184,7 +184,7 @@ class System:
         self.comm.exchange_halo(s, ("position", "density"), moving_only=True)
         shifting_displacement(s.position, s.density, s.mass, s.kind, nl.start, nl.index, s.n_owned, o.h, o.spacing,
                               self.grid.period, self.grid.inverse_period, o.shifting_coefficient * o.h * speed * dt,
-                              o.shifting_anticlumping, o.shifting_max, s.shift)
+                              o.shifting_anticlumping, o.shifting_max, o.shifting_surface_divergence, s.shift)
         if o.shifting_corrects_fields:
             self._correct_shifted_fields(nl)
         apply_shift(s.position, s.shift, s.kind, s.n_owned, self.grid.lower, self.grid.box_length, self.periodic)

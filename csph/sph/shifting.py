@@ -13,7 +13,9 @@ R = 0.2 the anti-clumping term of Monaghan (2000) and the shift capped at `max_s
 particles count in C, so fluid is not pushed into walls. A particle with a truncated kernel
 support (position divergence -sum_j V_j x_ij . grad_i W_ij below dim - 0.5, Lind et al.'s free-
 surface test) is not shifted: at a free surface C falls off outwards and shifting would push the
-surface out. By default velocity, density and polymer stress are not re-interpolated to the new
+surface out. A confined flow (`free_surface: none`) skips the test: there, a particle with a truncated
+support sits in a void inside the fluid, as a clump of particles leaves around itself, and shifting must
+close it. By default velocity, density and polymer stress are not re-interpolated to the new
 positions (the shifts are a small fraction of a spacing each step; Sun et al. 2017 likewise neglect
 the ALE terms). With `correct_fields` they are carried there by the first-order Taylor increment
 (shifted_field_increments; Lind et al. 2012, Xenakis et al. 2015): where particles stay long in a
@@ -35,8 +37,10 @@ from csph.sph.pair_geometry import pair_offset
 
 @nb.njit(cache=True, parallel=True, fastmath=FASTMATH)
 def shifting_displacement(position, density, mass, kind, start, index, n_owned, h, spacing, period, inverse_period,
-                          diffusivity, anticlumping, max_shift, shift):
-    """shift_i = -diffusivity grad C_i for interior fluid particles (zero elsewhere), |shift| <= max_shift."""
+                          diffusivity, anticlumping, max_shift, surface_divergence, shift):
+    """shift_i = -diffusivity grad C_i for interior fluid particles (zero elsewhere), |shift| <= max_shift; a
+    particle whose position divergence is below `surface_divergence` counts as at a free surface (dim - 0.5;
+    -inf where the case has none)."""
     dim = position.shape[1]
     three = dim == 3
     w0 = kernel_factor(dim, h)
@@ -45,7 +49,6 @@ def shifting_displacement(position, density, mass, kind, start, index, n_owned, 
     q0 = spacing / h
     w_d0 = w0 * (2.0 - q0) ** 4 * (2.0 * q0 + 1.0)
     inv_w_d0 = 1.0 / w_d0
-    surface_divergence = dim - 0.5
     for i in nb.prange(n_owned):
         for d in range(dim):
             shift[i, d] = 0.0
