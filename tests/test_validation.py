@@ -376,7 +376,7 @@ def cylinder_array_darcy_error(spacing, t=30.0):
 
 
 def test_cylinder_array_darcy_velocity_against_sangani_acrivos():
-    # measured at t = 30 s: +8.4 % at 20 across, +3.5 % at 40, +3.5 % at 80
+    # measured at t = 30 s: +8.4 % at 20 across, +3.9 % at 40 (stop 20), +3.5 % at 80 (earlier)
     coarse, medium = cylinder_array_darcy_error(0.005), cylinder_array_darcy_error(0.0025)
     assert abs(medium) < 0.05 and abs(medium) < abs(coarse), (coarse, medium)
 
