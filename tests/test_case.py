@@ -726,7 +726,7 @@ def test_quadratic_eos_with_xpp_is_a_warning():
     ("cylinder_channel_oldroyd_b.yaml", "auto", False),   # fluid fills the walls and the periodic sides
     ("taylor_green.yaml", "auto", False),                 # periodic on every side
     ("jet_2d.yaml", "auto", True),                        # an inlet's jet
-    ("cylinder_channel_oldroyd_b.yaml", "detect", True),
+    ("cylinder_channel_oldroyd_b.yaml", "divergence", True),
     ("jet_2d.yaml", "none", False),
 ])
 def test_shifting_leaves_truncated_supports_alone_only_where_the_case_has_a_free_surface(name, mode, detects):

@@ -22,7 +22,7 @@ CASES = Path(__file__).resolve().parents[1] / "cases"
     # 20; the confined case's default now shifts them and the run finishes): the particles clump at the stagnation
     # points by t = 0.12 s
     ("taylor_green.yaml", ["particles.smoothing_ratio=1.0", "particles.spacing=0.04", "time.end=0.5",
-                           "scheme.particle_shifting.free_surface=detect"], "density-error"),
+                           "scheme.particle_shifting.free_surface=divergence"], "density-error"),
 ])
 def test_extreme_runs_are_stopped_by_the_guard_with_their_cause(tmp_path, case, sets, check):
     args = ["run", str(CASES / case), "-o", str(tmp_path / "run"), "--no-progress"]

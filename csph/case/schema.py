@@ -140,16 +140,16 @@ class ParticleShifting(Section):
     max_per_step: float = Field(
         0.1, gt=0, le=0.5, description="Largest shift of a particle in one step, as a fraction of the spacing d0 [-]."
     )
-    free_surface: Literal["auto", "detect", "none"] = Field(
+    free_surface: Literal["auto", "divergence", "none"] = Field(
         "auto",
         description=(
-            "detect: a particle whose kernel support is truncated (position divergence below dim - 0.5) is at a "
-            "free surface and is not shifted. none, for confined flows (fluid filling its walls and periodic "
-            "sides): every fluid particle is shifted, since there a truncated support is a void inside the "
+            "Which particles count as at a free surface and are not shifted. divergence: those whose kernel "
+            "support is truncated (position divergence below dim - 0.5; Lind et al. 2012). none, for confined "
+            "flows: every fluid particle is shifted, since there a truncated support is a void inside the "
             "fluid, such as a clump of particles leaves around itself, which shifting must close (left "
-            "unshifted, such clumps stopped an Oldroyd-B cylinder channel at 128 across; docs/method.md). "
+            "unshifted, such a clump stopped an Oldroyd-B cylinder channel at 128 across; docs/method.md). "
             "auto: none where the case has no free surface (no inlet, and the fluid blocks fill their closed "
-            "walls and periodic sides), detect otherwise."
+            "walls and periodic sides), divergence otherwise."
         ),
     )
     correct_fields: bool = Field(

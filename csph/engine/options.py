@@ -110,7 +110,7 @@ def shifting_detects_surfaces(case: Case) -> bool:
     from csph.case.checks import has_free_surface
 
     mode = case.scheme.particle_shifting.free_surface
-    return mode == "detect" or (mode == "auto" and has_free_surface(case))
+    return mode == "divergence" or (mode == "auto" and has_free_surface(case))
 
 
 def options_from_case(case: Case) -> Options:
