@@ -12,6 +12,12 @@ profile between successive resolutions, relative to the profile's range on the f
     python scripts/cylinder_channel_profiles.py --we 1 --across 96 --series 2 --end 80   # the start-up's settling
     python scripts/cylinder_channel_profiles.py --we 1 --across 48,64,96 --end 150 --average 26 --window 100 \
         --align --set scheme.density_diffusion.form=delta_sph --cache runs/profiles   # stop 19's long averages
+    # stop 20's: the same with --set scheme.particle_shifting.free_surface=none (what auto now does here), and
+    # --across 128 added (resumable)
+
+With --cache, a run writes a checkpoint of its simulation and its samples so far every --checkpoint-every
+seconds of simulated time (runs/profiles/partial_<across>_<key>.h5 and .npz); the same command run again goes
+on from the last one, bit for bit, so a fine level may take several sessions.
 
 Each report gives the gap flow ratio: the mean over the samples of the larger of the flow rates through the
 gaps above and below the cylinder over the smaller (1 for the symmetric flow; at We 1 csph's flow swings from
