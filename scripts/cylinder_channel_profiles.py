@@ -144,6 +144,8 @@ def run(across: int, end: float, force: float | None = None, sound_speed: float 
         means, ratios, done, earlier_seconds = meta["means"], meta["ratios"], meta["done"], meta["seconds"]
         out = {name: partial[name] for name in meta["paths"]}
         print(f"# {across} across: resumed at t = {sim.time:.6g} s with {done} of {len(times)} samples", flush=True)
+        if abs(meta["time"] - sim.time) > 1e-9:
+            print(f"# note: the samples were saved at t = {meta['time']:.6g} s, after the checkpoint", flush=True)
     else:
         sim = Simulation(case)
 
@@ -151,15 +153,16 @@ def run(across: int, end: float, force: float | None = None, sound_speed: float 
         if resume is None:
             return
         resume.parent.mkdir(parents=True, exist_ok=True)
-        # the samples first: a checkpoint is never newer than the samples that go with it
         meta = dict(means=means, ratios=ratios, done=done, paths=list(out), time=sim.time,
                     seconds=earlier_seconds + time.perf_counter() - start)
+        # both files are written in full under other names first, then renamed one after the other, so a run
+        # cut short at any point leaves a checkpoint and samples that belong together (or, between the two
+        # renames, samples one sample ahead of the checkpoint, which the resumed run reports and keeps: each
+        # sample was taken on a whole run)
+        write_checkpoint(resume.with_suffix(".tmp.h5"), sim, case.model_dump_json())
         np.savez(resume.with_suffix(".tmp.npz"), meta=json.dumps(meta), **out)
-        if resume.with_suffix(".h5").exists():
-            # the old checkpoint must not pair with the new samples if the write below is cut short
-            resume.with_suffix(".h5").unlink()
         resume.with_suffix(".tmp.npz").replace(resume.with_suffix(".npz"))
-        write_checkpoint(resume.with_suffix(".h5"), sim, case.model_dump_json())
+        resume.with_suffix(".tmp.h5").replace(resume.with_suffix(".h5"))
 
     def advance(t):
         while resume is not None and sim.time < t - 1e-12:
