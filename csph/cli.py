@@ -258,8 +258,14 @@ def validate(case: CaseArgument, set_: SetOption = None) -> None:
         row("fluid", f"{f.model}, rho0 = {_s(f.density)} kg/m^3, nu0 = {_s(f.kinematic_viscosity)} m^2/s, "
             f"beta0 = {_s(f.solvent_ratio)}; {len(params)} mode(s): {modes}")
     sch = c.scheme
+    shifting = sch.particle_shifting.form
+    if shifting != "none":
+        from csph.engine.options import shifting_detects_surfaces
+
+        shifting += (" (free-surface particles left alone)" if shifting_detects_surfaces(c)
+                     else " (every fluid particle, voids included)")
     row("scheme", f"gradient {sch.gradient}, viscosity {sch.viscous_form}, diffusion {sch.density_diffusion.form}, "
-        f"artificial viscosity {_s(sch.artificial_viscosity.coefficient)}, shifting {sch.particle_shifting.form}")
+        f"artificial viscosity {_s(sch.artificial_viscosity.coefficient)}, shifting {shifting}")
     row("spacing d0", f"{_s(d.d0)} m")
     row("smoothing h", f"{_s(d.h)} m (h/d0 = {_s(c.particles.smoothing_ratio)}), support 2h = {_s(d.support_radius)} m")
     limits = ", ".join(

@@ -119,6 +119,20 @@ def test_validate_gives_the_extrapolated_midpoints_limits_and_cost(case, ratio):
     assert viscous[1] == pytest.approx(viscous[0] / 3, rel=1e-3)
 
 
+@pytest.mark.parametrize("case, sets, shifting", [
+    ("cylinder_channel_oldroyd_b", [], "shifting fickian (every fluid particle, voids included)"),
+    ("cylinder_channel_oldroyd_b", ["scheme.particle_shifting.free_surface=divergence"],
+     "shifting fickian (free-surface particles left alone)"),
+    ("jet_2d", [], "shifting fickian (free-surface particles left alone)"),
+])
+def test_validate_says_which_particles_shifting_moves(case, sets, shifting):
+    path = Path(__file__).resolve().parent.parent / "cases" / f"{case}.yaml"
+    args = [a for s in sets for a in ("--set", s)]
+    result = invoke("validate", path, *args)
+    assert result.exit_code == 0, result.output
+    assert shifting in " ".join(result.stdout.split())
+
+
 def test_validate_names_the_moving_walls():
     case = Path(__file__).resolve().parent.parent / "cases" / "dam_break_gate.yaml"
     result = invoke("validate", case, "--set", "walls.1.motion={velocity: [0.0, 1.2], start: 0.01, end: 0.1}")
