@@ -10,6 +10,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from csph.case.checks import has_free_surface
 from csph.case.derived import damped_limit_scale
 from csph.case.schema import Case
 from csph.physics.eos import EOS_CODES
@@ -107,8 +108,6 @@ class Options:
 def shifting_detects_surfaces(case: Case) -> bool:
     """Whether particle shifting leaves particles with a truncated support unshifted, as at a free surface
     (scheme.particle_shifting.free_surface; auto: where the case has a free surface)."""
-    from csph.case.checks import has_free_surface
-
     mode = case.scheme.particle_shifting.free_surface
     return mode == "divergence" or (mode == "auto" and has_free_surface(case))
 
