@@ -13,9 +13,10 @@
 #     or, at 1/10 of the steps, raise U instead (Re 0.24 or 0.4; scripts/cylinder_vortex.py does this):
 #     --set body_force=[4.9e-3,0] --set equation_of_state.sound_speed=0.2   (8.2e-3 and 0.26 for We 1)
 #     At We 1 the flow swings from one gap to the other at coarse spacings (more flow above the cylinder
-#     than below, or the reverse, by 14, 9, 0.7 % on average over t = 50-150 s at 48, 64, 96 particles across
-#     the channel at Lr = 6, though by up to 5 % at every spacing tried during the start-up), and the profiles
-#     still change by 7 to 22 % from 64 to 96 across (docs/validation.md): take 96 across or more, and
+#     than below, or the reverse, by 14, 9, 0.7, 0.5 % on average over t = 50-150 s at 48, 64, 96, 128
+#     particles across the channel at Lr = 6, though by up to 5 % at every spacing tried during the
+#     start-up). Its velocity profiles change by 6 to 16 % a step up to 96 across and by 1.9 to 2.9 % from
+#     96 to 128, its stress profiles by 2.6 to 15 % (docs/validation.md): take 96 across or more, and
 #     delta-SPH diffusion (--set scheme.density_diffusion.form=delta_sph). Shifting moves every particle here,
 #     voids included (particle_shifting.free_surface: auto, as this flow has no free surface).
 #   the paper's 71 particles across the channel: --set particles.spacing=0.0011267606
