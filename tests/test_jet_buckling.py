@@ -31,8 +31,9 @@ D = 0.004
 COARSE = ["particles.spacing=1e-3", "walls.0.max=[0.04, 0.07]", "inlets.0.centre=[0.02, 0.07]"]
 
 
-def bends(overrides, times):
-    case = load_case(ROOT / "cases" / "jet_2d.yaml", COARSE + list(overrides)).case
+def jet_measure(case_file, overrides, times, column):
+    """diagnostics' `column` of the case at each of `times`, checking that no particle is lost."""
+    case = load_case(ROOT / "cases" / case_file, list(overrides)).case
     sim = Simulation(case)
     fill = FillMeasures(case, sim.scene)
     out = []
@@ -40,8 +41,12 @@ def bends(overrides, times):
         sim.advance_to(t)
         row = fill.measure(sim.state, sim.system.neighbours.outside, t)
         assert row["lost_particles"] == 0
-        out.append(row["inlet0_bend"])
+        out.append(row[column])
     return np.array(out)
+
+
+def bends(overrides, times):
+    return jet_measure("jet_2d.yaml", COARSE + list(overrides), times, "inlet0_bend")
 
 
 TIMES = np.round(np.arange(0.15, 0.3001, 0.01), 6)
@@ -98,16 +103,7 @@ COARSE_3D = ["particles.spacing=1e-3", "walls.0.max=[0.03, 0.03, 0.07]", "inlets
 
 
 def contact_points(overrides, times):
-    case = load_case(ROOT / "cases" / "jet_coiling.yaml", COARSE_3D + list(overrides)).case
-    sim = Simulation(case)
-    fill = FillMeasures(case, sim.scene)
-    out = []
-    for t in times:
-        sim.advance_to(t)
-        row = fill.measure(sim.state, sim.system.neighbours.outside, t)
-        assert row["lost_particles"] == 0
-        out.append(row["inlet0_excursion"])
-    return np.array(out)
+    return jet_measure("jet_coiling.yaml", COARSE_3D + list(overrides), times, "inlet0_excursion")
 
 
 @pytest.mark.slow
