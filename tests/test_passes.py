@@ -277,7 +277,8 @@ def test_fused_fluid_rates(dim, periodic, diffusion, av, laplacian):
 
 @pytest.mark.parametrize("dim", [2, 3])
 def test_neighbour_list_holds_reserve_particles_but_not_their_outside_count(dim):
-    """Inlet reserves are neighbours like the rest (the reservoir supports the fluid at the exit), and a
+    """Inlet reserves are neighbours of the fluid like the rest (the reservoir supports the fluid at the
+    exit); their own rows list only their fluid neighbours (their pressure comes from the fluid); and a
     reserve upstream of the grid does not count as a particle that left the region."""
     s = particle_set(dim, False)
     kind = s["kind"].copy()
@@ -288,7 +289,9 @@ def test_neighbour_list_holds_reserve_particles_but_not_their_outside_count(dim)
     radius = nl.support + nl.skin
     for i in range(len(kind)):
         got = sorted(nl.index[nl.start[i]:nl.start[i + 1]].tolist())
-        assert got == sorted(j for j in np.where(r[i] < radius)[0] if j != i)
+        near = [j for j in np.where(r[i] < radius)[0] if j != i]
+        assert got == sorted(near if kind[i] != 2 else [j for j in near if kind[j] == 0])
+    assert np.any(kind[nl.index[nl.start[0]:nl.start[-1]]] == 2)  # fluid rows do list reserves
     position = s["position"].copy()
     position[0] = nl.grid.upper + 1.0  # a reserve (index 0) outside the grid
     nl.build(position, kind, len(kind))
@@ -329,6 +332,51 @@ def test_boundary_rows_may_list_only_their_fluid_neighbours(dim, periodic):
         out.append((pressure, ghost))
     np.testing.assert_allclose(out[1][0], out[0][0], rtol=1e-13, atol=1e-12)
     np.testing.assert_allclose(out[1][1], out[0][1], rtol=1e-13, atol=1e-12)
+
+
+@pytest.mark.parametrize("dim,periodic", CASES)
+def test_wall_rows_far_from_the_fluid_are_empty_and_near_walls_keep_their_gradient(dim, periodic):
+    """The full list (the stress form's, which reads the walls' velocity gradient): a wall row holds every
+    neighbour where some fluid lies within the search radius and nothing elsewhere, and the walls' velocity
+    gradient, where fluid reads it, is that of the complete list."""
+    from csph.sph.gradient_rates import gradient_rates_kernel
+    from csph.sph.passes import DIFFUSION_NONE
+
+    s = particle_set(dim, periodic)
+    position = s["position"]
+    kind = s["kind"].copy()
+    kind[position[:, -1] < 0.4] = 1  # a wall four layers thick: its bottom layers are far from the fluid
+    n = len(kind)
+    nl = s["nl"]
+    nl.build(position, kind, n)
+    _, r = ref.pairs(position, s["box"], s["per"])
+    radius = nl.support + nl.skin
+    empty = 0
+    complete_start = np.zeros(n + 1, dtype=np.int64)
+    complete = []
+    for i in range(n):
+        near = [j for j in np.where(r[i] < radius)[0] if j != i]
+        wet = any(kind[j] == 0 for j in near)
+        got = sorted(nl.index[nl.start[i]:nl.start[i + 1]].tolist())
+        assert got == (sorted(near) if kind[i] == 0 or wet else [])
+        empty += kind[i] == 1 and not wet
+        complete += near
+        complete_start[i + 1] = len(complete)
+    assert empty > 0
+    kernel = gradient_rates_kernel(dim, True, False, DIFFUSION_NONE, periodic)
+    out = []
+    for start, index in ((nl.start, nl.index), (complete_start, np.array(complete, dtype=np.int32))):
+        gradient = np.zeros((n, dim * dim))
+        kernel(position, s["velocity"], s["velocity"], s["density"], s["mass"], kind, start, index, n, s["h"],
+               nl.grid.period, nl.grid.inverse_period, 0.0, 30.0, np.zeros((0, dim)), np.zeros((0, dim, dim)),
+               np.zeros(0, dtype=np.bool_), gradient, np.zeros(n))
+        out.append(gradient)
+    read = np.zeros(n, dtype=bool)  # rows some fluid particle reads: fluid, and walls in a fluid's support
+    for i in np.where(kind == 0)[0]:
+        read[i] = True
+        read[np.where(r[i] < 2 * s["h"])[0]] = True
+    assert np.any(read & (kind == 1))
+    np.testing.assert_allclose(out[0][read], out[1][read], rtol=1e-12, atol=1e-12 * np.abs(out[1]).max())
 
 
 def test_spatial_order_sorts_by_cell_and_keeps_every_particle():

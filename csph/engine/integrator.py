@@ -248,7 +248,8 @@ class PredictorCorrector:
             umax, amax, error, finite = reduce_extremes(self._extremes_work)
             self._extremes_taken = False
         else:
-            umax, amax, error, finite = fluid_extremes(s.velocity, s.acceleration, s.density, s.kind, s.n_owned,
+            umax, amax, error, finite = fluid_extremes(s.velocity, s.acceleration, s.density, s.kind,
+                                                       self.system.stepped_rows,
                                                        o.rest_density, self._extremes_work)
         comm = self.system.comm
         if comm.parallel:
@@ -328,7 +329,9 @@ class PredictorCorrector:
         """One step of size dt from the state whose rates were evaluated last."""
         sys = self.system
         s = sys.state
-        n = s.n_owned
+        # walls far from the fluid stay as they are: the rows past the active ones are such walls, whose
+        # start-of-step copies are then not taken (advance leaves resting walls alone)
+        n = sys.stepped_rows
         g = sys.grid
         polymer = sys.options.viscoelastic
         if sys.comm.parallel:
@@ -342,7 +345,7 @@ class PredictorCorrector:
         if polymer:
             self._advance_polymer(n, 0.5 * dt)
         sys.evaluate()
-        n = s.n_owned  # under MPI the evaluation's rebuild may have migrated particles (with their start values)
+        n = sys.stepped_rows  # the evaluation's rebuild may have moved particles (with their start values)
         advance(s.position, s.velocity, s.density, s.position_start, s.velocity_start, s.density_start,
                 s.acceleration, s.density_rate, s.kind, n, dt, self.lower, g.box_length, g.periodic, sys.walls_move)
         if polymer:
@@ -424,7 +427,7 @@ class ExtrapolatedMidpoint(PredictorCorrector):
     def _take_step(self, dt: float):
         sys = self.system
         s = sys.state
-        n = s.n_owned
+        n = sys.stepped_rows  # as in the predictor-corrector's step
         g = sys.grid
         polymer = sys.options.viscoelastic
         ratio = self.extrapolation_ratio()
@@ -436,7 +439,7 @@ class ExtrapolatedMidpoint(PredictorCorrector):
             extrapolate_rates(s.polymer_stress_rate, s.polymer_stress_rate_previous, n, ratio)
             self._advance_polymer(n, 0.5 * dt)
         sys.evaluate()
-        n = s.n_owned  # under MPI the evaluation's rebuild may have migrated particles (with their history)
+        n = sys.stepped_rows  # the evaluation's rebuild may have moved particles (with their history)
         advance_with_extremes(s.position, s.velocity, s.density, s.position_start, s.velocity_start, s.density_start,
                               s.acceleration, s.density_rate, s.kind, n, dt, self.lower, g.box_length, g.periodic,
                               sys.walls_move, sys.options.rest_density, self._extremes_work)

@@ -149,6 +149,35 @@ class System:
                     self.planned_box = (low, high)  # each rank checks its rows stayed inside it
         self.stale = False
 
+    @property
+    def active_rows(self) -> int:
+        """The rows the passes visit: the owned rows before the list's tail of walls with no neighbours
+        (csph.sph.neighbours), all owned rows while there is no list for them."""
+        nl = self.neighbours
+        s = self.state
+        if nl.reference_position is None or nl.start.shape[0] != s.n_owned + 1:
+            return s.n_owned
+        return nl.active_rows
+
+    @property
+    def stepped_rows(self) -> int:
+        """The rows the integrator updates: the active rows on one process; under MPI every owned row, as
+        the recovery from a stale list (integrator) restores rows from their start-of-step copies after
+        migration, which must then hold every row's."""
+        return self.state.n_owned if self.comm.parallel else self.active_rows
+
+    def _rest_dormant_walls(self):
+        """Give the walls past the active rows the values the wall pass gives a wall with no fluid
+        neighbour (rest pressure, their own velocity as ghost velocity, no polymer stress): the passes
+        skip them until the next build, and output shows them as before."""
+        s = self.state
+        a, n = self.active_rows, s.n_owned
+        if a < n:
+            s.pressure[a:n] = self.rest_pressure
+            s.no_slip_velocity[a:n] = s.velocity[a:n]
+            if s.polymer_stress is not None:
+                s.polymer_stress[a:n] = 0.0
+
     def refresh_neighbours(self) -> NeighbourList:
         """The neighbour list, rebuilt if particles moved too far since it was built."""
         s = self.state
@@ -174,6 +203,7 @@ class System:
                 # keep neighbours close in memory: sort the particles by cell before each rebuild
                 s.permute(nl.spatial_order(s.position, s.kind, s.n_owned))
             nl.build(s.position, s.kind, s.n_owned)
+            self._rest_dormant_walls()
         return nl
 
     def shift_particles(self, dt: float, speed: float):
@@ -182,14 +212,15 @@ class System:
         s = self.state
         nl = self.refresh_neighbours()
         self.comm.exchange_halo(s, ("position", "density"), moving_only=True)
-        shifting_displacement(s.position, s.density, s.mass, s.kind, nl.start, nl.index, s.n_owned, o.h, o.spacing,
+        n = self.active_rows
+        shifting_displacement(s.position, s.density, s.mass, s.kind, nl.start, nl.index, n, o.h, o.spacing,
                               self.grid.period, self.grid.inverse_period, o.shifting_coefficient * o.h * speed * dt,
                               o.shifting_anticlumping, o.shifting_max, o.shifting_surface_divergence, s.shift)
         if o.shifting_corrects_fields:
             self._correct_shifted_fields(nl)
-        apply_shift(s.position, s.shift, s.kind, s.n_owned, self.grid.lower, self.grid.box_length, self.periodic)
+        apply_shift(s.position, s.shift, s.kind, n, self.grid.lower, self.grid.box_length, self.periodic)
         if self.comm.parallel:
-            self.largest_shift = largest_norm(s.shift, s.kind, s.n_owned)
+            self.largest_shift = largest_norm(s.shift, s.kind, n)
 
     def _correct_shifted_fields(self, nl):
         """Carry velocity, density and the polymer field to the shifted positions (first-order Taylor), from
@@ -199,7 +230,7 @@ class System:
         carried = ("log_conformation" if o.log_conformation else "polymer_stress",) if o.viscoelastic else ()
         polymer = getattr(s, carried[0]) if carried else _NO_POLYMER
         self.comm.exchange_halo(s, ("velocity",) + carried, moving_only=True)
-        n = s.n_owned
+        n = self.active_rows
         if self._shift_increments is None or self._shift_increments[0].shape[0] < n:
             rows = s.n
             self._shift_increments = (np.zeros((rows, s.dim), dtype=s.velocity.dtype), np.zeros(rows),
@@ -219,7 +250,8 @@ class System:
         o = self.options
         s = self.state
         nl = self.refresh_neighbours()
-        n = s.n_owned  # after the rebuild: under MPI particles may have migrated
+        # after the rebuild (under MPI particles may have migrated); walls far from the fluid are skipped
+        n = self.active_rows
         update_pressure(o.eos_form, s.density, s.pressure, s.kind, FLUID, o.rest_density, o.sound_speed,
                         o.background_pressure, o.tait_exponent, n)
         # the walls read the fluid's polymer stress (eq. 35), so it travels with the first exchange
@@ -264,7 +296,7 @@ class System:
         s = self.state
         nl = self.neighbours
         self.gradient_rates(s.position, s.velocity, s.no_slip_velocity, s.density, s.mass, s.kind, nl.start, nl.index,
-                            s.n_owned, o.h, self.grid.period, self.grid.inverse_period, o.diffusion_coefficient,
+                            self.active_rows, o.h, self.grid.period, self.grid.inverse_period, o.diffusion_coefficient,
                             o.sound_speed, s.density_gradient, s.correction, s.corrected, s.velocity_gradient,
                             s.density_rate)
 
@@ -276,7 +308,7 @@ class System:
         s = self.state
         nl = self.neighbours
         self.stress_momentum(s.position, s.velocity, s.no_slip_velocity, s.density, s.pressure, s.extra_stress,
-                             s.velocity_gradient, s.mass, s.kind, nl.start, nl.index, s.n_owned, o.h, self.grid.period,
+                             s.velocity_gradient, s.mass, s.kind, nl.start, nl.index, self.active_rows, o.h, self.grid.period,
                              self.grid.inverse_period, o.sound_speed, o.av_coefficient, o.av_alpha, o.av_beta,
                              0.0 if self.stress_viscosity else o.dynamic_viscosity, self.body_force,
                              s.correction, s.corrected, s.acceleration)
@@ -287,7 +319,7 @@ class System:
         s = self.state
         nl = self.neighbours
         self.stress_rates(s.position, s.velocity, s.no_slip_velocity if self.has_walls else s.velocity, s.density,
-                          s.pressure, extra_stress, s.mass, s.kind, nl.start, nl.index, s.n_owned, o.h,
+                          s.pressure, extra_stress, s.mass, s.kind, nl.start, nl.index, self.active_rows, o.h,
                           self.grid.period, self.grid.inverse_period, o.diffusion_coefficient, o.sound_speed,
                           s.density_gradient, o.av_coefficient, o.av_alpha, o.av_beta, o.dynamic_viscosity,
                           self.body_force, s.correction, s.corrected, s.velocity_gradient, s.density_rate,
@@ -301,7 +333,7 @@ class System:
         s = self.state
         self._gradient_pass()
         if self.stress_viscosity:
-            passes.newtonian_stress(s.velocity_gradient, s.kind, s.n_owned, o.dynamic_viscosity, s.extra_stress)
+            passes.newtonian_stress(s.velocity_gradient, s.kind, self.active_rows, o.dynamic_viscosity, s.extra_stress)
             self.comm.exchange_halo(s, ("extra_stress",))
         elif self.split_viscosity:
             self.comm.exchange_halo(s, ("velocity_gradient",))
@@ -313,7 +345,7 @@ class System:
         their pressure in evaluate()."""
         o = self.options
         s = self.state
-        n = s.n_owned
+        n = self.active_rows
         nl = self.neighbours
         if self.fused_stress:
             # sigma needs only the current polymer stress: sum the modes, then one loop for all rates

@@ -13,7 +13,12 @@ particle, halo copies included, so pair loops read halos but write only owned
 particles. With `boundary_fluid_only` (every case whose passes read no wall-wall
 pair: all but the stress form of the solvent, whose wall rows take a velocity
 gradient) the rows of wall and reserve particles hold only their fluid neighbours,
-so walls far from the fluid cost neither search nor pair-loop time.
+so walls far from the fluid cost neither search nor pair-loop time. Without it,
+reserve rows still hold only their fluid neighbours, and a wall row holds all its
+neighbours where some fluid lies within the search radius and none elsewhere: the
+fluid reads a wall's gradient, and no fluid can come within the support of a wall
+it was a radius away from before the list is rebuilt, so a mould's walls far from
+the melt cost nothing with the stress form either.
 
 Inlet-reserve particles (kind 2) are binned like the rest: the reservoir behind an
 inlet's exit is the upstream support of the fluid that has just entered (they move at
@@ -205,6 +210,85 @@ def _list_within(xi, yi, zi, i, self_among, m, cx_buf, cy_buf, cz_buf, j_buf, r2
                 out += 1
 
 
+@nb.njit(cache=True)
+def _dormant_walls_last(order, cell, kind, n, n_cells, periodic):
+    """`order` (rows sorted by cell) with the walls that have no fluid in the 3^dim cells around theirs
+    moved after the rest, each part still sorted by cell. Cells are at least a search radius wide, so
+    such a wall has no fluid within the radius."""
+    dim = n_cells.shape[0]
+    total = 1
+    for d in range(dim):
+        total *= n_cells[d]
+    has_fluid = np.zeros(total, dtype=np.int8)
+    for i in range(n):
+        if kind[i] == FLUID:
+            has_fluid[cell[i]] = 1
+    wet = np.zeros(total, dtype=np.int8)  # cells with fluid in or around them
+    nx = n_cells[0]
+    ny = n_cells[1]
+    nz = n_cells[2] if dim == 3 else 1
+    for c in range(total):
+        if has_fluid[c] == 0:
+            continue
+        cx = c % nx
+        cy = (c // nx) % ny
+        cz = c // (nx * ny)
+        for oz in range(-1 if dim == 3 else 0, 2 if dim == 3 else 1):
+            z = cz + oz
+            if dim == 3:
+                if periodic[2]:
+                    z = z % nz
+                elif z < 0 or z >= nz:
+                    continue
+            for oy in range(-1, 2):
+                y = cy + oy
+                if periodic[1]:
+                    y = y % ny
+                elif y < 0 or y >= ny:
+                    continue
+                for ox in range(-1, 2):
+                    x = cx + ox
+                    if periodic[0]:
+                        x = x % nx
+                    elif x < 0 or x >= nx:
+                        continue
+                    wet[x + nx * (y + ny * z)] = 1
+    out = np.empty(n, dtype=np.int64)
+    k = 0
+    for s in range(n):
+        i = order[s]
+        if kind[i] != WALL or wet[cell[i]] == 1:
+            out[k] = i
+            k += 1
+    for s in range(n):
+        i = order[s]
+        if kind[i] == WALL and wet[cell[i]] == 0:
+            out[k] = i
+            k += 1
+    return out
+
+
+@nb.njit(cache=True)
+def _active_rows(kind, start, n):
+    """1 + the last row that is not a wall with an empty row of the list (0 if none)."""
+    for i in range(n - 1, -1, -1):
+        if kind[i] != WALL or start[i + 1] > start[i]:
+            return i + 1
+    return 0
+
+
+@nb.njit(cache=True, inline="always")
+def _any_within(xi, yi, zi, m, cx_buf, cy_buf, cz_buf, r2max):
+    """Whether any of the first m candidates lies within the radius."""
+    for q in range(m):
+        dx = xi - cx_buf[q]
+        dy = yi - cy_buf[q]
+        dz = zi - cz_buf[q]
+        if dx * dx + dy * dy + dz * dz < r2max:
+            return True
+    return False
+
+
 @nb.njit(cache=True, parallel=True)
 def _search(position, kind, n_owned, radius, n_cells, cell_start, order, periodic, period, max_candidates,
             n_chunks, boundary_fluid_only, count_only, counts, start, index):
@@ -221,7 +305,7 @@ def _search(position, kind, n_owned, radius, n_cells, cell_start, order, periodi
         cz_buf = np.zeros(max_candidates)
         j_buf = np.empty(max_candidates, dtype=np.int64)
         r2_buf = np.empty(max_candidates)
-        fluid_buffers = max_candidates if boundary_fluid_only else 1
+        fluid_buffers = max_candidates
         fx_buf = np.empty(fluid_buffers)
         fy_buf = np.empty(fluid_buffers)
         fz_buf = np.zeros(fluid_buffers)
@@ -239,14 +323,23 @@ def _search(position, kind, n_owned, radius, n_cells, cell_start, order, periodi
                 xi = position[i, 0]
                 yi = position[i, 1]
                 zi = position[i, 2] if dim == 3 else 0.0
-                if boundary_fluid_only and kind[i] != FLUID:
-                    # a wall or reserve row reads only fluid neighbours: among walls far from the fluid
-                    # this costs nothing, however many wall particles there are
+                if kind[i] != FLUID:
                     if mf < 0:
                         mf = _fluid_candidates(kind, m, cx_buf, cy_buf, cz_buf, j_buf, fx_buf, fy_buf, fz_buf,
                                                fj_buf)
-                    _list_within(xi, yi, zi, i, False, mf, fx_buf, fy_buf, fz_buf, fj_buf, r2_buf, r2max, count_only,
-                                 counts, start, index)
+                    if boundary_fluid_only or kind[i] == RESERVE:
+                        # a wall or reserve row reads only fluid neighbours: among walls far from the fluid
+                        # this costs nothing, however many wall particles there are
+                        _list_within(xi, yi, zi, i, False, mf, fx_buf, fy_buf, fz_buf, fj_buf, r2_buf, r2max,
+                                     count_only, counts, start, index)
+                    elif _any_within(xi, yi, zi, mf, fx_buf, fy_buf, fz_buf, r2max):
+                        # the stress form reads a wall's velocity gradient, over all its neighbours, but
+                        # only through its fluid neighbours: a wall with none in the radius is not read
+                        # before the next build, and gets an empty row
+                        _list_within(xi, yi, zi, i, True, m, cx_buf, cy_buf, cz_buf, j_buf, r2_buf, r2max,
+                                     count_only, counts, start, index)
+                    elif count_only:
+                        counts[i] = 0
                 else:
                     _list_within(xi, yi, zi, i, True, m, cx_buf, cy_buf, cz_buf, j_buf, r2_buf, r2max, count_only,
                                  counts, start, index)
@@ -428,6 +521,7 @@ class NeighbourList:
         self._moving = np.zeros(0, dtype=np.int8)
         self.start = np.zeros(1, dtype=np.int64)
         self.index = np.zeros(0, dtype=np.int32)
+        self.active_rows = 0  # rows of the list before its tail of walls with no neighbours (build)
         self.reference_position = None
         self.outside = 0
         self.builds = 0
@@ -442,8 +536,14 @@ class NeighbourList:
         return _counting_sort(self._cell, n, g.total_cells)
 
     def spatial_order(self, position, kind, n_owned) -> np.ndarray:
-        """Permutation that sorts the first n_owned particles by cell."""
-        return self._bin(position, kind, n_owned)[1]
+        """Permutation that sorts the first n_owned particles by cell, the walls with no fluid in the cells
+        around theirs last (unless walls move): they have empty rows in the list, and the passes skip
+        them (`active_rows`)."""
+        order = self._bin(position, kind, n_owned)[1]
+        if self.walls_move:
+            return order
+        g = self.grid
+        return _dormant_walls_last(order, self._cell, kind, n_owned, g.n_cells, g.periodic)
 
     def build(self, position, kind, n_owned):
         g = self.grid
@@ -467,6 +567,10 @@ class NeighbourList:
         _search(position, kind, n_owned, radius, g.n_cells, cell_start, order, g.periodic, g.period,
                 max_candidates, n_chunks, self.boundary_fluid_only, False, counts, start, self.index)
         self.start = start
+        # rows from here on are walls with no neighbour in the list: nothing reads them before the next
+        # build, and every pass over the particles may stop here (wall rows hold only or also their fluid
+        # neighbours, so an empty one has no fluid within the radius; moving walls must still be moved)
+        self.active_rows = n_owned if self.walls_move else int(_active_rows(kind, start, n_owned))
         if self.reference_position is None or self.reference_position.shape != position.shape:
             self.reference_position = np.empty_like(position)
         np.copyto(self.reference_position, position)
