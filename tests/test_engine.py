@@ -181,6 +181,37 @@ def test_spatial_sorting_does_not_change_the_result(monkeypatch, case_file, over
     np.testing.assert_allclose(u_sorted, u_plain, rtol=0, atol=1e-7 * np.abs(u_plain).max())
 
 
+def test_the_walls_past_the_active_rows_change_nothing(monkeypatch):
+    """The sort puts the walls with no fluid near them last, and the passes and the integrator stop
+    before them (System.active_rows). With the stress form (whose wall rows list all their neighbours
+    near the fluid) the run is the same to the last bit as one that visits every row, and the tail is
+    there: walls with empty rows, and only such."""
+    from csph.engine.system import System
+
+    def run():
+        case = load_case(CASES / "dam_break.yaml",
+                         [*COARSE_DAM, "time.end=0.02", "scheme.viscous_form=stress", "scheme.gradient=csph"]).case
+        sim = Simulation(case)
+        tails = []
+        while sim.time < case.time.end:
+            sim.step()
+            s, nl = sim.state, sim.system.neighbours
+            a = sim.system.active_rows
+            rows = np.diff(nl.start)
+            assert np.all(s.kind[a:s.n_owned] == 1) and np.all(rows[a:] == 0)
+            tails.append(s.n_owned - a)
+        return tails, sim.state.position.copy(), sim.state.velocity.copy(), sim.state.pressure.copy()
+
+    tails, x, u, p = run()
+    assert min(tails) > 100
+    monkeypatch.setattr(System, "active_rows", property(lambda self: self.state.n_owned))
+    every, x_all, u_all, p_all = run()
+    assert max(every) == 0
+    np.testing.assert_array_equal(x, x_all)
+    np.testing.assert_array_equal(u, u_all)
+    np.testing.assert_array_equal(p, p_all)
+
+
 def test_wall_polymer_stress_is_the_shepard_average_of_eq_35():
     from csph.sph.wall_values import wall_values_kernel
     from tests.test_passes import particle_set
