@@ -163,7 +163,7 @@ def test_fill_measures_of_a_slot_jet():
     fill = FillMeasures(case, sim.scene)
     assert [c[0] for c in fill.columns()] == ["lost_particles", "fill_fraction", "inlet0_jet_length",
                                              "inlet0_excursion", "inlet0_bend", "inlet0_front"]
-    assert math.isclose(fill.floors[0], 0.05 + 0.5 * D0, rel_tol=1e-9)  # the floor's first wall layer
+    assert fill.sections == [6 * 6]  # 6 particles across the 6 mm slot, 6 layers deep
     lengths = []
     for t in (0.02, 0.04, 0.08):
         sim.advance_to(t)
@@ -270,7 +270,7 @@ def test_each_jet_owns_the_fluid_nearest_its_axis():
     x = np.array([[a + da, z] for z in heights for a in (0.01, 0.03) for da in (-0.0005, 0.0005)])
     n = len(x)
     state = SimpleNamespace(n_owned=n, position=x, kind=np.zeros(n, np.int8), mass=np.full(n, 1e-3),
-                            velocity=np.tile([0.0, -1.0], (n, 1)))
+                            velocity=np.tile([0.0, -1.0], (n, 1)), id=np.arange(n)[::-1])  # newest at the exits
     row = fill.measure(state, 0)
     assert row["inlet0_excursion"] < 1e-9 and row["inlet1_excursion"] < 1e-9
 

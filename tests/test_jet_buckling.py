@@ -4,15 +4,19 @@ Reynolds number and large fall height, and stays straight at high Reynolds numbe
 cases/jet_2d.yaml at D / 4: a slot jet of D = 4 mm falling 7 cm (L_z / D = 17.5) at U = 1 m/s. At
 Re = 0.4 (Cruickshank's criterion: buckling below Re of about 1.2 and above H / D of about 7.2) the
 column swings from side to side as it lays down its folds; at Re = 40 it stays on the axis. The measure
-is diagnostics' inlet0_bend (csph.analysis.fill.jet_column): the largest offset from the nozzle's axis
-of the moving column's centroid, in slices D thick from the exit down to where it meets the pile.
+is diagnostics' inlet0_bend (csph.analysis.fill.jet_rope): the largest offset from the nozzle's axis
+of the jet's centroid, in sections of one width D of released layers, from the exit down to where it
+lands on the pile.
 
-Measured at D / 4 in the test's 4 cm box (stop 15), median over t = 0.15 to 0.3 s:
-- Re 0.4: 2.08 mm with the case's split viscosity (CSPH), 1.72 mm with the stress form;
-- Re 40: 0.51 mm;
-- Re 0.4 with the Laplacian (morris) viscosity: 0.39 mm. Morris's condition at the free surface (zero
-  normal velocity gradient, not zero traction) stiffens the column against bending, which is why the
-  case uses split and csph warns about morris for free surfaces at low Reynolds number.
+Measured at D / 4 in the test's 4 cm box (stop 22, the material-section measure), median over
+t = 0.15 to 0.3 s, inlet kicks with seeds 1, 2 and 3:
+- Re 0.4: 1.17, 1.13 and 1.26 D;
+- Re 40: 0.05, 0.06 and 0.07 D.
+(With the earlier measure, slices across the axis, which average the two limbs of a fold, Re 0.4 gave
+0.49 to 0.60 D: docs/scenes.md.) With the Laplacian (morris) viscosity the Re 0.4 jet stays straight
+(stop 15, 0.1 D with the slice measure): Morris's condition at the free surface (zero normal velocity
+gradient, not zero traction) stiffens the column against bending, which is why the case uses split and
+csph warns about morris for free surfaces at low Reynolds number.
 """
 
 from __future__ import annotations
@@ -55,45 +59,63 @@ TIMES = np.round(np.arange(0.15, 0.3001, 0.01), 6)
 def test_a_plane_jet_at_low_reynolds_number_folds_and_at_high_does_not():
     folding = bends([], TIMES)
     straight = bends(["fluid.kinematic_viscosity=1e-4"], TIMES)
-    # Re = 40 stays within D / 4 of the axis (the issue's bound; measured D / 8), Re = 0.4 swings wider than
-    # that (measured 0.52 D) and by more than twice as much (measured 4 times)
+    # the issue's bounds: Re = 40 stays within D / 4 of the axis (measured 0.05 D), Re = 0.4 folds wider
+    # than D (measured 1.17 D; 1.13 and 1.26 with the kicks' seeds 2 and 3)
     assert np.median(straight) < D / 4, straight
-    assert np.median(folding) > D / 4, folding
-    assert np.median(folding) > 2 * np.median(straight), (folding, straight)
+    assert np.median(folding) > D, folding
 
 
-def test_the_jet_column_measure_follows_the_moving_column_and_leaves_out_the_pile():
+def test_the_contact_point_follows_the_rope_through_a_fold_and_leaves_out_the_pile():
+    """jet_rope walks the jet in the order it left the nozzle, one inlet width of layers at a time, so
+    each limb of a fold is a section of its own: a slice across the axis through the fold would hold
+    both limbs and put the contact point between them, on the axis."""
     from types import SimpleNamespace
 
-    from csph.analysis.fill import jet_column
+    from csph.analysis.fill import jet_rope
 
     g = SimpleNamespace(centre=np.array([0.0, 0.1]), normal=np.array([0.0, -1.0]))
     d0 = D / 8
-    # a column D wide from the exit down to 6 cm, shifted by x(s) = 1 mm * s / 6 cm and falling at 0.5 m/s,
-    # on a pile 10 D wide (resting) below it
-    s_col = np.arange(0.0, 0.06, d0)
-    lateral = np.arange(-D / 2 + d0 / 2, D / 2, d0)
-    col = np.array([[a + 1e-3 * s / 0.06, 0.1 - s] for s in s_col for a in lateral])
-    pile = np.array([[a, y] for y in np.arange(0.0, 0.1 - 0.06, d0) for a in np.arange(-5 * D, 5 * D, d0)])
+    across = np.arange(-D / 2 + d0 / 2, D / 2, d0)
+    section = len(across) * 8  # the layers of one width D
 
-    def measure(column, rest, column_speed=0.5):
-        x = np.vstack([column, rest])
-        u = np.vstack([np.tile([0.0, -column_speed], (len(column), 1)), np.zeros((len(rest), 2))])
-        return jet_column(x, u, (x - g.centre) @ g.normal, g, D, 0.1, 1.0)
+    def layers(depths, offset):
+        return [[a + offset(z), 0.1 - z] for z in depths for a in across]
 
-    contact, bend = measure(col, pile)
-    # the lowest column slice, its particles 0.056 to 0.0595 m below the exit, is 0.9625 mm off
-    assert abs(contact - 0.9625e-3) < 1e-9 and abs(bend - contact) < 1e-12
-    # the resting pile does not count, wherever it lies
-    assert measure(col, pile + [3 * D, 0.0]) == (contact, bend)
-    # a straight column has no offset; a column slower than a tenth of the inlet speed is no jet
-    straight = np.array([[a, 0.1 - s] for s in s_col for a in lateral])
-    assert measure(straight, pile) == (0.0, 0.0)
-    assert measure(col, pile, column_speed=0.05) == (0.0, 0.0)
-    # a column swinging back: the contact point is back on the axis, the bend keeps the largest offset
-    back = np.array([[a + 1e-3 * np.sin(np.pi * s / 0.06), 0.1 - s] for s in s_col for a in lateral])
-    contact, bend = measure(back, pile)
-    assert contact < 0.15e-3 and abs(bend - 1e-3) < 0.01e-3  # the lowest slice: sin(0.96 pi) mm
+    def measure(rope, rest, rope_speed=0.5):
+        """rope: positions newest first, falling at rope_speed; rest: older fluid at rest."""
+        x = np.array(rope + rest)
+        ids = np.arange(len(x))[::-1]
+        u = np.zeros_like(x)
+        u[: len(rope), 1] = -rope_speed
+        return jet_rope(x, u, ids, (x - g.centre) @ g.normal, g, D, section, 1.0)
+
+    column = np.arange(0.0, 96 * d0, d0) + d0 / 2  # 12 sections down the axis, to 4.8 cm
+    down_the_axis = layers(column, lambda z: 0.0)
+    # the fold: the rope goes on 3 mm to the right for two sections, then comes back up 3 mm to the left
+    right = layers(column[-1] + d0 * np.arange(1, 17), lambda z: 3e-3)
+    left = layers(column[-1] + d0 * np.arange(16, 0, -1), lambda z: -3e-3)
+    pile = [[a, y] for y in np.arange(0.0, 0.1 - 0.065, d0) for a in np.arange(-5 * D, 5 * D, d0)]
+    contact, bend = measure(down_the_axis + right + left, pile)
+    assert abs(contact - 3e-3) < 1e-12 and abs(bend - 3e-3) < 1e-12
+    # a slice through the fold holds both limbs: its centroid is on the axis
+    limbs = np.array(right + left)
+    in_slice = np.abs(limbs[:, 1] - limbs[0, 1]) < d0 / 2
+    assert abs(limbs[in_slice, 0].mean()) < 1e-12
+    # the pile at rest does not count, wherever it lies
+    assert measure(down_the_axis + right + left, [[a + 3 * D, y] for a, y in pile]) == (contact, bend)
+    # a column leaning 1 mm over its length: the contact point is its last section's centroid
+    leaning = layers(column, lambda z: 1e-3 * z / column[-1])
+    contact, bend = measure(leaning, pile)
+    last = np.array(leaning[-section:])[:, 0].mean()
+    assert abs(contact - last) < 1e-12 and abs(bend - contact) < 1e-12
+    # a rope that plunges into the pile (or a pool) and goes on down in it: its contact point is where it
+    # meets the pile's top, not where it goes inside (the slab there spreads ten widths wide)
+    to_the_top = layers(np.arange(0.0, 128 * d0, d0) + d0 / 2, lambda z: 0.0)
+    plunging = layers(128 * d0 + d0 / 2 + d0 * np.arange(1, 17), lambda z: 5e-3)
+    assert measure(to_the_top + plunging, pile) == (0.0, 0.0)
+    # a straight column has no offset; a rope slower than a tenth of the inlet speed has landed
+    assert measure(down_the_axis, pile) == (0.0, 0.0)
+    assert measure(down_the_axis + right + left, pile, rope_speed=0.05) == (0.0, 0.0)
 
 
 # --- the round jet (cases/jet_coiling.yaml) at D / 4 ------------------------------------------------------

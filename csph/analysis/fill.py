@@ -11,10 +11,12 @@
 - per inlet k, with s the distance from the exit along the inflow direction:
   inlet{k}_jet_length, the largest s of its jet (the front's distance from the nozzle; after the first
   impact it stays at the floor's distance); inlet{k}_excursion and inlet{k}_bend, the lateral offsets
-  from the inlet's axis of the jet's centroid in its lowest slice (the contact point, where it meets
-  the floor or the pile) and the largest over its slices (csph.analysis.fill.jet_column: the jet is
-  the fluid near the axis moving downstream faster than a tenth of the inlet speed and than sideways,
-  in slices one inlet width thick): 0 for a straight jet, about the coil radius for a coiling one;
+  from the inlet's axis of the centroid of the jet's last section still falling (the contact point,
+  where it meets the floor, the pile or a pool) and the largest over its sections
+  (csph.analysis.fill.jet_rope: sections of the jet in the order it left the nozzle, one inlet width
+  of released layers each, from the exit until one falls slower than a tenth of the inlet speed or
+  reaches a slab across the axis where the fluid spreads wide, the pile's top or a pool): 0 for a
+  straight jet, about the coil radius for a coiling one;
   inlet{k}_front, the farthest fluid particle from the exit.
 """
 
@@ -28,7 +30,7 @@ from csph.case.derived import inlet_peak_speed, motion_displacement
 from csph.case.schema import BlockWall, BoxWall, Case, CylinderWall, PlaneWall, StlWall
 from csph.scene.curved import axial_radial
 from csph.scene.stl import enclosed_volume, stl_fluid_side, stl_surfaces
-from csph.sph.kinds import FLUID, WALL
+from csph.sph.kinds import FLUID
 
 AXES = "xyz"
 
@@ -117,51 +119,59 @@ def lost_mask(case: Case, position: np.ndarray, kind: np.ndarray, lower, upper, 
     return lost & fluid
 
 
-def jet_column(x: np.ndarray, u: np.ndarray, s: np.ndarray, g, width: float, depth: float, speed: float):
-    """(contact, bend): the lateral offsets from the inlet's axis of the jet's centroid in its lowest
-    slice (the contact point) and the largest over its slices.
+def jet_rope(x: np.ndarray, u: np.ndarray, ids: np.ndarray, s: np.ndarray, g, width: float, section: int,
+             speed: float):
+    """(contact, bend): the lateral offsets from the inlet's axis of the centroid of the jet's last
+    section still falling free (the contact point, where it meets the floor, the pile or a pool) and
+    the largest over its sections from the exit down to there.
 
-    x, u: the jet's fluid positions and velocities; s: their distances downstream of the exit. The jet
-    is the fluid within four widths of the axis that moves downstream faster than a tenth of the inlet
-    speed and faster than sideways: the pile or pool it lands in, which rests or spreads, is left out.
-    Slices one width thick from the exit down to `depth` (the floor); the column ends at the first
-    slice that holds no column: fewer than 3 such particles or a quarter of the most in a slice above
-    (the falling front, or stray moving particles of the pile), or spread like a pool, not a column
-    (RMS distance from the slice's centroid above 1.5 widths; a round jet's is 0.35 widths)."""
-    down = u @ g.normal
-    sideways = np.sqrt(np.maximum((u * u).sum(axis=1) - down * down, 0.0))
-    keep = (s >= 0.0) & (s < depth) & (down > 0.1 * speed) & (down > sideways)
+    The sections are material: the jet's particles in the order they left the nozzle (ids grow with
+    each released layer), `section` at a time (the layers of one inlet width), newest first. So a
+    folded or coiled rope is followed along its length: each limb of a fold is a section of its own,
+    where a slice across the axis would hold both limbs and put their centroid between them. x, u: the
+    jet's fluid positions and velocities; s: their distances downstream of the exit (fluid upstream of
+    it is left out). The walk from the nozzle stops at the first section
+    - whose mean downstream speed is below a tenth of the inlet speed: the rope has landed;
+    - or that lies in a slab across the axis (one width thick) whose fluid within four widths of the
+      axis spreads sideways by more than 1.5 widths (RMS from its centroid; a round jet's is 0.35
+      widths): the pile's top or a pool, into which a fast jet plunges and goes on moving down.
+    What lies beyond (the pile, the pool, fluid there before the inflow) is not the jet."""
+    keep = s >= 0.0
     if not keep.any():
         return 0.0, 0.0
-    along = s[keep]
-    lateral = x[keep] - g.centre - along[:, None] * g.normal
+    x, u, ids, s = x[keep], u[keep], ids[keep], s[keep]
+    lateral = x - g.centre - s[:, None] * g.normal
     near = (lateral * lateral).sum(axis=1) <= (4.0 * width) ** 2
-    lateral, along = lateral[near], along[near]
-    slot = np.floor(along / width).astype(np.int64)
-    slices = int(depth // width) + 1
-    count = np.bincount(slot, minlength=slices).astype(float)
-    filled = np.maximum(count, 1.0)
-    centroid = np.stack([np.bincount(slot, weights=lateral[:, a], minlength=slices)
-                         for a in range(x.shape[1])], axis=1) / filled[:, None]
-    square = np.bincount(slot, weights=(lateral * lateral).sum(axis=1), minlength=slices) / filled
-    spread = np.sqrt(np.maximum(square - (centroid * centroid).sum(axis=1), 0.0))
+    slab = np.floor(s[near] / width).astype(np.int64)
+    slabs = int(slab.max()) + 1 if len(slab) else 0
+    count = np.maximum(np.bincount(slab, minlength=slabs), 1).astype(float)
+    centre = np.stack([np.bincount(slab, weights=lateral[near, a], minlength=slabs)
+                       for a in range(x.shape[1])], axis=1) / count[:, None]
+    square = np.bincount(slab, weights=(lateral[near] ** 2).sum(axis=1), minlength=slabs) / count
+    wide = np.sqrt(np.maximum(square - (centre * centre).sum(axis=1), 0.0)) > 1.5 * width
+    order = np.argsort(-ids, kind="stable")
+    down = u @ g.normal
     contact = bend = 0.0
-    most = 0.0
-    for i in range(slices):
-        if count[i] < max(3.0, 0.25 * most) or spread[i] > 1.5 * width:
+    section = max(int(section), 3)
+    for first in range(0, len(order), section):
+        part = order[first:first + section]
+        if len(part) < 3 or down[part].mean() < 0.1 * speed:
             break
-        most = max(most, count[i])
-        contact = float(np.sqrt(centroid[i] @ centroid[i]))
+        offset = lateral[part].mean(axis=0)
+        k = int(np.floor(s[part].mean() / width))
+        if k >= slabs or wide[k]:
+            break
+        contact = float(np.sqrt(offset @ offset))
         bend = max(bend, contact)
     return contact, bend
 
 
 class FillMeasures:
-    """The fill measures of a run: what is fixed per run (floors, the cavity) is found once."""
+    """The fill measures of a run: what is fixed per run (the cavity, the inlets' sections) is found once."""
 
     def __init__(self, case: Case, scene, comm=None):
-        """`scene`: the run's scene; under MPI (`comm`) each rank's holds its share of the particles, and
-        the floors are reduced over the ranks (every rank must construct the measures)."""
+        """`scene`: the run's scene (under MPI, `comm`, each rank's holds its share of the particles; the
+        measures are taken on the gathered state)."""
         self.case = case
         self.lower, self.upper, self.periodic = scene.lower, scene.upper, scene.periodic
         # the STL surfaces are read once per run, not at every diagnostics row
@@ -169,15 +179,9 @@ class FillMeasures:
         self.cavity = cavity_volume(case, self.surfaces)
         self.geometries = scene.inlet_geometries or []
         self.speeds = [inlet_peak_speed(inlet, case.dimension) for inlet in case.inlets]
-        self.floors = []
-        wall = scene.position[scene.kind == WALL]
-        for g in self.geometries:
-            s = g.signed_distance(wall) if len(wall) else np.zeros(0)
-            below = (s > 0) & g.in_footprint(wall, 0.0) if len(wall) else np.zeros(0, dtype=bool)
-            self.floors.append(float(s[below].min()) if below.any() else math.inf)
-        if comm is not None and comm.parallel and self.floors:
-            self.floors = list(comm.min_values(self.floors))
-        self.floors = [f if math.isfinite(f) else None for f in self.floors]
+        # a jet section for the contact point: the layers released over one inlet width
+        d0 = case.particles.spacing
+        self.sections = [len(g.offsets) * max(1, round(2.0 * g.half_widths[0] / d0)) for g in self.geometries]
 
     def columns(self) -> list[tuple[str, str]]:
         cols = [("lost_particles", "1"), ("fill_fraction", "1")]
@@ -198,6 +202,7 @@ class FillMeasures:
         row["fill_fraction"] = volume / self.cavity if self.cavity else 0.0
         xf = x[fluid]
         uf = state.velocity[:n][fluid]
+        idf = state.id[:n][fluid]
         # each fluid particle belongs to the jet whose axis is nearest (two jets side by side)
         owner = None
         if len(self.geometries) > 1 and len(xf):
@@ -214,11 +219,9 @@ class FillMeasures:
                 near = g.in_footprint(xf, 4.0 * g.half_widths[0]) & (s > 0)
                 length = float(s[near].max()) if near.any() else 0.0
                 front = float(np.sqrt(((xf - g.centre) ** 2).sum(axis=1)).max())
-                floor = self.floors[k]
-                width = 2.0 * g.half_widths[0]
-                depth = floor if floor is not None else (float(s.max()) if len(s) else 0.0)
                 mine = owner == k if owner is not None else np.ones(len(xf), dtype=bool)
-                excursion, bend = jet_column(xf[mine], uf[mine], s[mine], g, width, depth, self.speeds[k])
+                excursion, bend = jet_rope(xf[mine], uf[mine], idf[mine], s[mine], g, 2.0 * g.half_widths[0],
+                                           self.sections[k], self.speeds[k])
             row[f"inlet{k}_jet_length"] = length
             row[f"inlet{k}_excursion"] = excursion
             row[f"inlet{k}_bend"] = bend
