@@ -345,7 +345,7 @@ def test_wall_rows_far_from_the_fluid_are_empty_and_near_walls_keep_their_gradie
     s = particle_set(dim, periodic)
     position = s["position"]
     kind = s["kind"].copy()
-    kind[position[:, -1] < 0.4] = 1  # a wall four layers thick: its bottom layers are far from the fluid
+    kind[position[:, -1] < 0.6] = 1  # a wall six layers thick: its bottom layers are far from the fluid
     n = len(kind)
     nl = s["nl"]
     nl.build(position, kind, n)
@@ -377,6 +377,19 @@ def test_wall_rows_far_from_the_fluid_are_empty_and_near_walls_keep_their_gradie
         read[np.where(r[i] < 2 * s["h"])[0]] = True
     assert np.any(read & (kind == 1))
     np.testing.assert_allclose(out[0][read], out[1][read], rtol=1e-12, atol=1e-12 * np.abs(out[1]).max())
+    # the sort before a build puts walls with no fluid in the cells around theirs last: only walls with no
+    # fluid within the radius (so with empty rows), and all rows once
+    order = nl.spatial_order(position, kind, n)
+    assert sorted(order.tolist()) == list(range(n))
+    dry = np.array([kind[i] == 1 and not np.any((r[i] < radius) & (kind == 0)) for i in range(n)])
+    head = len(order)
+    while head > 0 and dry[order[head - 1]]:
+        head -= 1
+    assert np.all(dry[order[head:]])
+    if not periodic:
+        assert head < n  # the wall's bottom layer has no fluid in the cells around it
+    nl.build(position[order], kind[order], n)
+    assert nl.active_rows <= head
 
 
 def test_spatial_order_sorts_by_cell_and_keeps_every_particle():

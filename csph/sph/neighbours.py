@@ -227,6 +227,7 @@ def _dormant_walls_last(order, cell, kind, n, n_cells, periodic):
     nx = n_cells[0]
     ny = n_cells[1]
     nz = n_cells[2] if dim == 3 else 1
+    periodic_z = periodic[2] if dim == 3 else False
     for c in range(total):
         if has_fluid[c] == 0:
             continue
@@ -234,23 +235,12 @@ def _dormant_walls_last(order, cell, kind, n, n_cells, periodic):
         cy = (c // nx) % ny
         cz = c // (nx * ny)
         for oz in range(-1 if dim == 3 else 0, 2 if dim == 3 else 1):
-            z = cz + oz
-            if dim == 3:
-                if periodic[2]:
-                    z = z % nz
-                elif z < 0 or z >= nz:
-                    continue
+            z = _wrapped(cz + oz, nz, periodic_z)
             for oy in range(-1, 2):
-                y = cy + oy
-                if periodic[1]:
-                    y = y % ny
-                elif y < 0 or y >= ny:
-                    continue
+                y = _wrapped(cy + oy, ny, periodic[1])
                 for ox in range(-1, 2):
-                    x = cx + ox
-                    if periodic[0]:
-                        x = x % nx
-                    elif x < 0 or x >= nx:
+                    x = _wrapped(cx + ox, nx, periodic[0])
+                    if x < 0 or y < 0 or z < 0:
                         continue
                     wet[x + nx * (y + ny * z)] = 1
     out = np.empty(n, dtype=np.int64)
