@@ -132,9 +132,10 @@ def contact_points(overrides, times):
 @pytest.mark.timeout(3 * 3600)
 def test_a_round_jet_at_low_reynolds_number_buckles_and_at_high_does_not():
     """The 3D analogue of the plane test, in the 3 x 3 x 7 cm box at D / 4 with the case's stress viscosity and
-    CSPH (about 35 minutes a run on one thread). Measured (stop 21, `csph run` with the same overrides), median
-    contact point over t = 0.15 to 0.3 s: Re 0.4 0.48 D, Re 40 about 0.1 D. The issue asks for a coil wider
-    than D at Re 0.4; this resolution lays its loops about D / 2 off the axis (docs/scenes.md), so the test
+    CSPH (about 35 minutes a run on one thread before stop 22's cheaper walls). Measured (stop 21's runs through
+    `csph run` with the same overrides, their snapshots measured along the rope in stop 22), median contact point
+    over t = 0.15 to 0.3 s: Re 0.4 0.80 D (largest 1.43 D), Re 40 0.10 D. The issue asks for a coil wider
+    than D at Re 0.4; this resolution lays its loops about 0.8 D off the axis (docs/scenes.md), so the test
     holds the measured separation, not the issue's target."""
     buckling = contact_points([], TIMES)
     straight = contact_points(["fluid.kinematic_viscosity=1e-4"], TIMES)
