@@ -342,7 +342,7 @@ held = len(sim.scene.kind)
 n = sim.state.n_owned
 rows = {name: getattr(sim.state, name)[:n] for name in ("position", "velocity", "density", "mass", "kind")}
 load = float(particle_weights(rows["kind"]).sum())  # the weighted count the cut balances
-gathered = MPI.COMM_WORLD.gather((held, n, sim.state.id[:n], rows, fill.floors, load), root=0)
+gathered = MPI.COMM_WORLD.gather((held, n, sim.state.id[:n], rows, fill.sections, load), root=0)
 if comm.rank == 0:
     whole = build.build_scene(case)
     serial = FillMeasures(case, whole)
@@ -353,7 +353,7 @@ if comm.rank == 0:
                for name in rows)
     print(json.dumps({"held": [g[0] for g in gathered], "owned": [g[1] for g in gathered],
                       "total": len(whole.kind), "ids_complete": ids[order].tolist() == list(range(len(whole.kind))),
-                      "same_rows": same, "floors": [g[4] for g in gathered], "serial_floors": serial.floors,
+                      "same_rows": same, "sections": [g[4] for g in gathered], "serial_sections": serial.sections,
                       "loads": [g[5] for g in gathered]}))
 """
 
@@ -367,7 +367,7 @@ if comm.rank == 0:
 def test_each_rank_builds_and_holds_only_its_share_of_the_scene(tmp_path, case, sets, sample, chunk):
     """Each rank builds its own share of the scene: no rank holds the whole scene, every particle is
     held once with its global id and the serial scene's values, the shares balance when the cut comes
-    from a sample, and the fill measures' floors (reduced over the ranks) are the serial ones."""
+    from a sample, and every rank's fill measures take the serial run's jet sections."""
     import json
 
     script = tmp_path / "share.py"
@@ -382,8 +382,8 @@ def test_each_rank_builds_and_holds_only_its_share_of_the_scene(tmp_path, case, 
     assert sum(result["owned"]) == result["total"] and max(result["owned"]) < result["total"], result
     assert result["ids_complete"] and result["same_rows"], result
     if case == "jet_2d.yaml":
-        assert result["serial_floors"][0] is not None  # the inlet's floor was found
+        assert result["serial_sections"] == [4 * 4]  # 4 particles across the slot, 4 layers in its width
     if sample:
         loads = result["loads"]
         assert max(loads) < 1.1 * sum(loads) / 3, result  # balanced to 10 % from the sample
-    assert all(f == result["serial_floors"] for f in result["floors"]), result
+    assert all(f == result["serial_sections"] for f in result["sections"]), result
