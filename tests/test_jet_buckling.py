@@ -132,7 +132,8 @@ def contact_points(overrides, times):
 @pytest.mark.timeout(3 * 3600)
 def test_a_round_jet_at_low_reynolds_number_buckles_and_at_high_does_not():
     """The 3D analogue of the plane test, in the 3 x 3 x 7 cm box at D / 4 with the case's stress viscosity and
-    CSPH (about 35 minutes a run on one thread before stop 22's cheaper walls). Measured (stop 21's runs through
+    CSPH (about 35 minutes a run on one thread before stop 22's cheaper walls, 219 s after; the test took 356 s
+    on 2 threads in stop 22). Measured (stop 21's runs through
     `csph run` with the same overrides, their snapshots measured along the rope in stop 22), median contact point
     over t = 0.15 to 0.3 s: Re 0.4 0.80 D (largest 1.43 D), Re 40 0.10 D. The issue asks for a coil wider
     than D at Re 0.4; this resolution lays its loops about 0.8 D off the axis (docs/scenes.md), so the test
