@@ -337,7 +337,7 @@ if chunk:
 case = load_case(sys.argv[3], sys.argv[4:]).case
 comm = MpiCommunicator()
 sim = Simulation(case, comm=comm)
-fill = FillMeasures(case, sim.scene, comm)
+fill = FillMeasures(case, sim.scene)
 held = len(sim.scene.kind)
 n = sim.state.n_owned
 rows = {name: getattr(sim.state, name)[:n] for name in ("position", "velocity", "density", "mass", "kind")}

@@ -169,9 +169,9 @@ def jet_rope(x: np.ndarray, u: np.ndarray, ids: np.ndarray, s: np.ndarray, g, wi
 class FillMeasures:
     """The fill measures of a run: what is fixed per run (the cavity, the inlets' sections) is found once."""
 
-    def __init__(self, case: Case, scene, comm=None):
-        """`scene`: the run's scene (under MPI, `comm`, each rank's holds its share of the particles; the
-        measures are taken on the gathered state)."""
+    def __init__(self, case: Case, scene):
+        """`scene`: the run's scene (under MPI a rank's share of it: the measures are taken on the gathered
+        state)."""
         self.case = case
         self.lower, self.upper, self.periodic = scene.lower, scene.upper, scene.periodic
         # the STL surfaces are read once per run, not at every diagnostics row

@@ -392,7 +392,7 @@ def _run(sim, loaded, out: Path, wall0: float, setup_s: float, progress: bool, w
         if resume is None:
             for note in sim.scene.notes:
                 log.warning(note)
-        fill = FillMeasures(case, sim.scene, comm)
+        fill = FillMeasures(case, sim.scene)
         sim.scene.release_particles()  # the state holds this rank's share; the whole scene is not needed again
         extra = [c for c in fill.columns() if c[0].startswith("inlet")]
         diag = None

@@ -211,14 +211,11 @@ def _list_within(xi, yi, zi, i, self_among, m, cx_buf, cy_buf, cz_buf, j_buf, r2
 
 
 @nb.njit(cache=True)
-def _dormant_walls_last(order, cell, kind, n, n_cells, periodic):
+def _dormant_walls_last(order, cell, kind, n, n_cells, total, periodic):
     """`order` (rows sorted by cell) with the walls that have no fluid in the 3^dim cells around theirs
     moved after the rest, each part still sorted by cell. Cells are at least a search radius wide, so
-    such a wall has no fluid within the radius."""
+    such a wall has no fluid within the radius. `total`: the number of cells."""
     dim = n_cells.shape[0]
-    total = 1
-    for d in range(dim):
-        total *= n_cells[d]
     has_fluid = np.zeros(total, dtype=np.int8)
     for i in range(n):
         if kind[i] == FLUID:
@@ -295,11 +292,10 @@ def _search(position, kind, n_owned, radius, n_cells, cell_start, order, periodi
         cz_buf = np.zeros(max_candidates)
         j_buf = np.empty(max_candidates, dtype=np.int64)
         r2_buf = np.empty(max_candidates)
-        fluid_buffers = max_candidates
-        fx_buf = np.empty(fluid_buffers)
-        fy_buf = np.empty(fluid_buffers)
-        fz_buf = np.zeros(fluid_buffers)
-        fj_buf = np.empty(fluid_buffers, dtype=np.int64)
+        fx_buf = np.empty(max_candidates)
+        fy_buf = np.empty(max_candidates)
+        fz_buf = np.zeros(max_candidates)
+        fj_buf = np.empty(max_candidates, dtype=np.int64)
         for c in range(chunk * per_chunk, min(total_cells, (chunk + 1) * per_chunk)):
             if cell_start[c] == cell_start[c + 1]:
                 continue
@@ -328,8 +324,6 @@ def _search(position, kind, n_owned, radius, n_cells, cell_start, order, periodi
                         # before the next build, and gets an empty row
                         _list_within(xi, yi, zi, i, True, m, cx_buf, cy_buf, cz_buf, j_buf, r2_buf, r2max,
                                      count_only, counts, start, index)
-                    elif count_only:
-                        counts[i] = 0
                 else:
                     _list_within(xi, yi, zi, i, True, m, cx_buf, cy_buf, cz_buf, j_buf, r2_buf, r2max, count_only,
                                  counts, start, index)
@@ -533,7 +527,7 @@ class NeighbourList:
         if self.walls_move:
             return order
         g = self.grid
-        return _dormant_walls_last(order, self._cell, kind, n_owned, g.n_cells, g.periodic)
+        return _dormant_walls_last(order, self._cell, kind, n_owned, g.n_cells, g.total_cells, g.periodic)
 
     def build(self, position, kind, n_owned):
         g = self.grid
