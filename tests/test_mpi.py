@@ -235,12 +235,12 @@ from csph.engine.system import System
 from csph.parallel.mpi import MpiCommunicator
 
 plan = System.plan_step
-integrator = sys.argv[2]
-if integrator == "predictor_corrector":
+integrator, miss = sys.argv[2], sys.argv[3]
+if miss == "end":
     # ignore the shifts: the final evaluation, after the shift, misses
     System.plan_step = lambda self, dt, d, u, a, shift, box=None: plan(self, dt, d, u, a, 0.0, box)
 else:
-    # the extrapolated midpoint evaluates before the shift: a fifth of the speed makes its midpoint miss
+    # a fifth of the speed: the midpoint (or, after a rebuild there, the shift) misses
     System.plan_step = lambda self, dt, d, u, a, shift, box=None: plan(self, dt, d, 0.2 * u, a, 0.0, box)
 redone = [0]
 measure = PredictorCorrector._measure
@@ -271,26 +271,29 @@ if comm.rank == 0:
 '''
 
 
-@pytest.mark.parametrize("integrator", ["predictor_corrector", "extrapolated_midpoint"])
-def test_a_missed_rebuild_plan_is_caught_and_the_evaluation_redone(tmp_path, integrator):
+@pytest.mark.parametrize("integrator, miss", [("predictor_corrector", "end"), ("predictor_corrector", "within"),
+                                              ("extrapolated_midpoint", "within")])
+def test_a_missed_rebuild_plan_is_caught_and_the_evaluation_redone(tmp_path, integrator, miss):
     """With the shifts left out of the rebuild plan, some final evaluations find their list stale; the
     step's reduction has every rank rebuild and evaluate again, and the run still gives the serial answer.
-    The extrapolated midpoint's one evaluation is its midpoint: with the plan's speed too low it goes
-    stale, and every rank takes the step again from its start."""
+    With the plan's speed too low an evaluation within the step (the extrapolated midpoint's one, the
+    predictor-corrector's midpoint) or the shift goes stale, and every rank takes the step again from its
+    start."""
     import json
 
     script = tmp_path / "missed_plan.py"
     script.write_text(MISSED_PLAN)
     environment = dict(os.environ, NUMBA_NUM_THREADS="1")
     done = subprocess.run([MPIEXEC, "-n", "2", sys.executable, str(script), str(CASES / "taylor_green.yaml"),
-                           integrator],
+                           integrator, miss],
                           capture_output=True, text=True, timeout=300, env=environment, cwd=ROOT)
     assert done.returncode == 0, done.stderr
     result = json.loads(done.stdout.strip().splitlines()[-1])
     assert result["redone"] > 0  # measured: 6 redone evaluations in 100 steps (31 steps redone, extrapolated)
     if integrator == "predictor_corrector":
         # the vortex's shifting amplifies round-off to about 5e-10 in 100 steps, forced or not (measured 3.5e-10
-        # forced, 4.8e-10 unforced); a list missing pairs would be off by 1e-3 or more
+        # forced, 4.8e-10 unforced); a list missing pairs would be off by 1e-3 or more. A redone step starts
+        # from rates evaluated afresh at its start, equal to the first ones to round-off.
         assert max(result["errors"].values()) < 1e-8, result
     else:
         # a redone step starts from the state's own rates, not the extrapolated ones: a difference at the

@@ -134,8 +134,11 @@ class Inflow:
         self.next_id += m
 
     def largest_speed(self) -> float:
-        """The fastest inlet's reserve speed now [m/s] (the same on every rank)."""
-        return max((abs(st.speed) for st in self.states), default=0.0)
+        """The fastest a reserve, or a layer released at the end of the last step, moves now [m/s] (the same on
+        every rank): the inlet's speed, and with a perturbation its lateral kick on top (at most
+        amplitude x speed), which the step's measured fluid speed predates."""
+        return max((abs(st.speed) * (1.0 + (inlet.perturbation.amplitude if inlet.perturbation is not None else 0.0))
+                    for inlet, st in zip(self.case.inlets, self.states)), default=0.0)
 
     def injected_volumes(self) -> list[float]:
         return [st.injected_mass / self.rho0 for st in self.states]

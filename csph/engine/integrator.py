@@ -27,6 +27,11 @@ import numpy as np
 from csph.physics.log_conformation import polymer_stress_from_log
 from csph.sph.passes import FLUID, RESERVE, WALL
 
+# (MPI) the stale-list flag of the step's reduction: the step's last evaluation ran on a stale list, or an
+# earlier evaluation or the shift did (the reduction takes the larger)
+STALE_AT_END = 1.0
+STALE_WITHIN_STEP = 2.0
+
 
 @nb.njit(cache=True, parallel=True)
 def save_start(position, velocity, density, position_start, velocity_start, density_start, n):
@@ -237,6 +242,8 @@ class PredictorCorrector:
         # fluid_extremes' chunk maxima, 8 columns so that each chunk has a cache line of its own
         self._extremes_work = np.zeros((4 * nb.get_num_threads(), 8))
         self._extremes_taken = False  # whether _extremes_work holds the present state's
+        self._step_size: float | None = None  # the step being taken, for a redo (_recover_stale)
+        self._stale_within_step = False  # (MPI) a list went stale before the step's last evaluation
         system.evaluate()
         self._measure()
 
@@ -262,7 +269,10 @@ class PredictorCorrector:
             # and the box of all displacements (its lows negated, so that MAX reduces both ends)
             largest, box = sys.neighbours.displacement_extent(s.position)
             dim = s.dim
-            plan = [largest, 1.0 if sys.stale else 0.0, sys.largest_shift] + list(-box[:dim]) + list(box[dim:])
+            # 2: an evaluation or the shift before the step's last evaluation ran on a stale list (the step is
+            # wrong); 1: only the last evaluation did (its rates are)
+            stale = STALE_WITHIN_STEP if self._stale_within_step else (STALE_AT_END if sys.stale else 0.0)
+            plan = [largest, stale, sys.largest_shift] + list(-box[:dim]) + list(box[dim:])
             reduced = comm.max_values([umax if finite else 0.0, amax if finite else 0.0, error if finite else 0.0,
                                        0.0 if finite else 1.0] + plan + checks + external)
             umax, amax, error, bad = reduced[:4]
@@ -274,20 +284,47 @@ class PredictorCorrector:
             finite = bad == 0.0
             if not finite:
                 umax = amax = error = float("nan")
+            self._stale_within_step = False
             if stale:
-                self._recover_stale()
+                self._recover_stale(stale == STALE_WITHIN_STEP)
                 return
         self.umax, self.amax, self.density_error, self.finite = umax, amax, error, finite
 
-    def _recover_stale(self):
-        """(MPI) Some rank's last evaluation ran on a list the plan wrongly kept: every rank rebuilds and
-        evaluates again, then measures afresh. (The plan covers the midpoint evaluation; only the final one,
-        after the shift, can miss.)"""
+    def _recover_stale(self, within_step: bool):
+        """(MPI) Some rank's evaluation ran on a list the plan wrongly kept. Where that was the step's last
+        evaluation (the shift's reach is only estimated), every rank rebuilds and evaluates again. Where it
+        was an earlier one, or the shift's, the step itself is wrong: every rank takes the state back to the
+        step's start, rebuilds, evaluates there and takes the step again, each evaluation deciding its rebuild
+        with a reduction of its own. Then all measure afresh."""
         sys = self.system
         sys.stale = False
+        sys.planned_rebuild = None
         sys.neighbours.reference_position = None
-        sys.evaluate()
+        if within_step and self._step_size is not None:
+            self._restore_start()
+            sys.evaluate()
+            self._restart_history()
+            self._take_step(self._step_size)
+        else:
+            sys.evaluate()
         self._measure()
+
+    def _restore_start(self):
+        """The state back at the step's start, from the start-of-step copies (every owned row: under MPI the
+        integrator steps them all, stepped_rows)."""
+        sys = self.system
+        s = sys.state
+        n = s.n_owned
+        save_start(s.position_start, s.velocity_start, s.density_start, s.position, s.velocity, s.density, n)
+        if sys.options.viscoelastic:
+            current, start = self._polymer_pair()
+            current[:n] = start[:n]
+            if sys.options.log_conformation:
+                polymer_stress_from_log(s.log_conformation, sys.options.mode_parameters, s.kind, n, s.polymer_stress)
+
+    def _restart_history(self):
+        """After the rates were evaluated afresh outside the step's sequence: what the integrator carries
+        from step to step restarts from them (the predictor-corrector carries nothing)."""
 
     def step_limits(self) -> dict[str, float]:
         """Current stability limits: acoustic (with the flow speed), viscous and force."""
@@ -328,14 +365,28 @@ class PredictorCorrector:
     def step(self, dt: float):
         """One step of size dt from the state whose rates were evaluated last."""
         sys = self.system
+        if sys.comm.parallel:
+            sys.plan_step(dt, self.displacement, self.umax, self._planned_acceleration(), self.largest_shift,
+                          self.displacement_box)
+        self._step_size = dt
+        self._take_step(dt)
+        self._measure()
+        self._step_size = None
+        sys.planned_rebuild = None  # evaluations outside a step decide for themselves
+
+    def _planned_acceleration(self) -> float:
+        """(MPI) The largest acceleration the step's rebuild plan counts with: the measured one."""
+        return self.amax
+
+    def _take_step(self, dt: float):
+        """The midpoint step with two evaluations, and the shift before the second."""
+        sys = self.system
         s = sys.state
         # walls far from the fluid stay as they are: the rows past the active ones are such walls, whose
         # start-of-step copies are then not taken (advance leaves resting walls alone)
         n = sys.stepped_rows
         g = sys.grid
         polymer = sys.options.viscoelastic
-        if sys.comm.parallel:
-            sys.plan_step(dt, self.displacement, self.umax, self.amax, self.largest_shift, self.displacement_box)
         save_start(s.position, s.velocity, s.density, s.position_start, s.velocity_start, s.density_start, n)
         if polymer:
             save_polymer_start(*self._polymer_pair(), n)
@@ -352,13 +403,9 @@ class PredictorCorrector:
             self._advance_polymer(n, dt)
         if sys.shifting:
             sys.shift_particles(dt, self.umax)
-            if sys.stale:
-                # the shift pass reads positions within the plan's reach: a stale list here is a broken bound
-                raise RuntimeError("neighbour list stale before the shift, against the step's rebuild plan")
+        # (MPI) a stale list so far (the midpoint's, or the shift's) makes the step's reduction redo the step
+        self._stale_within_step = sys.stale
         sys.evaluate()
-        self._measure()
-        sys.planned_rebuild = None  # evaluations outside a step decide for themselves
-
 
 
 class ExtrapolatedMidpoint(PredictorCorrector):
@@ -374,7 +421,6 @@ class ExtrapolatedMidpoint(PredictorCorrector):
         self.rate_age = 0.0
         self.history_age: float | None = None
         self.previous_amax = 0.0
-        self._step_size: float | None = None  # the step being taken, for a redo (_recover_stale)
         super().__init__(system)
 
     def extrapolation_ratio(self) -> float:
@@ -384,47 +430,23 @@ class ExtrapolatedMidpoint(PredictorCorrector):
             return 0.0
         return self.rate_age / (self.history_age - self.rate_age)
 
-    def _recover_stale(self):
-        """(MPI) Some rank's evaluation in the step ran on a list the plan wrongly kept. The step's one
-        evaluation is its midpoint, so the step itself is wrong: every rank takes the state back to the
-        step's start, rebuilds, evaluates there (exact rates, no history) and takes the step again, each
-        evaluation deciding its rebuild with a reduction of its own. Outside a step, as the predictor-corrector."""
-        sys = self.system
-        if self._step_size is None:
-            super()._recover_stale()
-            self.rate_age, self.history_age = 0.0, None
-            return
-        s = sys.state
-        n = s.n_owned
-        # back to the start: save_start with the copies as the source
-        save_start(s.position_start, s.velocity_start, s.density_start, s.position, s.velocity, s.density, n)
-        if sys.options.viscoelastic:
-            current, start = self._polymer_pair()
-            current[:n] = start[:n]
-            if sys.options.log_conformation:
-                polymer_stress_from_log(s.log_conformation, sys.options.mode_parameters, s.kind, n, s.polymer_stress)
-        sys.stale = False
-        sys.planned_rebuild = None
-        sys.neighbours.reference_position = None
-        sys.evaluate()
+    def _restart_history(self):
+        """The rates in the state were just evaluated: exact, with no history to extrapolate from."""
         self.rate_age, self.history_age = 0.0, None
-        self._take_step(self._step_size)
-        self._measure()
 
-    def step(self, dt: float):
-        """One step of size dt with one evaluation, at the midpoint."""
-        sys = self.system
-        if sys.comm.parallel:
-            # the extrapolated acceleration is at most 1 + 2 ratio <= 3 times the largest of the last two
-            sys.plan_step(dt, self.displacement, self.umax, 3.0 * max(self.amax, self.previous_amax),
-                          self.largest_shift, self.displacement_box)
-        self._step_size = dt
-        self._take_step(dt)
-        self._measure()
-        self._step_size = None
-        sys.planned_rebuild = None
+    def _recover_stale(self, within_step: bool):
+        """(MPI) As the predictor-corrector's; the step's one evaluation is its midpoint, so a stale list in a
+        step always redoes the step. A redone step starts from exact rates at its start, with no history."""
+        super()._recover_stale(True)
+        if self._step_size is None:
+            self._restart_history()
+
+    def _planned_acceleration(self) -> float:
+        """The extrapolated acceleration is at most 1 + 2 ratio <= 3 times the largest of the last two."""
+        return 3.0 * max(self.amax, self.previous_amax)
 
     def _take_step(self, dt: float):
+        """The step with one evaluation, at the midpoint."""
         sys = self.system
         s = sys.state
         n = sys.stepped_rows  # as in the predictor-corrector's step
@@ -451,6 +473,6 @@ class ExtrapolatedMidpoint(PredictorCorrector):
         self.history_age = self.rate_age + dt
         self.rate_age = 0.5 * dt
         if sys.shifting:
-            # a stale list here means the midpoint's was too: the step's reduction redoes the step
             sys.shift_particles(dt, self.umax)
+        self._stale_within_step = sys.stale  # (MPI) the step's reduction then redoes the step
         self.previous_amax = self.amax

@@ -119,6 +119,10 @@ class System:
         self.reserve_speed = 0.0  # the speed inlet reserves move at in the coming step [m/s]
         # (MPI) the displacement box the step's plan kept the list for, (low, high); None: the half-skin test
         self.planned_box = None
+        # (MPI) a bound on the rounding of one step's displacement [m]: a few units in the last place of the
+        # largest coordinate in the search region (positions are float64 in every precision)
+        extent = np.concatenate([np.abs(self.grid.lower), np.abs(self.grid.upper)])
+        self.rounding_margin = 16.0 * np.finfo(np.float64).eps * float(np.max(extent[np.isfinite(extent)], initial=1.0))
 
     def plan_step(self, dt: float, displacement: float, umax: float, amax: float, shift: float, box=None):
         """(MPI) Decide for the coming step of size dt whether its first evaluation rebuilds the neighbour
@@ -132,7 +136,10 @@ class System:
         After a rebuild at the midpoint, the end (where the shift pass reads the list) lies within 1.5 reach
         of it; a step for which that exceeds half the skin decides at each evaluation instead."""
         half_skin = 0.5 * self.neighbours.skin
-        reach = dt * (max(umax, self.reserve_speed, self.wall_speed) + 0.5 * dt * amax)
+        # the bound is tight where particles move at exactly the speed it counts (inlet reserves, and fluid
+        # released from them before it has accelerated): the rounding of x0 + dt u and of the displacements
+        # measured from the build then decides, so each step's reach carries that rounding as a margin
+        reach = dt * (max(umax, self.reserve_speed, self.wall_speed) + 0.5 * dt * amax) + self.rounding_margin
         self.planned_box = None
         if not (math.isfinite(reach) and math.isfinite(displacement)) or 1.5 * reach > half_skin:
             self.planned_rebuild = None

@@ -235,11 +235,13 @@ def log_from_stress(dim, tau, modulus, psi):
 
 @nb.njit(cache=True, parallel=True)
 def log_conformation_rates(model, velocity_gradient, log_conformation, params, kind, n_owned, rate):
-    """d(psi)/dt of every mode of every fluid particle."""
+    """d(psi)/dt of every mode of every fluid particle; zero for the rest (as csph.sph.polymer's
+    polymer_stress_rates)."""
     dim = int(math.sqrt(velocity_gradient.shape[1]) + 0.5)
     modes = log_conformation.shape[1]
     for i in nb.prange(n_owned):
         if kind[i] != FLUID:
+            rate[i] = 0.0
             continue
         for m in range(modes):
             log_conformation_rate(model, dim, velocity_gradient[i], log_conformation[i, m], params[m], rate[i, m])

@@ -98,10 +98,14 @@ def velocity_gradient_and_density_rate(position, velocity, no_slip_velocity, den
 
 @nb.njit(cache=True, parallel=True)
 def newtonian_stress(velocity_gradient, kind, n_owned, dynamic_viscosity, extra_stress):
-    """extra_stress = eta_N (L + L^T) (paper eq. 17) for fluid and wall particles."""
+    """extra_stress = eta_N (L + L^T) (paper eq. 17) for fluid and wall particles, zero for inlet reserves
+    (as csph.sph.polymer.total_extra_stress gives them): a reserve row lists only its fluid neighbours, so
+    it has no velocity gradient of its own, and the plug it stands for carries no shear."""
     dim = int(np.sqrt(velocity_gradient.shape[1]) + 0.5)
     for i in nb.prange(n_owned):
         if kind[i] != FLUID and kind[i] != WALL:
+            for c in range(extra_stress.shape[1]):
+                extra_stress[i, c] = 0.0
             continue
         for a in range(dim):
             for b in range(a, dim):

@@ -20,11 +20,13 @@ from csph.sph.kinds import FLUID, WALL
 
 @nb.njit(cache=True, parallel=True)
 def polymer_stress_rates(model, velocity_gradient, polymer_stress, params, kind, n_owned, polymer_stress_rate):
-    """d(tau)/dt of every mode of every fluid particle."""
+    """d(tau)/dt of every mode of every fluid particle; zero for the rest (an inlet reserve released as fluid
+    takes its first half step from the rates of its last evaluation, as a reserve)."""
     dim = int(math.sqrt(velocity_gradient.shape[1]) + 0.5)
     modes = polymer_stress.shape[1]
     for i in nb.prange(n_owned):
         if kind[i] != FLUID:
+            polymer_stress_rate[i] = 0.0
             continue
         for m in range(modes):
             mode_stress_rate(model, dim, velocity_gradient[i], polymer_stress[i, m], params[m],
