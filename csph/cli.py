@@ -8,7 +8,9 @@ from __future__ import annotations
 
 import functools
 import json
+import os
 import sys
+import traceback
 from pathlib import Path
 from typing import Annotated, Optional
 
@@ -16,7 +18,7 @@ import numpy as np
 import typer
 
 from csph import __version__
-from csph.errors import CaseError, CsphError
+from csph.errors import CaseError, CsphError, InternalError
 
 app = typer.Typer(
     name="csph",
@@ -52,45 +54,62 @@ def _err(text: str) -> None:
     print(text, file=sys.stderr, flush=True)
 
 
+def debugging() -> bool:
+    """Whether an internal error prints its traceback: `csph --debug ...` or CSPH_DEBUG set (not 0)."""
+    return os.environ.get("CSPH_DEBUG", "0") not in ("", "0")
+
+
+def internal_error(error: BaseException) -> InternalError:
+    """An InternalError for an exception no check anticipated (one a run's loop has described already is
+    passed on as it is)."""
+    if isinstance(error, InternalError):
+        return error
+    where = ""
+    frames = traceback.extract_tb(error.__traceback__)
+    if frames:
+        where = f" (in {Path(frames[-1].filename).name}, line {frames[-1].lineno})"
+    return InternalError(
+        f"csph: internal error: {type(error).__name__}: {error}{where}. This is a fault in csph, not in the case: "
+        f"please report it with the case file and the command. Run with csph --debug ... (or CSPH_DEBUG=1) to "
+        f"see the traceback.")
+
+
 def _user_errors(func):
-    """Turn CsphError into its message on stderr and its exit code."""
+    """Turn CsphError into its message on stderr and its exit code; anything else is an internal error
+    (exit 4), its traceback shown only when debugging()."""
 
     @functools.wraps(func)
     def wrapper(*args, **kwargs):
         try:
             return func(*args, **kwargs)
         except CsphError as e:
-            rank, size = _ranks()
-            if size > 1:
-                _parallel_exit(e, rank)
-            _err(str(e))
-            raise typer.Exit(e.exit_code) from None
+            if isinstance(e, InternalError) and debugging():
+                _err("".join(traceback.format_exception(e.__cause__ or e)))
+            _exit_with(e)
         except KeyboardInterrupt:
             _err("csph: interrupted")
             raise typer.Exit(130) from None
         except OSError as e:  # a file the command needed could not be read or written
             where = f" ({e.filename})" if getattr(e, "filename", None) else ""
-            message = (f"csph: {e.strerror or e}{where}; check that the path exists, is writable and has free "
-                       f"space. Files written before are kept.")
-            rank, size = _ranks()
-            if size > 1:
-                _parallel_exit(CsphError(message), rank)
-            _err(message)
-            raise typer.Exit(2) from None
+            _exit_with(CsphError(f"csph: {e.strerror or e}{where}; check that the path exists, is writable and "
+                                 f"has free space. Files written before are kept."))
         except typer.Exit:
             raise
-        except Exception:  # a bug, under mpiexec: abort the job rather than leave the other ranks waiting
-            rank, size = _ranks()
-            if size <= 1:
-                raise
-            import traceback
-
-            _err(f"rank {rank}: csph failed unexpectedly; aborting all ranks.\n{traceback.format_exc()}")
-            from mpi4py import MPI
-
-            MPI.COMM_WORLD.Abort(1)
+        except Exception as e:  # a fault in csph: one paragraph, the traceback only when asked for
+            if debugging():
+                _err(traceback.format_exc())
+            _exit_with(internal_error(e))
 
     return wrapper
+
+
+def _exit_with(error: CsphError) -> None:
+    """Print the error and exit with its code (under mpiexec, as _parallel_exit)."""
+    rank, size = _ranks()
+    if size > 1:
+        _parallel_exit(error, rank)
+    _err(str(error))
+    raise typer.Exit(error.exit_code) from None
 
 
 def _ranks() -> tuple[int, int]:
@@ -127,8 +146,14 @@ def _main(
     version: Annotated[
         bool, typer.Option("--version", callback=_version, is_eager=True, help="Print the version and exit.")
     ] = False,
+    debug: Annotated[
+        bool, typer.Option("--debug", help="On an internal error (exit code 4), print the traceback too "
+                           "(as CSPH_DEBUG=1 does).")
+    ] = False,
 ) -> None:
     """Corrected SPH simulator of Newtonian and viscoelastic free-surface flows."""
+    if debug:
+        os.environ["CSPH_DEBUG"] = "1"
 
 
 def _load_checked(case: Path, sets: Optional[list[str]]):

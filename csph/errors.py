@@ -34,6 +34,13 @@ class OutputError(CsphError):
     exit_code = 2
 
 
+class InternalError(CsphError):
+    """A fault in csph itself (an exception no check anticipated), reported as one paragraph with exit code 4;
+    `csph --debug` or CSPH_DEBUG=1 adds the traceback, which a run also writes into its run.log."""
+
+    exit_code = 4
+
+
 class SimulationError(CsphError):
     """The simulation became unphysical (non-finite values, particles lost)."""
 

@@ -201,6 +201,42 @@ def test_max_wall_time_stops_with_a_checkpoint_and_restart_finishes_the_same_run
             assert np.array_equal(fa["particles"][name][()], fb["particles"][name][()]), name
 
 
+def test_max_wall_time_counts_from_the_process_start_and_keeps_a_margin_for_the_checkpoint(tmp_path, monkeypatch):
+    """The limit is on the process's age (set-up and compilation count), and the run stops while a checkpoint
+    write (at first 1 s plus its size at 50 MB/s) and the last step still fit under it."""
+    import csph.engine.run as run_module
+    from typer.testing import CliRunner
+
+    from csph.cli import app
+
+    case = _slot_case_file(tmp_path, 0.002)
+    runner = CliRunner()
+    # a process 1000 s old (a long set-up, say): a limit of 999 s is past at the first step
+    monkeypatch.setattr(run_module, "process_age", lambda: 1000.0)
+    r = runner.invoke(app, ["run", str(case), "-o", str(tmp_path / "old"), "--no-progress", "--max-wall-time", "999"])
+    assert r.exit_code == 0, r.output
+    assert "stopped by the wall-time limit (--max-wall-time 999 s from the process start, 1000.0 s elapsed" in r.output
+    assert "at step 1," in r.output
+    # 100 s old against a limit of 100.5 s: not yet past it, but the checkpoint's write would not fit
+    monkeypatch.setattr(run_module, "process_age", lambda: 100.0)
+    r = runner.invoke(app, ["run", str(case), "-o", str(tmp_path / "margin"), "--no-progress",
+                            "--max-wall-time", "100.5"])
+    assert r.exit_code == 0 and "at step 1," in r.output and "kept for the checkpoint and the last step" in r.output
+    # with room to spare the run finishes
+    r = runner.invoke(app, ["run", str(case), "-o", str(tmp_path / "room"), "--no-progress", "--max-wall-time", "1e6"])
+    assert r.exit_code == 0 and "finished:" in r.output
+
+
+def test_process_age_counts_from_the_start_of_the_process():
+    import subprocess
+    import sys
+
+    code = "import time; time.sleep(0.5); from csph.engine.run import process_age; print(process_age())"
+    done = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, timeout=120)
+    assert done.returncode == 0, done.stderr
+    assert 0.5 <= float(done.stdout) < 60.0
+
+
 def test_sigterm_finishes_the_step_writes_a_checkpoint_and_exits_zero(tmp_path):
     import signal
     import subprocess

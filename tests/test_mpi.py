@@ -18,7 +18,9 @@ import numpy as np
 import pytest
 import yaml
 
+from csph.case.loader import load_case
 from csph.io.snapshots import read_snapshot
+from tests.coarse_cases import CASES as SHIPPED
 from tests.test_inlets import slot_case
 
 pytestmark = pytest.mark.mpi
@@ -131,6 +133,47 @@ def test_one_two_and_three_ranks_give_the_same_particles(tmp_path, name):
         assert_same_particles(runs[1], runs[ranks])
 
 
+SHIPPED_STEPS = 64  # every coarse inlet case has released fluid by then (the STL mould's slow nozzle after 48)
+
+
+@pytest.fixture(scope="module")
+def shipped_runs(tmp_path_factory):
+    """Every shipped case at its coarse resolution for SHIPPED_STEPS steps on 1, 2 and 3 ranks: one launch per
+    rank count runs them all (tests/coarse_cases.py), so imports and compilation are paid for once."""
+    out = tmp_path_factory.mktemp("shipped")
+    runs = {}
+    for ranks in (1, 2, 3):
+        folder = out / f"ranks{ranks}"
+        folder.mkdir()
+        command = [MPIEXEC, "-n", str(ranks), sys.executable, "-m", "tests.coarse_cases", str(folder),
+                   str(SHIPPED_STEPS)]
+        done = subprocess.run(command, capture_output=True, text=True, timeout=900, cwd=ROOT,
+                              env=dict(os.environ, NUMBA_NUM_THREADS="1"))
+        runs[ranks] = (folder, done)
+    return runs
+
+
+@pytest.mark.parametrize("name", [p.stem for p in SHIPPED])
+def test_every_shipped_case_gives_the_serial_particles_on_two_and_three_ranks(shipped_runs, name):
+    """Each case of cases/ on 2 ranks, and on 3 where it has at least 100 particles a rank, against its serial
+    run by particle id after SHIPPED_STEPS steps (inlet cases release fluid in that time)."""
+    for ranks, (folder, done) in shipped_runs.items():
+        assert done.returncode == 0, (ranks, done.stderr[-3000:])
+    serial = last_snapshot(shipped_runs[1][0] / name)
+    assert serial["step"] == SHIPPED_STEPS
+    if load_case(ROOT / "cases" / f"{name}.yaml").case.inlets:
+        assert np.count_nonzero(serial["kind"] == 0) > 0, "no fluid released: run more steps"
+    two = shipped_runs[2][0] / name
+    assert two.is_dir(), (shipped_runs[2][0] / f"{name}.refused").read_text()
+    assert_same_particles(serial, last_snapshot(two))
+    three = shipped_runs[3][0] / name
+    if not three.is_dir():
+        assert "fewer than 100 per rank" in (shipped_runs[3][0] / f"{name}.refused").read_text()
+        assert len(serial["id"]) < 300
+    else:
+        assert_same_particles(serial, last_snapshot(three))
+
+
 def test_a_checkpoint_of_two_ranks_restarts_on_three_then_on_one(tmp_path):
     """2 ranks to step 40, 3 ranks to step 80, 1 rank to step 120, against one serial run of 120 steps."""
     case = slot_file(tmp_path)
@@ -180,6 +223,48 @@ def test_ranks_reading_different_cases_are_refused(tmp_path):
                           env=dict(os.environ, NUMBA_NUM_THREADS="1"), cwd=ROOT)
     assert done.returncode != 0
     assert "the ranks read different cases (ranks [1] differ from rank 0)" in done.stderr
+
+
+RANK_FAULT = """
+import sys
+from csph.cli import app
+from csph.engine.simulation import Simulation
+from csph.parallel.launch import launched_ranks
+
+step = Simulation.step
+
+
+def failing(self, dt_max=None):
+    if launched_ranks()[0] == 1 and self.step_count == 5:
+        raise RuntimeError("a fault planted on rank 1")
+    return step(self, dt_max)
+
+
+Simulation.step = failing
+app(sys.argv[1:], prog_name="csph")
+"""
+
+
+def test_a_fault_on_one_rank_is_recorded_in_the_run_log_and_ends_the_job_with_exit_code_4(tmp_path):
+    script = tmp_path / "rank_fault.py"
+    script.write_text(RANK_FAULT)
+    out = tmp_path / "run"
+    command = [MPIEXEC, "-n", "2", sys.executable, str(script), "run", str(slot_file(tmp_path)), "-o", str(out),
+               "--no-progress"]
+    environment = {k: v for k, v in os.environ.items() if k != "CSPH_DEBUG"}
+    done = subprocess.run(command, capture_output=True, text=True, timeout=300, cwd=ROOT,
+                          env=dict(environment, NUMBA_NUM_THREADS="1"))
+    assert done.returncode == 4, done.stderr
+    assert "Traceback" not in done.stderr + done.stdout
+    assert "internal error on rank 1 at step 5" in done.stderr and "a fault planted on rank 1" in done.stderr
+    log = (out / "run.log").read_text()
+    assert "ERROR run stopped: csph: internal error on rank 1 at step 5" in log and "| Traceback" in log
+    from typer.testing import CliRunner
+
+    from csph.cli import app
+
+    info = CliRunner().invoke(app, ["info", str(out)])
+    assert "status: failed: csph: internal error on rank 1" in info.output
 
 
 def test_mpiexec_without_mpi4py_says_so(tmp_path):

@@ -332,6 +332,53 @@ def test_engine_failure_at_set_up_leaves_no_folder(case_path, tmp_path, monkeypa
     assert [p.name for p in out.iterdir()] == ["case.yaml"] and (out / "case.yaml").read_text() == "kept"
 
 
+def test_a_fault_in_csph_is_one_paragraph_with_exit_code_4_recorded_in_the_run_log(case_path, tmp_path, monkeypatch):
+    """An exception no check anticipated (here planted in the step) ends the run with exit code 4 and one
+    paragraph saying where it stopped, no traceback unless asked for; run.log holds the traceback and csph info
+    reports the run as failed."""
+    from csph.engine.simulation import Simulation
+
+    step = Simulation.step
+
+    def failing(self, dt_max=None):
+        if self.step_count == 2:
+            raise RuntimeError("a fault planted in the step")
+        return step(self, dt_max)
+
+    monkeypatch.setattr(Simulation, "step", failing)
+    monkeypatch.delenv("CSPH_DEBUG", raising=False)
+    out = tmp_path / "out"
+    result = invoke("run", case_path, "--output", out, "--no-progress")
+    assert result.exit_code == 4, result.output
+    assert "Traceback" not in result.output
+    assert "internal error at step 2, t = " in result.stderr and "RuntimeError: a fault planted" in result.stderr
+    log = (out / "run.log").read_text()
+    assert "ERROR run stopped: csph: internal error at step 2" in log and "| Traceback" in log
+    info = invoke("info", out)
+    assert info.exit_code == 0 and "status: failed: csph: internal error at step 2" in info.output
+
+    # asked for, the traceback comes too: --debug or CSPH_DEBUG
+    result = invoke("--debug", "run", case_path, "--output", tmp_path / "debug", "--no-progress")
+    assert result.exit_code == 4 and "Traceback" in result.stderr and "a fault planted" in result.stderr
+    monkeypatch.setenv("CSPH_DEBUG", "1")
+    result = invoke("run", case_path, "--output", tmp_path / "env", "--no-progress")
+    assert result.exit_code == 4 and "Traceback" in result.stderr
+
+
+def test_a_fault_in_csph_at_set_up_is_one_paragraph_with_exit_code_4(case_path, tmp_path, monkeypatch):
+    import csph.engine.run as run_module
+
+    def broken(case, comm=None):
+        raise ZeroDivisionError("a fault planted in the set-up")
+
+    monkeypatch.setattr(run_module, "Simulation", broken)
+    monkeypatch.delenv("CSPH_DEBUG", raising=False)
+    result = invoke("run", case_path, "--output", tmp_path / "out")
+    assert result.exit_code == 4 and "Traceback" not in result.output
+    assert "internal error: ZeroDivisionError: a fault planted in the set-up (in test_run.py" in result.stderr
+    assert not (tmp_path / "out").exists()
+
+
 def test_output_format_examples_run(run_dir):
     """The Python examples in docs/output-format.md work on a real run folder."""
     out, _ = run_dir

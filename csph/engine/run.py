@@ -3,8 +3,10 @@
 from __future__ import annotations
 
 import logging
+import os
 import sys
 import time as _time
+import traceback
 from pathlib import Path
 
 from csph import __version__
@@ -14,7 +16,7 @@ from csph.engine.guard import BlowUp
 from csph.engine.guard import outside_rows as guard_outside
 from csph.engine.simulation import Simulation
 from csph.analysis.fill import FillMeasures
-from csph.errors import CaseError, CsphError, OutputError
+from csph.errors import CaseError, CsphError, InternalError, OutputError
 from csph.parallel.serial import SerialCommunicator
 from csph.io.diagnostics import inflow_measures, DiagnosticsWriter, measure
 from csph.io.output import check_output_dir, prepare_output_dir
@@ -326,6 +328,77 @@ class _QuietFileHandler(logging.FileHandler):
         pass
 
 
+def process_age() -> float:
+    """Seconds since this process started: from /proc on Linux (the interpreter's start, imports and
+    compilation included), elsewhere since csph was imported."""
+    try:
+        with open("/proc/self/stat") as f:
+            # the fields after the command name (which may hold spaces) in brackets; starttime is field 22
+            started_ticks = float(f.read().rsplit(")", 1)[1].split()[19])
+        with open("/proc/uptime") as f:
+            uptime = float(f.read().split()[0])
+        return max(0.0, uptime - started_ticks / os.sysconf("SC_CLK_TCK"))
+    except (OSError, ValueError, IndexError):
+        return _time.perf_counter() - IMPORTED
+
+
+IMPORTED = _time.perf_counter()
+# the rate a checkpoint is taken to be written at until one has been timed: a busy parallel file system's
+CHECKPOINT_WRITE_RATE = 50e6  # B/s
+
+
+def _checkpoint_bytes_per_row(state) -> float:
+    """The bytes a checkpoint holds per particle: every per-particle array of the state."""
+    return sum(a.nbytes / a.shape[0] for a in vars(state).values()
+               if isinstance(a, np.ndarray) and a.ndim >= 1 and a.shape[0] == state.n and state.n)
+
+
+class WallTimeLimit:
+    """--max-wall-time: the run stops with a checkpoint once the process's age (set-up and compilation
+    included) plus a margin reaches the limit. The margin is the checkpoint's write, 1.5 times the last one
+    timed (at first 1 s plus its size at CHECKPOINT_WRITE_RATE), and the steps before the stop takes
+    effect: the current one, and under MPI the next (the request travels in that step's reduction)."""
+
+    def __init__(self, limit: float, checkpoint_bytes: float, parallel: bool):
+        self.limit = limit
+        self.write_seconds = 1.0 + checkpoint_bytes / CHECKPOINT_WRITE_RATE
+        self.steps_to_stop = 2 if parallel else 1
+        self.step_seconds = 0.0
+        self._last_step = _time.perf_counter()
+
+    def checkpoint_took(self, seconds: float) -> None:
+        self.write_seconds = 1.5 * seconds
+        self._last_step = _time.perf_counter()  # the write is not a step
+
+    def step_done(self) -> None:
+        now = _time.perf_counter()
+        self.step_seconds, self._last_step = now - self._last_step, now
+
+    def margin(self) -> float:
+        return self.write_seconds + self.steps_to_stop * self.step_seconds
+
+    def due(self) -> bool:
+        return process_age() + self.margin() >= self.limit
+
+    def reason(self) -> str:
+        return (f"the wall-time limit (--max-wall-time {self.limit:g} s from the process start, {process_age():.1f} s "
+                f"elapsed, {self.margin():.1f} s kept for the checkpoint and the last step)")
+
+
+def _internal_error(error: Exception, sim, out: Path, rank: int | None) -> InternalError:
+    """The one-paragraph report of a fault in csph during a run: where it stopped, on which rank, and what is
+    kept (run.log gets the traceback)."""
+    where = f" on rank {rank}" if rank is not None else ""
+    checkpoints = sorted((out / "checkpoints").glob("checkpoint_*.h5"))
+    kept = (f"The checkpoints written before are kept (the latest: {checkpoints[-1].name})" if checkpoints
+            else "No checkpoint had been written")
+    return InternalError(
+        f"csph: internal error{where} at step {sim.step_count}, t = {sim.time:.6g} s: {type(error).__name__}: "
+        f"{error}. This is a fault in csph, not in the case: please report it with the case file and "
+        f"{out / 'run.log'}, which holds the traceback. {kept}. csph --debug ... (or CSPH_DEBUG=1) prints the "
+        f"traceback here too.")
+
+
 def _remove_partial_writes(out: Path) -> None:
     for folder in (out / "snapshots", out / "checkpoints", out):
         for tmp in folder.glob("*.h5.tmp"):
@@ -339,8 +412,8 @@ class _StopRequested(Exception):
 def _run(sim, loaded, out: Path, wall0: float, setup_s: float, progress: bool, warnings, resume,
          max_wall_time: float | None = None) -> Path:
     """The run loop. SIGTERM and SIGINT finish the current step, write a checkpoint and end the run
-    (exit 0, with how to resume); SIGUSR1 writes a checkpoint and goes on; `max_wall_time` [s of this
-    process] ends the run with a checkpoint like a signal, before a batch system's limit."""
+    (exit 0, with how to resume); SIGUSR1 writes a checkpoint and goes on; `max_wall_time` [s since this
+    process started] ends the run with a checkpoint like a signal, before a batch system's limit."""
     import signal
 
     from csph.io.checkpoint import write_checkpoint
@@ -362,8 +435,6 @@ def _run(sim, loaded, out: Path, wall0: float, setup_s: float, progress: bool, w
             previous[sig] = signal.signal(sig, handler_)
         except ValueError:  # not the main thread: no signal handling
             pass
-    process0 = _time.perf_counter()
-
     comm = sim.system.comm
     root = comm.rank == 0  # under MPI rank 0 writes the log, the diagnostics and the files
     case = loaded.case
@@ -409,12 +480,22 @@ def _run(sim, loaded, out: Path, wall0: float, setup_s: float, progress: bool, w
         snap_index = 0 if resume is None else resume["snapshot_index"]
         kept: list[Path] = sorted((out / "checkpoints").glob("checkpoint_*.h5")) if root else []
         last_wall_checkpoint = _time.perf_counter()
+        limit = None
+        if max_wall_time is not None:
+            limit = WallTimeLimit(max_wall_time, sim.particle_count * _checkpoint_bytes_per_row(sim.state),
+                                  comm.parallel)
+            log.info("wall-time limit %g s from the process start (%.1f s ago): the run stops with a checkpoint "
+                     "once less than the checkpoint's write (estimated %.1f s) and the last step are left",
+                     max_wall_time, process_age(), limit.write_seconds)
 
         def checkpoint():
             nonlocal last_wall_checkpoint
             path = out / "checkpoints" / f"checkpoint_{sim.step_count:09d}.h5"
+            started = _time.perf_counter()
             write_checkpoint(path, sim, loaded.resolved_yaml(), {"snapshot_index": snap_index,
                                                                  "wall_seconds": _time.perf_counter() - wall0})
+            if limit is not None:
+                limit.checkpoint_took(_time.perf_counter() - started)
 
             def keep_latest():
                 if path not in kept:
@@ -486,8 +567,10 @@ def _run(sim, loaded, out: Path, wall0: float, setup_s: float, progress: bool, w
                 if root:
                     print(f"warning: {text}", file=sys.stderr)
             wall_due = wall_every is not None and _time.perf_counter() - last_wall_checkpoint >= wall_every
-            if max_wall_time is not None and _time.perf_counter() - process0 >= max_wall_time:
-                requests["stop"] = requests["stop"] or f"the wall-time limit (--max-wall-time {max_wall_time:g} s)"
+            if limit is not None:
+                limit.step_done()
+                if limit.due():
+                    requests["stop"] = requests["stop"] or limit.reason()
             stop = requests["stop"]
             do_checkpoint = requests["checkpoint"]
             if comm.parallel:
@@ -580,9 +663,20 @@ def _run(sim, loaded, out: Path, wall0: float, setup_s: float, progress: bool, w
         error = OutputError(message)
         error.collective = comm.parallel  # on_root raised it on every rank
         raise error from None
-    except Exception as e:  # noqa: BLE001 - logged, then passed on to the CLI's handler
+    except CsphError as e:
         log.error("run stopped: %s", e)
         raise
+    except Exception as e:  # noqa: BLE001 - a fault in csph: recorded in run.log, reported as an InternalError
+        error = _internal_error(e, sim, out, comm.rank if comm.parallel else None)
+        trace = "".join(traceback.format_exception(e)).rstrip("\n").replace("\n", "\n| ")
+        if root:
+            log.error("run stopped: %s\n| %s", error.message, trace)
+        else:
+            # only rank 0 holds run.log open; a rank that fails alone says so there before the job is aborted
+            with open(out / "run.log", "a") as record:
+                stamp = logging.Formatter().formatTime(logging.makeLogRecord({}))
+                record.write(f"{stamp} ERROR run stopped: {error.message}\n| {trace}\n")
+        raise error from e
     finally:
         log.removeHandler(handler)
         handler.close()

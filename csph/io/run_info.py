@@ -36,6 +36,8 @@ def _run_status(log: Path) -> str | None:
         return None
     status = None
     for line in log.read_text(errors="replace").splitlines():
+        if line.startswith("|"):
+            continue  # a traceback under an internal error's line
         text = line.split(" ", 3)[-1] if line.count(" ") >= 3 else line
         if "finished:" in text:
             status = "finished: " + text.split("finished:", 1)[1].strip()
