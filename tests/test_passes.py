@@ -712,3 +712,29 @@ def test_fused_stress_loop_matches_the_references(dim, periodic, corrected_gradi
     assert np.all(drho[~fluid] == 0) and np.all(acc[~fluid] == 0)
     if with_stress:
         assert np.all(L[~fluid] == 0)
+
+
+def test_inlet_reserves_carry_no_extra_stress_and_no_polymer_stress_rate():
+    """A reserve row lists only its fluid neighbours, so it has no velocity gradient of its own: its extra stress
+    and polymer-stress rates are zero, whatever its rows held before (after a sort they hold another
+    particle's), since the fluid beside the inlet reads the one and a released layer's first half step the other."""
+    from csph.physics import log_conformation
+    from csph.physics.rheology import XPP
+    from csph.sph import polymer
+
+    kind = np.array([passes.FLUID, passes.RESERVE, passes.WALL, passes.RESERVE], dtype=np.int8)
+    n = len(kind)
+    gradient = np.tile(np.array([0.0, 1.0, 0.5, 0.0]), (n, 1))  # 2D simple shear
+    extra_stress = np.full((n, 3), np.nan)
+    passes.newtonian_stress(gradient, kind, n, 2.0, extra_stress)
+    assert np.all(extra_stress[kind == passes.RESERVE] == 0.0)
+    assert np.allclose(extra_stress[0], [0.0, 0.0, 3.0]) and np.allclose(extra_stress[2], [0.0, 0.0, 3.0])
+
+    params = np.array([[1.0, 0.01, 0.8, 1.0, 0.1]])  # G0, lambda0b, r, 2 / arms, alpha
+    stress = np.zeros((n, 1, 4))
+    for rates, state in ((polymer.polymer_stress_rates, stress),
+                         (log_conformation.log_conformation_rates, np.zeros((n, 1, 4)))):
+        rate = np.full((n, 1, 4), np.nan)
+        rates(XPP, gradient, state, params, kind, n, rate)
+        assert np.all(rate[kind != passes.FLUID] == 0.0), rates.__name__
+        assert np.all(np.isfinite(rate[0])) and abs(rate[0, 0, 2]) > 0  # the fluid's shear stress grows
