@@ -3,7 +3,8 @@ tests/test_mpi.py on 1, 2 and 3 ranks), and the driver that runs them all in one
 
 `python -m tests.coarse_cases OUT STEPS [NAME ...]` (under `mpiexec -n N` or alone) runs each named shipped
 case (all by default) for STEPS steps into OUT/NAME, one case after the other in one process, so that the
-imports and the compiled kernels are paid for once.
+imports and the compiled kernels are paid for once; `python -m tests.coarse_cases OUT SPECS.json` runs the
+cases a JSON list of {name, case, overrides} names.
 """
 
 from __future__ import annotations
@@ -86,26 +87,38 @@ def mpi_coarse(name: str) -> list[str]:
     return MPI_COARSE.get(name, COARSE[name])
 
 
-def run_all(out: Path, steps: int, names: list[str]) -> None:
-    """Run the named cases (mpi_coarse, `steps` steps each) into out/NAME, under MPI when launched so. A case
-    with too few particles for the ranks is refused on every rank alike (csph.engine.run): its refusal goes
-    into out/NAME.refused and the next case runs."""
+def shipped_specs(steps: int) -> list[dict]:
+    """Every shipped case at mpi_coarse for `steps` steps, as run_specs takes them."""
+    return [{"name": p.stem, "case": str(p), "overrides": mpi_coarse(p.stem) + [f"time.max_steps={steps}"]}
+            for p in CASES]
+
+
+def run_specs(out: Path, specs: list[dict]) -> None:
+    """Run each spec ({name, case, overrides}) into out/NAME, one after the other in this process, under MPI
+    when launched so. A case with too few particles for the ranks is refused on every rank alike
+    (csph.engine.run): its refusal goes into out/NAME.refused and the next case runs."""
     from csph.case.loader import load_case
     from csph.engine.run import run_case
     from csph.errors import CaseError
     from csph.parallel.launch import communicator
 
-    comm = communicator()
-    for name in names:
-        loaded = load_case(ROOT / "cases" / f"{name}.yaml", tuple(mpi_coarse(name) + [f"time.max_steps={steps}"]))
+    for spec in specs:
+        comm = communicator()  # a fresh one per case: run.log counts its reductions
+        loaded = load_case(Path(spec["case"]), tuple(spec["overrides"]))
         try:
-            run_case(loaded, output_dir=out / name, progress=False, comm=comm)
+            run_case(loaded, output_dir=out / spec["name"], progress=False, comm=comm)
         except CaseError as e:
             if "per rank" not in str(e):
                 raise
             if comm is None or comm.rank == 0:
-                (out / f"{name}.refused").write_text(str(e))
+                (out / f"{spec['name']}.refused").write_text(str(e))
 
 
 if __name__ == "__main__":
-    run_all(Path(sys.argv[1]), int(sys.argv[2]), sys.argv[3:] or [p.stem for p in CASES])
+    import json
+
+    if sys.argv[2].endswith(".json"):
+        run_specs(Path(sys.argv[1]), json.loads(Path(sys.argv[2]).read_text()))
+    else:
+        names = set(sys.argv[3:])
+        run_specs(Path(sys.argv[1]), [s for s in shipped_specs(int(sys.argv[2])) if not names or s["name"] in names])

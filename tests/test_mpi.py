@@ -106,21 +106,51 @@ CONTRACT = {
 }
 
 
-@pytest.mark.parametrize("name", list(CONTRACT))
-def test_one_two_and_three_ranks_give_the_same_particles(tmp_path, name):
-    case, sets = CONTRACT[name]
-    if case is None:
-        case = slot_file(tmp_path)
-    inflow = name.startswith("slot_inlet")
-    steps = 200 if inflow else 60  # the slot releases its first layers after about 60 steps
+CONTRACT_STEPS = {"slot_inlet": 200, "slot_inlet_split": 200, "slot_inlet_extrapolated": 200}  # else 60
+SHIPPED_STEPS = 64  # every coarse inlet case has released fluid by then (the STL mould's slow nozzle after 48)
+
+
+@pytest.fixture(scope="module")
+def contract_runs(tmp_path_factory):
+    """The CONTRACT cases, and every shipped case at its coarse resolution for SHIPPED_STEPS steps, on 1, 2 and
+    3 ranks: one launch per rank count runs them all (tests/coarse_cases.py), so that imports and compilation
+    are paid for once. {ranks: (folder, completed process)}; each case's run is folder/NAME."""
+    import json
+
+    from tests.coarse_cases import shipped_specs
+
+    out = tmp_path_factory.mktemp("contract")
+    slot = slot_file(out)
+    specs = [{"name": name, "case": str(case or slot),
+              "overrides": sets + [f"time.max_steps={CONTRACT_STEPS.get(name, 60)}"]}
+             for name, (case, sets) in CONTRACT.items()]
+    specs += [dict(spec, name=f"shipped_{spec['name']}") for spec in shipped_specs(SHIPPED_STEPS)]
+    (out / "specs.json").write_text(json.dumps(specs))
     runs = {}
     for ranks in (1, 2, 3):
-        out = tmp_path / f"ranks{ranks}"
-        args = ["run", case, "-o", out, "--no-progress", "--set", f"time.max_steps={steps}"]
-        for s in sets:
-            args += ["--set", s]
-        done = csph(ranks, *args)
-        assert done.returncode == 0, done.stderr
+        folder = out / f"ranks{ranks}"
+        folder.mkdir()
+        command = [MPIEXEC, "-n", str(ranks), sys.executable, "-m", "tests.coarse_cases", str(folder),
+                   str(out / "specs.json")]
+        done = subprocess.run(command, capture_output=True, text=True, timeout=1200, cwd=ROOT,
+                              env=dict(os.environ, NUMBA_NUM_THREADS="1"))
+        runs[ranks] = (folder, done)
+    return runs
+
+
+def launched(runs, ranks: int) -> Path:
+    folder, done = runs[ranks]
+    assert done.returncode == 0, (ranks, done.stderr[-3000:])
+    return folder
+
+
+@pytest.mark.parametrize("name", list(CONTRACT))
+def test_one_two_and_three_ranks_give_the_same_particles(contract_runs, name):
+    inflow = name.startswith("slot_inlet")
+    steps = CONTRACT_STEPS.get(name, 60)  # the slot releases its first layers after about 60 steps
+    runs = {}
+    for ranks in (1, 2, 3):
+        out = launched(contract_runs, ranks) / name
         runs[ranks] = last_snapshot(out)
         if ranks > 1:
             log = (out / "run.log").read_text()
@@ -133,45 +163,23 @@ def test_one_two_and_three_ranks_give_the_same_particles(tmp_path, name):
         assert_same_particles(runs[1], runs[ranks])
 
 
-SHIPPED_STEPS = 64  # every coarse inlet case has released fluid by then (the STL mould's slow nozzle after 48)
-
-
-@pytest.fixture(scope="module")
-def shipped_runs(tmp_path_factory):
-    """Every shipped case at its coarse resolution for SHIPPED_STEPS steps on 1, 2 and 3 ranks: one launch per
-    rank count runs them all (tests/coarse_cases.py), so imports and compilation are paid for once."""
-    out = tmp_path_factory.mktemp("shipped")
-    runs = {}
-    for ranks in (1, 2, 3):
-        folder = out / f"ranks{ranks}"
-        folder.mkdir()
-        command = [MPIEXEC, "-n", str(ranks), sys.executable, "-m", "tests.coarse_cases", str(folder),
-                   str(SHIPPED_STEPS)]
-        done = subprocess.run(command, capture_output=True, text=True, timeout=900, cwd=ROOT,
-                              env=dict(os.environ, NUMBA_NUM_THREADS="1"))
-        runs[ranks] = (folder, done)
-    return runs
-
-
 @pytest.mark.parametrize("name", [p.stem for p in SHIPPED])
-def test_every_shipped_case_gives_the_serial_particles_on_two_and_three_ranks(shipped_runs, name):
+def test_every_shipped_case_gives_the_serial_particles_on_two_and_three_ranks(contract_runs, name):
     """Each case of cases/ on 2 ranks, and on 3 where it has at least 100 particles a rank, against its serial
     run by particle id after SHIPPED_STEPS steps (inlet cases release fluid in that time)."""
-    for ranks, (folder, done) in shipped_runs.items():
-        assert done.returncode == 0, (ranks, done.stderr[-3000:])
-    serial = last_snapshot(shipped_runs[1][0] / name)
+    serial = last_snapshot(launched(contract_runs, 1) / f"shipped_{name}")
     assert serial["step"] == SHIPPED_STEPS
     if load_case(ROOT / "cases" / f"{name}.yaml").case.inlets:
         assert np.count_nonzero(serial["kind"] == 0) > 0, "no fluid released: run more steps"
-    two = shipped_runs[2][0] / name
-    assert two.is_dir(), (shipped_runs[2][0] / f"{name}.refused").read_text()
-    assert_same_particles(serial, last_snapshot(two))
-    three = shipped_runs[3][0] / name
-    if not three.is_dir():
-        assert "fewer than 100 per rank" in (shipped_runs[3][0] / f"{name}.refused").read_text()
+    two = launched(contract_runs, 2)
+    assert (two / f"shipped_{name}").is_dir(), (two / f"shipped_{name}.refused").read_text()
+    assert_same_particles(serial, last_snapshot(two / f"shipped_{name}"))
+    three = launched(contract_runs, 3)
+    if not (three / f"shipped_{name}").is_dir():
+        assert "fewer than 100 per rank" in (three / f"shipped_{name}.refused").read_text()
         assert len(serial["id"]) < 300
     else:
-        assert_same_particles(serial, last_snapshot(three))
+        assert_same_particles(serial, last_snapshot(three / f"shipped_{name}"))
 
 
 def test_a_checkpoint_of_two_ranks_restarts_on_three_then_on_one(tmp_path):
@@ -207,8 +215,11 @@ def test_a_checkpoint_of_two_ranks_restarts_on_three_then_on_one(tmp_path):
 
 
 def test_too_many_ranks_for_the_case_is_refused_by_every_rank(tmp_path):
-    case = slot_file(tmp_path)
-    done = csph(12, "run", case, "-o", tmp_path / "run", "--no-progress", timeout=120)
+    from tests.coarse_cases import COARSE
+
+    sets = [a for o in COARSE["couette_moving_wall"] for a in ("--set", o)]  # 204 particles
+    done = csph(3, "run", CASES / "couette_moving_wall.yaml", *sets, "-o", tmp_path / "run", "--no-progress",
+                timeout=120)
     assert done.returncode == 2, done.stderr
     assert done.stderr.count("fewer than 100 per rank") == 1  # rank 0 alone says it
     assert not (tmp_path / "run").exists()
