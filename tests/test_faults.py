@@ -131,13 +131,42 @@ def tmpfs(tmp_path):
 def test_a_full_disk_stops_the_run_with_a_message_and_keeps_what_was_written(tmpfs, tmp_path):
     case = case_file(tmp_path, 0.05)  # 50 snapshots of about 40 kB: far more than 160 KiB
     out = tmpfs("160k") / "run"
-    r = runner.invoke(app, ["run", str(case), "-o", str(out), "--no-progress"])
-    clean_failure(r, f"output: writing into {out} failed", "No space left on device", "csph restart")
+    r = runner.invoke(app, ["run", str(case), "-o", str(out), "--no-progress", "--set", "guard.mach=2"])
+    # the disk filled before the first checkpoint: nothing to restart from, so the way on is the same run again
+    clean_failure(r, f"output: writing into {out} failed", "No space left on device",
+                  "no checkpoint was written yet, so there is nothing to restart from",
+                  f"start again with csph run {case} --set guard.mach=2 -o {out} --overwrite.")
+    assert "csph restart" not in r.output
     snapshots = sorted((out / "snapshots").glob("snapshot_*.h5"))
     assert snapshots, "the first snapshots fit"
     for path in snapshots:
         read_snapshot(path)  # every file under its final name is whole
     assert not list(out.rglob("*.tmp"))
+
+
+def test_a_full_disk_after_a_checkpoint_says_to_restart_from_it(tmpfs, tmp_path):
+    case = case_file(tmp_path, 0.05, checkpoint_every=0.001)  # the checkpoint at 1 ms fits; at 2 ms the disk is full
+    out = tmpfs("500k") / "run"
+    r = runner.invoke(app, ["run", str(case), "-o", str(out), "--no-progress"])
+    clean_failure(r, f"output: writing into {out} failed", "No space left on device",
+                  "The snapshots and checkpoints written before are kept", f"then continue with csph restart {out}.")
+    checkpoints = sorted((out / "checkpoints").glob("checkpoint_*.h5"))
+    assert checkpoints
+    read_checkpoint(checkpoints[-1])
+
+
+def test_a_run_whose_only_checkpoint_is_unfinished_is_refused_saying_so(run_with_checkpoints, tmp_path):
+    run = copy_run(run_with_checkpoints, tmp_path)
+    checkpoints = sorted((run / "checkpoints").glob("checkpoint_*.h5"))
+    checkpoints[-1].rename(checkpoints[-1].with_name(checkpoints[-1].name + ".tmp"))
+    for path in checkpoints[:-1]:
+        path.unlink()
+    r = runner.invoke(app, ["restart", str(run)])
+    clean_failure(r, f"restart: {run} has no checkpoint to continue from: {checkpoints[-1].name}.tmp is an "
+                     f"unfinished checkpoint write (a process killed while writing; safe to delete)",
+                  f"start the run again with csph run {run / 'case.yaml'} -o {run} --overwrite")
+    info = runner.invoke(app, ["info", str(run)])
+    assert "unfinished checkpoint write" in info.output
 
 
 def test_a_read_only_run_folder_refuses_the_restart_and_keeps_its_files(tmpfs, tmp_path):

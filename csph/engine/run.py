@@ -163,6 +163,12 @@ def latest_checkpoint(run_or_checkpoint: Path) -> Path:
     if not path.exists():
         raise OutputError(f"restart: {path} does not exist; give a run folder or a checkpoint file")
     found = sorted((path / "checkpoints").glob("checkpoint_*.h5")) if path.is_dir() else []
+    unfinished = sorted((path / "checkpoints").glob("checkpoint_*.h5.tmp")) if path.is_dir() else []
+    if not found and unfinished and (path / "case.yaml").is_file():
+        raise OutputError(f"restart: {path} has no checkpoint to continue from: {unfinished[-1].name} is an "
+                          f"unfinished checkpoint write (a process killed while writing; safe to delete); start the "
+                          f"run again with csph run {path / 'case.yaml'} -o {path} --overwrite (that case.yaml is "
+                          f"the case as it ran, overrides applied)")
     if not found or not (path / "case.yaml").is_file():
         raise OutputError(f"restart: {path} is not a run folder with checkpoints (no case.yaml or no "
                           f"checkpoints/checkpoint_*.h5); give a run folder that `csph run` wrote with "
@@ -572,10 +578,18 @@ def _run(sim, loaded, out: Path, wall0: float, setup_s: float, progress: bool, w
     except OSError as e:
         if root:
             _remove_partial_writes(out)
+        if sorted((out / "checkpoints").glob("checkpoint_*.h5")):
+            then = (f"The snapshots and checkpoints written before are kept; free space or fix the permissions, "
+                    f"then continue with csph restart {out}.")
+        else:  # nothing to restart from: the same run again
+            import shlex
+
+            sets = [f"--set {shlex.quote(o)}" for o in loaded.overrides]
+            again = " ".join(["csph run", shlex.quote(loaded.name), *sets, "-o", shlex.quote(str(out)), "--overwrite"])
+            then = (f"The snapshots written before are kept, but no checkpoint was written yet, so there is nothing "
+                    f"to restart from; free space or fix the permissions, then start again with {again}.")
         message = (f"output: writing into {out} failed at step {sim.step_count}, t = {sim.time:.6g} s: "
-                   f"{e.strerror or e}{f' ({e.filename})' if getattr(e, 'filename', None) else ''}. "
-                   f"The snapshots and checkpoints written before are kept; free space or fix the permissions, "
-                   f"then continue with csph restart {out}.")
+                   f"{e.strerror or e}{f' ({e.filename})' if getattr(e, 'filename', None) else ''}. {then}")
         log.error("run stopped: %s", message)
         error = OutputError(message)
         error.collective = comm.parallel  # on_root raised it on every rank
