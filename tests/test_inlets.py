@@ -208,7 +208,147 @@ def test_inlets_that_face_a_wall_or_open_into_a_solid_are_refused():
     solid["walls"].append({"type": "cylinder", "centre": [0.02, 0.02], "radius": 0.008, "fluid": "outside"})
     with pytest.raises(CaseError) as info:
         build_scene(loaded(solid).case)
-    assert "inlets.0: the inlet opens into the solid side of walls.1" in str(info.value)
+    assert "inlets.0.centre: the inlet's exit at [0.02, 0.02] lies on the solid side of walls.1 (cylinder" \
+        in str(info.value)
+
+
+def scene_errors(data) -> str:
+    with pytest.raises(CaseError) as info:
+        build_scene(loaded(data).case)
+    return str(info.value)
+
+
+def circle_case(**inlet):
+    """The slot above a round 2D container of radius 2 cm about (0.02, 0.02), whose top is y = 0.04."""
+    data = slot_case(**{"centre": [0.02, 0.04], **inlet})
+    data["walls"] = [{"type": "cylinder", "centre": [0.02, 0.02], "radius": 0.02, "fluid": "inside"}]
+    return data
+
+
+def cup_case(direction):
+    """A nozzle on the open top of a round 3D cup of radius 2 cm and 3 cm tall."""
+    data = nozzle_case({"shape": "circle", "centre": [0.02, 0.02, 0.03], "direction": direction, "diameter": 0.008,
+                        "velocity": 1.0},
+                       [{"type": "cylinder", "centre": [0.02, 0.02, 0.0], "radius": 0.02, "fluid": "inside",
+                         "height": 0.03, "open": ["top"]}])
+    data["particles"]["spacing"] = 0.002
+    return data
+
+
+BOX = "walls.0 (box [0, 0] to [0.04, 0.05], open +y)"
+
+
+@pytest.mark.parametrize("data, expected", [
+    # a 4 x 5 cm box open at the top, its nozzle 0.5 m away
+    (slot_case(centre=[0.5, 0.5]), f"inlets.0.centre: the inlet's exit at [0.5, 0.5] lies outside the container, "
+                                   f"{BOX}, so the fluid it brings would never fill it; move inlets.0.centre inside"),
+    # a nozzle 1 cm above the open top: the exit must be in the container or on its surface
+    (slot_case(centre=[0.02, 0.06]), f"inlets.0.centre: the inlet's exit at [0.02, 0.06] lies outside the container, "
+                                     f"{BOX}"),
+    (slot_case(direction=[0, 1]), f"inlets.0.direction: the inflow direction [0, 1] points out of the container, "
+                                  f"{BOX}, from the exit at [0.02, 0.05]: the fluid would leave it at once"),
+    (slot_case(direction=[1, 0]), f"inlets.0.direction: the inflow direction [1, 0] runs along the surface of the "
+                                  f"container, {BOX}, that the exit at [0.02, 0.05] lies on"),
+    (slot_case(direction=[1, -0.1]), "inlets.0.direction: the inflow direction [1, -0.1] runs along the surface"),
+    (circle_case(centre=[0.02, 0.05]), "inlets.0.centre: the inlet's exit at [0.02, 0.05] lies outside the container, "
+                                       "walls.0 (cylinder of radius 0.02 about [0.02, 0.02], fluid inside)"),
+    (cup_case([0, 0, 1]), "inlets.0.direction: the inflow direction [0, 0, 1] points out of the container, walls.0 "
+                          "(cylinder of radius 0.02 about [0.02, 0.02, 0], fluid inside, height 0.03, open top)"),
+])
+def test_an_inlet_outside_its_container_or_pointing_out_of_it_is_refused(data, expected):
+    assert expected in scene_errors(data)
+
+
+def test_an_inlet_in_a_solid_is_refused_naming_the_wall(tmp_path):
+    ring = circle_case(centre=[0.02, 0.02])
+    ring["walls"].append({"type": "cylinder", "centre": [0.02, 0.02], "radius": 0.006, "fluid": "outside"})
+    assert ("inlets.0.centre: the inlet's exit at [0.02, 0.02] lies on the solid side of walls.1 (cylinder of "
+            "radius 0.006 about [0.02, 0.02], fluid outside), not in the cavity") in scene_errors(ring)
+    gate = slot_case(centre=[0.02, 0.03])
+    gate["walls"].append({"type": "block", "min": [0.015, 0.0], "max": [0.025, 0.035]})
+    assert ("inlets.0.centre: the inlet's exit at [0.02, 0.03] lies on the solid side of walls.1 (block "
+            "[0.015, 0] to [0.025, 0.035])") in scene_errors(gate)
+    from tests.test_stl import box_surface
+
+    box_surface(str(tmp_path / "mould.stl"), [0, 0, 0], [0.02, 0.02, 0.03])
+    mould = nozzle_case({"shape": "circle", "centre": [0.1, 0.1, 0.1], "direction": [0, 0, -1], "diameter": 0.004,
+                         "velocity": 1.0}, [{"type": "stl", "file": str(tmp_path / "mould.stl")}])
+    mould["particles"]["spacing"] = 0.001
+    assert (f"inlets.0.centre: the inlet's exit at [0.1, 0.1, 0.1] lies outside the container, walls.0 (stl "
+            f"{tmp_path / 'mould.stl'}, fluid inside)") in scene_errors(mould)
+
+
+def test_inlets_inside_or_on_their_container_pointing_in_are_accepted():
+    for data in (slot_case(),                                      # on the open top, pointing down
+                 slot_case(centre=[0.01, 0.03], direction=[1, 0]),  # inside the box, pointing across
+                 slot_case(direction=[0.5, -1]),                    # on the open top, oblique
+                 slot_case(centre=[0.0, 0.02], direction=[1, 0]),   # in the -x wall, where it cuts its opening
+                 circle_case(),                                     # on top of the round container
+                 cup_case([0, 0, -1])):                             # on the open top of a round cup
+        build_scene(loaded(data).case)
+
+
+def test_the_cli_refuses_an_inlet_outside_the_container_and_creates_nothing(tmp_path):
+    import yaml
+    from typer.testing import CliRunner
+
+    from csph.cli import app
+
+    path = tmp_path / "case.yaml"
+    path.write_text(yaml.safe_dump(slot_case(centre=[0.5, 0.5]), sort_keys=False))
+    runner = CliRunner()
+    for command in (["validate", str(path)], ["run", str(path), "-o", str(tmp_path / "run"), "--no-progress"]):
+        result = runner.invoke(app, command)
+        assert result.exit_code == 2, result.output
+        assert "Traceback" not in result.output
+        line = next(x for x in result.output.splitlines() if "inlets.0.centre" in x)
+        assert line.startswith(f"{path}:") and "[0.5, 0.5]" in line and "walls.0 (box" in line
+    assert not (tmp_path / "run").exists()
+
+
+def test_a_fluid_block_reaching_into_a_solid_block_is_refused():
+    data = slot_case()
+    data.pop("inlets")
+    data["particles"]["spacing"] = 0.05
+    data["walls"] = [{"type": "box", "min": [0.0, 0.0], "max": [1.0, 1.0], "open": ["+y"]},
+                     {"type": "block", "min": [0.4, 0.0], "max": [0.7, 0.8]}]
+    data["fluid_blocks"] = [{"min": [0.0, 0.0], "max": [0.8, 0.4]}]  # 16 x 8 particles, 6 x 8 of them in the block
+    msg = scene_errors(data)
+    assert msg == ("fluid_blocks.0: the fluid block overlaps the solid walls.1 (block [0.4, 0] to [0.7, 0.8]) on "
+                   "[0.4, 0] to [0.7, 0.4]: 48 of its 128 lattice points lie inside the solid or nearer than d0/2 = "
+                   "0.025 m to it, where they cannot be, so the fluid would not be the block given; let the fluid "
+                   "block end at the solid's surface (touching it is fine), e.g. set fluid_blocks.0.max.0 = 0.4, or "
+                   "split it into blocks around the solid")
+    # through the command line: located in the case file
+    located = loaded(data).locate([msg])[0]
+    assert located.startswith("case.yaml:") and ": fluid_blocks.0: the fluid block overlaps" in located
+    data["fluid_blocks"] = [{"min": [0.0, 0.0], "max": [0.4, 0.4]}]  # touching it
+    assert build_scene(loaded(data).case).counts["fluid"] == 64
+
+
+def test_the_fill_fraction_counts_only_the_fluid_in_the_mould():
+    from types import SimpleNamespace
+
+    from csph.analysis.fill import FillMeasures
+
+    data = slot_case()
+    data["fluid_blocks"] = [{"min": [0.0, 0.0], "max": [0.04, 0.01]}]  # 40 x 10 particles, a fifth of the box
+    case = loaded(data).case
+    scene = build_scene(case)
+    fluid = scene.kind == 0
+    state = SimpleNamespace(n_owned=len(scene.kind), position=scene.position.copy(), kind=scene.kind,
+                            mass=scene.mass, velocity=scene.velocity, id=np.arange(len(scene.kind)))
+    fill = FillMeasures(case, scene)
+    assert fill.measure(state, 0)["fill_fraction"] == pytest.approx(0.2, rel=1e-12)
+    rows = np.flatnonzero(fluid)
+    state.position[rows[:100], 1] += 0.1    # a quarter of it lifted above the open top
+    state.position[rows[100:120]] += 0.5    # and some carried far outside the box
+    row = fill.measure(state, 0)
+    assert row["fill_fraction"] == pytest.approx(0.2 * 280 / 400, rel=1e-12)
+    assert row["lost_particles"] == 0      # neither is behind a wall
+    state.position[rows[120:130], 0] -= 0.02  # pushed through the -x wall: lost, and not filling
+    row = fill.measure(state, 0)
+    assert row["fill_fraction"] == pytest.approx(0.2 * 270 / 400, rel=1e-12) and row["lost_particles"] == 10
 
 
 @pytest.mark.slow

@@ -6,8 +6,10 @@
   first layer of wall particles, or outside the search region; zero in a sound run, as walls must hold
   the fluid. (A particle pressed less than d0/2 into a wall by an impact is not lost: its wall layer
   still stands between it and the outside.)
-- fill_fraction: the fluid's volume at rest density over the cavity's volume (box walls' inner
-  volume, or the round containers', less the obstacles inside them).
+- fill_fraction: the volume at rest density of the fluid in the cavity over the cavity's volume (the
+  STL moulds', or else the box walls' inner volume, or else the round containers', less the obstacles
+  inside them; csph.scene.region). Fluid outside it does not count: the jet above an open top, fluid
+  that left through an opening or was lost behind a wall.
 - per inlet k, with s the distance from the exit along the inflow direction:
   inlet{k}_jet_length, the largest s of its jet (the front's distance from the nozzle; after the first
   impact it stays at the floor's distance); inlet{k}_excursion and inlet{k}_bend, the lateral offsets
@@ -26,33 +28,34 @@ import math
 
 import numpy as np
 
-from csph.case.derived import inlet_peak_speed, motion_displacement
-from csph.case.schema import BlockWall, BoxWall, Case, CylinderWall, PlaneWall, StlWall
-from csph.scene.curved import axial_radial
-from csph.scene.stl import enclosed_volume, stl_fluid_side, stl_surfaces
+from csph.case.derived import inlet_peak_speed
+from csph.case.schema import Case, CylinderWall, StlWall
+from csph.scene.region import behind_walls, cavity_walls, enclosed
+from csph.scene.stl import enclosed_volume, stl_surfaces
 from csph.sph.kinds import FLUID
 
 AXES = "xyz"
 
 
 def cavity_volume(case: Case, surfaces: dict | None = None) -> float | None:
-    """Volume the fluid can fill [m^3; 2D m^2], or None when the walls do not enclose one; `surfaces`:
-    the STL walls' surfaces by wall index (csph.scene.stl.stl_surfaces), read when not given."""
+    """Volume the fluid can fill [m^3; 2D m^2], or None when the walls do not enclose one: the inside of
+    the enclosing walls (csph.scene.region.cavity_walls) less the obstacles; `surfaces`: the STL walls'
+    surfaces by wall index (csph.scene.stl.stl_surfaces), read when not given."""
     dim = case.dimension
-    boxes = [w for w in case.walls if isinstance(w, BoxWall)]
-    rounds = [w for w in case.walls if isinstance(w, CylinderWall) and w.fluid == "inside"]
-    moulds = [i for i, w in enumerate(case.walls) if isinstance(w, StlWall) and w.fluid == "inside"]
-    if moulds:
-        surfaces = stl_surfaces(case) if surfaces is None else surfaces
-        return sum(enclosed_volume(*surfaces[i]) for i in moulds)
-    if boxes:
-        total = sum(math.prod(hi - lo for lo, hi in zip(w.min, w.max)) for w in boxes)
-    elif rounds:
-        total = sum(math.pi * w.radius**2 * (w.height if dim == 3 else 1.0) for w in rounds)
-    elif case.domain is not None:
-        total = math.prod(hi - lo for lo, hi in zip(case.domain.min, case.domain.max))
-    else:
+    found = cavity_walls(case)
+    if found is None:
         return None
+    kind, indices = found
+    walls = [case.walls[i] for i in indices]
+    if kind == "stl":
+        surfaces = stl_surfaces(case) if surfaces is None else surfaces
+        return sum(enclosed_volume(*surfaces[i]) for i in indices)
+    if kind == "box":
+        total = sum(math.prod(hi - lo for lo, hi in zip(w.min, w.max)) for w in walls)
+    elif kind == "cylinder":
+        total = sum(math.pi * w.radius**2 * (w.height if dim == 3 else 1.0) for w in walls)
+    else:
+        total = math.prod(hi - lo for lo, hi in zip(case.domain.min, case.domain.max))
     for w in case.walls:
         if isinstance(w, CylinderWall) and w.fluid == "outside":
             total -= math.pi * w.radius**2 * (w.height if dim == 3 else 1.0)
@@ -61,62 +64,15 @@ def cavity_volume(case: Case, surfaces: dict | None = None) -> float | None:
 
 def lost_mask(case: Case, position: np.ndarray, kind: np.ndarray, lower, upper, periodic,
               surfaces: dict | None = None, time: float = 0.0) -> np.ndarray:
-    """Fluid particles more than d0/2 on the solid side of some wall (`surfaces` as for cavity_volume)."""
-    dim = case.dimension
+    """Fluid particles more than d0/2 on the solid side of some wall (csph.scene.region.solid_side;
+    `surfaces` as for cavity_volume)."""
     fluid = kind == FLUID
-    lost = np.zeros(len(position), dtype=bool)
-    x = position
-    tol = 0.5 * case.particles.spacing
     if surfaces is None and any(isinstance(w, StlWall) for w in case.walls):
         surfaces = stl_surfaces(case)
-    for i, w in enumerate(case.walls):
-        if isinstance(w, BoxWall):
-            for a in range(dim):
-                inside_span = np.ones(len(x), dtype=bool)
-                for b in range(dim):
-                    if b != a:
-                        inside_span &= (x[:, b] >= w.min[b]) & (x[:, b] <= w.max[b])
-                if f"-{AXES[a]}" not in w.open:
-                    lost |= inside_span & (x[:, a] < w.min[a] - tol)
-                if f"+{AXES[a]}" not in w.open:
-                    lost |= inside_span & (x[:, a] > w.max[a] + tol)
-        elif isinstance(w, PlaneWall):
-            a = int(np.argmax(np.abs(w.normal)))
-            lost |= np.sign(w.normal[a]) * (x[:, a] - w.point[a]) < -tol
-        elif isinstance(w, BlockWall):
-            shift = motion_displacement(w.motion, 0.0, time) if w.motion is not None else np.zeros(dim)
-            inside = np.ones(len(x), dtype=bool)
-            for a in range(dim):
-                lo, hi = w.min[a] + shift[a], w.max[a] + shift[a]
-                if periodic[a]:
-                    length = upper[a] - lower[a]
-                    rel = np.mod(x[:, a] - (lo + tol), length)
-                    inside &= rel < (hi - lo) - 2 * tol
-                else:
-                    inside &= (x[:, a] > lo + tol) & (x[:, a] < hi - tol)
-            lost |= inside
-        elif isinstance(w, StlWall):
-            surface = surfaces[i]
-            behind = fluid & ~stl_fluid_side(x, surface, w.fluid)
-            # lost only if no point d0/2 away along an axis is on the fluid side either
-            for k in np.flatnonzero(behind):
-                probes = x[k] + tol * np.concatenate([np.eye(dim), -np.eye(dim)])
-                if stl_fluid_side(probes, surface, w.fluid).any():
-                    behind[k] = False
-            lost |= behind
-        else:
-            z, r = axial_radial(x, w, dim, lower, upper, periodic)
-            if w.fluid == "outside":
-                span = np.ones(len(x), dtype=bool) if dim == 2 else (z > tol) & (z < w.height - tol)
-                lost |= span & (r < w.radius - tol)
-            else:
-                # outside a container only within its span (fluid may sit above an open cup)
-                span = np.ones(len(x), dtype=bool) if dim == 2 else (z >= 0.0) & (z <= w.height)
-                lost |= span & (r > w.radius + tol)
-                if dim == 3:
-                    lost |= (r <= w.radius) & (((z < -tol) & ("base" not in w.open))
-                                               | ((z > w.height + tol) & ("top" not in w.open)))
-    return lost & fluid
+    lost = np.zeros(len(position), dtype=bool)
+    lost[fluid] = behind_walls(case, position[fluid], 0.5 * case.particles.spacing, lower, upper, periodic,
+                               surfaces, time)
+    return lost
 
 
 def jet_rope(x: np.ndarray, u: np.ndarray, ids: np.ndarray, s: np.ndarray, g, width: float, section: int,
@@ -219,12 +175,15 @@ class FillMeasures:
         x = state.position[:n]
         kind = state.kind[:n]
         fluid = kind == FLUID
-        row = {"lost_particles": int(lost_mask(self.case, x, kind, self.lower, self.upper, self.periodic,
-                                               self.surfaces, time).sum())
-               + int(outside)}
-        volume = float(state.mass[:n][fluid].sum() / self.case.fluid.density)
-        row["fill_fraction"] = volume / self.cavity if self.cavity else 0.0
         xf = x[fluid]
+        region = (self.lower, self.upper, self.periodic, self.surfaces)
+        tol = 0.5 * self.case.particles.spacing
+        behind = behind_walls(self.case, xf, tol, *region, time)
+        row = {"lost_particles": int(behind.sum()) + int(outside)}
+        # only the fluid in the cavity fills it: not the jet above an open top, nor fluid that left
+        filling = enclosed(self.case, xf, tol, *region) & ~behind
+        volume = float(state.mass[:n][fluid][filling].sum() / self.case.fluid.density)
+        row["fill_fraction"] = volume / self.cavity if self.cavity else 0.0
         uf = state.velocity[:n][fluid]
         idf = state.id[:n][fluid]
         # each fluid particle belongs to the jet whose axis is nearest (two jets side by side)

@@ -22,6 +22,7 @@ from csph.case.schema import (
 from csph.scene.stl import stl_fluid_side, stl_surfaces, stl_wall_particles
 from csph.scene.inlets import cut_wall_holes, inlet_geometry, reservoir_particles
 from csph.scene.curved import annulus_rings, clear_of_cylinder, cylinder_bounds, cylinder_wall_particles
+from csph.scene.region import describe_cavity, describe_wall, enclosed, in_cavity, solid_side
 from csph.case.derived import inlet_peak_speed, motion_displacement, motion_velocity, wall_layer_count
 from csph.errors import CaseError
 from csph.physics.eos import EOS_CODES, density_of_pressure, rest_pressure
@@ -381,6 +382,65 @@ def clear_of_block(points: np.ndarray, wall: BlockWall, d0: float) -> np.ndarray
     return ~inside
 
 
+def _inlet_placement(case: Case, k: int, g, region: tuple, check_direction: bool = True) -> list[str]:
+    """Errors for inlet k (geometry g) whose exit is not in the cavity the walls enclose, or on its surface
+    within d0/2 (csph.scene.region), or whose inflow does not enter it: the point 2 d0 downstream of the
+    exit's centre must be in the cavity and at least d0/2 clear of its walls. `region`: (lower, upper,
+    periodic, surfaces)."""
+    if not case.walls and case.domain is None:
+        return []
+    d0 = case.particles.spacing
+    tol = 0.5 * d0
+    centre = g.centre[None, :]
+    where = "[" + ", ".join(f"{x:.6g}" for x in g.centre) + "]"
+    direction = "[" + ", ".join(f"{x:.6g}" for x in case.inlets[k].direction) + "]"
+    if not enclosed(case, centre, tol, *region)[0]:
+        return [f"inlets.{k}.centre: the inlet's exit at {where} lies outside the container, "
+                f"{describe_cavity(case)}, so the fluid it brings would never fill it; move inlets.{k}.centre "
+                f"inside the container or onto its surface (an open face, or a wall, where the inlet cuts its "
+                f"opening), inlets.{k}.direction pointing in"]
+    solid = [i for i in range(len(case.walls)) if solid_side(case, i, centre, tol, *region)[0]]
+    if solid:
+        return [f"inlets.{k}.centre: the inlet's exit at {where} lies on the solid side of "
+                f"{describe_wall(case, solid[0])}, not in the cavity; move inlets.{k}.centre into the cavity or "
+                f"onto its boundary, inlets.{k}.direction pointing in"]
+    if not check_direction:
+        return []
+    ahead = centre + 2.0 * d0 * g.normal[None, :]
+    if not in_cavity(case, ahead, tol, *region)[0]:
+        return [f"inlets.{k}.direction: the inflow direction {direction} points out of the container, "
+                f"{describe_cavity(case)}, from the exit at {where}: the fluid would leave it at once; point "
+                f"inlets.{k}.direction into the container"]
+    if not in_cavity(case, ahead, -tol, *region)[0]:
+        return [f"inlets.{k}.direction: the inflow direction {direction} runs along the surface of the "
+                f"container, {describe_cavity(case)}, that the exit at {where} lies on, with little or no "
+                f"component into it, so the exit plane (normal to the direction) stands across that surface; "
+                f"point inlets.{k}.direction into the container, e.g. along its inward normal there"]
+    return []
+
+
+def _block_overlap(case: Case, j: int, i: int, count: int, lattice: int) -> str:
+    """The error for fluid block j reaching into block wall i, where `count` of its `lattice` points lie."""
+    b, w = case.fluid_blocks[j], case.walls[i]
+    d0 = case.particles.spacing
+    dim = case.dimension
+    lo = [max(b.min[a], w.min[a]) for a in range(dim)]
+    hi = [min(b.max[a], w.max[a]) for a in range(dim)]
+    # the one cut of the fluid block that clears the solid and keeps the most of it
+    cuts = []
+    for a in range(dim):
+        if w.min[a] > b.min[a]:
+            cuts.append(((w.min[a] - b.min[a]) / (b.max[a] - b.min[a]), f"fluid_blocks.{j}.max.{a} = {w.min[a]:.6g}"))
+        if w.max[a] < b.max[a]:
+            cuts.append(((b.max[a] - w.max[a]) / (b.max[a] - b.min[a]), f"fluid_blocks.{j}.min.{a} = {w.max[a]:.6g}"))
+    hint = f", e.g. set {max(cuts)[1]}," if cuts else ""
+    return (f"fluid_blocks.{j}: the fluid block overlaps the solid {describe_wall(case, i)} on "
+            f"[{', '.join(f'{x:.6g}' for x in lo)}] to [{', '.join(f'{x:.6g}' for x in hi)}]: {count} of its {lattice} "
+            f"lattice points lie inside the solid or nearer than d0/2 = {0.5 * d0:.4g} m to it, where they cannot "
+            f"be, so the fluid would not be the block given; let the fluid block end at the solid's surface "
+            f"(touching it is fine){hint} or split it into blocks around the solid")
+
+
 def build_scene(case: Case, share=None) -> Scene:
     """Particles of the case: fluid blocks first, then walls, then inlet reserves, each in lattice order;
     a particle's global id is its index in that order (`scene.ids`).
@@ -408,19 +468,23 @@ def build_scene(case: Case, share=None) -> Scene:
     shaped = [(i, w) for i, w in enumerate(case.walls) if isinstance(w, (CylinderWall, StlWall, BlockWall))]
     fluid_rows: list[tuple] = []  # (position, velocity, density, mass, ids) of the kept chunks
     n_fluid = 0
+    overlaps = []  # fluid blocks reaching into a block wall, or cut away whole: errors
     for j, block in enumerate(case.fluid_blocks):
         lattice = kept_in_block = 0
+        in_solid_block = {i: 0 for i, w in shaped if isinstance(w, BlockWall)}
         for pos, volume in _block_chunks(case, block, notes):
             lattice += len(pos)
             if shaped:
                 # fluid lattice points on the solid side of a curved or STL wall (or nearer than d0/2 to a
-                # curved one) are left out
+                # curved one) are left out; inside a block wall (or nearer than d0/2 to it), they are an error
                 inside = np.ones(len(pos), dtype=bool)
                 for i, w in shaped:
                     if isinstance(w, StlWall):
                         inside &= stl_fluid_side(pos, surfaces[i], w.fluid)
                     elif isinstance(w, BlockWall):
-                        inside &= clear_of_block(pos, w, d0)
+                        clear = clear_of_block(pos, w, d0)
+                        in_solid_block[i] += int(np.count_nonzero(~clear))
+                        inside &= clear
                     else:
                         inside &= clear_of_cylinder(pos, w, dim, d0, dom_lo, dom_hi, periodic)
                 pos = pos[inside]
@@ -432,19 +496,25 @@ def build_scene(case: Case, share=None) -> Scene:
             pos, ids = pos[mine], ids[mine]
             volume = volume[mine] if volume is not None else None
             fluid_rows.append((pos, *_block_fields(case, block, pos, volume), ids))
+        for i, count in in_solid_block.items():
+            if count:
+                overlaps.append(_block_overlap(case, j, i, count, lattice))
         dropped = lattice - kept_in_block
         if dropped:
             notes.append(
                 f"fluid block {j}: {dropped} of its {lattice} lattice points lie on the solid side of a "
-                f"curved, STL or block wall (or nearer than d0/2 to a curved or block one) and were left out"
+                f"curved or STL wall (or nearer than d0/2 to a curved one) and were left out"
             )
-            if not kept_in_block:
-                raise CaseError([
+            if not kept_in_block and not any(in_solid_block.values()):
+                overlaps.append(
                     f"fluid_blocks.{j}: every one of its {lattice} lattice points lies on the solid side of a "
-                    f"curved, STL or block wall, or nearer than d0/2 = {0.5 * d0:.4g} m to one ({', '.join(f'walls.{i}' for i, _ in shaped)}); "
-                    f"move the block to the fluid side of the walls"
-                ])
+                    f"curved or STL wall, or nearer than d0/2 = {0.5 * d0:.4g} m to a curved one "
+                    f"({', '.join(f'walls.{i}' for i, w in shaped if not isinstance(w, BlockWall))}); move the block "
+                    f"to the fluid side of the walls"
+                )
         n_fluid += kept_in_block
+    if overlaps:
+        raise CaseError(overlaps)
     if fluid_rows:
         fluid_pos, fluid_vel, fluid_rho, fluid_mass, fluid_ids = (np.concatenate(c) for c in zip(*fluid_rows))
     else:
@@ -508,26 +578,18 @@ def build_scene(case: Case, share=None) -> Scene:
     problems = []
     for k, g in enumerate(geometries):
         # the opening must not face a wall: no wall particle in front of the exit within 2 d0
+        facing = False
         if len(wall_pos):
             s_wall = g.signed_distance(wall_pos)
             blocking = (s_wall > 0) & (s_wall < 2.0 * d0) & g.in_footprint(wall_pos, -0.5 * d0)
             if blocking.any():
+                facing = True
                 problems.append(
                     f"inlets.{k}: the inlet faces a wall: {int(blocking.sum())} wall particles lie less than 2 d0 "
                     f"in front of its exit; point inlets.{k}.direction into the cavity, or move inlets.{k}.centre "
                     f"onto the wall's inner surface")
-        # and must open into the fluid region: its exit on the fluid side of curved and STL walls
-        for i, w in enumerate(case.walls):
-            inside = None
-            if isinstance(w, CylinderWall):
-                inside = clear_of_cylinder(g.centre[None, :] + 0.5 * d0 * g.normal, w, dim, 0.0, dom_lo, dom_hi,
-                                           periodic)[0]
-            elif isinstance(w, StlWall):
-                inside = stl_fluid_side(g.centre[None, :] + 0.5 * d0 * g.normal, surfaces[i], w.fluid)[0]
-            if inside is not None and not inside:
-                problems.append(
-                    f"inlets.{k}: the inlet opens into the solid side of walls.{i} ({w.type}), not into the cavity; "
-                    f"move inlets.{k}.centre onto the cavity's boundary, direction pointing in")
+        # and must open into the cavity, pointing into it
+        problems += _inlet_placement(case, k, g, (dom_lo, dom_hi, periodic, surfaces), check_direction=not facing)
     if problems:
         raise CaseError(problems)
     reserve_pos, reserve_vel, reserve_mass, reserve_inlet = reservoir_particles(case, geometries)
