@@ -164,7 +164,8 @@ def test_errors_are_all_reported_with_location_path_and_value():
     text = edit(text, "  end: 0.5", "  end: 0.5\n  ende: 1.0")
     msgs = errors_of(text)
     assert len(msgs) == 3, msgs
-    assert msgs[0] == f"case.yaml:{LINE['spacing']}:12: particles.spacing: must be greater than 0 (got -0.05)"
+    assert msgs[0] == (f"case.yaml:{LINE['spacing']}:12: particles.spacing: must be greater than or equal to 1e-08; "
+                       f"its range is 1e-08 <= spacing <= 1000 m (got -0.05)")
     assert msgs[1].startswith(f"case.yaml:{LINE['density']}:12: fluid.density: must be a valid number")
     assert msgs[1].endswith("(got 'heavy')")
     assert msgs[2].startswith(f"case.yaml:{LINE['end'] + 1}:3: time.ende: unknown key; did you mean 'end'? ")
@@ -275,7 +276,7 @@ def test_non_positive_physical_values(path, line_key, value):
     text = edit(VALID_TEXT, old, f"{key}: {value}")
     (msg,) = errors_of(text)
     assert msg.startswith(f"case.yaml:{LINE[line_key]}:")
-    assert f": {path}: must be greater than 0 (got {parse_yaml_value(value)!r})" in msg
+    assert f": {path}: must be greater than " in msg and msg.endswith(f"(got {parse_yaml_value(value)!r})")
 
 
 def test_inf_and_nan_are_refused():
@@ -283,6 +284,144 @@ def test_inf_and_nan_are_refused():
     assert "particles.spacing: must be a finite number (got inf)" in msgs[0]
     msgs = errors_of(edit(VALID_TEXT, "body_force: [0.0, -9.81]", "body_force: [.nan, -9.81]"))
     assert "body_force.0: must be a finite number (got nan)" in msgs[0]
+
+
+@pytest.mark.parametrize("path, value", [
+    ("particles.spacing", True),
+    ("fluid.density", True),
+    ("time.end", True),
+    ("time.max_steps", True),                      # an integer
+    ("output.checkpoints_kept", False),            # an integer with a default
+    ("wall_particles.layers", True),               # an integer or 'auto'
+    ("equation_of_state.background_pressure", False),
+    ("walls.0.min.0", True),                       # a vector's entry
+    ("body_force.1", True),
+    ("reference.velocity", True),                  # a number or null
+])
+def test_booleans_are_not_numbers(path, value):
+    (msg,) = errors_of(VALID_TEXT, [f"{path}={'true' if value else 'false'}"])
+    assert msg.startswith(f"--set {path}: must be a number, not a boolean"), msg
+    assert msg.endswith(f"(got {'true' if value else 'false'})")
+    # in the file too, where the message gives the line
+    (msg,) = errors_of(edit(VALID_TEXT, "spacing: 0.05", "spacing: true"))
+    assert msg.startswith(f"case.yaml:{LINE['spacing']}:12: particles.spacing: must be a number, not a boolean")
+
+
+def test_every_numeric_field_of_the_schema_refuses_booleans():
+    """No field is a bare float or int, which pydantic would fill from true and false."""
+    import typing
+
+    from pydantic import BaseModel
+
+    import csph.case.schema as schema
+
+    def refuses(metadata) -> bool:
+        return any(getattr(m, "func", None) is schema._not_a_boolean for m in metadata)
+
+    def bare(ann) -> bool:
+        """Whether a float or int inside the annotation lacks the boolean check."""
+        if ann in (float, int):
+            return True
+        if typing.get_origin(ann) is typing.Annotated:
+            inner, *metadata = typing.get_args(ann)
+            return not refuses(metadata) if inner in (float, int) else bare(inner)
+        return any(bare(a) for a in typing.get_args(ann))
+
+    numeric = 0
+    for model in vars(schema).values():
+        if isinstance(model, type) and issubclass(model, BaseModel) and model.__module__ == schema.__name__:
+            for name, field in model.model_fields.items():
+                # pydantic moves the metadata of a field's own Annotated type into the field
+                if field.annotation in (float, int):
+                    numeric += 1
+                    assert refuses(field.metadata), (model.__name__, name)
+                else:
+                    assert not bare(field.annotation), (model.__name__, name, field.annotation)
+    assert numeric > 30  # the bare numbers; the rest sit in optional, list and union types
+
+
+@pytest.mark.parametrize("override, expected", [
+    ("fluid.density=1e308", "fluid.density: must be less than or equal to 100000; its range is "
+                            "0.001 <= density <= 100000 kg/m^3 (got 1e+308)"),
+    ("equation_of_state.sound_speed=1e200", "equation_of_state.sound_speed: must be less than or equal to 100000; "
+                                            "its range is 0 < sound_speed <= 100000 m/s (got 1e+200)"),
+    ("time.end=1e300", "time.end: must be less than or equal to 1e+06; its range is 0 < end <= 1e+06 s (got 1e+300)"),
+    ("body_force=[0, -1e30]", "body_force: the body force's magnitude 1e+30 m/s^2 is outside the physical range 0 "
+                              "to 100000 m/s^2"),
+    ("particles.spacing=1e-300", "particles.spacing: must be greater than or equal to 1e-08; its range is "
+                                 "1e-08 <= spacing <= 1000 m"),
+    ("fluid.kinematic_viscosity=1e100", "its range is 1e-09 <= kinematic_viscosity <= 1e+09 m^2/s"),
+])
+def test_absurd_magnitudes_are_refused_with_the_range(override, expected):
+    (msg,) = errors_of(VALID_TEXT, [override])
+    assert msg.startswith(f"--set {override.split('=')[0]}: ")
+    assert expected in msg, msg
+
+
+def test_a_run_of_more_than_1e12_steps_is_refused_naming_the_count():
+    # c = 1e5 m/s at h = 0.065 m: dt = 0.25 h / (c + U) = 1.6e-7 s, so 1e6 s take 6.2e12 steps
+    data = with_("equation_of_state.sound_speed", 1.0e5)
+    data["time"]["end"] = 1.0e6
+    (msg,) = case_errors(data)
+    assert msg.startswith(f"case.yaml:{LINE['end']}:")
+    assert "time.end: reaching time.end = 1000000 s takes about 6.15e+12 steps of dt = 1.625e-07 s" in msg, msg
+    assert "more than the 1e12 steps csph runs" in msg and "time.max_steps" in msg
+    data["time"]["max_steps"] = 1000  # stopping early is a run csph can do
+    assert case_errors(data) == []
+    data["time"]["end"] = 1.0e5  # 6.2e11 steps
+    del data["time"]["max_steps"]
+    assert case_errors(data) == []
+
+
+# a classic 'billion laughs': nine lines that expand to 9^9 = 387 million strings
+ALIAS_BOMB = "".join(
+    f"{k}: &{k} [{', '.join([f'*{prev}'] * 9) if prev else ', '.join(['lol'] * 9)}]\n"
+    for k, prev in zip("abcdefghi", [None, *"abcdefgh"])
+)
+
+
+def test_a_yaml_alias_bomb_is_refused_quickly_and_in_bounded_memory(tmp_path):
+    import time
+    import tracemalloc
+
+    text = VALID_TEXT + ALIAS_BOMB
+    tracemalloc.start()
+    t0 = time.perf_counter()
+    msgs = errors_of(text)
+    elapsed = time.perf_counter() - t0
+    _, peak = tracemalloc.get_traced_memory()
+    tracemalloc.stop()
+    assert elapsed < 0.2 and peak < 5e6, (elapsed, peak)
+    (msg,) = msgs
+    assert msg.startswith(f"case.yaml:{VALID_TEXT.count(chr(10)) + 9}:1: i: the YAML's aliases (*name) expand to "), msg
+    assert "more than the 100,000 a case may hold" in msg
+    # the same through --set, and through the command line: exit 2, one paragraph, no traceback
+    bomb_value = "[" + ", ".join(f"&{k} [{', '.join([f'*{p}'] * 9) if p else '1, 1, 1, 1, 1, 1, 1, 1, 1'}]"
+                                 for k, p in zip("abcdefg", [None, *"abcdef"])) + "]"
+    t0 = time.perf_counter()
+    (msg,) = errors_of(VALID_TEXT, [f"description={bomb_value}"])
+    assert time.perf_counter() - t0 < 0.2
+    assert msg.startswith("--set description: the YAML's aliases (*name) expand to "), msg
+    from typer.testing import CliRunner
+
+    from csph.cli import app
+
+    path = tmp_path / "bomb.yaml"
+    path.write_text(text)
+    result = CliRunner().invoke(app, ["validate", str(path)])
+    assert result.exit_code == 2 and "Traceback" not in result.output
+    assert result.output.count("\n") == 1 and "aliases" in result.output
+
+
+def test_yaml_nested_too_deeply_is_refused():
+    (msg,) = errors_of(VALID_TEXT + "description: " + "[" * 60 + "]" * 60 + "\n")
+    assert msg.startswith(f"case.yaml:{VALID_TEXT.count(chr(10)) + 1}:")
+    assert "lists and mappings nest more than 50 levels deep here" in msg, msg
+    # deeper than Python's recursion: PyYAML's own reader gives up
+    (msg,) = errors_of(VALID_TEXT + "description: " + "[" * 700 + "]" * 700 + "\n")
+    assert "nests lists and mappings too deeply" in msg, msg
+    (msg,) = errors_of(VALID_TEXT, ["description=" + "[" * 700 + "]" * 700])
+    assert msg.startswith("--set description: ") and "too deeply" in msg, msg
 
 
 # ---------------------------------------------------------------------------------------------
@@ -307,7 +446,7 @@ def test_overrides_apply_before_validation():
 
 def test_override_errors():
     msgs = errors_of(VALID_TEXT, ["time.end=-1"])
-    assert msgs == ["--set time.end: must be greater than 0 (got -1)"]
+    assert msgs == ["--set time.end: must be greater than 0; its range is 0 < end <= 1e+06 s (got -1)"]
     (msg,) = errors_of(VALID_TEXT, ["time.ende=1"])
     assert msg.startswith("--set time.ende: no key 'ende' in time; did you mean 'end'? expected one of: end, step,")
     (msg,) = errors_of(VALID_TEXT, ["walls.3.min=[0, 0]"])
@@ -695,7 +834,10 @@ def test_viscoelastic_fluid_checks():
     (("solvent_ratio",), 1.0, "less than 1"),
     (("solvent_ratio",), -0.1, "greater than or equal to 0"),
     (("modes", 0, "relaxation_time"), 0.0, "greater than 0"),
-    (("modes", 0, "arms"), -2, "greater than 0"),
+    (("modes", 0, "arms"), -2, "greater than or equal to 1"),
+    (("modes", 0, "arms"), 0.5, "greater than or equal to 1; its range is 1 <= arms <= 100"),
+    (("modes", 0, "arms"), 1e300, "less than or equal to 100; its range is 1 <= arms <= 100"),
+    (("modes", 0, "arms"), True, "must be a number, not a boolean"),
     (("modes", 0, "anisotropy"), 1.5, "less than or equal to 1"),
     (("modes", 0, "stretch_ratio"), 2.0, "less than or equal to 1"),
 ])

@@ -176,19 +176,32 @@ BAD_INPUTS = {
     ),
     "non-positive spacing": (
         lambda: edit(VALID_TEXT, "spacing: 0.05", "spacing: 0"),
-        [f"case.yaml:{LINE['spacing']}:12: particles.spacing: must be greater than 0 (got 0)"],
+        [f"case.yaml:{LINE['spacing']}:12: particles.spacing: must be greater than or equal to 1e-08; its range is "
+         f"1e-08 <= spacing <= 1000 m (got 0)"],
     ),
     "non-positive density": (
         lambda: edit(VALID_TEXT, "density: 1000.0", "density: -1000.0"),
-        [f"case.yaml:{LINE['density']}:12: fluid.density: must be greater than 0 (got -1000.0)"],
+        [f"case.yaml:{LINE['density']}:12: fluid.density: must be greater than or equal to 0.001; its range is "
+         f"0.001 <= density <= 100000 kg/m^3 (got -1000.0)"],
     ),
     "non-positive viscosity": (
         lambda: edit(VALID_TEXT, "kinematic_viscosity: 1.0e-6", "kinematic_viscosity: -1e-6"),
-        [f"case.yaml:{LINE['viscosity']}:24: fluid.kinematic_viscosity: must be greater than 0 (got -1e-06)"],
+        [f"case.yaml:{LINE['viscosity']}:24: fluid.kinematic_viscosity: must be greater than or equal to 1e-09; its "
+         f"range is 1e-09 <= kinematic_viscosity <= 1e+09 m^2/s (got -1e-06)"],
     ),
     "non-positive sound speed": (
         lambda: edit(VALID_TEXT, "sound_speed: 40.0", "sound_speed: 0.0"),
-        [f"case.yaml:{LINE['sound_speed']}:16: equation_of_state.sound_speed: must be greater than 0 (got 0.0)"],
+        [f"case.yaml:{LINE['sound_speed']}:16: equation_of_state.sound_speed: must be greater than 0; its range is "
+         f"0 < sound_speed <= 100000 m/s (got 0.0)"],
+    ),
+    "absurd density": (
+        lambda: edit(VALID_TEXT, "density: 1000.0", "density: 1e308"),
+        [f"case.yaml:{LINE['density']}:12: fluid.density: must be less than or equal to 100000; its range is "
+         f"0.001 <= density <= 100000 kg/m^3 (got 1e+308)"],
+    ),
+    "a boolean for a number": (
+        lambda: edit(VALID_TEXT, "spacing: 0.05", "spacing: true"),
+        [f"case.yaml:{LINE['spacing']}:12: particles.spacing: must be a number, not a boolean", "(got true)"],
     ),
     "fluid outside its container": (
         lambda: edit(VALID_TEXT, "  - min: [0.0, 0.0]\n    max: [1.0, 0.5]", "  - min: [2.0, 0.0]\n    max: [3.0, 0.5]"),
@@ -234,7 +247,8 @@ def test_missing_case_file(command, tmp_path, monkeypatch, fake_run):
 def test_bad_set_exit_2(case_file, tmp_path, monkeypatch, fake_run):
     monkeypatch.chdir(tmp_path)
     result = invoke("run", case_file(), "--set", "time.end=-1", "--set", "time.nope=1")
-    assert_user_error(result, "--set time.end: must be greater than 0 (got -1)", "--set time.nope: no key 'nope'")
+    assert_user_error(result, "--set time.end: must be greater than 0; its range is 0 < end <= 1e+06 s (got -1)",
+                      "--set time.nope: no key 'nope'")
     assert not (tmp_path / "runs").exists()
 
 

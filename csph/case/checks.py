@@ -13,7 +13,12 @@
   touching a wall surface is fine (the scene places particles d0/2 inside);
   one reaching past it overlaps the wall;
 - fluid blocks do not overlap each other;
-- a fixed time step does not exceed the stability limits (see derived.py).
+- a fixed time step does not exceed the stability limits (see derived.py), and reaching the end time
+  takes at most MAX_STEPS (1e12) steps.
+
+The scene builder (csph.scene.build) checks what needs the particles or the STL surfaces: that no
+fluid block reaches into a block wall, and that every inlet opens into the container and points
+into it (csph.scene.region).
 
 Warnings: a Mach number above 0.1, the quadratic equation of state with a free
 surface, and a hydrostatic start without a body force.
@@ -43,6 +48,9 @@ from csph.sph.search import search_radius
 __all__ = ["check_case", "has_free_surface"]
 
 MACH_LIMIT = 0.1
+# more steps than this is a case of absurd scales (a year of simulated time, a nanometre spacing): at a
+# million particle-steps a second, 1e12 steps of even one particle take eleven days
+MAX_STEPS = 1e12
 # below this solvent Reynolds number the viscous traction at a free surface shapes the flow (jets buckle)
 MORRIS_FREE_SURFACE_RE = 10.0
 
@@ -296,7 +304,7 @@ def _fluid_errors(loaded: LoadedCase) -> list[str]:
             if missing:
                 errors.append(loaded.problem(
                     path, f"an XPP mode needs {', '.join(missing)} (stretch_ratio r = lambda0s/lambda0b in (0, 1], "
-                    f"arms q > 0, anisotropy alpha in [0, 1])"))
+                    f"arms q in [1, 100], anisotropy alpha in [0, 1])"))
     if errors:
         return errors
     by_share = [m.share is not None for m in fluid.modes]
@@ -634,6 +642,26 @@ def _time_step_errors(loaded: LoadedCase, derived) -> list[str]:
     ]
 
 
+def _step_count_errors(loaded: LoadedCase, derived) -> list[str]:
+    """A run that would need more than MAX_STEPS steps to reach time.end."""
+    steps = derived.estimated_steps
+    if steps <= MAX_STEPS:
+        return []
+    t = loaded.case.time
+    how = "the fixed time.step" if derived.dt_fixed else f"the {derived.dt_binding} limit"
+    count = f"about {steps:.3g} steps" if math.isfinite(steps) else "more steps than can be counted"
+    most = f"{MAX_STEPS:.0e}".replace("+", "")
+    return [
+        loaded.problem(
+            ("time", "end"),
+            f"reaching time.end = {_c(t.end)} s takes {count} of dt = {_g(derived.dt)} s (set by {how}, with "
+            f"h = {_g(derived.h)} m), more than the {most} steps csph runs; shorten time.end, coarsen "
+            f"particles.spacing, check that every value is in SI units, or stop early with time.max_steps",
+            t.end,
+        )
+    ]
+
+
 def has_free_surface(case: Case) -> bool:
     """Whether some fluid meets empty space (an inlet's jet, or a block not filling its closed box or the
     domain)."""
@@ -871,6 +899,7 @@ def check_case(loaded: LoadedCase) -> tuple[list[str], list[str]]:
     try:
         derived = derive(loaded.case)
         errors += _time_step_errors(loaded, derived)
+        errors += _step_count_errors(loaded, derived)
         return errors, _warnings(loaded, derived)
     except (OverflowError, ZeroDivisionError) as e:
         c = loaded.case

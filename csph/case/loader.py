@@ -68,9 +68,78 @@ for _first in "-+0123456789.":
     _CaseDumper.yaml_implicit_resolvers.setdefault(_first, []).insert(0, ("tag:yaml.org,2002:float", _FLOAT_12))
 
 
+# A case is a few hundred YAML values nested a few levels deep. Aliases (*name) may repeat a part, but
+# nested ones multiply: nine lines of them (the "billion laughs") expand to 387 million values. Text
+# beyond these limits is refused before it is expanded.
+MAX_EXPANDED_VALUES = 100_000
+MAX_NESTING = 50
+
+
+class YamlLimitError(yaml.YAMLError):
+    """YAML beyond what a case can hold: too many values once its aliases are expanded, or nested too deeply."""
+
+    def __init__(self, problem: str, node, path: tuple = ()):
+        self.problem = problem
+        self.problem_mark = node.start_mark
+        self.path = path
+        super().__init__(problem)
+
+
+def expanded_size(node, _memo: dict | None = None, _active: set | None = None, _depth: int = 0) -> int:
+    """How many values (scalars, lists and mappings) a YAML node holds once its aliases are expanded,
+    counted without expanding them: a node repeated by aliases is counted once and multiplied. Raises
+    YamlLimitError where lists and mappings nest more than MAX_NESTING deep."""
+    memo = {} if _memo is None else _memo
+    active = set() if _active is None else _active
+    key = id(node)
+    if key in memo:
+        return memo[key]
+    if key in active:  # a recursive alias, reported by the builder
+        return 1
+    size = 1
+    if isinstance(node, (yaml.SequenceNode, yaml.MappingNode)):
+        if _depth >= MAX_NESTING:
+            raise YamlLimitError(f"lists and mappings nest more than {MAX_NESTING} levels deep here (a case nests "
+                                 f"them a few levels); check the brackets", node)
+        active.add(key)
+        children = node.value if isinstance(node, yaml.SequenceNode) else [n for pair in node.value for n in pair]
+        for child in children:
+            size += expanded_size(child, memo, active, _depth + 1)
+        active.discard(key)
+    memo[key] = size
+    return size
+
+
+def _check_expansion(node) -> None:
+    """Raise YamlLimitError if `node` nests too deeply or expands beyond the limit; the latter located at
+    the entry of the top-level mapping (or list) that expands most."""
+    memo: dict = {}
+    size = expanded_size(node, memo)
+    if size <= MAX_EXPANDED_VALUES:
+        return
+    where, path = node, ()
+    if isinstance(node, yaml.MappingNode) and node.value:
+        where = max(node.value, key=lambda pair: memo.get(id(pair[1]), 1))[0]
+        path = (str(where.value),) if isinstance(where, yaml.ScalarNode) else ()
+    elif isinstance(node, yaml.SequenceNode) and node.value:
+        index = max(range(len(node.value)), key=lambda k: memo.get(id(node.value[k]), 1))
+        where, path = node.value[index], (index,)
+    raise YamlLimitError(f"the YAML's aliases (*name) expand to {size:,} values, more than the "
+                         f"{MAX_EXPANDED_VALUES:,} a case may hold (a case needs a few hundred); write the repeated "
+                         f"parts out, or nest aliases less deeply", where, path)
+
+
 def parse_yaml_value(text: str) -> Any:
     """A YAML value (as given to --set) read with the case loader: '1e-3' -> 0.001, '[+z]' -> ['+z']."""
-    return yaml.load(text, Loader=CaseLoader)
+    loader = CaseLoader(text)
+    try:
+        node = loader.get_single_node()
+        if node is None:
+            return None
+        _check_expansion(node)
+        return loader.construct_document(node)
+    finally:
+        loader.dispose()
 
 
 # ---------------------------------------------------------------------------------------------
@@ -311,8 +380,19 @@ def _yaml_error_line(name: str, err: yaml.YAMLError, prefix: str = "malformed YA
     return text
 
 
+_TOO_DEEP = ("the YAML nests lists and mappings too deeply for a case (a case nests them a few levels); "
+             "check the brackets")
+
+
 def _compose(text: str, name: str):
     """Parse YAML text into plain python data plus marks; raise CaseError on malformed YAML."""
+    try:
+        return _compose_checked(text, name)
+    except RecursionError:
+        raise CaseError([f"{name}: {_TOO_DEEP}"]) from None
+
+
+def _compose_checked(text: str, name: str):
     loader = CaseLoader(text)
     try:
         try:
@@ -321,6 +401,12 @@ def _compose(text: str, name: str):
             raise CaseError([_yaml_error_line(name, e)]) from None
         if node is None:
             raise CaseError([f"{name}:1:1: the case file is empty; it must be a mapping of sections like 'name: ...'"])
+        try:
+            _check_expansion(node)
+        except YamlLimitError as e:
+            mark = e.problem_mark
+            where = f"{dotted(e.path)}: " if e.path else ""
+            raise CaseError([f"{name}:{mark.line + 1}:{mark.column + 1}: {where}{e.problem}"]) from None
         builder = _Builder(loader, name)
         data = builder.build(node)
         if builder.errors:
@@ -479,6 +565,12 @@ def _validation_problems(err: ValidationError, data: dict, loc_of) -> list[str]:
             msg = msg.replace("List should have", "must have")
             msg = msg.replace(" items after validation", " entries").replace(" item after validation", " entry")
             msg = msg.replace("String should have", "must have")
+            if etype in _BOUND_ERRORS:
+                bound = e.get("ctx", {}).get(_BOUND_ERRORS[etype][0])
+                if isinstance(bound, (int, float)):
+                    msg = f"must be {_BOUND_ERRORS[etype][1]} {bound:.6g}"
+                if parent_model is not None and path and isinstance(path[-1], str):
+                    msg += _range_text(path[-1], parent_model.model_fields.get(path[-1]))
         if value is not _MISSING:
             actual = _get(data, path)
             if actual is not _MISSING and not isinstance(actual, (dict, list)):
@@ -507,6 +599,33 @@ def _validation_problems(err: ValidationError, data: dict, loc_of) -> list[str]:
         lines.append((_sort_key(location), _problem(location, g["path"], ", or ".join(g["msgs"]), g["value"])))
     lines.sort(key=lambda item: item[0])
     return [line for _, line in lines]
+
+
+_BOUND_ERRORS = {  # pydantic's error type: (its context key, the words)
+    "greater_than": ("gt", "greater than"),
+    "greater_than_equal": ("ge", "greater than or equal to"),
+    "less_than": ("lt", "less than"),
+    "less_than_equal": ("le", "less than or equal to"),
+}
+
+
+def _range_text(name: str, field) -> str:
+    """'; its range is 0.001 <= density <= 100000 kg/m^3' for a field bounded on both sides, else ''."""
+    if field is None:
+        return ""
+    lower = upper = None
+    for m in field.metadata:
+        for attr, sign in (("gt", "<"), ("ge", "<=")):
+            if getattr(m, attr, None) is not None:
+                lower = f"{getattr(m, attr):.6g} {sign} "
+        for attr, sign in (("lt", "<"), ("le", "<=")):
+            if getattr(m, attr, None) is not None:
+                upper = f" {sign} {getattr(m, attr):.6g}"
+    if lower is None or upper is None:
+        return ""
+    unit = re.search(r"\[([^\]]+)\]", field.description or "")
+    unit = f" {unit.group(1)}" if unit and unit.group(1) != "-" else ""
+    return f"; its range is {lower}{name}{upper}{unit}"
 
 
 def _sort_key(location: str) -> tuple:
@@ -547,6 +666,10 @@ def _parse_override(text: str) -> tuple[tuple, Any]:
     path = tuple(int(s) if s.strip().isdigit() else s.strip() for s in segments)
     try:
         value = parse_yaml_value(raw_value)
+    except YamlLimitError as e:
+        raise CaseError([f"--set {raw_key}: {e.problem}"]) from None
+    except RecursionError:
+        raise CaseError([f"--set {raw_key}: {_TOO_DEEP}"]) from None
     except yaml.YAMLError as e:
         problem = getattr(e, "problem", None) or str(e)
         raise CaseError([f"--set {raw_key}: malformed YAML value: {problem} (got {raw_value!r})"]) from None

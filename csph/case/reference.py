@@ -35,13 +35,20 @@ _INTRO = """\
 
 A case is one YAML file with one mapping per section. Every quantity is in SI
 units (the unit of each field is in brackets). Unknown keys are errors, and so
-is every value outside its range; `csph validate CASE` lists every problem as
+is every value outside its range; the physical quantities have physical
+ranges (a density of 1e-3 to 1e5 kg/m^3, a sound speed of at most 1e5 m/s, an
+end time of at most 1e6 s, a body force of at most 1e5 m/s^2, ...), given in
+each field's description. `csph validate CASE` lists every problem as
 `case.yaml:LINE:COL: dotted.path: message (got VALUE)`, and `csph schema`
 prints the JSON schema for editor completion.
 
 Numbers follow YAML 1.2: `1e-3`, `1.0e+5` and `.5` are numbers. Booleans are
-`true` and `false`. A vector is a list with one number per axis (2 in 2D, 3 in
-3D). Any field can be overridden on the command line with
+`true` and `false`, and are never read as the numbers 1 and 0: `spacing: true`
+is an error. A vector is a list with one number per axis (2 in 2D, 3 in
+3D). YAML anchors and aliases (`&name`, `*name`) may repeat a part, but a
+file that expands to more than 100,000 values through them, or nests lists
+and mappings more than 50 levels deep, is refused before it is expanded.
+Any field can be overridden on the command line with
 `--set dotted.path=VALUE` (repeatable, VALUE read as YAML, list entries by
 index): `--set time.end=0.5`, `--set particles.spacing=5e-3`,
 `--set walls.0.open=[+y]`, `--set time.step=null`.
@@ -50,9 +57,12 @@ After the schema, `csph validate` and `csph run` check what a schema cannot:
 vectors have `dimension` entries and box faces exist in that dimension; walls
 do not close a periodic axis; fluid blocks lie inside the domain, inside a box
 wall (open faces do not bound) and on the fluid side of every plane wall,
-without reaching past a wall surface or overlapping each other; a fixed time
-step does not exceed the stability limits. A Mach number above 0.1 and the
-quadratic equation of state with a free surface give warnings.
+without reaching past a wall surface (a block wall's included) or overlapping
+each other; every inlet's exit lies in the container the walls enclose or on
+its surface, outside any solid, and points into the container; a fixed time
+step does not exceed the stability limits, and the run needs at most 1e12
+steps. A Mach number above 0.1 and the quadratic equation of state with a free
+surface give warnings.
 
 ## Example
 
@@ -121,7 +131,7 @@ def _type_text(ann, sections: dict) -> str:
         return "one of " + ", ".join(f"`{v}`" for v in values)
     if origin is list:
         item = typing.get_args(ann)[0]
-        if item is float:
+        if _annotated(item)[0] is float:
             return "vector (a number per axis)"
         if item is bool:
             return "list of booleans (one per axis)"
@@ -147,6 +157,11 @@ def _type_text(ann, sections: dict) -> str:
     return str(ann)
 
 
+def _bound(x) -> str:
+    """A bound as written in the schema: 1e-08 and 1e+10 rather than their long decimals."""
+    return f"{x:g}" if isinstance(x, float) and (abs(x) >= 1e5 or 0 < abs(x) < 1e-3) else str(x)
+
+
 def _constraints(field) -> str:
     meta = list(field.metadata)
     ann, _ = _annotated(field.annotation)
@@ -161,13 +176,13 @@ def _constraints(field) -> str:
         meta = [m for m in meta if not isinstance(m, (at.MinLen, at.MaxLen))]
     for m in meta:
         if isinstance(m, at.Gt):
-            parts.append(f"> {m.gt}")
+            parts.append(f"> {_bound(m.gt)}")
         elif isinstance(m, at.Ge):
-            parts.append(f">= {m.ge}")
+            parts.append(f">= {_bound(m.ge)}")
         elif isinstance(m, at.Lt):
-            parts.append(f"< {m.lt}")
+            parts.append(f"< {_bound(m.lt)}")
         elif isinstance(m, at.Le):
-            parts.append(f"<= {m.le}")
+            parts.append(f"<= {_bound(m.le)}")
         elif isinstance(m, at.MinLen):
             parts.append(f"at least {m.min_length} {'entry' if m.min_length == 1 else 'entries'}")
         elif isinstance(m, at.MaxLen):

@@ -9,12 +9,39 @@ from __future__ import annotations
 
 from typing import Annotated, Literal, Union
 
-from pydantic import BaseModel, ConfigDict, Field, field_validator, model_validator
+from pydantic import BaseModel, BeforeValidator, ConfigDict, Field, field_validator, model_validator
 
 AXES = "xyz"
 
-Vector = Annotated[list[float], Field(min_length=2, max_length=3)]
+
+def _not_a_boolean(value):
+    """YAML's true and false are booleans; pydantic would read them as the numbers 1 and 0."""
+    if isinstance(value, bool):
+        raise ValueError("must be a number, not a boolean: write the number itself (true and false are not "
+                         "read as 1 and 0)")
+    return value
+
+
+Float = Annotated[float, BeforeValidator(_not_a_boolean)]
+"""A number; every numeric field of the schema is one (or an Int), so that `spacing: true` is an error."""
+Int = Annotated[int, BeforeValidator(_not_a_boolean)]
+"""An integer, refusing booleans like Float."""
+
+Vector = Annotated[list[Float], Field(min_length=2, max_length=3)]
 """One number per axis (2 in 2D, 3 in 3D; the count is checked against `dimension` after loading)."""
+
+# Physical ranges: a value outside them is a mistake (a unit, a typo, an exponent), never a material or a
+# scene csph can simulate. Each is stated in its field's description and in the error message.
+SPACING_RANGE = (1e-8, 1e3)  # m: from a tenth of a micrometre, below which no fluid is a continuum, to 1 km
+DENSITY_RANGE = (1e-3, 1e5)  # kg/m^3: from a rarefied gas to four times the densest element (osmium, 22,590)
+VISCOSITY_RANGE = (1e-9, 1e9)  # m^2/s: below any liquid's (liquid metals, about 1e-7) to above pitch's
+SOUND_SPEED_MAX = 1e5  # m/s: eight times the fastest sound in any material (diamond, about 12,000 m/s)
+PRESSURE_MAX = 1e10  # Pa: 10 GPa, the pressure at 300 km depth in the Earth
+TIME_END_MAX = 1e6  # s: 11.6 days of simulated time
+BODY_FORCE_MAX = 1e5  # m/s^2: 10,000 g, ten times a casting centrifuge's
+SPEED_MAX = SOUND_SPEED_MAX  # m/s: no inflow can outrun the fastest sound speed csph accepts
+# XPP: q arms at each end of the pom-pom backbone (docs/models.md)
+ARMS_RANGE = (1.0, 100.0)
 
 
 def _check_corners(lo: list[float], hi: list[float]) -> None:
@@ -39,8 +66,11 @@ class Section(BaseModel):
 class Particles(Section):
     """Particle lattice and kernel support."""
 
-    spacing: float = Field(gt=0, description="Initial particle spacing d0 [m].")
-    smoothing_ratio: float = Field(
+    spacing: Float = Field(
+        ge=SPACING_RANGE[0], le=SPACING_RANGE[1],
+        description="Initial particle spacing d0 [m], 1e-8 to 1e3 (a tenth of a micrometre to a kilometre).",
+    )
+    smoothing_ratio: Float = Field(
         1.3, ge=1.0, le=2.0, description="Smoothing length over spacing, h/d0 [-]. Kernel support is 2h."
     )
 
@@ -48,22 +78,29 @@ class Particles(Section):
 class PolymerMode(Section):
     """One relaxation mode of the polymer stress (docs/models.md)."""
 
-    relaxation_time: float = Field(
+    relaxation_time: Float = Field(
         gt=0, description="Backbone (orientation) relaxation time lambda0b [s]; Oldroyd-B's lambda."
     )
-    share: float | None = Field(
+    share: Float | None = Field(
         None, gt=0, le=1,
         description="Share of the polymer viscosity eta_p = (1 - beta0) rho0 nu0 carried by this mode [-]; "
                     "give share or modulus, the same for every mode; shares sum to 1.",
     )
-    modulus: float | None = Field(
+    modulus: Float | None = Field(
         None, gt=0, description="Modulus G0 [Pa]; the mode's viscosity is G0 lambda0b; give share or modulus."
     )
-    stretch_ratio: float | None = Field(
+    stretch_ratio: Float | None = Field(
         None, gt=0, le=1, description="XPP only: r = lambda0s / lambda0b, stretch over orientation relaxation time [-]."
     )
-    arms: float | None = Field(None, gt=0, description="XPP only: number of arms q of the pom-pom molecule [-]; nu = 2/q.")
-    anisotropy: float | None = Field(
+    arms: Float | None = Field(
+        None, ge=ARMS_RANGE[0], le=ARMS_RANGE[1],
+        description="XPP only: number of arms q at each end of the pom-pom molecule's backbone [-], 1 to 100; "
+                    "nu = 2/q. q = 1 is a linear chain; fewer than one arm has no meaning (nu above 2, a "
+                    "branch-point withdrawal exp(nu (Lam - 1)) steeper than any molecule's); above 100 (nu below "
+                    "0.02) the withdrawal hardly bounds the backbone stretch, and no branched melt the model "
+                    "describes has that many arms per branch point (docs/models.md).",
+    )
+    anisotropy: Float | None = Field(
         None, ge=0, le=1, description="XPP only: anisotropy parameter alpha [-] (0 <= alpha <= 1; typically 0.1 to 0.3)."
     )
 
@@ -76,11 +113,16 @@ class Fluid(Section):
         description="Constitutive model: newtonian, oldroyd_b (UCM with solvent_ratio 0) or xpp (eXtended Pom-Pom); "
                     "docs/models.md.",
     )
-    density: float = Field(gt=0, description="Reference density rho0 [kg/m^3].")
-    kinematic_viscosity: float = Field(
-        gt=0, description="Total (zero-shear) kinematic viscosity nu0 = eta0/rho0, solvent and polymer [m^2/s]."
+    density: Float = Field(
+        ge=DENSITY_RANGE[0], le=DENSITY_RANGE[1],
+        description="Reference density rho0 [kg/m^3], 1e-3 to 1e5 (a rarefied gas to four times osmium's).",
     )
-    solvent_ratio: float | None = Field(
+    kinematic_viscosity: Float = Field(
+        ge=VISCOSITY_RANGE[0], le=VISCOSITY_RANGE[1],
+        description="Total (zero-shear) kinematic viscosity nu0 = eta0/rho0, solvent and polymer [m^2/s], 1e-9 "
+                    "to 1e9 (below liquid metals' to above pitch's).",
+    )
+    solvent_ratio: Float | None = Field(
         None, ge=0, lt=1,
         description="Viscoelastic models: solvent share beta0 = eta_s / eta0 [-] (0 gives UCM). "
                     "Not used by newtonian.",
@@ -101,9 +143,16 @@ class EquationOfState(Section):
             "tait: p = rho0 c^2 / gamma ((rho/rho0)^gamma - 1) + p_b."
         ),
     )
-    sound_speed: float = Field(gt=0, description="Artificial sound speed c [m/s]; keep Mach = U/c below 0.1.")
-    background_pressure: float = Field(0.0, ge=0, description="Background pressure p_b added to linear and tait [Pa].")
-    tait_exponent: float = Field(7.0, gt=1, description="Tait exponent gamma [-].")
+    sound_speed: Float = Field(
+        gt=0, le=SOUND_SPEED_MAX,
+        description="Artificial sound speed c [m/s], at most 1e5 (eight times sound in diamond); keep Mach = U/c "
+                    "below 0.1.",
+    )
+    background_pressure: Float = Field(
+        0.0, ge=0, le=PRESSURE_MAX,
+        description="Background pressure p_b added to linear and tait [Pa], at most 1e10 (10 GPa).",
+    )
+    tait_exponent: Float = Field(7.0, gt=1, description="Tait exponent gamma [-].")
 
 
 class DensityDiffusion(Section):
@@ -113,15 +162,15 @@ class DensityDiffusion(Section):
         "molteni_colagrossi",
         description="molteni_colagrossi (the paper's), delta_sph (Antuono et al. 2010, renormalised gradient), none.",
     )
-    coefficient: float = Field(0.1, ge=0, le=1, description="Coefficient zeta [-] (paper: 0 < zeta < 0.1).")
+    coefficient: Float = Field(0.1, ge=0, le=1, description="Coefficient zeta [-] (paper: 0 < zeta < 0.1).")
 
 
 class ArtificialViscosity(Section):
     """Monaghan artificial viscosity (paper eq. 31, sign corrected)."""
 
-    coefficient: float = Field(0.1, ge=0, le=1, description="Overall factor chi [-] (paper: 0 < chi < 0.2); 0 turns it off.")
-    alpha: float = Field(1.0, ge=0, description="Linear coefficient alpha_I [-].")
-    beta: float = Field(0.0, ge=0, description="Quadratic coefficient beta_I [-].")
+    coefficient: Float = Field(0.1, ge=0, le=1, description="Overall factor chi [-] (paper: 0 < chi < 0.2); 0 turns it off.")
+    alpha: Float = Field(1.0, ge=0, description="Linear coefficient alpha_I [-].")
+    beta: Float = Field(0.0, ge=0, description="Quadratic coefficient beta_I [-].")
 
 
 class ParticleShifting(Section):
@@ -135,9 +184,9 @@ class ParticleShifting(Section):
             "plain WCSPH particles form in shear. Particles at a free surface are not shifted."
         ),
     )
-    coefficient: float = Field(4.0, gt=0, le=20, description="Coefficient A [-] of the shifting diffusivity A h U dt.")
-    anticlumping: float = Field(0.2, ge=0, le=1, description="Anti-clumping weight R [-] (Monaghan 2000) in grad C.")
-    max_per_step: float = Field(
+    coefficient: Float = Field(4.0, gt=0, le=20, description="Coefficient A [-] of the shifting diffusivity A h U dt.")
+    anticlumping: Float = Field(0.2, ge=0, le=1, description="Anti-clumping weight R [-] (Monaghan 2000) in grad C.")
+    max_per_step: Float = Field(
         0.1, gt=0, le=0.5, description="Largest shift of a particle in one step, as a fraction of the spacing d0 [-]."
     )
     free_surface: Literal["auto", "divergence", "none"] = Field(
@@ -167,7 +216,7 @@ class ParticleShifting(Section):
 class CsphCriterion(Section):
     """The interior/boundary criterion of the corrected schemes (csph.sph.correction)."""
 
-    completeness: float = Field(
+    completeness: Float = Field(
         0.95, ge=0.5, le=0.99,
         description="csph: a particle is interior only if its kernel sum sum_j V_j W_ij (itself included) is at "
                     "least this [-] (about 1 inside the fluid, about 0.5 on a free surface).",
@@ -175,7 +224,7 @@ class CsphCriterion(Section):
     walls_are_boundary: bool = Field(
         True, description="csph: a particle with a wall particle within its support uses plain SPH."
     )
-    conditioning: float = Field(
+    conditioning: Float = Field(
         0.1, ge=0, le=0.9,
         description="kgc and csph: the correction is used only if det(A) >= conditioning * prod(diag A) [-]; "
                     "otherwise that particle falls back to plain SPH.",
@@ -243,16 +292,19 @@ class Scheme(Section):
 class Time(Section):
     """Time span and time step control (paper eq. 34)."""
 
-    end: float = Field(gt=0, description="End time [s].")
-    step: float | None = Field(
+    end: Float = Field(
+        gt=0, le=TIME_END_MAX,
+        description="End time [s], at most 1e6 (11.6 days). A run needing more than 1e12 steps to reach it is refused.",
+    )
+    step: Float | None = Field(
         None,
         gt=0,
         description="Fixed time step [s]; omitted: adaptive step from the limits below. "
         "A fixed step above the limits is refused.",
     )
-    acoustic_factor: float = Field(0.25, gt=0, le=0.5, description="dt <= factor * h / (c + max|u|) [-].")
-    viscous_factor: float = Field(0.125, gt=0, le=0.25, description="dt <= factor * h^2 / nu0 [-].")
-    force_factor: float = Field(0.25, gt=0, le=0.5, description="dt <= factor * sqrt(h / max|a|) [-].")
+    acoustic_factor: Float = Field(0.25, gt=0, le=0.5, description="dt <= factor * h / (c + max|u|) [-].")
+    viscous_factor: Float = Field(0.125, gt=0, le=0.25, description="dt <= factor * h^2 / nu0 [-].")
+    force_factor: Float = Field(0.25, gt=0, le=0.5, description="dt <= factor * sqrt(h / max|a|) [-].")
     integrator: Literal["predictor_corrector", "extrapolated_midpoint"] = Field(
         "predictor_corrector",
         description="predictor_corrector: second-order midpoint predictor-corrector (Monaghan), two "
@@ -261,7 +313,7 @@ class Time(Section):
         "acoustic limit sets it, but its viscous and relaxation limits are a third of the predictor-corrector's "
         "(docs/method.md).",
     )
-    max_steps: int | None = Field(None, gt=0, description="Stop after this many steps even before the end time.")
+    max_steps: Int | None = Field(None, gt=0, description="Stop after this many steps even before the end time.")
 
 
 class Domain(Section):
@@ -329,7 +381,7 @@ class CylinderWall(Section):
     centre: Vector = Field(
         description="2D: centre of the circle [m]. 3D: centre of the base disc, one end of the axis [m]."
     )
-    radius: float = Field(gt=0, description="Radius of the wall surface, the fluid-side face of the wall [m].")
+    radius: Float = Field(gt=0, description="Radius of the wall surface, the fluid-side face of the wall [m].")
     fluid: Literal["inside", "outside"] = Field(
         description="inside: a container, the wall particles lie outside the radius; outside: an obstacle "
         "(a solid rod or core), the wall particles fill a shell inside the radius."
@@ -337,7 +389,7 @@ class CylinderWall(Section):
     axis: Vector | None = Field(
         None, description="3D only: direction from the base to the top, any direction (normalised) [-]; default [0, 0, 1]."
     )
-    height: float | None = Field(None, gt=0, description="3D only (required there): length along the axis [m].")
+    height: Float | None = Field(None, gt=0, description="3D only (required there): length along the axis [m].")
     open: list[Literal["base", "top"]] = Field(
         default_factory=list,
         description="3D container only: ends without an end wall, e.g. ['top'] for an open cup. An obstacle "
@@ -352,7 +404,7 @@ class StlWall(Section):
 
     type: Literal["stl"] = Field(description="'stl'.")
     file: str = Field(description="Path of the surface file, absolute or relative to the case file.")
-    scale: float = Field(1.0, gt=0, description="Factor from the file's units to metres, e.g. 0.001 for millimetres [-].")
+    scale: Float = Field(1.0, gt=0, description="Factor from the file's units to metres, e.g. 0.001 for millimetres [-].")
     translate: Vector | None = Field(None, description="Shift applied after scaling [m]; default none.")
     fluid: Literal["inside", "outside"] = Field(
         "inside", description="inside: the surface encloses the cavity (a mould); outside: a solid obstacle."
@@ -365,8 +417,8 @@ class WallMotion(Section):
     wall's acceleration out, which is zero while it moves."""
 
     velocity: Vector = Field(description="Velocity of the wall while it moves [m/s], e.g. [0, 1.5] to lift a gate.")
-    start: float = Field(0.0, ge=0, description="Time the motion starts [s]; default 0.")
-    end: float | None = Field(None, gt=0, description="Time the motion ends [s]; default the end of the run.")
+    start: Float = Field(0.0, ge=0, description="Time the motion starts [s]; default 0.")
+    end: Float | None = Field(None, gt=0, description="Time the motion ends [s]; default the end of the run.")
 
     @model_validator(mode="after")
     def _ordered(self):
@@ -377,8 +429,9 @@ class WallMotion(Section):
 
 class BlockWall(Section):
     """A solid axis-aligned block filled with wall particles, the fluid outside it: a gate, a plate, a
-    piston or a step. Its particles fill [min, max] on the d0 lattice from min; fluid lattice points
-    inside it or nearer than d0/2 to it are left out. It may move (`motion`)."""
+    piston or a step. Its particles fill [min, max] on the d0 lattice from min. A fluid block may touch
+    it but not reach into it: fluid lattice points inside it or nearer than d0/2 to it are an error. It
+    may move (`motion`)."""
 
     type: Literal["block"] = Field(description="'block'.")
     min: Vector = Field(description="Lower corner of the solid [m].")
@@ -400,11 +453,11 @@ Wall = Annotated[Union[BoxWall, PlaneWall, CylinderWall, StlWall, BlockWall], Fi
 class WallParticles(Section):
     """Virtual wall particles (paper 3.5.1)."""
 
-    layers: int | Literal["auto"] = Field(
+    layers: Int | Literal["auto"] = Field(
         "auto",
         description="Layers of wall particles; the paper uses 2. 'auto' (default) uses enough layers to fill the kernel support of the first fluid layer.",
     )
-    spacing_along_curved: float = Field(
+    spacing_along_curved: Float = Field(
         1.0,
         gt=0,
         le=1,
@@ -413,7 +466,7 @@ class WallParticles(Section):
             "Each wall particle carries the volume of its share of the ring, so finer spacing only costs particles."
         ),
     )
-    spacing_across: float = Field(
+    spacing_across: Float = Field(
         1.0,
         gt=0,
         le=1,
@@ -457,7 +510,7 @@ class TaylorGreenVelocity(Section):
     """2D Taylor-Green vortex u = U sin(kx) cos(ky), v = -U cos(kx) sin(ky), k = 2 pi / L (domain length)."""
 
     type: Literal["taylor_green"] = Field(description="'taylor_green'.")
-    amplitude: float = Field(description="U [m/s].")
+    amplitude: Float = Field(description="U [m/s].")
 
 
 class RotationVelocity(Section):
@@ -465,7 +518,7 @@ class RotationVelocity(Section):
     (r the distance from the rotation axis, zero pressure excess on the axis), so no acoustic wave starts."""
 
     type: Literal["rotation"] = Field(description="'rotation'.")
-    angular_velocity: float | list[float] = Field(
+    angular_velocity: Float | list[Float] = Field(
         description="2D: Omega [rad/s], counter-clockwise positive. 3D: the vector Omega [rad/s]."
     )
     centre: Vector = Field(description="A point on the rotation axis [m].")
@@ -487,7 +540,7 @@ class FluidBlock(Section):
                     "whose cross-section must be a square, less a core of `inner_radius`.",
     )
     axis: Literal["x", "y", "z"] = Field("z", description="cylinder in 3D: the axis it runs along.")
-    inner_radius: float = Field(
+    inner_radius: Float = Field(
         0.0, ge=0, description="cylinder: radius of an empty core, for an annulus (a ring) of fluid [m]; default none."
     )
     lattice: Literal["cartesian", "rings"] = Field(
@@ -512,7 +565,7 @@ class FluidBlock(Section):
     hydrostatic: bool = Field(
         False, description="Start with hydrostatic pressure rho0 |g| (surface - depth) and the matching density."
     )
-    surface: float | None = Field(
+    surface: Float | None = Field(
         None, description="Free-surface height for the hydrostatic start [m]; default the block's top."
     )
 
@@ -529,8 +582,8 @@ class InletPerturbation(Section):
     of radius `amplitude` times the inlet speed in the exit plane, from a generator seeded by `seed` and
     the layer's number, so a run, its restart and its MPI twin get the same kicks."""
 
-    amplitude: float = Field(gt=0, le=0.5, description="Largest lateral speed over the inlet speed [-], e.g. 0.01.")
-    seed: int = Field(0, ge=0, description="Seed of the kicks' generator [-]; default 0.")
+    amplitude: Float = Field(gt=0, le=0.5, description="Largest lateral speed over the inlet speed [-], e.g. 0.01.")
+    seed: Int = Field(0, ge=0, description="Seed of the kicks' generator [-]; default 0.")
 
 
 class Inlet(Section):
@@ -545,11 +598,15 @@ class Inlet(Section):
         description="circle: a round nozzle of `diameter` (in 2D a slot of that width); rectangle: a gate of "
         "`size` (3D only).",
     )
-    centre: Vector = Field(description="Centre of the exit plane [m].")
+    centre: Vector = Field(
+        description="Centre of the exit plane [m]. It must lie in the container the walls enclose or on its "
+                    "surface (an open face, or a wall, where the inlet cuts its opening), not in a solid."
+    )
     direction: Vector = Field(description="Direction of the inflow, normal to the exit plane, e.g. [0, 0, -1] "
-                                          "(normalised) [-].")
-    diameter: float | None = Field(None, gt=0, description="circle: nozzle diameter (2D: slot width) [m].")
-    size: list[float] | None = Field(
+                                          "(normalised) [-]; it must point into the container, not out of it "
+                                          "nor along the surface the exit lies on.")
+    diameter: Float | None = Field(None, gt=0, description="circle: nozzle diameter (2D: slot width) [m].")
+    size: list[Float] | None = Field(
         None, min_length=2, max_length=2,
         description="rectangle: extents [a, b] of the gate along `orientation` and along direction x "
                     "orientation [m].",
@@ -558,17 +615,19 @@ class Inlet(Section):
         None, description="rectangle: an in-plane axis for size[0], normal to `direction` [-]; default the "
                           "coordinate axis most normal to it.",
     )
-    velocity: float | None = Field(None, gt=0, description="Inflow speed U [m/s]; give this or flow_rate.")
-    flow_rate: float | None = Field(
+    velocity: Float | None = Field(
+        None, gt=0, le=SPEED_MAX, description="Inflow speed U [m/s], at most 1e5; give this or flow_rate."
+    )
+    flow_rate: Float | None = Field(
         None, gt=0, description="Volume flow rate Q [m^3/s; in 2D m^2/s]; the speed is Q / A.")
-    profile: list[list[float]] | None = Field(
+    profile: list[list[Float]] | None = Field(
         None,
         description="A time profile [[t0, f0], [t1, f1], ...] [s, -] that multiplies the speed, linear between "
                     "points and constant beyond them, e.g. [[0, 0], [0.01, 1]] for a 10 ms ramp; default 1.",
     )
-    start: float = Field(0.0, ge=0, description="Time the inlet opens [s].")
-    stop: float | None = Field(None, gt=0, description="Time it closes [s]; default never.")
-    layers: int | Literal["auto"] = Field(
+    start: Float = Field(0.0, ge=0, description="Time the inlet opens [s].")
+    stop: Float | None = Field(None, gt=0, description="Time it closes [s]; default never.")
+    layers: Int | Literal["auto"] = Field(
         "auto", description="Reservoir depth in layers of d0; 'auto' covers the kernel support, ceil(2h / d0) + 1.",
     )
     perturbation: InletPerturbation | None = Field(
@@ -599,18 +658,18 @@ class Inlet(Section):
 class Output(Section):
     """What the run writes."""
 
-    every: float = Field(gt=0, description="Interval between snapshots [s].")
-    diagnostics_every: float | None = Field(
+    every: Float = Field(gt=0, description="Interval between snapshots [s].")
+    diagnostics_every: Float | None = Field(
         None, gt=0, description="Interval between rows of diagnostics.csv [s]; default the snapshot interval."
     )
-    checkpoint_every: float | None = Field(
+    checkpoint_every: Float | None = Field(
         None, gt=0, description="Interval of simulated time between checkpoints [s]; default none but the one at "
                                 "the end of the run. `csph restart RUN` continues from the latest."
     )
-    checkpoint_wall_every: float | None = Field(
+    checkpoint_wall_every: Float | None = Field(
         None, gt=0, description="Interval of wall-clock time between checkpoints [s], e.g. 3600; default none."
     )
-    checkpoints_kept: int = Field(2, ge=1, description="How many of the latest checkpoints to keep [-].")
+    checkpoints_kept: Int = Field(2, ge=1, description="How many of the latest checkpoints to keep [-].")
 
 
 class Guard(Section):
@@ -619,15 +678,15 @@ class Guard(Section):
     stop the run; the two thresholds below can be moved or switched off. A tripped check writes a crash
     snapshot, keeps the checkpoints and ends the run with exit code 3."""
 
-    density_error: float | None = Field(
+    density_error: Float | None = Field(
         0.1, gt=0, description="Largest |rho - rho0| / rho0 of a fluid particle before the run stops [-]; "
                                "weakly compressible SPH is meant to stay near 0.01; null: no check."
     )
-    mach: float | None = Field(
+    mach: Float | None = Field(
         1.0, gt=0, description="Largest fluid speed as a multiple of the sound speed c0 before the run stops [-]; "
                                "null: no check."
     )
-    density_warning: float | None = Field(
+    density_warning: Float | None = Field(
         0.03, gt=0, description="Density error |rho - rho0| / rho0 above which the run warns, once, in run.log "
                                 "and on stderr, and goes on [-]: beyond it the flow is more compressible than "
                                 "weakly compressible SPH intends; null: no warning."
@@ -637,13 +696,13 @@ class Guard(Section):
 class Reference(Section):
     """Scales for Reynolds and Mach numbers; derived from the case when omitted."""
 
-    velocity: float | None = Field(
+    velocity: Float | None = Field(
         None,
         gt=0,
         description="Reference velocity U [m/s]; default the larger of the largest initial speed and "
         "sqrt(2 |g| H), H the tallest fluid block along the body force.",
     )
-    length: float | None = Field(
+    length: Float | None = Field(
         None, gt=0, description="Reference length L [m]; default the smallest extent of the largest fluid block."
     )
 
@@ -660,7 +719,8 @@ class Case(Section):
     scheme: Scheme = Field(default_factory=Scheme, description="Discretisation choices.")
     time: Time = Field(description="End time and time step control.")
     body_force: Vector | None = Field(
-        None, description="Body force per unit mass, e.g. gravity [0, 0, -9.81] [m/s^2]; default none."
+        None, description="Body force per unit mass, e.g. gravity [0, 0, -9.81] [m/s^2]; default none. Its "
+                          "magnitude is at most 1e5 (10,000 g).",
     )
     domain: Domain | None = Field(
         None, description="Computational box; needed for periodic axes. Every fluid block must lie inside it."
@@ -679,6 +739,18 @@ class Case(Section):
     output: Output = Field(description="What the run writes and how often.")
     reference: Reference = Field(default_factory=Reference, description="Scales for Re and Mach.")
     guard: Guard = Field(default_factory=Guard, description="Blow-up checks made after every step.")
+
+    @field_validator("body_force")
+    @classmethod
+    def _physical_body_force(cls, v):
+        if v is not None:
+            magnitude = sum(x * x for x in v) ** 0.5
+            if not magnitude <= BODY_FORCE_MAX:
+                raise ValueError(
+                    f"the body force's magnitude {magnitude:.3g} m/s^2 is outside the physical range 0 to "
+                    f"{BODY_FORCE_MAX:g} m/s^2 (10,000 g); give it in m/s^2, e.g. [0, -9.81] for gravity"
+                )
+        return v
 
     @field_validator("name")
     @classmethod
