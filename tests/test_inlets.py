@@ -254,7 +254,8 @@ BOX = "walls.0 (box [0, 0] to [0.04, 0.05], open +y)"
                                        "walls.0 (cylinder of radius 0.02 about [0.02, 0.02], fluid inside)"),
     (cup_case([0, 0, 1]), "inlets.0.direction: the inflow direction [0, 0, 1] points out of the container, walls.0 "
                           "(cylinder of radius 0.02 about [0.02, 0.02, 0], fluid inside, height 0.03, open top)"),
-])
+], ids=["far-outside-a-box", "above-an-open-top", "out-of-an-open-top", "along-an-open-top", "grazing-an-open-top",
+        "outside-a-circle", "out-of-a-cup"])
 def test_an_inlet_outside_its_container_or_pointing_out_of_it_is_refused(data, expected):
     assert expected in scene_errors(data)
 
