@@ -332,11 +332,17 @@ def test_bench_passes_options(monkeypatch):
 
 
 def test_unexpected_error_is_not_swallowed(case_file, fake_run, tmp_path, monkeypatch):
+    """A fault in csph is reported (exit code 4, its type and message), not passed off as success or as the
+    user's error; the traceback comes only with --debug."""
     module, _ = fake_run
     module.raise_ = RuntimeError("a bug")
     monkeypatch.chdir(tmp_path)
+    monkeypatch.delenv("CSPH_DEBUG", raising=False)
     result = invoke("run", case_file())
-    assert result.exit_code != 0 and isinstance(result.exception, RuntimeError)
+    assert result.exit_code == 4 and "internal error: RuntimeError: a bug" in result.stderr
+    assert "Traceback" not in result.output
+    result = invoke("--debug", "run", case_file())
+    assert result.exit_code == 4 and "Traceback" in result.stderr
 
 
 def test_validate_all_problems_at_once(case_file):
