@@ -420,3 +420,60 @@ def test_plot_writes_the_diagnostics_and_snapshot_pictures(tmp_path):
     bad = invoke("plot", run_dir, "--field", "vorticity")
     assert bad.exit_code == 2 and "--field" in bad.output
     assert invoke("plot", tmp_path).exit_code == 2  # not a run folder
+
+
+# ---------------------------------------------------------------------------------------------
+# pictures
+
+
+def _walls_only_box(n: int = 40):
+    import numpy as np
+
+    g = np.linspace(0.0, 1.0, n)
+    faces = []
+    for axis in range(3):
+        for side in (0.0, 1.0):
+            a, b = np.meshgrid(g, g)
+            face = np.insert(np.stack([a.ravel(), b.ravel()], axis=1), axis, side, axis=1)
+            faces.append(face)
+    x = np.concatenate(faces)
+    return {"position": x, "velocity": np.zeros_like(x), "kind": np.ones(len(x), dtype=np.int8),
+            "pressure": np.zeros(len(x)), "density": np.full(len(x), 1000.0)}
+
+
+def test_preview_draws_walls_that_can_be_seen(tmp_path):
+    import matplotlib.image as mpimg
+    import numpy as np
+
+    from csph.io.pictures import particle_pictures
+
+    path = particle_pictures(_walls_only_box(), "speed", tmp_path / "walls", "walls", 1 / 39)[0]
+    rgb = mpimg.imread(path)[..., :3]
+    grey = rgb.max(axis=-1) - rgb.min(axis=-1) < 0.05
+    # pixels of grey clearly darker than the background: the walls (the axes' labels are a small part)
+    assert np.mean(grey & (rgb.mean(axis=-1) < 0.7)) > 0.05
+
+
+def test_particles_at_rest_get_no_colour_bar(tmp_path, monkeypatch):
+    import matplotlib.figure
+    import numpy as np
+
+    from csph.io.pictures import particle_pictures
+
+    bars = []
+    original = matplotlib.figure.Figure.colorbar
+    monkeypatch.setattr(matplotlib.figure.Figure, "colorbar",
+                        lambda self, *a, **k: bars.append(k.get("label")) or original(self, *a, **k))
+    snap = _walls_only_box(12)
+    g = np.linspace(0.3, 0.7, 6)
+    fluid = np.stack(np.meshgrid(g, g, g), axis=-1).reshape(-1, 3)
+    snap = {"position": np.concatenate([snap["position"], fluid]),
+            "velocity": np.zeros((len(snap["position"]) + len(fluid), 3)),
+            "kind": np.concatenate([snap["kind"], np.zeros(len(fluid), dtype=np.int8)]),
+            "pressure": np.zeros(len(snap["position"]) + len(fluid)),
+            "density": np.full(len(snap["position"]) + len(fluid), 1000.0)}
+    assert len(particle_pictures(snap, "speed", tmp_path / "rest", "at rest", 0.08)) == 2
+    assert bars == []
+    snap["velocity"][len(snap["kind"]) - len(fluid):, 0] = np.linspace(0.0, 1.0, len(fluid))
+    particle_pictures(snap, "speed", tmp_path / "moving", "moving", 0.08)
+    assert bars == ["speed", "speed"]  # the 3D view and the slice

@@ -141,6 +141,24 @@ def test_progress_counts_rate_and_eta_from_where_this_process_started(monkeypatc
     assert "0.1 steps/s" in line and "ETA 1:40" in line and "particles 64" in line, line
 
 
+def test_progress_eta_leaves_out_the_first_step_which_compiles(monkeypatch):
+    """The first step took 30 s (compilation); the next 10 took 1 s to go from t = 1 ms to 11 ms of 1 s:
+    10 steps/s and 99 s left, not the 46 minutes that counting the first step would give."""
+    import io
+
+    from csph.io import progress
+
+    clock = iter([1000.0, 1030.0, 1031.0])
+    monkeypatch.setattr(progress._time, "perf_counter", lambda: next(clock))
+    out = io.StringIO()
+    bar = progress.Progress(1.0, 50, stream=out)
+    bar.update(1, 1e-3, 1e-3)
+    assert out.getvalue() == ""  # nothing measured yet: no line with an ETA of the first step
+    bar.update(11, 0.011, 1e-3, force=True)
+    line = out.getvalue()
+    assert "10.0 steps/s" in line and "ETA 1:39" in line, line
+
+
 def test_no_progress_prints_no_progress_lines(case_path, tmp_path):
     result = invoke("run", case_path, "--output", tmp_path / "out", "--no-progress", "--set", "time.max_steps=1")
     assert_ok(result)

@@ -4,7 +4,7 @@
   volumes, fill measures), against time;
 - particle views: a 3D scatter (3D runs) and a slice through the middle of the fluid normal to a
   chosen axis, coloured by a field (a velocity component, speed, pressure, density or a polymer
-  stress component), walls in grey and inlet reserves in black;
+  stress component), walls in grey and inlet reserves in black, a legend naming them;
 - preview: the initial particles of a case as pictures and as a VTK file (.vtu, meshio) that
   ParaView opens, with the kind as a point field, so the mould can be checked before a long run.
 """
@@ -16,6 +16,9 @@ from pathlib import Path
 import numpy as np
 
 FIELDS = ("u", "v", "w", "speed", "pressure", "density")
+WALL_POINTS = 8000  # wall particles drawn in a 3D view
+WALL_COLOUR = "0.3"
+FLUID_COLOUR = "tab:blue"  # fluid whose field is the same everywhere
 
 
 def _pyplot():
@@ -64,17 +67,39 @@ def particle_pictures(snapshot: dict, field: str, stem: Path, title: str, spacin
         idx = np.flatnonzero(mask)
         return rng.choice(idx, max_points, replace=False) if len(idx) > max_points else idx
 
+    # a field that is the same for every fluid particle (the speed of fluid at rest) gets one colour and
+    # no colour bar: a bar spanning a single value says nothing
+    constant = not fluid.any() or bool(np.all(values[fluid] == values[fluid][0]))
+    fluid_label = (f"fluid, {field} {values[fluid][0]:.4g} everywhere" if fluid.any() and constant else "fluid")
+
+    def draw_fluid(ax, rows, coords, size):
+        if constant:
+            return ax.scatter(*coords, s=size, c=FLUID_COLOUR, label=fluid_label)
+        return ax.scatter(*coords, s=size, c=values[rows], cmap="viridis", label=fluid_label)
+
+    def finish(fig, ax, sc):
+        if not constant:
+            fig.colorbar(sc, ax=ax, shrink=0.7 if dim == 3 else 1.0, label=field)
+        if ax.get_legend_handles_labels()[0]:
+            ax.legend(loc="upper right", fontsize=8, markerscale=3, framealpha=0.8)
+
     if dim == 3:
         fig = plt.figure(figsize=(7, 6))
         ax = fig.add_subplot(projection="3d")
         f = thin(fluid)
-        # walls: only a sparse outline, or they hide the fluid
-        w = thin(kind == 1)[::5]
-        ax.scatter(*x[w].T, s=0.5, c="0.75", alpha=0.3)
-        sc = ax.scatter(*x[f].T, s=2, c=values[f], cmap="viridis")
+        # walls: a random share of at most WALL_POINTS, dark and translucent, drawn first so that the
+        # fluid stays in front; enough points to show the shape of a mould, too few to hide the fluid
+        walls = np.flatnonzero(kind == 1)
+        w = rng.choice(walls, WALL_POINTS, replace=False) if len(walls) > WALL_POINTS else walls
+        if len(w):
+            ax.scatter(*x[w].T, s=3, c=WALL_COLOUR, alpha=0.25, depthshade=False, label="walls")
+        sc = draw_fluid(ax, f, x[f].T, size=2) if len(f) else None
         r = thin(kind == 2)
-        ax.scatter(*x[r].T, s=2, c="k")
-        fig.colorbar(sc, ax=ax, shrink=0.7, label=field)
+        if len(r):
+            ax.scatter(*x[r].T, s=2, c="k", label="inlet reserve")
+        finish(fig, ax, sc)
+        extent = np.ptp(x, axis=0) if len(x) else np.ones(3)
+        ax.set_box_aspect(tuple(np.maximum(extent, 0.05 * extent.max() if extent.max() > 0 else 1.0)))  # true shape
         ax.set_xlabel("x [m]")
         ax.set_ylabel("y [m]")
         ax.set_zlabel("z [m]")
@@ -91,12 +116,14 @@ def particle_pictures(snapshot: dict, field: str, stem: Path, title: str, spacin
     near = np.ones(len(x), dtype=bool) if dim == 2 else np.abs(x[:, axis] - mid) <= spacing
     fig, ax = plt.subplots(figsize=(7, 6))
     w = near & (kind == 1)
-    ax.scatter(x[w, shown[0]], x[w, shown[1]], s=1, c="0.7")
+    if w.any():
+        ax.scatter(x[w, shown[0]], x[w, shown[1]], s=1, c="0.6", label="walls")
     f = near & fluid
-    sc = ax.scatter(x[f, shown[0]], x[f, shown[1]], s=3, c=values[f], cmap="viridis")
+    sc = draw_fluid(ax, f, (x[f, shown[0]], x[f, shown[1]]), size=3) if f.any() else None
     r = near & (kind == 2)
-    ax.scatter(x[r, shown[0]], x[r, shown[1]], s=3, c="k")
-    fig.colorbar(sc, ax=ax, label=field)
+    if r.any():
+        ax.scatter(x[r, shown[0]], x[r, shown[1]], s=3, c="k", label="inlet reserve")
+    finish(fig, ax, sc)
     ax.set_aspect("equal")
     ax.set_xlabel(f"{'xyz'[shown[0]]} [m]")
     ax.set_ylabel(f"{'xyz'[shown[1]]} [m]")

@@ -18,6 +18,9 @@ class Progress:
         self.stream = stream or sys.stderr
         self.plain_interval = plain_interval
         self.start_wall = _time.perf_counter()
+        # where the rate and the ETA are measured from: the first update, once its step is done; the
+        # first step of a run compiles what the set-up left, so counting it would put the ETA hours out
+        self._base: tuple[int, float, float] | None = None
         self._last_plain = -1e9
         self._last_update = -1e9
         self._bar = None
@@ -46,12 +49,26 @@ class Progress:
         if particles is not None:
             self.n_particles = particles
         now = _time.perf_counter()
+        if self._base is None:
+            # the first step of a run compiles what the set-up left (seconds, against milliseconds for
+            # the steps after it): rate and ETA count from its end when the first update comes right
+            # after it, and the first plain line waits for steps that measure them
+            if step == self.start_step + 1:
+                self._base = (step, t, now)
+                self._last_plain = now
+                if self._bar is not None:
+                    self._bar.reset(self._task, completed=min(t, self.end_time))
+            else:
+                self._base = (self.start_step, self.start_time, self.start_wall)
         if not force and now - self._last_update < 0.25:
             return
         self._last_update = now
-        elapsed = now - self.start_wall
-        steps_per_s = (step - self.start_step) / elapsed if elapsed > 0 else 0.0
-        done = t - self.start_time
+        base_step, base_time, base_wall = self._base
+        if step == base_step:  # nothing measured after the first step yet
+            base_step, base_time, base_wall = self.start_step, self.start_time, self.start_wall
+        elapsed = now - base_wall
+        steps_per_s = (step - base_step) / elapsed if elapsed > 0 else 0.0
+        done = t - base_time
         remaining = (self.end_time - t) / done * elapsed if done > 0 else float("nan")
         eta = _format_seconds(remaining)
         if self._bar is not None:
