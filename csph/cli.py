@@ -45,6 +45,10 @@ MaxWallTimeOption = Annotated[
                                   "wall clock (before a batch system's limit); resume with csph restart.",
                                   show_default=False)
 ]
+OverwriteOption = Annotated[
+    bool, typer.Option("--overwrite", help="Replace the output folder if csph wrote it (it holds csph's marker "
+                       "csph-folder.json and nothing csph does not write there) and the case file is not in it.")
+]
 CaseArgument = Annotated[Path, typer.Argument(metavar="CASE", help="The case file (YAML).", show_default=False)]
 
 
@@ -328,7 +332,7 @@ def run(
         Optional[Path],
         typer.Option("--output", "-o", help="Output folder [default: runs/<case name>].", show_default=False),
     ] = None,
-    overwrite: Annotated[bool, typer.Option("--overwrite", help="Write into a non-empty output folder.")] = False,
+    overwrite: OverwriteOption = False,
     progress: ProgressOption = True,
     max_wall_time: MaxWallTimeOption = None,
 ) -> None:
@@ -477,6 +481,7 @@ def preview(
 ) -> None:
     """Write the case's initial particles (fluid, walls, inlet reservoirs) as PNGs and as preview.vtu for
     ParaView, to check the mould before a long run."""
+    from csph.io.output import claim_folder
     from csph.io.pictures import particle_pictures, write_preview_vtu
     from csph.scene.build import build_scene
 
@@ -486,7 +491,7 @@ def preview(
     c = loaded.case
     scene = build_scene(c)
     out = output if output is not None else Path("runs") / c.name / "preview"
-    out.mkdir(parents=True, exist_ok=True)
+    claim_folder(out, "preview", "preview")
     snap = {"position": scene.position, "velocity": scene.velocity, "kind": scene.kind,
             "pressure": np.zeros(len(scene.kind)), "density": scene.density}
     written = particle_pictures(snap, "speed", out / "preview", f"{c.name}: initial particles", c.particles.spacing)
@@ -522,7 +527,7 @@ def rheometry(
                                      "[default: 0.01 to 100 per longest relaxation time, 17 rates].",
                      show_default=False),
     ] = None,
-    overwrite: Annotated[bool, typer.Option("--overwrite", help="Write into a non-empty output folder.")] = False,
+    overwrite: OverwriteOption = False,
 ) -> None:
     """Drive the case's fluid model through homogeneous shear and extension (a virtual rheometer).
 
@@ -544,10 +549,11 @@ def rheometry(
         lo, hi, n = _parse_rates(rates)
         sweep_rates = np.logspace(np.log10(lo), np.log10(hi), n)
     out = Path(output) if output is not None else Path("runs") / f"{c.name}-rheometry"
-    check_output_dir(out, overwrite)
+    keep = (Path(loaded.source),)
+    check_output_dir(out, overwrite, kind="rheometry", keep=keep)
     from csph.rheometry import run_rheometry
 
-    out = prepare_output_dir(out, overwrite, subfolders=())
+    out = prepare_output_dir(out, overwrite, subfolders=(), kind="rheometry", keep=keep)
     (out / "case.yaml").write_text(loaded.resolved_yaml())
     result = run_rheometry(c, out, sweep_rates)
     from rich.console import Console

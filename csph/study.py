@@ -20,6 +20,7 @@ from pathlib import Path
 import yaml
 
 from csph.errors import CsphError
+from csph.io.output import claim_folder
 
 COLUMNS = ("variant", "status", "error", "max_density_error", "run_seconds", "wall_seconds", "setup_seconds", "steps", "particles",
            "particle_steps", "evaluations",
@@ -54,11 +55,13 @@ def run_study(case: Path, vary, sets=(), output: Path | None = None, progress=pr
         raise CsphError(f"study: the case {base.case.name!r} has no reference to measure its error against; "
                         f"csph study knows {', '.join(sorted(REFERENCES))} (the case's name field)")
     out = Path(output) if output is not None else Path("studies") / base.case.name
-    (out / "variants").mkdir(parents=True, exist_ok=True)
     keys = [k for k, _ in vary]
     choices = [dict(zip(keys, combo)) for combo in itertools.product(*[v for _, v in vary])]
     for choice in choices:  # every variant must load before any runs
         load_case(case, tuple(sets) + tuple(f"{k}={json.dumps(v)}" for k, v in choice.items()))
+    # a study writes study.csv, study.md, study.png and variants/ into its folder: only into one of its own
+    claim_folder(out, "study", "study")
+    (out / "variants").mkdir(exist_ok=True)
     rows = []
     for k, choice in enumerate(choices):
         name = variant_name(choice)

@@ -363,8 +363,9 @@ def test_rheometry_writes_sweeps_and_plots(tmp_path):
     result = invoke("rheometry", case, "--output", out, "--rates", "1:100:3")
     assert result.exit_code == 0, result.output
     names = sorted(p.name for p in out.iterdir())
-    assert names == ["case.yaml", "startup.png", "startup_planar.csv", "startup_shear.csv", "startup_uniaxial.csv",
-                     "steady.png", "steady_planar.csv", "steady_shear.csv", "steady_uniaxial.csv"]
+    assert names == ["case.yaml", "csph-folder.json", "startup.png", "startup_planar.csv", "startup_shear.csv",
+                     "startup_uniaxial.csv", "steady.png", "steady_planar.csv", "steady_shear.csv",
+                     "steady_uniaxial.csv"]
     rows = (out / "steady_shear.csv").read_text().splitlines()
     assert rows[0] == "rate,eta,psi1,psi2" and len(rows) == 4
     # near the zero-shear limit eta0 = rho0 nu0 = 11 Pa s at the lowest rate (1/s, Wi = 0.1 for the slow mode)
@@ -420,6 +421,65 @@ def test_plot_writes_the_diagnostics_and_snapshot_pictures(tmp_path):
     bad = invoke("plot", run_dir, "--field", "vorticity")
     assert bad.exit_code == 2 and "--field" in bad.output
     assert invoke("plot", tmp_path).exit_code == 2  # not a run folder
+
+
+# ---------------------------------------------------------------------------------------------
+# folders csph did not write are never overwritten
+
+
+def _fingerprint(folder: Path) -> dict:
+    return {str(p.relative_to(folder)): (p.read_bytes(), p.stat().st_mtime_ns)
+            for p in sorted(folder.rglob("*")) if p.is_file()}
+
+
+def _refused(result) -> str:
+    assert result.exit_code == 2, result.output
+    assert "Traceback" not in result.output
+    message = result.stderr.strip()
+    assert message and "\n" not in message
+    return message
+
+
+XPP_MELT = Path(__file__).resolve().parents[1] / "cases" / "xpp_melt.yaml"
+
+
+def test_rheometry_overwrite_replaces_only_a_folder_csph_wrote(tmp_path):
+    out = tmp_path / "mine"
+    out.mkdir()
+    (out / "steady_shear.csv").write_text("my own measurements")
+    (out / "notes.txt").write_text("mine")
+    before = _fingerprint(out)
+    message = _refused(invoke("rheometry", XPP_MELT, "--output", out, "--overwrite", "--rates", "1:100:2"))
+    assert "not a folder csph wrote" in message and "nothing was deleted" in message
+    assert _fingerprint(out) == before
+
+    # the case file being run is never deleted, even from a folder csph rheometry wrote
+    own = tmp_path / "rh"
+    own.mkdir()
+    from csph.io.output import write_marker
+
+    write_marker(own, "rheometry")
+    case = own / "case.yaml"
+    case.write_text(XPP_MELT.read_text())
+    before = _fingerprint(own)
+    assert "the case file" in _refused(invoke("rheometry", case, "--output", own, "--overwrite", "--rates", "1:100:2"))
+    assert _fingerprint(own) == before
+
+
+def test_preview_writes_only_into_a_folder_of_its_own(tmp_path, case_file):
+    case = case_file()
+    out = tmp_path / "pictures"
+    out.mkdir()
+    (out / "preview_slice.png").write_bytes(b"my own picture")
+    before = _fingerprint(out)
+    message = _refused(invoke("preview", case, "-o", out))
+    assert "csph preview writes only into an empty folder or one it wrote" in message
+    assert _fingerprint(out) == before
+    # its own folder it rewrites, as often as asked
+    own = tmp_path / "own"
+    assert invoke("preview", case, "-o", own).exit_code == 0
+    assert invoke("preview", case, "-o", own).exit_code == 0
+    assert (own / "preview.vtu").is_file() and (own / "csph-folder.json").is_file()
 
 
 # ---------------------------------------------------------------------------------------------

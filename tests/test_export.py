@@ -180,3 +180,18 @@ def test_polymer_stress_becomes_vtk_symmetric_tensors_per_mode(dim):
     else:
         want = [t[0], t[1], t[3], t[2], 0.0, 0.0]
     assert np.array_equal(data["polymer_stress_mode1"][1], want)
+
+
+def test_export_replaces_only_a_format_folder_it_wrote(run_dir, tmp_path):
+    out = tmp_path / "mine"
+    (out / "vtp").mkdir(parents=True)
+    (out / "vtp" / "notes.txt").write_text("mine")
+    r = runner.invoke(app, ["export-vtk", str(run_dir), "-o", str(out)])
+    assert r.exit_code == 2, r.output
+    assert "Traceback" not in r.output and "csph export-vtk writes only into an empty folder" in r.stderr
+    assert [p.name for p in (out / "vtp").iterdir()] == ["notes.txt"]
+    # its own folder it rewrites whole
+    assert runner.invoke(app, ["export-vtk", str(run_dir), "-o", str(tmp_path / "own")]).exit_code == 0
+    (tmp_path / "own" / "vtp" / "stale.vtp").write_text("an earlier export")
+    assert runner.invoke(app, ["export-vtk", str(run_dir), "-o", str(tmp_path / "own")]).exit_code == 0
+    assert not (tmp_path / "own" / "vtp" / "stale.vtp").exists()

@@ -13,6 +13,7 @@ from typer.testing import CliRunner
 from csph.case.loader import load_case
 from csph.cli import app
 from csph.io.diagnostics import read_diagnostics
+from csph.io.output import MARKER, write_marker
 
 ROOT = Path(__file__).resolve().parents[1]
 OUTPUT_DOC = ROOT / "docs" / "output-format.md"
@@ -113,7 +114,8 @@ def run_dir(case_path, tmp_path_factory):
 def test_exit_zero_and_summary(run_dir):
     out, result = run_dir
     assert "finished:" in result.stdout and str(out) in result.stdout
-    assert sorted(p.name for p in out.iterdir()) == ["case.yaml", "checkpoints", "diagnostics.csv", "run.log", "snapshots"]
+    assert sorted(p.name for p in out.iterdir()) == ["case.yaml", "checkpoints", "csph-folder.json", "diagnostics.csv",
+                                                     "run.log", "snapshots"]
     assert len(list((out / "checkpoints").glob("checkpoint_*.h5"))) == 1  # the last state
 
 
@@ -311,16 +313,114 @@ def test_runs_into_an_empty_existing_folder(case_path, tmp_path):
 def test_overwrite_replaces(case_path, tmp_path):
     out = tmp_path / "out"
     assert_ok(invoke("run", case_path, "--output", out, "--set", "time.max_steps=2"))
-    (out / "stale.txt").write_text("from an earlier run")
+    (out / "crash_step_000000099.h5").write_bytes(b"from an earlier run")
     (out / "snapshots" / "snapshot_000099.h5").write_bytes(b"not a snapshot")
     result = invoke("run", case_path, "--output", out, "--overwrite", "--set", "time.end=1e-3")
     assert_ok(result)
-    assert not (out / "stale.txt").exists()
+    assert not (out / "crash_step_000000099.h5").exists()
     assert sorted(p.name for p in (out / "snapshots").iterdir()) == ["snapshot_000000.h5", "snapshot_000001.h5"]
     assert load_case(out / "case.yaml").case.time.end == 1e-3
     assert load_case(out / "case.yaml").case.time.max_steps is None
     d = read_diagnostics(out / "diagnostics.csv")
     assert d["time"][-1] == pytest.approx(1e-3)
+
+
+def _one_paragraph_refusal(result):
+    assert result.exit_code == 2, result.output
+    assert result.exception is None or isinstance(result.exception, SystemExit)
+    assert "Traceback" not in result.output
+    message = result.stderr.strip()
+    assert message and "\n" not in message and "nothing was deleted" in message
+    return message
+
+
+def test_overwrite_refuses_a_folder_csph_did_not_write(case_path, tmp_path):
+    out = tmp_path / "notes"
+    out.mkdir()
+    (out / "notes.txt").write_text("mine")
+    (out / "other.yaml").write_text("name: other")
+    (out / "data").mkdir()
+    (out / "data" / "table.csv").write_text("1,2")
+    before = _fingerprint(out)
+    message = _one_paragraph_refusal(invoke("run", case_path, "--output", out, "--overwrite",
+                                            "--set", "time.max_steps=1"))
+    assert "not a folder csph wrote" in message and "notes.txt" in message and "--output DIR" in message
+    assert _fingerprint(out) == before
+
+
+def test_overwrite_never_empties_the_folder_holding_the_case_being_run(tmp_path, monkeypatch):
+    """csph run mycase.yaml --output . --overwrite, in the folder with the case file and the notes."""
+    monkeypatch.chdir(tmp_path)
+    (tmp_path / "mycase.yaml").write_text(TINY)
+    (tmp_path / "notes.txt").write_text("mine")
+    before = _fingerprint(tmp_path)
+    message = _one_paragraph_refusal(invoke("run", "mycase.yaml", "--output", ".", "--overwrite",
+                                            "--set", "time.max_steps=1"))
+    assert "the case file mycase.yaml lies inside" in message
+    assert _fingerprint(tmp_path) == before
+
+
+def test_overwrite_keeps_the_case_file_of_a_run_folder_when_it_is_the_case_being_run(case_path, tmp_path):
+    out = tmp_path / "out"
+    assert_ok(invoke("run", case_path, "--output", out, "--set", "time.max_steps=1"))
+    before = _fingerprint(out)
+    message = _one_paragraph_refusal(invoke("run", out / "case.yaml", "--output", out, "--overwrite"))
+    assert "case file" in message
+    assert _fingerprint(out) == before
+
+
+def test_overwrite_refuses_a_run_folder_that_also_holds_other_files(case_path, tmp_path):
+    out = tmp_path / "out"
+    assert_ok(invoke("run", case_path, "--output", out, "--set", "time.max_steps=1"))
+    (out / "analysis.py").write_text("print('mine')")
+    (out / "snapshots" / "notes.md").write_text("mine")
+    before = _fingerprint(out)
+    message = _one_paragraph_refusal(invoke("run", case_path, "--output", out, "--overwrite"))
+    assert "written by csph run" in message and "analysis.py" in message and "snapshots/notes.md" in message
+    assert _fingerprint(out) == before
+
+
+def test_run_folder_carries_a_marker_naming_csph(run_dir):
+    import json
+
+    from csph import __version__
+
+    out, _ = run_dir
+    marker = json.loads((out / MARKER).read_text())
+    assert marker["written_by"] == "csph run" and marker["kind"] == "run"
+    assert marker["csph_version"] == __version__ and marker["created"]
+
+
+def test_overwrite_replaces_an_unmarked_run_folder_laid_out_as_csph_writes_it(case_path, tmp_path):
+    """A run folder from before the marker: case.yaml, run.log (begun as csph begins it), snapshots/ and
+    checkpoints/ with csph's file names, and nothing else."""
+    out = tmp_path / "out"
+    assert_ok(invoke("run", case_path, "--output", out, "--set", "time.max_steps=1"))
+    (out / MARKER).unlink()
+    assert_ok(invoke("run", case_path, "--output", out, "--overwrite", "--set", "time.max_steps=2"))
+    assert (out / MARKER).is_file()
+    assert load_case(out / "case.yaml").case.time.max_steps == 2
+
+    # the same layout with a run.log that csph did not begin is not taken for csph's
+    (out / MARKER).unlink()
+    (out / "run.log").write_text("my own log\n")
+    before = _fingerprint(out)
+    message = _one_paragraph_refusal(invoke("run", case_path, "--output", out, "--overwrite"))
+    assert "not a folder csph wrote" in message
+    assert _fingerprint(out) == before
+
+
+def test_run_writes_beside_the_preview_of_its_case(case_path, tmp_path, monkeypatch):
+    """csph preview CASE, then csph run CASE: the preview (runs/NAME/preview) is no earlier result to
+    refuse, and the run keeps it, also with --overwrite."""
+    monkeypatch.chdir(tmp_path)
+    assert_ok(invoke("preview", case_path))
+    preview = tmp_path / "runs" / "tiny" / "preview"
+    pictures = _fingerprint(preview)
+    assert_ok(invoke("run", case_path, "--set", "time.max_steps=1"))
+    assert (tmp_path / "runs" / "tiny" / "case.yaml").is_file() and _fingerprint(preview) == pictures
+    assert_ok(invoke("run", case_path, "--overwrite", "--set", "time.max_steps=1"))
+    assert _fingerprint(preview) == pictures
 
 
 def test_default_output_folder(case_path, tmp_path, monkeypatch):
@@ -344,10 +444,11 @@ def test_engine_failure_at_set_up_leaves_no_folder(case_path, tmp_path, monkeypa
     assert not out.exists()
 
     out.mkdir()
+    write_marker(out, "run")  # a run folder csph wrote, which --overwrite may replace
     (out / "case.yaml").write_text("kept")
     result = invoke("run", case_path, "--output", out, "--overwrite")
     assert result.exit_code == 3
-    assert [p.name for p in out.iterdir()] == ["case.yaml"] and (out / "case.yaml").read_text() == "kept"
+    assert sorted(p.name for p in out.iterdir()) == ["case.yaml", MARKER] and (out / "case.yaml").read_text() == "kept"
 
 
 def test_output_format_examples_run(run_dir):

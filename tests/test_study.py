@@ -75,3 +75,17 @@ def test_the_cylinder_channel_reference_refuses_another_geometry():
                       "walls.2.centre=[0.06, 0.04]")).case
     with pytest.raises(CsphError, match="another geometry"):
         REFERENCES["cylinder_channel_oldroyd_b"](Simulation(case))
+
+
+def test_a_study_writes_only_into_a_folder_of_its_own(tmp_path):
+    out = tmp_path / "mine"
+    out.mkdir()
+    (out / "study.csv").write_text("my own table")
+    (out / "notes.txt").write_text("mine")
+    before = {p.name: p.read_bytes() for p in out.iterdir()}
+    r = runner.invoke(app, ["study", str(CASES / "taylor_green.yaml"), "--vary", "particles.spacing=0.1",
+                            "--set", "time.max_steps=1", "-o", str(out)])
+    assert r.exit_code == 2, r.output
+    message = r.stderr.strip()
+    assert "\n" not in message and "csph study writes only into an empty folder or one it wrote" in message
+    assert {p.name: p.read_bytes() for p in out.iterdir()} == before

@@ -80,7 +80,8 @@ def run_case(loaded, output_dir: Path | None = None, overwrite: bool = False, pr
     _check_same_case(comm, loaded)
     # refuse a non-empty folder before the set-up and compilation, but create it only after them,
     # so that a case the engine cannot start leaves no folder behind
-    on_root(comm, lambda: check_output_dir(out, overwrite))
+    keep = (Path(loaded.source),)  # never empty a folder that holds the case file being run
+    on_root(comm, lambda: check_output_dir(out, overwrite, keep=keep))
     wall0 = _time.perf_counter()
     try:
         sim = Simulation(case, comm=comm if comm.parallel else None)
@@ -90,7 +91,7 @@ def run_case(loaded, output_dir: Path | None = None, overwrite: bool = False, pr
     setup_s = _time.perf_counter() - wall0
 
     def prepare():
-        prepare_output_dir(out, overwrite, ("snapshots", "checkpoints"))
+        prepare_output_dir(out, overwrite, ("snapshots", "checkpoints"), keep=keep)
         (out / "case.yaml").write_text(loaded.resolved_yaml())
 
     on_root(comm, prepare)

@@ -17,7 +17,6 @@ ParaView expects; the polymer stress becomes a symmetric tensor per mode in VTK'
 
 from __future__ import annotations
 
-import shutil
 import xml.etree.ElementTree as ET
 from pathlib import Path
 
@@ -25,6 +24,7 @@ import h5py
 import numpy as np
 
 from csph.errors import CsphError
+from csph.io.output import claim_folder
 from csph.io.snapshots import OPTIONAL_FIELDS, SNAPSHOT_FIELDS, read_snapshot
 
 BLOCKS = ("fluid", "walls", "reservoirs")  # block k holds the particles of kind k
@@ -260,9 +260,9 @@ def export_vtk(source: Path, output: Path | None = None, every: int = 1, fields=
     try:
         out.mkdir(parents=True, exist_ok=True)
         target = out / fmt
-        if target.exists():
-            shutil.rmtree(target)  # the export's own folder: derived data, rewritten whole
-        target.mkdir()
+        # the export's own folder: derived data, rewritten whole; a folder of that name that the export
+        # did not write is refused
+        claim_folder(target, "export", "export-vtk", empty=True)
     except OSError as e:
         raise CsphError(f"export-vtk: cannot write into {out} ({e.strerror}); give a writable folder with "
                         f"--output") from None
