@@ -176,6 +176,15 @@ def main(particles: int = 100_000, threads: list[int] | None = None, steps: int 
           f"rebuild (sort by cell and search) comes every few steps in a flowing case, rarely in this resting box")
     for r in results:
         r["cold_startup_seconds"] = cold
+    from csph.estimate import record_bench, scheme_of
+
+    modes = 1 if model == "xpp" else 0
+    try:
+        where = record_bench(results, scheme_of(model, gradient, integrator, modes, "direct", precision, viscous_form))
+        print(f"recorded in {where}: csph validate estimates run times on this machine from it")
+    except OSError as e:
+        print(f"not recorded ({e.strerror}: {e.filename}): csph validate goes on estimating run times from a "
+              f"conservative figure")
     print(json.dumps(results))
     return results
 
@@ -280,6 +289,18 @@ def suite(threads: list[int] | None = None, steps: int = 10, particles: int = 10
     print("Newtonian TSPH when the engine issue ended (stop 15, idle machine): "
           + ", ".join(f"{v:.3g} on {nt} thread(s)" for nt, v in ENGINE_ISSUE_TSPH.items())
           + "; issue 7 asks for twice that")
+    from csph.estimate import record_bench, scheme_of
+
+    try:
+        for label in dict.fromkeys(k[:4] for k in box):
+            model, gradient, viscous, integrator = label
+            rows = [r for k, r in box.items() if k[:4] == label]
+            where = record_bench(rows, scheme_of(model, gradient, integrator, 1 if model == "xpp" else 0,
+                                                 "direct", "float64", viscous))
+        print(f"recorded in {where}: csph validate estimates run times on this machine from it")
+    except OSError as e:
+        print(f"not recorded ({e.strerror}: {e.filename}): csph validate goes on estimating run times from a "
+              f"conservative figure")
     results = {"box": [dict(r, model=k[0], gradient=k[1], viscous_form=k[2]) for k, r in box.items()],
                "table1": list(drops.values())}
     print(json.dumps(results))

@@ -201,6 +201,20 @@ def _s(x: float) -> str:
     return f"{x:.4g}"
 
 
+def _run_time_rows(row, case, steps: int, particles: float) -> None:
+    """The expected run time and what it rests on."""
+    from csph.estimate import COLD_START_SECONDS, WARM_START_SECONDS, estimate_run_time, human_seconds, rate_text
+
+    estimate = estimate_run_time(case, steps, particles)
+    rate = rate_text(estimate.rate)
+    row("run time", f"about {human_seconds(estimate.seconds)} of stepping ({steps:,} steps x {particles:,.0f} "
+        f"particles at {rate} particle-steps/s), plus set-up and compilation: {COLD_START_SECONDS[0]} to "
+        f"{COLD_START_SECONDS[1]} s on a first run, {WARM_START_SECONDS[0]} to {WARM_START_SECONDS[1]} s after")
+    accuracy = ("an estimate, within about a factor of 2 while the machine is as busy as it was for the bench"
+                if estimate.measured else "most idle machines run faster, a busy one slower")
+    row("run time from", f"{estimate.basis}; {accuracy}")
+
+
 @app.command()
 @_user_errors
 def validate(case: CaseArgument, set_: SetOption = None) -> None:
@@ -237,6 +251,7 @@ def validate(case: CaseArgument, set_: SetOption = None) -> None:
     else:
         total = d.estimated_fluid_particles
         row("particles", f"fluid about {total:,} (walls not counted: the scene builder is not available)")
+    mean_particles = float(total)  # over the run, for its time: inflow adds to it below
     if c.inlets:
         from csph.case.derived import inlet_volume
 
@@ -245,6 +260,7 @@ def validate(case: CaseArgument, set_: SetOption = None) -> None:
         row("inflow", f"about {injected:,.0f} fluid particles injected by t = {_s(c.time.end)} s: "
             f"about {fluid_now + injected:,.0f} fluid at the end")
         total += int(injected)
+        mean_particles += 0.5 * injected  # an inlet's rate is steady: half of it, on average over the run
     moving = [(i, w.motion) for i, w in enumerate(c.walls) if getattr(w, "motion", None) is not None]
     if moving:
         row("moving walls", "; ".join(
@@ -296,6 +312,7 @@ def validate(case: CaseArgument, set_: SetOption = None) -> None:
     if c.time.max_steps is not None and d.estimated_steps >= c.time.max_steps:
         steps += " (time.max_steps)"
     row("steps", f"about {steps} to t = {_s(c.time.end)} s")
+    _run_time_rows(row, c, d.estimated_steps, mean_particles)
     row("reference", f"U = {_s(d.reference_velocity)} m/s ({d.reference_velocity_source}); "
         f"L = {_s(d.reference_length)} m ({d.reference_length_source})")
     row("Reynolds", f"Re = U L / nu = {d.reynolds:.4g}")

@@ -150,3 +150,35 @@ def test_case_runs_coarse(path, tmp_path):
     written = load_case(out / "case.yaml")
     assert written.case == load_case(path, tuple(overrides)).case
     assert "ERROR" not in (out / "run.log").read_text()
+
+
+def _quickstart_comment() -> str:
+    return "\n".join(line for line in (ROOT / "cases" / "quickstart.yaml").read_text().splitlines()
+                     if line.startswith("#"))
+
+
+def test_the_quickstart_comment_tells_its_particles_and_steps():
+    import re
+
+    from csph.case.derived import derive
+    from csph.scene.build import build_scene
+
+    comment = " ".join(_quickstart_comment().replace("#", " ").split())
+    found = re.search(r"([\d,]+) particles \(([\d,]+) fluid, ([\d,]+) in the walls\); about ([\d,]+) steps", comment)
+    assert found, comment
+    total, fluid, walls, steps = (int(g.replace(",", "")) for g in found.groups())
+    case = load_case(ROOT / "cases" / "quickstart.yaml").case
+    counts = build_scene(case).counts
+    assert (fluid, walls, total) == (counts["fluid"], counts["wall"], sum(counts.values()))
+    assert steps == pytest.approx(derive(case).estimated_steps, rel=0.1)
+
+
+@pytest.mark.slow
+def test_the_quickstart_runs_without_a_warning(tmp_path):
+    """README's first command, as a new user meets it: no warning, the density within guard.density_warning."""
+    result = CliRunner().invoke(app, ["run", str(ROOT / "cases" / "quickstart.yaml"), "-o", str(tmp_path / "qs"),
+                                      "--no-progress"])
+    assert result.exit_code == 0, result.output
+    assert "warning" not in result.stderr, result.stderr
+    d = read_diagnostics(tmp_path / "qs" / "diagnostics.csv")
+    assert d["time"][-1] == pytest.approx(0.5) and float(np.max(d["max_density_error"])) < 0.03

@@ -483,6 +483,71 @@ def test_preview_writes_only_into_a_folder_of_its_own(tmp_path, case_file):
 
 
 # ---------------------------------------------------------------------------------------------
+# csph validate: the expected run time, with its basis
+
+
+def _validate_text(result) -> str:
+    assert result.exit_code == 0, result.output
+    return " ".join(result.stdout.split())  # the table wraps its cells
+
+
+def test_validate_estimates_the_run_time_from_a_conservative_figure_without_a_bench(case_file, tmp_path,
+                                                                                   monkeypatch):
+    import re
+
+    monkeypatch.setenv("XDG_CACHE_HOME", str(tmp_path / "no-cache"))
+    text = _validate_text(invoke("validate", case_file()))
+    steps = int(re.search(r"steps about ([\d,]+) to", text).group(1).replace(",", ""))
+    total = int(re.search(r"total ([\d,]+)", text).group(1).replace(",", ""))
+    found = re.search(r"run time about (\d+) s of stepping \(([\d,]+) steps x ([\d,]+) particles at 5e5 "
+                      r"particle-steps/s\), plus set-up and compilation: 15 to 45 s on a first run", text)
+    assert found, text
+    assert int(found.group(2).replace(",", "")) == steps and int(found.group(3).replace(",", "")) == total
+    assert int(found.group(1)) == round(steps * total / 5e5)
+    assert "no csph bench recorded on this machine: a conservative 5e5 particle-steps/s" in text
+
+
+def test_validate_estimates_the_run_time_from_the_last_bench_on_this_machine(case_file, tmp_path, monkeypatch):
+    import re
+
+    from csph.estimate import record_bench, scheme_of
+
+    monkeypatch.setenv("XDG_CACHE_HOME", str(tmp_path / "cache"))
+    monkeypatch.setenv("NUMBA_NUM_THREADS", "2")
+    monkeypatch.setattr("numba.config.NUMBA_NUM_THREADS", 2)
+    newtonian_tsph = scheme_of("newtonian", "tsph", "predictor_corrector")
+    record_bench([{"threads": 1, "particles": 150616, "particle_steps_per_second": 1.0e6},
+                  {"threads": 2, "particles": 150616, "particle_steps_per_second": 2.0e6}], newtonian_tsph)
+    text = _validate_text(invoke("validate", case_file()))
+    found = re.search(r"\(([\d,]+) steps x ([\d,]+) particles at 2e6 particle-steps/s\)", text)
+    assert found, text
+    assert "csph bench on this machine" in text and "2 thread(s)" in text
+    # a corrected gradient, which the bench did not time, is scaled by the measured ratio (63 %)
+    text = _validate_text(invoke("validate", case_file(), "--set", "scheme.gradient=csph"))
+    assert "at 1.2e6 particle-steps/s" in text and "times 0.62 for this case's Newtonian CSPH" in text
+
+
+def test_bench_records_of_another_machine_or_another_scheme_are_told_apart(tmp_path, monkeypatch):
+    import json
+
+    from csph.case.loader import load_case_text
+    from csph.estimate import estimate_run_time, record_bench, scheme_of
+
+    path = tmp_path / "bench.json"
+    case = load_case_text(VALID_TEXT).case
+    record_bench([{"threads": 1, "particles": 1000, "particle_steps_per_second": 4.0e6}],
+                 scheme_of("newtonian", "tsph", "extrapolated_midpoint"), path)
+    estimate = estimate_run_time(case, 100, 1000, threads=1, path=path)
+    # the bench's one-evaluation step is half the cost of this case's predictor-corrector
+    assert estimate.measured and estimate.rate == pytest.approx(2.0e6) and estimate.seconds == pytest.approx(0.05)
+    data = json.loads(path.read_text())
+    data["entries"][0]["host"] = "another-machine"
+    path.write_text(json.dumps(data))
+    estimate = estimate_run_time(case, 100, 1000, threads=1, path=path)
+    assert not estimate.measured and estimate.rate == 5.0e5
+
+
+# ---------------------------------------------------------------------------------------------
 # pictures
 
 

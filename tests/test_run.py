@@ -423,6 +423,17 @@ def test_run_writes_beside_the_preview_of_its_case(case_path, tmp_path, monkeypa
     assert _fingerprint(preview) == pictures
 
 
+def test_setup_and_compilation_time_is_printed_before_the_steps(case_path, tmp_path):
+    result = invoke("run", case_path, "--output", tmp_path / "out", "--no-progress", "--set", "time.max_steps=1")
+    assert_ok(result)
+    match = re.search(r"^set-up and compilation took (\d+\.\d) s; stepping (\d+) particles to t = 0\.002 s$",
+                      result.stdout, re.M)
+    assert match, result.stdout
+    logged = re.search(r"set-up and compilation (\d+\.\d+) s", (tmp_path / "out" / "run.log").read_text())
+    assert float(match.group(1)) == pytest.approx(float(logged.group(1)), abs=0.051)
+    assert result.stdout.index("set-up and compilation") < result.stdout.index("finished:")
+
+
 def test_default_output_folder(case_path, tmp_path, monkeypatch):
     monkeypatch.chdir(tmp_path)
     assert_ok(invoke("run", case_path, "--set", "time.max_steps=1"))

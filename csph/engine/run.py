@@ -89,6 +89,7 @@ def run_case(loaded, output_dir: Path | None = None, overwrite: bool = False, pr
         raise CaseError(loaded.locate(e.messages)) from None
     _check_rank_count(comm, sim)
     setup_s = _time.perf_counter() - wall0
+    _report_setup(comm, sim, setup_s, case.time.end)
 
     def prepare():
         prepare_output_dir(out, overwrite, ("snapshots", "checkpoints"), keep=keep)
@@ -96,6 +97,15 @@ def run_case(loaded, output_dir: Path | None = None, overwrite: bool = False, pr
 
     on_root(comm, prepare)
     return _run(sim, loaded, out, wall0, setup_s, progress, warnings, resume=None, max_wall_time=max_wall_time)
+
+
+def _report_setup(comm, sim, setup_s: float, end: float) -> None:
+    """Say, before the first step, what the set-up and compilation took: on a first run it is most of
+    the wait before the progress starts."""
+    count = sim.particle_count  # a reduction under MPI: every rank takes part
+    if comm.rank == 0:
+        print(f"set-up and compilation took {setup_s:.1f} s; stepping {count:,} particles to t = {end:g} s",
+              flush=True)
 
 
 # fewer particles than this per rank leaves the ranks waiting on each other more than computing
@@ -233,6 +243,7 @@ def restart_run(run_or_checkpoint: Path, overrides=(), progress: bool = True,
     sim = restore_simulation(data, loaded.case, comm=comm if comm.parallel else None)
     _check_rank_count(comm, sim)
     setup_s = _time.perf_counter() - wall0
+    _report_setup(comm, sim, setup_s, loaded.case.time.end)
 
     def write_case():
         try:
