@@ -47,6 +47,10 @@ MaxWallTimeOption = Annotated[
                                   "wall clock (before a batch system's limit); resume with csph restart.",
                                   show_default=False)
 ]
+OverwriteOption = Annotated[
+    bool, typer.Option("--overwrite", help="Replace the output folder if csph wrote it (it holds csph's marker "
+                       "csph-folder.json and nothing csph does not write there) and the case file is not in it.")
+]
 CaseArgument = Annotated[Path, typer.Argument(metavar="CASE", help="The case file (YAML).", show_default=False)]
 
 
@@ -222,6 +226,20 @@ def _s(x: float) -> str:
     return f"{x:.4g}"
 
 
+def _run_time_rows(row, case, steps: int, particles: float) -> None:
+    """The expected run time and what it rests on."""
+    from csph.estimate import COLD_START_SECONDS, WARM_START_SECONDS, estimate_run_time, human_seconds, rate_text
+
+    estimate = estimate_run_time(case, steps, particles)
+    rate = rate_text(estimate.rate)
+    row("run time", f"about {human_seconds(estimate.seconds)} of stepping ({steps:,} steps x {particles:,.0f} "
+        f"particles at {rate} particle-steps/s), plus set-up and compilation: {COLD_START_SECONDS[0]} to "
+        f"{COLD_START_SECONDS[1]} s on a first run, {WARM_START_SECONDS[0]} to {WARM_START_SECONDS[1]} s after")
+    accuracy = ("an estimate, within about a factor of 2 while the machine is as busy as it was for the bench"
+                if estimate.measured else "most idle machines run faster, a busy one slower")
+    row("run time from", f"{estimate.basis}; {accuracy}")
+
+
 @app.command()
 @_user_errors
 def validate(case: CaseArgument, set_: SetOption = None) -> None:
@@ -258,6 +276,7 @@ def validate(case: CaseArgument, set_: SetOption = None) -> None:
     else:
         total = d.estimated_fluid_particles
         row("particles", f"fluid about {total:,} (walls not counted: the scene builder is not available)")
+    mean_particles = float(total)  # over the run, for its time: inflow adds to it below
     if c.inlets:
         from csph.case.derived import inlet_volume
 
@@ -266,6 +285,7 @@ def validate(case: CaseArgument, set_: SetOption = None) -> None:
         row("inflow", f"about {injected:,.0f} fluid particles injected by t = {_s(c.time.end)} s: "
             f"about {fluid_now + injected:,.0f} fluid at the end")
         total += int(injected)
+        mean_particles += 0.5 * injected  # an inlet's rate is steady: half of it, on average over the run
     moving = [(i, w.motion) for i, w in enumerate(c.walls) if getattr(w, "motion", None) is not None]
     if moving:
         row("moving walls", "; ".join(
@@ -317,6 +337,7 @@ def validate(case: CaseArgument, set_: SetOption = None) -> None:
     if c.time.max_steps is not None and d.estimated_steps >= c.time.max_steps:
         steps += " (time.max_steps)"
     row("steps", f"about {steps} to t = {_s(c.time.end)} s")
+    _run_time_rows(row, c, d.estimated_steps, mean_particles)
     row("reference", f"U = {_s(d.reference_velocity)} m/s ({d.reference_velocity_source}); "
         f"L = {_s(d.reference_length)} m ({d.reference_length_source})")
     row("Reynolds", f"Re = U L / nu = {d.reynolds:.4g}")
@@ -353,7 +374,7 @@ def run(
         Optional[Path],
         typer.Option("--output", "-o", help="Output folder [default: runs/<case name>].", show_default=False),
     ] = None,
-    overwrite: Annotated[bool, typer.Option("--overwrite", help="Write into a non-empty output folder.")] = False,
+    overwrite: OverwriteOption = False,
     progress: ProgressOption = True,
     max_wall_time: MaxWallTimeOption = None,
 ) -> None:
@@ -502,6 +523,7 @@ def preview(
 ) -> None:
     """Write the case's initial particles (fluid, walls, inlet reservoirs) as PNGs and as preview.vtu for
     ParaView, to check the mould before a long run."""
+    from csph.io.output import claim_folder
     from csph.io.pictures import particle_pictures, write_preview_vtu
     from csph.scene.build import build_scene
 
@@ -511,7 +533,7 @@ def preview(
     c = loaded.case
     scene = build_scene(c)
     out = output if output is not None else Path("runs") / c.name / "preview"
-    out.mkdir(parents=True, exist_ok=True)
+    claim_folder(out, "preview", "preview")
     snap = {"position": scene.position, "velocity": scene.velocity, "kind": scene.kind,
             "pressure": np.zeros(len(scene.kind)), "density": scene.density}
     written = particle_pictures(snap, "speed", out / "preview", f"{c.name}: initial particles", c.particles.spacing)
@@ -547,7 +569,7 @@ def rheometry(
                                      "[default: 0.01 to 100 per longest relaxation time, 17 rates].",
                      show_default=False),
     ] = None,
-    overwrite: Annotated[bool, typer.Option("--overwrite", help="Write into a non-empty output folder.")] = False,
+    overwrite: OverwriteOption = False,
 ) -> None:
     """Drive the case's fluid model through homogeneous shear and extension (a virtual rheometer).
 
@@ -569,10 +591,11 @@ def rheometry(
         lo, hi, n = _parse_rates(rates)
         sweep_rates = np.logspace(np.log10(lo), np.log10(hi), n)
     out = Path(output) if output is not None else Path("runs") / f"{c.name}-rheometry"
-    check_output_dir(out, overwrite)
+    keep = (Path(loaded.source),)
+    check_output_dir(out, overwrite, kind="rheometry", keep=keep)
     from csph.rheometry import run_rheometry
 
-    out = prepare_output_dir(out, overwrite, subfolders=())
+    out = prepare_output_dir(out, overwrite, subfolders=(), kind="rheometry", keep=keep)
     (out / "case.yaml").write_text(loaded.resolved_yaml())
     result = run_rheometry(c, out, sweep_rates)
     from rich.console import Console

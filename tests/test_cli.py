@@ -383,8 +383,9 @@ def test_rheometry_writes_sweeps_and_plots(tmp_path):
     result = invoke("rheometry", case, "--output", out, "--rates", "1:100:3")
     assert result.exit_code == 0, result.output
     names = sorted(p.name for p in out.iterdir())
-    assert names == ["case.yaml", "startup.png", "startup_planar.csv", "startup_shear.csv", "startup_uniaxial.csv",
-                     "steady.png", "steady_planar.csv", "steady_shear.csv", "steady_uniaxial.csv"]
+    assert names == ["case.yaml", "csph-folder.json", "startup.png", "startup_planar.csv", "startup_shear.csv",
+                     "startup_uniaxial.csv", "steady.png", "steady_planar.csv", "steady_shear.csv",
+                     "steady_uniaxial.csv"]
     rows = (out / "steady_shear.csv").read_text().splitlines()
     assert rows[0] == "rate,eta,psi1,psi2" and len(rows) == 4
     # near the zero-shear limit eta0 = rho0 nu0 = 11 Pa s at the lowest rate (1/s, Wi = 0.1 for the slow mode)
@@ -440,3 +441,184 @@ def test_plot_writes_the_diagnostics_and_snapshot_pictures(tmp_path):
     bad = invoke("plot", run_dir, "--field", "vorticity")
     assert bad.exit_code == 2 and "--field" in bad.output
     assert invoke("plot", tmp_path).exit_code == 2  # not a run folder
+
+
+# ---------------------------------------------------------------------------------------------
+# folders csph did not write are never overwritten
+
+
+def _fingerprint(folder: Path) -> dict:
+    return {str(p.relative_to(folder)): (p.read_bytes(), p.stat().st_mtime_ns)
+            for p in sorted(folder.rglob("*")) if p.is_file()}
+
+
+def _refused(result) -> str:
+    assert result.exit_code == 2, result.output
+    assert "Traceback" not in result.output
+    message = result.stderr.strip()
+    assert message and "\n" not in message
+    return message
+
+
+XPP_MELT = Path(__file__).resolve().parents[1] / "cases" / "xpp_melt.yaml"
+
+
+def test_rheometry_overwrite_replaces_only_a_folder_csph_wrote(tmp_path):
+    out = tmp_path / "mine"
+    out.mkdir()
+    (out / "steady_shear.csv").write_text("my own measurements")
+    (out / "notes.txt").write_text("mine")
+    before = _fingerprint(out)
+    message = _refused(invoke("rheometry", XPP_MELT, "--output", out, "--overwrite", "--rates", "1:100:2"))
+    assert "not a folder csph wrote" in message and "nothing was deleted" in message
+    assert _fingerprint(out) == before
+
+    # the case file being run is never deleted, even from a folder csph rheometry wrote
+    own = tmp_path / "rh"
+    own.mkdir()
+    from csph.io.output import write_marker
+
+    write_marker(own, "rheometry")
+    case = own / "case.yaml"
+    case.write_text(XPP_MELT.read_text())
+    before = _fingerprint(own)
+    assert "the case file" in _refused(invoke("rheometry", case, "--output", own, "--overwrite", "--rates", "1:100:2"))
+    assert _fingerprint(own) == before
+
+
+def test_preview_writes_only_into_a_folder_of_its_own(tmp_path, case_file):
+    case = case_file()
+    out = tmp_path / "pictures"
+    out.mkdir()
+    (out / "preview_slice.png").write_bytes(b"my own picture")
+    before = _fingerprint(out)
+    message = _refused(invoke("preview", case, "-o", out))
+    assert "csph preview writes only into an empty folder or one it wrote" in message
+    assert _fingerprint(out) == before
+    # its own folder it rewrites, as often as asked
+    own = tmp_path / "own"
+    assert invoke("preview", case, "-o", own).exit_code == 0
+    assert invoke("preview", case, "-o", own).exit_code == 0
+    assert (own / "preview.vtu").is_file() and (own / "csph-folder.json").is_file()
+
+
+# ---------------------------------------------------------------------------------------------
+# csph validate: the expected run time, with its basis
+
+
+def _validate_text(result) -> str:
+    assert result.exit_code == 0, result.output
+    return " ".join(result.stdout.split())  # the table wraps its cells
+
+
+def test_validate_estimates_the_run_time_from_a_conservative_figure_without_a_bench(case_file, tmp_path,
+                                                                                   monkeypatch):
+    import re
+
+    monkeypatch.setenv("XDG_CACHE_HOME", str(tmp_path / "no-cache"))
+    text = _validate_text(invoke("validate", case_file()))
+    steps = int(re.search(r"steps about ([\d,]+) to", text).group(1).replace(",", ""))
+    total = int(re.search(r"total ([\d,]+)", text).group(1).replace(",", ""))
+    found = re.search(r"run time about (\d+) s of stepping \(([\d,]+) steps x ([\d,]+) particles at 5e5 "
+                      r"particle-steps/s\), plus set-up and compilation: 15 to 45 s on a first run", text)
+    assert found, text
+    assert int(found.group(2).replace(",", "")) == steps and int(found.group(3).replace(",", "")) == total
+    assert int(found.group(1)) == round(steps * total / 5e5)
+    assert "no csph bench recorded on this machine: a conservative 5e5 particle-steps/s" in text
+
+
+def test_validate_estimates_the_run_time_from_the_last_bench_on_this_machine(case_file, tmp_path, monkeypatch):
+    import re
+
+    from csph.estimate import record_bench, scheme_of
+
+    monkeypatch.setenv("XDG_CACHE_HOME", str(tmp_path / "cache"))
+    monkeypatch.setenv("NUMBA_NUM_THREADS", "2")
+    monkeypatch.setattr("numba.config.NUMBA_NUM_THREADS", 2)
+    newtonian_tsph = scheme_of("newtonian", "tsph", "predictor_corrector")
+    record_bench([{"threads": 1, "particles": 150616, "particle_steps_per_second": 1.0e6},
+                  {"threads": 2, "particles": 150616, "particle_steps_per_second": 2.0e6}], newtonian_tsph)
+    text = _validate_text(invoke("validate", case_file()))
+    found = re.search(r"\(([\d,]+) steps x ([\d,]+) particles at 2e6 particle-steps/s\)", text)
+    assert found, text
+    assert "csph bench on this machine" in text and "2 thread(s)" in text
+    # a corrected gradient, which the bench did not time, is scaled by the measured ratio (63 %)
+    text = _validate_text(invoke("validate", case_file(), "--set", "scheme.gradient=csph"))
+    assert "at 1.2e6 particle-steps/s" in text and "times 0.62 for this case's Newtonian CSPH" in text
+
+
+def test_bench_records_of_another_machine_or_another_scheme_are_told_apart(tmp_path, monkeypatch):
+    import json
+
+    from csph.case.loader import load_case_text
+    from csph.estimate import estimate_run_time, record_bench, scheme_of
+
+    path = tmp_path / "bench.json"
+    case = load_case_text(VALID_TEXT).case
+    record_bench([{"threads": 1, "particles": 1000, "particle_steps_per_second": 4.0e6}],
+                 scheme_of("newtonian", "tsph", "extrapolated_midpoint"), path)
+    estimate = estimate_run_time(case, 100, 1000, threads=1, path=path)
+    # the bench's one-evaluation step is half the cost of this case's predictor-corrector
+    assert estimate.measured and estimate.rate == pytest.approx(2.0e6) and estimate.seconds == pytest.approx(0.05)
+    data = json.loads(path.read_text())
+    data["entries"][0]["host"] = "another-machine"
+    path.write_text(json.dumps(data))
+    estimate = estimate_run_time(case, 100, 1000, threads=1, path=path)
+    assert not estimate.measured and estimate.rate == 5.0e5
+
+
+# ---------------------------------------------------------------------------------------------
+# pictures
+
+
+def _walls_only_box(n: int = 40):
+    import numpy as np
+
+    g = np.linspace(0.0, 1.0, n)
+    faces = []
+    for axis in range(3):
+        for side in (0.0, 1.0):
+            a, b = np.meshgrid(g, g)
+            face = np.insert(np.stack([a.ravel(), b.ravel()], axis=1), axis, side, axis=1)
+            faces.append(face)
+    x = np.concatenate(faces)
+    return {"position": x, "velocity": np.zeros_like(x), "kind": np.ones(len(x), dtype=np.int8),
+            "pressure": np.zeros(len(x)), "density": np.full(len(x), 1000.0)}
+
+
+def test_preview_draws_walls_that_can_be_seen(tmp_path):
+    import matplotlib.image as mpimg
+    import numpy as np
+
+    from csph.io.pictures import particle_pictures
+
+    path = particle_pictures(_walls_only_box(), "speed", tmp_path / "walls", "walls", 1 / 39)[0]
+    rgb = mpimg.imread(path)[..., :3]
+    grey = rgb.max(axis=-1) - rgb.min(axis=-1) < 0.05
+    # pixels of grey clearly darker than the background: the walls (the axes' labels are a small part)
+    assert np.mean(grey & (rgb.mean(axis=-1) < 0.7)) > 0.05
+
+
+def test_particles_at_rest_get_no_colour_bar(tmp_path, monkeypatch):
+    import matplotlib.figure
+    import numpy as np
+
+    from csph.io.pictures import particle_pictures
+
+    bars = []
+    original = matplotlib.figure.Figure.colorbar
+    monkeypatch.setattr(matplotlib.figure.Figure, "colorbar",
+                        lambda self, *a, **k: bars.append(k.get("label")) or original(self, *a, **k))
+    snap = _walls_only_box(12)
+    g = np.linspace(0.3, 0.7, 6)
+    fluid = np.stack(np.meshgrid(g, g, g), axis=-1).reshape(-1, 3)
+    snap = {"position": np.concatenate([snap["position"], fluid]),
+            "velocity": np.zeros((len(snap["position"]) + len(fluid), 3)),
+            "kind": np.concatenate([snap["kind"], np.zeros(len(fluid), dtype=np.int8)]),
+            "pressure": np.zeros(len(snap["position"]) + len(fluid)),
+            "density": np.full(len(snap["position"]) + len(fluid), 1000.0)}
+    assert len(particle_pictures(snap, "speed", tmp_path / "rest", "at rest", 0.08)) == 2
+    assert bars == []
+    snap["velocity"][len(snap["kind"]) - len(fluid):, 0] = np.linspace(0.0, 1.0, len(fluid))
+    particle_pictures(snap, "speed", tmp_path / "moving", "moving", 0.08)
+    assert bars == ["speed", "speed"]  # the 3D view and the slice

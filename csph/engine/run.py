@@ -82,7 +82,8 @@ def run_case(loaded, output_dir: Path | None = None, overwrite: bool = False, pr
     _check_same_case(comm, loaded)
     # refuse a non-empty folder before the set-up and compilation, but create it only after them,
     # so that a case the engine cannot start leaves no folder behind
-    on_root(comm, lambda: check_output_dir(out, overwrite))
+    keep = (Path(loaded.source),)  # never empty a folder that holds the case file being run
+    on_root(comm, lambda: check_output_dir(out, overwrite, keep=keep))
     wall0 = _time.perf_counter()
     try:
         sim = Simulation(case, comm=comm if comm.parallel else None)
@@ -90,13 +91,23 @@ def run_case(loaded, output_dir: Path | None = None, overwrite: bool = False, pr
         raise CaseError(loaded.locate(e.messages)) from None
     _check_rank_count(comm, sim)
     setup_s = _time.perf_counter() - wall0
+    _report_setup(comm, sim, setup_s, case.time.end)
 
     def prepare():
-        prepare_output_dir(out, overwrite, ("snapshots", "checkpoints"))
+        prepare_output_dir(out, overwrite, ("snapshots", "checkpoints"), keep=keep)
         (out / "case.yaml").write_text(loaded.resolved_yaml())
 
     on_root(comm, prepare)
     return _run(sim, loaded, out, wall0, setup_s, progress, warnings, resume=None, max_wall_time=max_wall_time)
+
+
+def _report_setup(comm, sim, setup_s: float, end: float) -> None:
+    """Say, before the first step, what the set-up and compilation took: on a first run it is most of
+    the wait before the progress starts."""
+    count = sim.particle_count  # a reduction under MPI: every rank takes part
+    if comm.rank == 0:
+        print(f"set-up and compilation took {setup_s:.1f} s; stepping {count:,} particles to t = {end:g} s",
+              flush=True)
 
 
 # fewer particles than this per rank leaves the ranks waiting on each other more than computing
@@ -240,6 +251,7 @@ def restart_run(run_or_checkpoint: Path, overrides=(), progress: bool = True,
     sim = restore_simulation(data, loaded.case, comm=comm if comm.parallel else None)
     _check_rank_count(comm, sim)
     setup_s = _time.perf_counter() - wall0
+    _report_setup(comm, sim, setup_s, loaded.case.time.end)
 
     def write_case():
         try:
