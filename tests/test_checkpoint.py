@@ -1,4 +1,4 @@
-"""Checkpoints: a run interrupted and restored continues bit for bit; damaged files are refused."""
+"""Checkpoints: a run interrupted and restored continues bit for bit; damaged or changed files are refused."""
 
 from __future__ import annotations
 
@@ -115,11 +115,65 @@ def test_a_damaged_checkpoint_is_refused(tmp_path):
     path = write_checkpoint(tmp_path / "c.h5", sim, "name: x\n")
     with h5py.File(path, "r+") as f:
         f["state/velocity"][0, 0] += 1.0  # one flipped value
-    with pytest.raises(CheckpointError, match="state/velocity does not match its checksum"):
+    with pytest.raises(CheckpointError, match="dataset state/velocity does not match its checksum"):
         read_checkpoint(path)
     (tmp_path / "junk.h5").write_bytes(b"not hdf5")
     with pytest.raises(CheckpointError, match="not a readable HDF5 checkpoint"):
         read_checkpoint(tmp_path / "junk.h5")
+
+
+class OneRank:
+    """A communicator of one rank that the parallel writers take for MPI: gathers and broadcasts of one
+    value, and rank 0's own rows as the only share."""
+
+    parallel, rank, size = True, 0, 1
+
+    def __init__(self):
+        self.comm = self
+
+    def gather(self, value, root=0):
+        return [value]
+
+    def allgather(self, value):
+        return [value]
+
+    def bcast(self, value):
+        return value
+
+    def rows_in_turn(self, state, names):
+        yield {name: getattr(state, name)[: state.n_owned] for name in names}
+
+
+@pytest.mark.parametrize("writer", ["serial", "rank 0", "mpio"])
+def test_each_writer_checksums_every_attribute_and_dataset(tmp_path, monkeypatch, writer):
+    """The rank-0 writer (checksums as the shares go by) and the mpio writer (rank 0 reads the file back)
+    write the checksum header as the serial one does: the file verifies, holds the state, and a changed
+    attribute is refused. The mpio driver is stood in for by the default one, on one rank."""
+    from csph.io import checkpoint
+
+    sim = Simulation(loaded(slot_case()).case)
+    for _ in range(3):
+        sim.step()
+    path = tmp_path / "c.h5"
+    if writer == "serial":
+        write_checkpoint(path, sim, "name: x\n")
+    else:
+        sim.system.comm = OneRank()
+        opened = h5py.File
+        monkeypatch.setattr(h5py, "File", lambda name, mode="r", driver=None, comm=None, **kw: opened(name, mode, **kw))
+        monkeypatch.setattr(checkpoint, "mpio_available", lambda comm: writer == "mpio")
+        write_checkpoint(path, sim, "name: x\n")
+        monkeypatch.undo()
+    data = read_checkpoint(path)
+    assert data["writer"] == {"serial": checkpoint.WRITER_SERIAL, "rank 0": checkpoint.WRITER_RANK0,
+                              "mpio": checkpoint.WRITER_MPIO}[writer]
+    n = sim.state.n_owned
+    for name in sim.state.row_names():  # bytes: the start-of-step copies are uninitialised before a step
+        assert data["state"][name][:n].tobytes() == getattr(sim.state, name)[:n].tobytes(), name
+    with h5py.File(path, "r+") as f:
+        f.attrs["step"] = f.attrs["step"] + 1
+    with pytest.raises(CheckpointError, match="its HDF5 metadata does not match its checksum"):
+        read_checkpoint(path, load=False)
 
 
 def test_csph_restart_continues_a_run_bit_for_bit(tmp_path):

@@ -1,5 +1,5 @@
-"""Bad input, tried: damaged and foreign checkpoints, restarts into what is not a run, a full and a
-read-only output folder, malformed YAML and junk values anywhere in a case. Each ends with exit code 2
+"""Bad input, tried: damaged, changed and foreign checkpoints, restarts into what is not a run, a full and
+a read-only output folder, malformed YAML and junk values anywhere in a case. Each ends with exit code 2
 and a message, never a traceback, and never a lost or damaged earlier file."""
 
 from __future__ import annotations
@@ -9,6 +9,7 @@ import subprocess
 from pathlib import Path
 
 import h5py
+import numpy as np
 import pytest
 import yaml
 from hypothesis import HealthCheck, given, settings
@@ -16,7 +17,7 @@ from hypothesis import strategies as st
 from typer.testing import CliRunner
 
 from csph.cli import app
-from csph.io.checkpoint import read_checkpoint
+from csph.io.checkpoint import FORMAT_VERSION, WRITER_MPIO, read_checkpoint
 from csph.io.snapshots import read_snapshot
 from tests.test_inlets import slot_case
 
@@ -65,7 +66,7 @@ def test_a_truncated_latest_checkpoint_is_refused_naming_the_last_valid_one(run_
     checkpoints[-1].write_bytes(raw[: len(raw) // 2])
     earlier = checkpoints[-2].read_bytes()
     r = runner.invoke(app, ["restart", str(run), "--set", "time.end=0.004", "--no-progress"])
-    clean_failure(r, checkpoints[-1].name, f"the last valid checkpoint is {checkpoints[-2]}")
+    clean_failure(r, checkpoints[-1].name, f"The newest checkpoint of this run that verifies is {checkpoints[-2]}")
     assert checkpoints[-2].read_bytes() == earlier
     info = runner.invoke(app, ["info", str(run)])
     assert info.exit_code == 0 and "DAMAGED" in info.output and f"csph restart {checkpoints[-2]}" in info.output
@@ -79,17 +80,22 @@ def test_a_flipped_value_is_caught_by_its_checksum(run_with_checkpoints, tmp_pat
     with h5py.File(latest, "r+") as f:
         f["state/density"][3] += 1e-9
     r = runner.invoke(app, ["restart", str(run), "--set", "time.end=0.004"])
-    clean_failure(r, "state/density does not match its checksum", "the last valid checkpoint is")
+    clean_failure(r, "dataset state/density does not match its checksum",
+                  "The newest checkpoint of this run that verifies is")
 
 
-def test_a_checkpoint_of_another_format_version_is_refused(run_with_checkpoints, tmp_path):
+def test_a_checkpoint_of_an_older_format_is_refused_naming_its_version(run_with_checkpoints, tmp_path):
+    """A format-1 checkpoint: HDF5 from its first byte (no checksum header), its version in its attributes."""
     run = copy_run(run_with_checkpoints, tmp_path)
     latest = sorted((run / "checkpoints").glob("checkpoint_*.h5"))[-1]
-    with h5py.File(latest, "r+") as f:
-        f.attrs["format_version"] = 99
-        f.attrs["csph_version"] = "9.0.0"
+    with h5py.File(latest, "w") as f:
+        f.attrs.update({"format": "csph-checkpoint", "format_version": 1, "csph_version": "0.1.0"})
+        f["state/position"] = np.zeros((4, 2))
     r = runner.invoke(app, ["restart", str(run), "--set", "time.end=0.004"])
-    clean_failure(r, "checkpoint format 99, written by csph 9.0.0", "reads format 1 only")
+    clean_failure(r, f"{latest} has checkpoint format 1, written by csph 0.1.0",
+                  f"reads format {FORMAT_VERSION} only", "with the csph version that wrote it")
+    info = runner.invoke(app, ["info", str(run)])
+    assert info.exit_code == 0 and f"{latest.name}: OTHER FORMAT: checkpoint format 1" in info.output
 
 
 def test_restarts_from_what_is_not_a_run_are_refused(run_with_checkpoints, tmp_path):
@@ -102,8 +108,141 @@ def test_restarts_from_what_is_not_a_run_are_refused(run_with_checkpoints, tmp_p
     (tmp_path / "case.yaml").write_text("name: x\n")
     (tmp_path / "checkpoints" / "checkpoint_000000001.h5").write_text("not hdf5")
     clean_failure(runner.invoke(app, ["restart", str(tmp_path)]), "not a readable HDF5 checkpoint",
-                  "no earlier checkpoint is valid")
+                  f"No other checkpoint in {tmp_path / 'checkpoints'} verifies")
     clean_failure(runner.invoke(app, ["info", str(tmp_path / "nowhere")]), "not a csph run folder")
+
+
+# ---------------------------------------------------------------------------------------------
+# every byte of a checkpoint is checksummed: a changed attribute, dataset or structure is refused
+
+METADATA = "its HDF5 metadata does not match its checksum: an attribute (the time, step or time step"
+
+
+def checkpoints_of(run: Path) -> list[Path]:
+    return sorted((run / "checkpoints").glob("checkpoint_*.h5"))
+
+
+def refused_with(run: Path, *phrases) -> None:
+    """A restart of `run` (its latest checkpoint) is refused, naming the newest one that verifies."""
+    earlier = checkpoints_of(run)[-2]
+    r = runner.invoke(app, ["restart", str(run), "--set", "time.end=0.004", "--no-progress"])
+    clean_failure(r, f"restart: {checkpoints_of(run)[-1]} does not verify: ", *phrases,
+                  f"The newest checkpoint of this run that verifies is {earlier}; continue from it with: "
+                  f"csph restart {earlier}")
+
+
+def test_a_changed_sound_speed_in_the_stored_case_is_refused(run_with_checkpoints, tmp_path):
+    run = copy_run(run_with_checkpoints, tmp_path)
+    with h5py.File(checkpoints_of(run)[-1], "r+") as f:
+        case_yaml = f.attrs["case_yaml"]
+        assert case_yaml.count("sound_speed: 20.0") == 1
+        f.attrs["case_yaml"] = case_yaml.replace("sound_speed: 20.0", "sound_speed: 97.0")
+    refused_with(run, METADATA)
+
+
+def test_one_flipped_bit_of_the_stored_time_is_refused(run_with_checkpoints, tmp_path):
+    run = copy_run(run_with_checkpoints, tmp_path)
+    with h5py.File(checkpoints_of(run)[-1], "r+") as f:
+        time = np.float64(f.attrs["time"])
+        f.attrs["time"] = (time.view(np.uint64) ^ np.uint64(1)).view(np.float64)  # its last bit
+        assert f.attrs["time"] != time and f.attrs["time"].dtype == np.float64
+    refused_with(run, METADATA)
+
+
+def _changed(name: str, value):
+    """`value` of attribute `name` changed, keeping its type: what a flipped bit or an edit would leave."""
+    if name in ("integrator", "inflow"):
+        import json
+
+        state = json.loads(value)
+        if name == "integrator":
+            state["umax"] *= 2.0
+        else:
+            state["states"][0]["advanced"] += 1e-3
+        return json.dumps(state)
+    changed = {"format": "csph-checkpoinu", "csph_version": "9.9.9", "writer": WRITER_MPIO}
+    if name in changed:
+        return changed[name]
+    return value + (1 if np.issubdtype(np.asarray(value).dtype, np.integer) else 1e-6)
+
+
+@pytest.mark.parametrize("name", ["step", "dt", "integrator", "inflow", "n_owned", "ranks", "snapshot_index",
+                                  "wall_seconds", "csph_version", "writer", "format", "format_version"])
+def test_each_restart_attribute_changed_is_refused(run_with_checkpoints, tmp_path, name):
+    run = copy_run(run_with_checkpoints, tmp_path)
+    with h5py.File(checkpoints_of(run)[-1], "r+") as f:
+        f.attrs[name] = _changed(name, f.attrs[name])
+    refused_with(run, METADATA)
+
+
+def _alter(f, how: str) -> None:
+    if how == "attribute removed":
+        del f.attrs["inflow"]
+    elif how == "attribute added":
+        f.attrs["extra"] = 1.0
+    elif how == "dataset removed":
+        del f["state/pressure"]
+    elif how == "dataset added":
+        f["state/extra"] = np.zeros(3)
+    elif how == "dataset reshaped":  # the same bytes as another shape
+        position = f["state/position"][()]
+        del f["state/position"]
+        f["state/position"] = position.reshape(-1)
+    elif how == "dataset retyped":  # the same bytes as another type
+        kind = f["state/kind"][()]
+        del f["state/kind"]
+        f["state/kind"] = kind.view(np.uint8)
+
+
+@pytest.mark.parametrize("how", ["attribute removed", "attribute added", "dataset removed", "dataset added",
+                                 "dataset reshaped", "dataset retyped"])
+def test_a_removed_added_reshaped_or_retyped_item_is_refused(run_with_checkpoints, tmp_path, how):
+    run = copy_run(run_with_checkpoints, tmp_path)
+    with h5py.File(checkpoints_of(run)[-1], "r+") as f:
+        _alter(f, how)
+    refused_with(run, METADATA)
+
+
+def _flip_bytes(path: Path, seed: int, within_metadata: bool, count: int = 16) -> None:
+    """XOR `count` bytes, drawn with `seed`, anywhere in the file or only outside the datasets' data (the
+    checksum header, the HDF5 superblock, object headers and attributes)."""
+    raw = bytearray(path.read_bytes())
+    data = np.zeros(len(raw), dtype=bool)
+    if within_metadata:
+        with h5py.File(path, "r") as f:
+            def mark(name, item):
+                if isinstance(item, h5py.Dataset) and item.id.get_storage_size():
+                    data[item.id.get_offset(): item.id.get_offset() + item.id.get_storage_size()] = True
+            f.visititems(mark)
+    rng = np.random.default_rng(seed)
+    for position in rng.choice(np.flatnonzero(~data), count, replace=False):
+        raw[position] ^= int(rng.integers(1, 256))
+    path.write_bytes(bytes(raw))
+
+
+@pytest.mark.parametrize("within_metadata", [False, True], ids=["anywhere", "outside-the-data"])
+@pytest.mark.parametrize("seed", range(4))
+def test_sixteen_flipped_bytes_are_refused_naming_the_newest_checkpoint_that_verifies(
+        run_with_checkpoints, tmp_path, seed, within_metadata):
+    run = copy_run(run_with_checkpoints, tmp_path)
+    _flip_bytes(checkpoints_of(run)[-1], seed, within_metadata)
+    refused_with(run)
+    info = runner.invoke(app, ["info", str(run)])
+    assert info.exit_code == 0 and "Traceback" not in info.output, info.output
+    assert f"{checkpoints_of(run)[-1].name}: DAMAGED, does not verify: " in info.output
+    assert f"continue from the newest that does with: csph restart {checkpoints_of(run)[-2]}" in info.output
+
+
+def test_flipped_bytes_in_every_checkpoint_are_refused_saying_none_verifies(run_with_checkpoints, tmp_path):
+    run = copy_run(run_with_checkpoints, tmp_path)
+    for seed, path in enumerate(checkpoints_of(run)):
+        _flip_bytes(path, seed, within_metadata=seed % 2 == 1)
+    r = runner.invoke(app, ["restart", str(run), "--set", "time.end=0.004"])
+    clean_failure(r, "does not verify", f"No other checkpoint in {run / 'checkpoints'} verifies",
+                  f"csph run {run / 'case.yaml'} --output <a new folder>")
+    info = runner.invoke(app, ["info", str(run)])
+    assert info.exit_code == 0 and "Traceback" not in info.output, info.output
+    assert info.output.count("DAMAGED, does not verify") == 3 and "no checkpoint verifies" in info.output
 
 
 @pytest.fixture

@@ -171,32 +171,22 @@ def latest_checkpoint(run_or_checkpoint: Path) -> Path:
 
 
 def _read_restart_checkpoint(checkpoint: Path, load: bool = True) -> dict:
-    """Read (`load`) or only verify a checkpoint to restart from; a damaged one is refused with the name
-    of the last valid one."""
-    from csph.io.checkpoint import FORMAT_VERSION, CheckpointError, read_checkpoint
+    """Read (`load`) or only verify a checkpoint to restart from. One that does not verify is refused with
+    the newest checkpoint of the same run that does."""
+    from csph.io.checkpoint import CheckpointError, newest_verified, read_checkpoint
 
     try:
-        data = read_checkpoint(checkpoint, load=load)
+        return read_checkpoint(checkpoint, load=load)
     except CheckpointError as e:
-        earlier = [p for p in sorted(checkpoint.parent.glob("checkpoint_*.h5")) if p.name < checkpoint.name]
-        valid = None
-        for candidate in reversed(earlier):
-            try:
-                read_checkpoint(candidate, load=False)
-                valid = candidate
-                break
-            except CheckpointError:
-                continue
-        hint = (f"the last valid checkpoint is {valid}: continue from it with csph restart {valid}" if valid
-                else "no earlier checkpoint is valid: start the run again with csph run")
-        raise CheckpointError(f"{e.message.split('; the file is damaged')[0]}; {hint}") from None
-    version = int(data.get("format_version", 0))
-    if version != FORMAT_VERSION:
-        raise CheckpointError(
-            f"restart: {checkpoint} has checkpoint format {version}, written by csph {data.get('csph_version')}; "
-            f"this csph ({__version__}) reads format {FORMAT_VERSION} only. Continue it with the csph version "
-            f"that wrote it, or start the run again.")
-    return data
+        if not e.damaged:
+            raise CsphError(f"restart: {e.message}") from None
+        valid = newest_verified(checkpoint.parent, skip=checkpoint)
+        hint = (f"The newest checkpoint of this run that verifies is {valid}; continue from it with: "
+                f"csph restart {valid}" if valid else
+                f"No other checkpoint in {checkpoint.parent} verifies; start the run again with: "
+                f"csph run {checkpoint.parent.parent / 'case.yaml'} --output <a new folder>")
+        raise CsphError(f"restart: {e.message}. The file was damaged or changed after csph wrote it, so the "
+                        f"run cannot continue from it. {hint}") from None
 
 
 def restart_run(run_or_checkpoint: Path, overrides=(), progress: bool = True,

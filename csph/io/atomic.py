@@ -42,21 +42,25 @@ def _check_free_space(folder: Path, expected_bytes: int) -> None:
 
 
 @contextmanager
-def atomic_h5(path: Path, expected_bytes: int = 0):
-    """`with atomic_h5(path, n) as f:` fill the h5py File f; it appears under `path` only when complete."""
+def atomic_h5(path: Path, expected_bytes: int = 0, userblock_size: int = 0, seal=None):
+    """`with atomic_h5(path, n) as f:` fill the h5py File f; it appears under `path` only when complete.
+    `userblock_size`: bytes before the HDF5 data left to the application; `seal(tmp)` runs on the closed
+    file before the rename (it writes the checksum header there)."""
     path = Path(path)
     tmp = path.with_name(path.name + ".tmp")
-    _check_free_space(path.parent, expected_bytes)
+    _check_free_space(path.parent, expected_bytes + userblock_size)
     hook = sys.unraisablehook
     sys.unraisablehook = lambda unraisable: None  # h5py's failed closes, reported at deallocation
     try:
-        f = h5py.File(tmp, "w")
+        f = h5py.File(tmp, "w", userblock_size=userblock_size)
         try:
             yield f
             f.flush()
             os.fsync(f.id.get_vfd_handle())
         finally:
             f.close()
+        if seal is not None:
+            seal(tmp)
         os.replace(tmp, path)
     except (OSError, RuntimeError) as e:
         gc.collect()  # let h5py drop what it still holds of the failed file, while its noise is silenced

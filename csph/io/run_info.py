@@ -13,11 +13,11 @@ KIND_NAMES = ("fluid", "wall", "inlet reserve")
 
 
 def _checkpoint_line(path: Path) -> tuple[str, dict | None]:
-    """One line about a checkpoint (step, time, version, validity) and its contents when valid."""
+    """One line about a checkpoint (step, time, version, validity) and its contents when it verifies."""
     try:
         data = read_checkpoint(path, load=False)  # checksums verified block by block, nothing kept
     except CheckpointError as e:
-        return f"{path.name}: DAMAGED: {e.message.split(': ', 1)[-1]}", None
+        return f"{path.name}: {'DAMAGED, does not verify' if e.damaged else 'OTHER FORMAT'}: {e.problem}", None
     import h5py
 
     with h5py.File(path, "r") as f:
@@ -138,9 +138,10 @@ def run_report(path: Path, tail: int = 5) -> str:
     if diag is not None and len(diag["step"]) and case is not None:
         lines += _jet_lines(diag, case)
     if last_valid is None:
-        lines.append("  resume: no valid checkpoint; start again with csph run")
+        lines.append(f"  resume: no checkpoint verifies; start again with: csph run {path / 'case.yaml'} "
+                     f"--output <a new folder>")
     elif checkpoints and last_valid != checkpoints[-1]:
-        lines.append(f"  resume: the latest checkpoint is damaged; continue from the last valid one with: "
+        lines.append(f"  resume: the latest checkpoint does not verify; continue from the newest that does with: "
                      f"csph restart {last_valid}")
     elif end is not None and float(last_data["time"]) >= end * (1 - 1e-12):
         lines.append(f"  resume: the run reached its end time; go further with: csph restart {path} "
