@@ -495,6 +495,23 @@ def info(
 
 @app.command()
 @_user_errors
+def measure(
+    run_dir: Annotated[Path, typer.Argument(metavar="RUN", help="A run's output folder.", show_default=False)],
+) -> None:
+    """Print the fill measures of a run's snapshots, one line per snapshot: time, fluid particles, lost
+    particles, fill fraction and per inlet the jet length, the contact point's excursion, the jet's bend
+    and the front's distance (diagnostics.csv's fill columns, taken at the snapshot times;
+    docs/output-format.md). Lost particles are those a snapshot holds behind a wall."""
+    from csph.analysis.fill import snapshot_fill_measures
+
+    names, rows = snapshot_fill_measures(run_dir)
+    print(" ".join(["time", "n_fluid", *names]))
+    for row in rows:
+        print(f"{row['time']:.4g} {row['n_fluid']} " + " ".join(f"{row[n]:.4g}" for n in names))
+
+
+@app.command()
+@_user_errors
 def study(
     case: CaseArgument,
     vary: Annotated[Optional[list[str]], typer.Option("--vary", metavar="KEY=V1,V2,...",

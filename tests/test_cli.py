@@ -75,7 +75,7 @@ def test_version():
 def test_help_lists_commands():
     result = invoke("--help")
     assert result.exit_code == 0
-    for command in ("validate", "schema", "run", "bench"):
+    for command in ("validate", "schema", "run", "bench", "measure"):
         assert command in result.stdout
 
 
@@ -441,6 +441,46 @@ def test_plot_writes_the_diagnostics_and_snapshot_pictures(tmp_path):
     bad = invoke("plot", run_dir, "--field", "vorticity")
     assert bad.exit_code == 2 and "--field" in bad.output
     assert invoke("plot", tmp_path).exit_code == 2  # not a run folder
+
+
+
+def test_measure_prints_the_fill_measures_of_each_snapshot(tmp_path):
+    # a 2D jet from a slot into an open box: the measures at each snapshot are diagnostics.csv's row there
+    import numpy as np
+
+    from csph.io.diagnostics import read_diagnostics
+
+    case = {
+        "name": "slot", "dimension": 2, "particles": {"spacing": 1e-3},
+        "fluid": {"density": 1000.0, "kinematic_viscosity": 1e-3},
+        "equation_of_state": {"form": "linear", "sound_speed": 20.0},
+        "scheme": {"viscous_form": "split"}, "time": {"end": 0.004}, "body_force": [0.0, -9.81],
+        "walls": [{"type": "box", "min": [0.0, 0.0], "max": [0.04, 0.05], "open": ["+y"]}],
+        "inlets": [{"shape": "circle", "centre": [0.02, 0.05], "direction": [0, -1], "diameter": 0.006,
+                    "velocity": 0.5}],
+        "output": {"every": 0.002},
+    }
+    case_path = tmp_path / "slot.yaml"
+    case_path.write_text(yaml.safe_dump(case))
+    run_dir = tmp_path / "run"
+    assert invoke("run", case_path, "--output", run_dir, "--no-progress").exit_code == 0
+    result = invoke("measure", run_dir)
+    assert result.exit_code == 0, result.output
+    lines = result.stdout.strip().splitlines()
+    names = lines[0].split()
+    assert names == ["time", "n_fluid", "lost_particles", "fill_fraction", "inlet0_jet_length",
+                     "inlet0_excursion", "inlet0_bend", "inlet0_front"]
+    rows = [dict(zip(names, map(float, line.split()))) for line in lines[1:]]
+    assert len(rows) == len(list((run_dir / "snapshots").glob("snapshot_*.h5"))) == 3
+    diag = read_diagnostics(run_dir / "diagnostics.csv")
+    for row in rows:
+        k = int(np.argmin(np.abs(diag["time"] - row["time"])))
+        for name in names:
+            assert row[name] == pytest.approx(diag[name][k], rel=1e-3, abs=1e-12), (name, row, k)
+    assert rows[-1]["fill_fraction"] > 0 and rows[-1]["inlet0_jet_length"] > rows[1]["inlet0_jet_length"] > 0
+    assert "measures" in invoke("measure", "--help").stdout
+    not_a_run = invoke("measure", tmp_path)
+    assert not_a_run.exit_code == 2 and "not a csph run folder" in not_a_run.output
 
 
 # ---------------------------------------------------------------------------------------------

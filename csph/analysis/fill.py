@@ -25,6 +25,8 @@
 from __future__ import annotations
 
 import math
+from pathlib import Path
+from types import SimpleNamespace
 
 import numpy as np
 
@@ -210,3 +212,31 @@ class FillMeasures:
             row[f"inlet{k}_bend"] = bend
             row[f"inlet{k}_front"] = front
         return row
+
+
+def snapshot_fill_measures(run_dir: Path) -> tuple[list[str], list[dict]]:
+    """The fill measures of a run folder's snapshots, as diagnostics.csv's fill columns are taken: (the
+    measure names, one row per snapshot in time order with "time" and "n_fluid" besides). Particles that
+    left the search region count as lost only where the snapshot still holds them behind a wall: a
+    snapshot does not record how many the run found outside."""
+    from csph.case.loader import load_case
+    from csph.errors import CsphError
+    from csph.io.snapshots import read_snapshot
+    from csph.scene.build import build_scene
+
+    case_file = run_dir / "case.yaml"
+    if not case_file.is_file():
+        raise CsphError(f"{run_dir}: not a csph run folder (no case.yaml); give the folder `csph run` wrote")
+    case = load_case(case_file).case
+    fill = FillMeasures(case, build_scene(case))
+    names = [c[0] for c in fill.columns()]
+    rows = []
+    for path in sorted((run_dir / "snapshots").glob("snapshot_*.h5")):
+        snap = read_snapshot(path)
+        state = SimpleNamespace(n_owned=len(snap["kind"]), position=snap["position"], kind=snap["kind"],
+                                mass=snap["mass"], velocity=snap["velocity"], id=snap["id"])
+        time = float(snap["time"])
+        row = {"time": time, "n_fluid": int(np.count_nonzero(snap["kind"] == FLUID))}
+        row.update(fill.measure(state, 0, time))
+        rows.append(row)
+    return names, rows
