@@ -779,11 +779,21 @@ def test_shipped_cases_are_valid(path):
     assert load_case_text(loaded.resolved_yaml()).case == loaded.case
 
 
+def test_case_reference_entry_point_writes_and_checks(tmp_path, capsys):
+    from csph.case.reference import main
+
+    assert main(["--check", str(ROOT / "docs" / "case-reference.md")]) == 0
+    target = tmp_path / "case-reference.md"
+    assert main(["--check", str(target)]) == 1
+    assert main([str(target)]) == 0 and main(["--check", str(target)]) == 0
+    assert "out of date" in capsys.readouterr().err
+
+
 def test_case_reference_doc_is_up_to_date():
     from csph.case.reference import EXAMPLE, render_reference
 
     doc = (ROOT / "docs" / "case-reference.md").read_text(encoding="utf-8")
-    assert doc == render_reference(), "run: python scripts/gen_case_reference.py"
+    assert doc == render_reference(), "run: python -m csph.case.reference"
     assert check_case(load_case_text(EXAMPLE)) == ([], [])
     # every field of every section is documented
     from pydantic import BaseModel
