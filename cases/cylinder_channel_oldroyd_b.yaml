@@ -5,12 +5,12 @@
 # We = lambda U / r_c and Re = U r_c / nu0 with U the mean velocity (flow rate over channel height). The paper
 # gives U = 1.2e-4 m/s, Re = 0.024, We = 0.06 and F = 5e-5 m/s^2, which do not hold together: at F = 5e-5 the
 # mean velocity of this geometry is 1.2e-5 m/s (csph, and the finite-difference Stokes solve of
-# scripts/cylinder_stokes_reference.py, within 2 %). So this case keeps U, Re and We and takes the force that
+# studies/cylinder_stokes_reference.py, within 2 %). So this case keeps U, Re and We and takes the force that
 # drives that U, F = 4.9e-4 m/s^2; lambda = 10 s gives We = 0.06.
 #   Lr = 2.5 (the default, L_c = 0.05 m) or Lr = 6 (L_c = 0.12 m):
 #     --set domain.max=[0.12,0.08] --set fluid_blocks.0.max=[0.12,0.08] --set walls.2.centre=[0.06,0.04]
 #   We = 0.6 or 1:   --set fluid.modes.0.relaxation_time=100   (or 166.67), and time.end about 5 lambda;
-#     or, at 1/10 of the steps, raise U instead (Re 0.24 or 0.4; scripts/cylinder_vortex.py does this):
+#     or, at 1/10 of the steps, raise U instead (Re 0.24 or 0.4; studies/cylinder_vortex.py does this):
 #     --set body_force=[4.9e-3,0] --set equation_of_state.sound_speed=0.2   (8.2e-3 and 0.26 for We 1)
 #     At We 1 the flow swings from one gap to the other at coarse spacings (more flow above the cylinder
 #     than below, or the reverse, by 14, 9, 0.7, 0.5 % on average over t = 50-150 s at 48, 64, 96, 128

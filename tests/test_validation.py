@@ -396,7 +396,7 @@ NEWTONIAN = ("fluid.model=newtonian", "fluid.modes=[]", "fluid.solvent_ratio=nul
 
 def script_module(name):
     import importlib.util
-    path = Path(__file__).resolve().parents[1] / "scripts" / f"{name}.py"
+    path = Path(__file__).resolve().parents[1] / "studies" / f"{name}.py"
     spec = importlib.util.spec_from_file_location(name, path)
     module = importlib.util.module_from_spec(spec)
     spec.loader.exec_module(module)
@@ -404,7 +404,7 @@ def script_module(name):
 
 
 def stokes_reference():
-    """scripts/cylinder_stokes_reference.py: the same geometry on a staggered finite-difference grid."""
+    """studies/cylinder_stokes_reference.py: the same geometry on a staggered finite-difference grid."""
     return script_module("cylinder_stokes_reference")
 
 

@@ -142,7 +142,7 @@ def cylinder_array(sim):
 
 
 # the Stokes flow of the cylinder channel (Lr = 2.5: a 0.05 m cell of a 0.08 m channel, r_c = 0.02 m) by
-# scripts/cylinder_stokes_reference.py: mean velocity per unit body force at nu = 1e-4 m^2/s, 20 and 40
+# studies/cylinder_stokes_reference.py: mean velocity per unit body force at nu = 1e-4 m^2/s, 20 and 40
 # cells across the gap agreeing to 0.05 % [m/s per m/s^2]
 CYLINDER_CHANNEL_MEAN_VELOCITY_PER_FORCE = 0.2439
 CYLINDER_CHANNEL_GEOMETRY = (0.05, 0.08, 0.02, 1e-4)
@@ -157,7 +157,7 @@ def cylinder_channel(sim):
     geometry = (length, height, wall.radius, c.fluid.kinematic_viscosity)
     if not np.allclose(geometry, CYLINDER_CHANNEL_GEOMETRY, rtol=1e-9):
         raise CsphError(f"study: the cylinder channel's reference holds for (cell, height, radius, nu) = "
-                         f"{CYLINDER_CHANNEL_GEOMETRY}, not {geometry}; run scripts/cylinder_stokes_reference.py "
+                         f"{CYLINDER_CHANNEL_GEOMETRY}, not {geometry}; run studies/cylinder_stokes_reference.py "
                          f"for another geometry")
     sim.advance_to(c.time.end)
     exact = CYLINDER_CHANNEL_MEAN_VELOCITY_PER_FORCE * c.body_force[0]

@@ -13,7 +13,7 @@ rebuilds them all):
 
 Between rebuilds, `exchange_halo(state, fields)` refreshes exactly the fields a pass reads, with
 non-blocking point-to-point messages to the ranks that share a halo. Time spent in each part is kept in
-`timers` for `scripts/mpi_scaling.py`.
+`timers` for `benchmarks/mpi_scaling.py`.
 """
 
 from __future__ import annotations

@@ -2,7 +2,7 @@
 
 W(r, h) = w0 (2 - q)^4 (2 q + 1), q = r / h, support 2h,
 w0 = 7 / (64 pi h^2) in 2D and 21 / (256 pi h^3) in 3D (the printed 21 / (2^11 pi h^3)
-does not normalise this form; tests/test_kernels.py integrates W to 1).
+does not normalise this form; tests/test_passes.py integrates W to 1).
 
 The gradient is written grad_i W_ij = x_ij * F(r) with
 F(r) = (1/r) dW/dr = -10 w0 / h^2 (2 - q)^3, so no division by r is needed.

@@ -3,9 +3,9 @@ process (timed loops interleaved, fastest of the rounds): float64 against float3
 for Newtonian TSPH and XPP CSPH, and the direct against the log-conformation polymer update
 (scheme.polymer_stress_form), on `csph bench`'s 3D box with walls.
 
-    python scripts/precision_bench.py [--particles 100000] [--steps 10] [--rounds 3]
+    python benchmarks/precision_bench.py [--particles 100000] [--steps 10] [--rounds 3]
 
-Prints a table and writes scripts/precision_bench.json. Uses every numba thread (NUMBA_NUM_THREADS).
+Prints a table and writes benchmarks/results/precision_bench.json. Uses every numba thread (NUMBA_NUM_THREADS).
 """
 
 from __future__ import annotations
@@ -42,7 +42,8 @@ def main():
         form = r["polymer_stress_form"] if r["model"] != "newtonian" else "-"
         print(f"{r['model']:10} {r['gradient']:8} {r['precision']:9} {form:16} "
               f"{r['particle_steps_per_second']:16.3g} {ratio:6.2f} {r['bytes_per_particle']:14.0f}")
-    out = Path(__file__).with_suffix(".json")
+    out = Path(__file__).parent / "results" / "precision_bench.json"
+    out.parent.mkdir(exist_ok=True)
     out.write_text(json.dumps(results, indent=1))
     print(f"threads {results[0]['threads']}, {results[0]['particles']} particles, {args.steps} steps x "
           f"{args.rounds} rounds; written {out}")

@@ -7,10 +7,10 @@ rebuilt every few steps and particles migrate. At the default spacing of 8 mm it
 particles, fluid and wall. Each rank runs one numba thread, and the rank counts are interleaved in
 rounds, because this machine's speed drifts by tens of percent within minutes.
 
-    python scripts/mpi_scaling.py                  # 1 and 2 ranks, 2 rounds, 30 timed steps
-    python scripts/mpi_scaling.py --ranks 1,2,4 --spacing 0.01 --steps 20 --rounds 1
+    python benchmarks/mpi_scaling.py                  # 1 and 2 ranks, 2 rounds, 30 timed steps
+    python benchmarks/mpi_scaling.py --ranks 1,2,4 --spacing 0.01 --steps 20 --rounds 1
 
-It prints a table and writes scripts/mpi_scaling.json.
+It prints a table and writes benchmarks/results/mpi_scaling.json.
 """
 
 from __future__ import annotations
@@ -153,7 +153,9 @@ def main() -> None:
         print(f"{ranks} rank(s) x {threads} thread(s): best {r['particle_steps_per_second']:.3g} particle-steps/s, "
               f"speed-up {r['particle_steps_per_second'] / base:.2f} over the best of {min(best)}, "
               f"{r['particle_steps_per_second'] / same_round[0]['particle_steps_per_second']:.2f} within its round")
-    (Path(__file__).with_suffix(".json")).write_text(json.dumps(results, indent=1))
+    out = Path(__file__).parent / "results" / "mpi_scaling.json"
+    out.parent.mkdir(exist_ok=True)
+    out.write_text(json.dumps(results, indent=1))
 
 
 if __name__ == "__main__":

@@ -9,13 +9,13 @@ The model, per step and rank, with n = N / P particles per rank:
     h(n) = f(P) w n^(2/3)                          halo of a box with f(P) = min(6, log2 P) cut faces
                                                    (each bisection adds a face), w layers of particles
 
-c and t_h come from scripts/mpi_scaling.json (the 2-rank runs of scripts/mpi_scaling.py on this machine:
+c and t_h come from benchmarks/results/mpi_scaling.json (the 2-rank runs of benchmarks/mpi_scaling.py on this machine:
 c from the fastest, t_h the least per halo particle over all ranks and runs, since the halo time
 includes waiting for the other rank);
 the latencies are assumptions for an InfiniBand cluster with mpi4py, stated below; E and R are counted
 in the code. Efficiency is T(1) / (P T(P)). Run:
 
-    python scripts/mpi_scaling.py && python scripts/mpi_projection.py
+    python benchmarks/mpi_scaling.py && python benchmarks/mpi_projection.py
 """
 
 from __future__ import annotations
@@ -70,7 +70,7 @@ def step_time(fluid: float, wall: float, model: str, ranks: int, compute: float,
 
 
 def main() -> None:
-    results = json.loads((Path(__file__).with_name("mpi_scaling.json")).read_text())
+    results = json.loads((Path(__file__).parent / "results" / "mpi_scaling.json").read_text())
     compute, halo = measured_constants(results)
     print(f"measured: {compute * 1e6:.2f} us per fluid particle-step (Newtonian TSPH, 1 thread), "
           f"{halo * 1e6:.2f} us per halo particle-step")

@@ -11,8 +11,8 @@ walls before the impact.
 
 Each run is kept as JSON in --output, so the script resumes and a finer level can be added later:
 
-    python scripts/jet_length_convergence.py --across 4,6,8 --gradient tsph,csph
-    python scripts/jet_length_convergence.py --report   # the table from what has run
+    python studies/jet_length_convergence.py --across 4,6,8 --gradient tsph,csph
+    python studies/jet_length_convergence.py --report   # the table from what has run
 
 The error of each run is taken against the finest CSPH run (a converged numerical reference, not an
 experiment: the jet has no analytic solution), in the impact time and in the largest difference of

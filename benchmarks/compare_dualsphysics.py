@@ -12,7 +12,7 @@ viscosity 0.01 as DualSPHysics's default, and its own walls (enough layers to fi
 obstacle is left out. csph's predictor-corrector evaluates the right-hand side twice a step, so the table
 also gives force evaluations per second.
 
-    python scripts/compare_dualsphysics.py [--threads 1,2] [--steps 154]
+    python benchmarks/compare_dualsphysics.py [--threads 1,2] [--steps 154]
 
 Each thread count runs in its own process; compilation and set-up are not timed.
 """

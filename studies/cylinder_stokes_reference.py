@@ -14,13 +14,13 @@ nu below 0.3) it changes the eddy by little, and `--force 0` gives the Stokes li
 do not depend on the force at all.
 
 From u it builds the stream function of the upper half channel, psi = integral of u dy from the centreline,
-and prints the same measures as scripts/cylinder_vortex.py: the eddy's strength -min(psi) / Q over the
+and prints the same measures as studies/cylinder_vortex.py: the eddy's strength -min(psi) / Q over the
 fluid between the two cylinder centres, the share of that fluid inside the eddy, and, on the line midway
 between the cylinders, the centreline velocity and the largest backflow over the mean velocity.
 
 Run at three grids to see the convergence (the penalised wall is first order in the grid spacing):
 
-    python scripts/cylinder_stokes_reference.py --cells 40,80,160 [--force 5e-4]
+    python studies/cylinder_stokes_reference.py --cells 40,80,160 [--force 5e-4]
 
 --cells is the number of cells across the 10 mm gap between neighbouring cylinders.
 """
@@ -183,7 +183,7 @@ def measures(g: Grid, x):
     # the periodic cell runs from one cylinder centre's midway line to the next, so all of its fluid lies
     # between two neighbouring centres
     between = ((x_faces[:, None] - XC) ** 2 + (y_nodes[None, :] - YC) ** 2) > RC**2
-    eddy = between & (psi < -1e-4 * q)  # the threshold of scripts/cylinder_vortex.py
+    eddy = between & (psi < -1e-4 * q)  # the threshold of studies/cylinder_vortex.py
     midway = u[0, ny_half:]
     mean = q / (H / 2)
     inside = solid_fraction(g.xu, g.yu, g.dx, g.dy) > 0.999

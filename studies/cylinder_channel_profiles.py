@@ -1,4 +1,4 @@
-"""Convergence of the Oldroyd-B cylinder-channel profiles under refinement (paper Fig. 7; VALIDATION.md 10).
+"""Convergence of the Oldroyd-B cylinder-channel profiles under refinement (paper Fig. 7; docs/validation.md, case 10).
 
 Runs cases/cylinder_channel_oldroyd_b.yaml at Lr = 6 (L_c = 0.12 m) at several resolutions and We,
 samples u, tau_xy and N1 = tau_xx - tau_yy (Shepard interpolation) along the paper's paths: the vertical
@@ -6,18 +6,18 @@ line over the cylinder centre (x = x_c, from the cylinder to the wall), the vert
 cylinders, and the 45-degree line from the cylinder centre, and prints the largest difference of each
 profile between successive resolutions, relative to the profile's range on the finest.
 
-    python scripts/cylinder_channel_profiles.py [--across 24,32,48] [--end 50] [--force 5e-5]
-    python scripts/cylinder_channel_profiles.py --we 0.06,0.6,1 --across 24,32,48,64
-    python scripts/cylinder_channel_profiles.py --we 0.6 --across 64,96 --cache runs/profiles   # resumable (below)
-    python scripts/cylinder_channel_profiles.py --we 1 --across 96 --series 2 --end 80   # the start-up's settling
-    python scripts/cylinder_channel_profiles.py --we 1 --across 48,64,96 --end 150 --average 26 --window 100 \
-        --align --set scheme.density_diffusion.form=delta_sph --cache runs/profiles   # stop 19's long averages
-    # stop 20's: the same with --set scheme.particle_shifting.free_surface=none (what auto now does here), and
-    # --across 128 added (resumable)
+    python studies/cylinder_channel_profiles.py [--across 24,32,48] [--end 50] [--force 5e-5]
+    python studies/cylinder_channel_profiles.py --we 0.06,0.6,1 --across 24,32,48,64
+    python studies/cylinder_channel_profiles.py --we 0.6 --across 64,96 --cache runs/profiles   # resumable (below)
+    python studies/cylinder_channel_profiles.py --we 1 --across 96 --series 2 --end 80   # the start-up's settling
+    python studies/cylinder_channel_profiles.py --we 1 --across 48,64,96 --end 150 --average 26 --window 100 \
+        --align --set scheme.density_diffusion.form=delta_sph --cache runs/profiles   # the long averages at We 1
+    # docs/validation.md's We 1 table: the same with --across 48,64,96,128 and --set
+    # scheme.particle_shifting.free_surface=none (what free_surface: auto does in this confined case), resumable
 
 With --cache, a run writes a checkpoint of its simulation and its samples so far every --checkpoint-every
 seconds of simulated time (runs/profiles/partial_<across>_<key>.h5 and .npz); the same command run again goes
-on from the last one, bit for bit, so a fine level may take several sessions.
+on from the last one, bit for bit, so a fine level may take several invocations.
 
 Each report gives the gap flow ratio: the mean over the samples of the larger of the flow rates through the
 gaps above and below the cylinder over the smaller (1 for the symmetric flow; at We 1 csph's flow swings from
@@ -27,9 +27,8 @@ branch whose upper gap carries more (mirrored otherwise), as "<path>.aligned".
 --we sets the force for lambda U / r_c at Lr = 6 (MEAN_VELOCITY_PER_FORCE) and raises the sound speed as
 sqrt(F); without it the case's force gives We 0.125 here (its U is twice that of Lr = 2.5).
 
---force overrides the case's body force. docs/validation.md's figures (stop 17) are at the case's force
-and without density diffusion, as the case is; before stop 17 they were taken at the paper's
-F = 5e-5 m/s^2, a tenth of it, with the Molteni-Colagrossi diffusion the case has since dropped.
+--force overrides the case's body force. docs/validation.md's figures are at the case's force and without
+density diffusion, as the case is (the paper's F = 5e-5 m/s^2 is a tenth of it).
 """
 
 from __future__ import annotations
@@ -129,7 +128,7 @@ def run(across: int, end: float, force: float | None = None, sound_speed: float 
 
     With `resume` (a path without suffix), the run writes a checkpoint (resume.h5) and its samples so far
     (resume.npz) every `every` seconds of simulated time and after each sample, and a later call with the same
-    `resume` goes on from there: a fine level can take several sessions."""
+    `resume` goes on from there: a fine level can take several invocations."""
     case = case_of(across, force, sound_speed, extra)
     h = case.particles.spacing * case.particles.smoothing_ratio
     # the profiles and the mean velocity averaged over `average` samples equally spaced over the last
@@ -196,7 +195,7 @@ def run(across: int, end: float, force: float | None = None, sound_speed: float 
         save()
     fluid = sim.state.kind == 0
     mean = float(np.mean(means))
-    seconds = earlier_seconds + time.perf_counter() - start  # over every session the run took
+    seconds = earlier_seconds + time.perf_counter() - start  # over every invocation the run took
     return out, mean, int(fluid.sum()), float(np.mean(ratios)), seconds
 
 
@@ -207,10 +206,10 @@ def cached_run(cache: Path | None, across: int, end: float, force, sound_speed, 
     settings = dict(across=across, end=end, force=force, sound_speed=sound_speed, extra=list(extra),
                     average=average, window=window)
     if align:
-        settings["align"] = True  # (runs without it keep their earlier names)
+        settings["align"] = True  # only when set, so that the keys of runs without it do not change
     if not shifting_detects_surfaces(case_of(across, force, sound_speed, extra)):
-        # since stop 20 a confined case shifts every particle (free_surface: auto); runs from before, which left
-        # particles in voids unshifted, keep their names
+        # a confined case shifts every particle (free_surface: auto); the key tells its runs apart from cached
+        # ones that left particles in voids unshifted
         settings["shifts_voids"] = True
     key = hashlib.sha1(json.dumps(settings, sort_keys=True).encode()).hexdigest()[:16]
     path = cache / f"profiles_{across}_{key}.npz" if cache is not None else None

@@ -1,4 +1,4 @@
-"""What the neighbour-list rules of stop 13 buy (docs/performance.md), measured side by side.
+"""What two neighbour-list rules buy (docs/performance.md), each measured on and off side by side.
 
 - `relative`: the paper's Table 1 drop (CSPH, 112,543 particles, steps of 1e-5 s) with the Verlet
   test alone and with the relative motion test as well: time per step and list builds.
@@ -8,7 +8,7 @@
 Both variants live in one process and run alternately, rounds of `--steps` steps, because this
 machine's speed drifts by tens of percent within minutes.
 
-    python scripts/neighbour_rules_bench.py [relative|walls|both] [--rounds 6] [--steps 5]
+    python benchmarks/neighbour_rules_bench.py [relative|walls|both] [--rounds 6] [--steps 5]
 """
 
 from __future__ import annotations

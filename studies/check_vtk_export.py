@@ -6,7 +6,7 @@ csph does not depend on, in any Python with h5py and numpy:
 
     python -m venv /tmp/vtkenv && /tmp/vtkenv/bin/pip install vtk h5py numpy
     csph export-vtk RUN --format vtp && csph export-vtk RUN --format vtu && csph export-vtk RUN --format vtkhdf
-    /tmp/vtkenv/bin/python scripts/check_vtk_export.py RUN
+    /tmp/vtkenv/bin/python studies/check_vtk_export.py RUN
 
 It prints one line per format and exits 1 on the first disagreement.
 """

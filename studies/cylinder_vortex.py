@@ -1,5 +1,5 @@
 """The eddy between neighbouring cylinders of the Oldroyd-B cylinder channel, and how it changes with We
-(paper 4.1.1 (II), Fig. 6; VALIDATION.md 10: "vortex size grows with We").
+(paper 4.1.1 (II), Fig. 6; docs/validation.md, case 10: the vortex grows with We).
 
 Runs cases/cylinder_channel_oldroyd_b.yaml (Lr = 2.5: cylinders of radius 0.02 m, 0.05 m apart, in a
 channel 0.08 m high) and a Newtonian twin of equal viscosity, then measures the recirculation in the
@@ -22,7 +22,7 @@ We = lambda U / r_c, with U the measured mean velocity of the channel (flow rate
 by the driving force at a fixed lambda = 10 s (U is proportional to F in this Stokes flow), so a run at
 We 0.6 costs what one at We 0.06 does. The published pair F = 5e-5 m/s^2, U = 1.2e-4 m/s does not hold
 together: at that force the mean velocity is 1.2e-5 m/s (SPH, and the finite-difference reference
-scripts/cylinder_stokes_reference.py to 2 %), so the force of We 0.06 here is 4.9e-4 m/s^2, which gives the
+studies/cylinder_stokes_reference.py to 2 %), so the force of We 0.06 here is 4.9e-4 m/s^2, which gives the
 published U and Re = 0.024. The sound speed grows as the square root of the force, which keeps the density
 error of the pressure field where the case's is. The Newtonian twin at the same force tells what the
 force's inertia alone does (Re goes from 0.024 to 0.4); the reference says it moves the Newtonian eddy by
@@ -52,7 +52,7 @@ from csph.sph.kinds import FLUID, WALL
 LC, H, RC = 0.05, 0.08, 0.02  # cell length (Lr = 2.5), channel height, cylinder radius [m]
 XC, YC = LC / 2, H / 2  # cylinder centre [m]
 LAMBDA = 10.0  # the case's relaxation time [s]
-# [m/s per m/s^2], Stokes flow of this geometry (scripts/cylinder_stokes_reference.py)
+# [m/s per m/s^2], Stokes flow of this geometry (studies/cylinder_stokes_reference.py)
 MEAN_VELOCITY_PER_FORCE = CYLINDER_CHANNEL_MEAN_VELOCITY_PER_FORCE
 # a force and sound speed whose density error was measured, 0.13 % (docs/stability.md) [m/s^2], [m/s]
 CASE_FORCE, CASE_SOUND_SPEED = 5e-5, 0.05

@@ -12,7 +12,7 @@ Throughput is reported two ways, both as particle-steps per second:
 - counting every particle, fluid and wall, as PySPH's and DualSPHysics's own figures do;
 - counting fluid particles only, which does not reward carrying more (cheap) wall particles.
 
-    python scripts/compare_pysph.py [--threads 2] [--steps 60] [--venv /tmp/pysph-venv]
+    python benchmarks/compare_pysph.py [--threads 2] [--steps 60] [--venv /tmp/pysph-venv]
 
 The first run creates the virtual environment and installs PySPH from PyPI (it compiles with Cython,
 about 3 minutes), and PySPH compiles the case on its first run (15 to 30 s, not timed: it reports its
