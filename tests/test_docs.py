@@ -8,7 +8,8 @@ from pathlib import Path
 
 ROOT = Path(__file__).resolve().parents[1]
 # a repository path: a top-level folder of the repository, then a file name with an extension
-PATH = re.compile(r"(?<![\w./-])((?:benchmarks|cases|csph|docs|scripts|studies|tests)/[\w./-]*\w\.(?:py|md|yaml|json|stl))")
+FOLDERS = "benchmarks|cases|csph|docs|scripts|studies|tests"
+PATH = re.compile(rf"(?<![\w./-])((?:{FOLDERS})/[\w./-]*\w\.(?:py|md|yaml|json|stl))")
 NOT_IN_THE_REPOSITORY = {
     "cases/fill.yaml",  # a user's own case, in docs/restart.md's batch script
     "benchmarks/results/precision_bench.json",  # what benchmarks/precision_bench.py writes when run

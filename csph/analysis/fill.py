@@ -1,4 +1,4 @@
-"""Measures of a fill (diagnostics.csv; docs/output-format.md).
+"""Measures of a fill (diagnostics.csv, `csph measure`; docs/output-format.md).
 
 - lost_particles: fluid particles more than d0/2 on the solid side of a wall (beyond a closed box face
   or a plane wall, inside an obstacle or a block wall (where it is at the time), outside a round
