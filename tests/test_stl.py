@@ -116,3 +116,107 @@ def test_scene_errors_point_at_the_case_file(tmp_path):
     assert result.exit_code == 2
     assert f"{path}:" in result.output and "walls.0.file: the mould is 30 m across" in result.output
     assert "Traceback" not in result.output
+
+
+def bench_module():
+    """scripts/stl_containment_bench.py: the torus moulds and the binary STL writer."""
+    import importlib.util
+    from pathlib import Path
+
+    path = Path(__file__).resolve().parents[1] / "scripts" / "stl_containment_bench.py"
+    spec = importlib.util.spec_from_file_location("stl_containment_bench", path)
+    module = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(module)
+    return module
+
+
+def shipped_mould():
+    from pathlib import Path
+    from types import SimpleNamespace
+
+    from csph.scene.stl import read_surface
+
+    path = Path(__file__).resolve().parents[1] / "cases" / "meshes" / "step_mould.stl"
+    return read_surface(SimpleNamespace(file=str(path), translate=None, scale=0.001), 0, 0.001)
+
+
+def test_inside_agrees_with_the_winding_number_on_the_shipped_mould():
+    """Random points, and the d0 lattice from the mould's lower corner, whose vertical rays run through
+    the projections of the faces' diagonals and of the vertical faces' edges."""
+    import pickle
+
+    surface = shipped_mould()
+    lo, hi = surface.vertices.min(axis=0), surface.vertices.max(axis=0)
+    d0 = 0.001
+    axes = [lo[a] + (np.arange(-3, round((hi[a] - lo[a]) / d0) + 3) + 0.5) * d0 for a in range(3)]
+    lattice = np.stack(np.meshgrid(*axes, indexing="ij"), axis=-1).reshape(-1, 3)
+    rng = np.random.default_rng(1)
+    random = lo - 0.1 * (hi - lo) + rng.random((4000, 3)) * 1.2 * (hi - lo)
+    for points in (lattice[::7], random):
+        expected = winding_number(points, surface.vertices, surface.faces) > 0.5
+        np.testing.assert_array_equal(surface.inside(points), expected)
+    assert surface.columns is surface.columns  # built once per mould
+    assert pickle.loads(pickle.dumps(surface))._columns is None  # sent without it, rebuilt where used
+
+
+def test_inside_agrees_with_the_winding_number_on_a_fine_torus(tmp_path):
+    """A torus of 2,000 facets read from a binary STL: random points, and points straight above and
+    below its vertices, whose vertical rays run through a vertex of the surface."""
+    bench = bench_module()
+    from csph.scene.stl import read_surface
+    from types import SimpleNamespace
+
+    vertices, faces = bench.torus_with(2000)
+    path = bench.write_binary_stl(tmp_path / "torus.stl", vertices, faces)
+    surface = read_surface(SimpleNamespace(file=str(path), translate=None, scale=1.0), 0, 0.002)
+    assert len(surface.faces) == len(faces) > 1900
+    rng = np.random.default_rng(2)
+    random = bench.random_points(surface, 1500, seed=3)
+    vertices = surface.vertices[rng.choice(len(surface.vertices), 800, replace=False)].copy()
+    vertices[:, 2] += rng.choice([-1, 1], 800) * rng.uniform(1e-4, 0.03, 800)
+    for points in (random, vertices):
+        expected = winding_number(points, surface.vertices, surface.faces) > 0.5
+        assert 0 < expected.sum() < len(points)
+        np.testing.assert_array_equal(surface.inside(points), expected)
+
+
+def test_inside_costs_far_less_than_the_facet_count_grows(tmp_path):
+    """10^3 against 10^5 facets: a hundred times the facets, a few times the time per point."""
+    import time
+
+    bench = bench_module()
+    from csph.scene.stl import Surface
+
+    per_point = []
+    for facets in (1000, 100_000):
+        surface = Surface(*bench.torus_with(facets))
+        points = bench.random_points(surface, 100_000)
+        surface.inside(points[:10])  # builds the columns and loads the kernel
+        best = np.inf
+        for _ in range(3):
+            started = time.perf_counter()
+            inside = surface.inside(points)
+            best = min(best, time.perf_counter() - started)
+        per_point.append(best / len(points))
+        # the enclosed volume from the share of the padded bounding box's random points inside
+        box = np.prod((surface.vertices.max(axis=0) - surface.vertices.min(axis=0)) * 1.1)
+        assert abs(inside.mean() * box / surface.volume - 1) < 0.02
+    assert per_point[1] < 10 * per_point[0], per_point
+
+
+def test_the_fill_measures_test_the_mould_on_fluid_particles_once(tmp_path, monkeypatch):
+    from csph.analysis.fill import FillMeasures
+    from csph.scene.stl import Surface
+
+    box_surface(str(tmp_path / "box.stl"), [0, 0, 0], [0.02, 0.02, 0.03])
+    case = load_case(tank(tmp_path, {"type": "stl", "file": "box.stl"})).case
+    sim = Simulation(case)
+    fill = FillMeasures(case, sim.scene)
+    queried = []
+    inside = Surface.inside
+    monkeypatch.setattr(Surface, "inside", lambda self, points: queried.append(len(points)) or inside(self, points))
+    row = fill.measure(sim.state, 0)
+    fluid = int(np.count_nonzero(sim.state.kind[:sim.state.n_owned] == 0))
+    assert fluid < sim.state.n_owned  # the walls are rows of the state too
+    assert queried == [fluid]
+    assert row["lost_particles"] == 0 and abs(row["fill_fraction"] - 1 / 3) < 1e-9

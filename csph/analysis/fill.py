@@ -30,8 +30,8 @@ import numpy as np
 
 from csph.case.derived import inlet_peak_speed
 from csph.case.schema import Case, CylinderWall, StlWall
-from csph.scene.region import behind_walls, cavity_walls, enclosed
-from csph.scene.stl import enclosed_volume, stl_surfaces
+from csph.scene.region import behind_walls, cavity_walls, enclosed, solid_sides
+from csph.scene.stl import stl_surfaces
 from csph.sph.kinds import FLUID
 
 AXES = "xyz"
@@ -49,7 +49,7 @@ def cavity_volume(case: Case, surfaces: dict | None = None) -> float | None:
     walls = [case.walls[i] for i in indices]
     if kind == "stl":
         surfaces = stl_surfaces(case) if surfaces is None else surfaces
-        return sum(enclosed_volume(*surfaces[i]) for i in indices)
+        return sum(surfaces[i].volume for i in indices)
     if kind == "box":
         total = sum(math.prod(hi - lo for lo, hi in zip(w.min, w.max)) for w in walls)
     elif kind == "cylinder":
@@ -178,12 +178,16 @@ class FillMeasures:
         xf = x[fluid]
         region = (self.lower, self.upper, self.periodic, self.surfaces)
         tol = 0.5 * self.case.particles.spacing
-        behind = behind_walls(self.case, xf, tol, *region, time)
+        # each wall's solid side once: an STL mould's is also what bounds the cavity
+        sides = solid_sides(self.case, xf, tol, *region, time)
+        behind = behind_walls(self.case, xf, tol, *region, time, sides=sides)
         row = {"lost_particles": int(behind.sum()) + int(outside)}
         # only the fluid in the cavity fills it: not the jet above an open top, nor fluid that left
-        filling = enclosed(self.case, xf, tol, *region) & ~behind
+        filling = enclosed(self.case, xf, tol, *region, sides=sides) & ~behind
         volume = float(state.mass[:n][fluid][filling].sum() / self.case.fluid.density)
         row["fill_fraction"] = volume / self.cavity if self.cavity else 0.0
+        if not self.geometries:
+            return row
         uf = state.velocity[:n][fluid]
         idf = state.id[:n][fluid]
         # each fluid particle belongs to the jet whose axis is nearest (two jets side by side)

@@ -46,7 +46,7 @@ class Scene:
     notes: list[str]
     inlet: np.ndarray | None = None  # (n,) int16: the inlet a reserve particle belongs to, -1 for the rest
     inlet_geometries: list | None = None  # csph.scene.inlets.InletGeometry per case.inlets entry
-    surfaces: dict | None = None  # the STL walls' checked surfaces (vertices, faces) by wall index
+    surfaces: dict | None = None  # the STL walls' checked surfaces (csph.scene.stl.Surface) by wall index
     # (n,) int16: the moving wall (index into `motions`) a wall particle belongs to, -1 for the rest;
     # None when no wall moves
     wall_motion: np.ndarray | None = None
@@ -271,7 +271,7 @@ def _domain_bounds(case: Case, surfaces: dict | None = None):
             lows.append(lo)
             highs.append(hi)
         elif isinstance(w, StlWall):
-            vertices = surfaces[i][0]
+            vertices = surfaces[i].vertices
             lows.append(vertices.min(axis=0))
             highs.append(vertices.max(axis=0))
         else:
@@ -295,7 +295,7 @@ def _containment(case: Case, surfaces: dict | None):
         elif isinstance(w, CylinderWall) and w.fluid == "inside":
             boxes.append(cylinder_bounds(w, dim))
         elif isinstance(w, StlWall) and w.fluid == "inside":
-            vertices = surfaces[i][0]
+            vertices = surfaces[i].vertices
             boxes.append((vertices.min(axis=0), vertices.max(axis=0)))
     if boxes:
         lo = np.min([b[0] for b in boxes], axis=0).astype(float)

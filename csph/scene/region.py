@@ -30,7 +30,8 @@ from csph.scene.stl import stl_fluid_side
 
 AXES = "xyz"
 
-__all__ = ["solid_side", "behind_walls", "cavity_walls", "enclosed", "in_cavity", "describe_wall", "describe_cavity"]
+__all__ = ["solid_side", "solid_sides", "behind_walls", "cavity_walls", "enclosed", "in_cavity", "describe_wall",
+           "describe_cavity"]
 
 
 def _stl_side(points: np.ndarray, surface, fluid: str, tol: float, want_solid: bool) -> np.ndarray:
@@ -100,13 +101,19 @@ def solid_side(case: Case, index: int, points: np.ndarray, tol: float, lower, up
     return out
 
 
+def solid_sides(case: Case, points: np.ndarray, tol: float, lower, upper, periodic, surfaces: dict | None = None,
+                time: float = 0.0) -> list[np.ndarray]:
+    """solid_side of every wall, in the order of case.walls."""
+    return [solid_side(case, i, points, tol, lower, upper, periodic, surfaces, time) for i in range(len(case.walls))]
+
+
 def behind_walls(case: Case, points: np.ndarray, tol: float, lower, upper, periodic, surfaces: dict | None = None,
-                 time: float = 0.0) -> np.ndarray:
-    """Mask of the points more than `tol` on the solid side of some wall."""
-    out = np.zeros(len(points), dtype=bool)
-    for i in range(len(case.walls)):
-        out |= solid_side(case, i, points, tol, lower, upper, periodic, surfaces, time)
-    return out
+                 time: float = 0.0, sides: list | None = None) -> np.ndarray:
+    """Mask of the points more than `tol` on the solid side of some wall; `sides`: solid_sides at this
+    `tol`, where the caller has them."""
+    if sides is None:
+        sides = solid_sides(case, points, tol, lower, upper, periodic, surfaces, time)
+    return np.logical_or.reduce(sides) if sides else np.zeros(len(points), dtype=bool)
 
 
 def cavity_walls(case: Case) -> tuple[str, list[int]] | None:
@@ -124,9 +131,10 @@ def cavity_walls(case: Case) -> tuple[str, list[int]] | None:
 
 
 def enclosed(case: Case, points: np.ndarray, tol: float, lower, upper, periodic,
-             surfaces: dict | None = None) -> np.ndarray:
+             surfaces: dict | None = None, sides: list | None = None) -> np.ndarray:
     """Mask of the points inside the cavity's enclosing walls (cavity_walls), or within `tol` of them;
-    every point when nothing encloses the fluid."""
+    every point when nothing encloses the fluid. `sides`: solid_sides at this `tol`, where the caller has
+    them: an STL mould's enclosed points are then the complement of its solid side, not tested again."""
     dim = case.dimension
     x = points
     found = cavity_walls(case)
@@ -143,7 +151,7 @@ def enclosed(case: Case, points: np.ndarray, tol: float, lower, upper, periodic,
     for i in indices:
         w = case.walls[i]
         if kind == "stl":
-            out |= _stl_side(x, surfaces[i], "inside", tol, want_solid=False)
+            out |= ~sides[i] if sides is not None else _stl_side(x, surfaces[i], "inside", tol, want_solid=False)
         elif kind == "box":
             inside = np.ones(len(x), dtype=bool)
             for a in range(dim):
@@ -162,8 +170,9 @@ def in_cavity(case: Case, points: np.ndarray, tol: float, lower, upper, periodic
               time: float = 0.0) -> np.ndarray:
     """Mask of the points in the cavity: enclosed (within `tol`) and not more than `tol` on the solid
     side of any wall."""
-    return (enclosed(case, points, tol, lower, upper, periodic, surfaces)
-            & ~behind_walls(case, points, tol, lower, upper, periodic, surfaces, time))
+    sides = solid_sides(case, points, tol, lower, upper, periodic, surfaces, time)
+    return (enclosed(case, points, tol, lower, upper, periodic, surfaces, sides)
+            & ~behind_walls(case, points, tol, lower, upper, periodic, surfaces, time, sides))
 
 
 def _v(values) -> str:

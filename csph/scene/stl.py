@@ -5,13 +5,25 @@ shared by exactly two triangles (closed), the enclosed volume must be positive (
 of the solid's inside), and the mould must span a sensible number of particles (a mould drawn in
 millimetres and read as metres spans a thousand times too many).
 
-Inside and outside come from the generalised winding number (the solid angle the surface subtends,
-over 4 pi, Van Oosterom & Strackee's formula): 1 inside a closed surface, 0 outside, robust to
-small gaps and whatever the triangle order. Walls are built on the lattice of spacing d0 aligned with
-the mould's lower corner: the lattice points outside the cavity within `layers` spacings of an inside
-point become wall particles (for `fluid: inside`; the roles swap for an obstacle), so straight walls
-aligned with the lattice come out as the paper's straight walls, d0 apart across and along, and other
-surfaces as a staircase within d0/2 of the surface.
+Inside and outside (`Surface.inside`) come from the winding number along a vertical ray: the triangles
+a ray from the point up along +z crosses, each counted +1 where the surface leaves the solid (normal
+up) and -1 where it enters, 1 inside a closed surface and 0 outside. The triangles are binned once per
+surface into a uniform grid of columns in (x, y) (about one column per triangle), so a point meets
+only the few triangles above its column: the cost is points x (triangles per column), not points x
+triangles, and a mould of 10^5 facets costs about as much per point as one of 10^3. A point on the
+projection of an edge or a vertex is decided as if it were moved by an infinitesimal (e, e^2) in
+(x, y); each edge's side is computed once from its two vertices in index order, so the two triangles
+that share an edge always put the point on opposite sides of it and a ray through an edge or a vertex
+is counted once. A point exactly on the surface counts as outside where the surface above it is the
+top of the solid and inside where it is the bottom (as if moved up by an infinitesimal). This agrees
+with the generalised winding number (`winding_number`, the solid angle the surface subtends over
+4 pi; points x triangles, kept as the reference) wherever the point is off the surface.
+
+Walls are built on the lattice of spacing d0 aligned with the mould's lower corner: the lattice points
+outside the cavity within `layers` spacings of an inside point become wall particles (for `fluid:
+inside`; the roles swap for an obstacle), so straight walls aligned with the lattice come out as the
+paper's straight walls, d0 apart across and along, and other surfaces as a staircase within d0/2 of
+the surface.
 """
 
 from __future__ import annotations
@@ -19,13 +31,44 @@ from __future__ import annotations
 import warnings
 from pathlib import Path
 
+import numba as nb
 import numpy as np
 
 from csph.errors import CaseError
 
 
-def read_surface(wall, index: int, d0: float):
-    """(vertices (m, 3), triangles (k, 3)) of an StlWall in metres, checked."""
+class Surface:
+    """A checked closed surface: `vertices` (m, 3) [m] and `faces` (k, 3) (vertex indices, normals out of
+    the solid), with its column grid for `inside`, built on first use and kept (not pickled: a process
+    that receives the surface builds its own)."""
+
+    def __init__(self, vertices: np.ndarray, faces: np.ndarray):
+        self.vertices = np.ascontiguousarray(vertices, dtype=np.float64)
+        self.faces = np.ascontiguousarray(faces, dtype=np.int64)
+        self._columns = None
+
+    def __getstate__(self):
+        return {"vertices": self.vertices, "faces": self.faces, "_columns": None}
+
+    @property
+    def volume(self) -> float:
+        return enclosed_volume(self.vertices, self.faces)
+
+    @property
+    def columns(self) -> tuple:
+        """The column grid (csph.scene.stl.column_grid), built once."""
+        if self._columns is None:
+            self._columns = column_grid(self.vertices, self.faces)
+        return self._columns
+
+    def inside(self, points: np.ndarray) -> np.ndarray:
+        """Mask of the points (n, 3) inside the closed surface (module docstring)."""
+        points = np.ascontiguousarray(points, dtype=np.float64).reshape(-1, 3)
+        return _inside(points, self.vertices, self.faces, *self.columns)
+
+
+def read_surface(wall, index: int, d0: float) -> Surface:
+    """The checked Surface of an StlWall, in metres."""
     import meshio
 
     path = Path(wall.file)
@@ -71,7 +114,7 @@ def read_surface(wall, index: int, d0: float):
         raise CaseError([f"{where}: the mould is {extent:.4g} m across, only {extent / d0:.2g} particle spacings; is "
                          f"it in metres while the case is in millimetres, or is particles.spacing too coarse? set "
                          f"walls.{index}.scale or refine the spacing"])
-    return vertices, faces
+    return Surface(vertices, faces)
 
 
 def enclosed_volume(vertices: np.ndarray, faces: np.ndarray) -> float:
@@ -81,16 +124,16 @@ def enclosed_volume(vertices: np.ndarray, faces: np.ndarray) -> float:
 
 
 def stl_surfaces(case) -> dict:
-    """The checked surface (vertices, faces) of every STL wall of a case, by wall index."""
+    """The checked Surface of every STL wall of a case, by wall index."""
     from csph.case.schema import StlWall
 
     return {i: read_surface(w, i, case.particles.spacing) for i, w in enumerate(case.walls) if isinstance(w, StlWall)}
 
 
 def winding_number(points: np.ndarray, vertices: np.ndarray, faces: np.ndarray) -> np.ndarray:
-    """Generalised winding number of a closed surface at each point: 1 inside, 0 outside. The work is
-    points x triangles (in chunks of about 4 million pairs): fine for moulds of up to a few thousand
-    triangles on a million lattice points; finer surfaces want decimating first."""
+    """Generalised winding number of a closed surface at each point: 1 inside, 0 outside, 1/2 on it. The
+    work is points x triangles (in chunks of about 4 million pairs): the reference `Surface.inside` is
+    tested against, not what csph runs on a scene."""
     a0, b0, c0 = (vertices[faces[:, k]] for k in range(3))
     chunk = max(16, int(4_000_000 // max(len(faces), 1)))
     out = np.empty(len(points))
@@ -105,9 +148,9 @@ def winding_number(points: np.ndarray, vertices: np.ndarray, faces: np.ndarray) 
     return out
 
 
-def stl_wall_particles(surface, fluid: str, d0: float, layers: int) -> np.ndarray:
-    """Wall particle positions (n, 3) of a checked surface (vertices, faces) whose fluid side is `fluid`."""
-    vertices, faces = surface
+def stl_wall_particles(surface: Surface, fluid: str, d0: float, layers: int) -> np.ndarray:
+    """Wall particle positions (n, 3) of a checked Surface whose fluid side is `fluid`."""
+    vertices = surface.vertices
     lo = vertices.min(axis=0)
     hi = vertices.max(axis=0)
     thickness = layers * d0
@@ -116,7 +159,7 @@ def stl_wall_particles(surface, fluid: str, d0: float, layers: int) -> np.ndarra
     counts = np.ceil((hi - start + thickness + d0) / d0).astype(int) + 1
     axes = [start[a] + (np.arange(counts[a]) + 0.5) * d0 for a in range(3)]
     grid = np.stack(np.meshgrid(*axes, indexing="ij"), axis=-1)
-    inside = (winding_number(grid.reshape(-1, 3), vertices, faces) > 0.5).reshape(grid.shape[:3])
+    inside = surface.inside(grid.reshape(-1, 3)).reshape(grid.shape[:3])
     fluid_side = inside if fluid == "inside" else ~inside
     # the solid side within `layers` lattice steps (Euclidean) of the fluid side
     near = np.zeros_like(fluid_side)
@@ -131,8 +174,179 @@ def stl_wall_particles(surface, fluid: str, d0: float, layers: int) -> np.ndarra
     return grid[solid]
 
 
-def stl_fluid_side(points: np.ndarray, surface, fluid: str) -> np.ndarray:
+def stl_fluid_side(points: np.ndarray, surface: Surface, fluid: str) -> np.ndarray:
     """Mask of the points on the fluid side of the surface."""
-    vertices, faces = surface
-    inside = winding_number(points, vertices, faces) > 0.5
+    inside = surface.inside(points)
     return inside if fluid == "inside" else ~inside
+
+
+def column_grid(vertices: np.ndarray, faces: np.ndarray, per_triangle: float = 1.0) -> tuple:
+    """(origin (2,), cell size, shape (nx, ny), start (nx ny + 1,), triangles, slab_start (nx ny + 1,),
+    low, high, gap): the triangles binned by their (x, y) bounding boxes into a uniform grid of columns,
+    about `per_triangle` columns per triangle; column c's triangles are triangles[start[c]:start[c + 1]].
+    A triangle seen edge-on from above (a vertical face) is binned too: no ray crosses it, but it splits
+    its columns' gaps (below). Where long triangles would span so many columns that
+    the grid holds more than 16 entries per triangle, the columns are widened until it does not. Column
+    c's slabs, the merged z-ranges of its triangles, are low/high[slab_start[c]:slab_start[c + 1]],
+    and the winding number in the gap below slab k (or above the last) is gap[k + c]: a point in a gap
+    is looked up by a binary search, only a point in a slab counts the crossings of its ray."""
+    a, b, c = (vertices[faces[:, k], :2] for k in range(3))
+    kept = np.arange(len(faces))
+    lo = vertices[:, :2].min(axis=0)
+    extent = np.maximum(vertices[:, :2].max(axis=0) - lo, 1e-300)
+    low = np.minimum(np.minimum(a, b), c)[kept]
+    high = np.maximum(np.maximum(a, b), c)[kept]
+    size = np.sqrt(extent[0] * extent[1] / max(per_triangle * len(kept), 1.0))
+    size = max(size, extent.max() / 4096.0)
+    while True:
+        shape = np.minimum(np.floor(extent / size).astype(np.int64) + 1, 4096)
+        first = np.minimum(np.floor((low - lo) / size).astype(np.int64), shape - 1)
+        last = np.minimum(np.floor((high - lo) / size).astype(np.int64), shape - 1)
+        entries = int(np.prod(last - first + 1, axis=1).sum())
+        if entries <= 16 * max(len(kept), 1) or shape.max() == 1:
+            break
+        size *= 1.5
+    start, triangles = _bin_columns(kept.astype(np.int64), first, last, int(shape[0]), int(shape[1]), entries)
+    origin = lo.astype(np.float64)
+    slabs = _slabs(vertices, faces, origin, float(size), int(shape[0]), int(shape[1]), start, triangles)
+    return (origin, float(size), shape, start, triangles, *slabs)
+
+
+@nb.njit(cache=True)
+def _bin_columns(kept, first, last, nx, ny, entries):
+    count = np.zeros(nx * ny + 1, dtype=np.int64)
+    for t in range(len(kept)):
+        for i in range(first[t, 0], last[t, 0] + 1):
+            for j in range(first[t, 1], last[t, 1] + 1):
+                count[i * ny + j + 1] += 1
+    start = np.cumsum(count)
+    fill = start[:-1].copy()
+    triangles = np.empty(entries, dtype=np.int64)
+    for t in range(len(kept)):
+        for i in range(first[t, 0], last[t, 0] + 1):
+            for j in range(first[t, 1], last[t, 1] + 1):
+                triangles[fill[i * ny + j]] = kept[t]
+                fill[i * ny + j] += 1
+    return start, triangles
+
+
+@nb.njit(cache=True, inline="always")
+def _side(vertices, u, v, px, py):
+    """Which side of the edge u -> v the point (px, py) lies on in (x, y), +1 left, -1 right, as if it
+    were moved by (e, e^2): computed from the lower-numbered vertex so that the two triangles sharing
+    the edge get exactly opposite answers; 0 only for an edge seen end-on (a vertical edge)."""
+    flip = 1
+    if u > v:
+        u, v = v, u
+        flip = -1
+    ax, ay = vertices[u, 0], vertices[u, 1]
+    ex, ey = vertices[v, 0] - ax, vertices[v, 1] - ay
+    s = ex * (py - ay) - ey * (px - ax)
+    if s > 0.0:
+        return flip
+    if s < 0.0:
+        return -flip
+    # on the edge's line: the moved point's side, -ey e + ex e^2
+    if ey < 0.0:
+        return flip
+    if ey > 0.0:
+        return -flip
+    if ex > 0.0:
+        return flip
+    if ex < 0.0:
+        return -flip
+    return 0
+
+
+@nb.njit(cache=True, inline="always")
+def _winding(vertices, faces, triangles, first, last, px, py, pz):
+    """The signed count of the triangles triangles[first:last] crossed by the ray up from (px, py, pz)."""
+    winding = 0
+    for k in range(first, last):
+        t = triangles[k]
+        va, vb, vc = faces[t, 0], faces[t, 1], faces[t, 2]
+        s0 = _side(vertices, va, vb, px, py)
+        if s0 == 0 or _side(vertices, vb, vc, px, py) != s0 or _side(vertices, vc, va, px, py) != s0:
+            continue
+        # the ray's height where it crosses the triangle, from barycentric weights
+        ax, ay, az = vertices[va, 0], vertices[va, 1], vertices[va, 2]
+        bx, by, bz = vertices[vb, 0], vertices[vb, 1], vertices[vb, 2]
+        cx, cy, cz = vertices[vc, 0], vertices[vc, 1], vertices[vc, 2]
+        wa = (cx - bx) * (py - by) - (cy - by) * (px - bx)
+        wb = (ax - cx) * (py - cy) - (ay - cy) * (px - cx)
+        wc = (bx - ax) * (py - ay) - (by - ay) * (px - ax)
+        total = wa + wb + wc
+        if total == 0.0:
+            continue
+        if (wa * az + wb * bz + wc * cz) / total > pz:
+            winding += s0
+    return winding
+
+
+@nb.njit(cache=True)
+def _slabs(vertices, faces, origin, size, nx, ny, start, triangles):
+    """Per column, the z-ranges its triangles cover, merged into disjoint sorted slabs (low, high), and
+    the winding number in each gap between them (below the first, between, above the last): a gap is a
+    box with no surface in it, so one ray from the column's centre gives its winding for every point."""
+    zlow = np.empty(len(faces))
+    zhigh = np.empty(len(faces))
+    for t in range(len(faces)):
+        za, zb, zc = vertices[faces[t, 0], 2], vertices[faces[t, 1], 2], vertices[faces[t, 2], 2]
+        zlow[t] = min(za, min(zb, zc))
+        zhigh[t] = max(za, max(zb, zc))
+    slab_start = np.zeros(nx * ny + 1, dtype=np.int64)
+    low = np.empty(len(triangles))
+    high = np.empty(len(triangles))
+    gap = np.zeros(len(triangles) + nx * ny, dtype=np.int64)
+    m = 0
+    for c in range(nx * ny):
+        first, last = start[c], start[c + 1]
+        slab_start[c] = m
+        if last > first:
+            mine = triangles[first:last]
+            order = np.argsort(zlow[mine])
+            lo, hi = zlow[mine[order[0]]], zhigh[mine[order[0]]]
+            for k in range(1, len(order)):
+                t = mine[order[k]]
+                if zlow[t] > hi:
+                    low[m], high[m] = lo, hi
+                    m += 1
+                    lo, hi = zlow[t], zhigh[t]
+                else:
+                    hi = max(hi, zhigh[t])
+            low[m], high[m] = lo, hi
+            m += 1
+            cx = origin[0] + (c // ny + 0.5) * size
+            cy = origin[1] + (c % ny + 0.5) * size
+            base = slab_start[c] + c
+            gap[base] = _winding(vertices, faces, triangles, first, last, cx, cy, low[slab_start[c]] - 1.0)
+            for g in range(slab_start[c] + 1, m):
+                gap[base + g - slab_start[c]] = _winding(vertices, faces, triangles, first, last, cx, cy,
+                                                         0.5 * (high[g - 1] + low[g]))
+    slab_start[nx * ny] = m
+    return slab_start, low[:m].copy(), high[:m].copy(), gap[:m + nx * ny].copy()
+
+
+@nb.njit(cache=True, parallel=True)
+def _inside(points, vertices, faces, origin, size, shape, start, triangles, slab_start, low, high, gap):
+    nx, ny = shape[0], shape[1]
+    out = np.zeros(len(points), dtype=np.bool_)
+    for p in nb.prange(len(points)):
+        px, py, pz = points[p, 0], points[p, 1], points[p, 2]
+        fx = (px - origin[0]) / size
+        fy = (py - origin[1]) / size
+        if not (fx >= 0.0 and fy >= 0.0):
+            continue
+        i = min(int(np.floor(fx)), nx - 1)
+        j = min(int(np.floor(fy)), ny - 1)
+        c = i * ny + j
+        first, last = slab_start[c], slab_start[c + 1]
+        if first == last:
+            continue
+        # the slab or gap of the column that holds pz: a gap's winding is known, a slab's is counted
+        g = first + np.searchsorted(low[first:last], pz, side="right")
+        if g > first and pz <= high[g - 1]:
+            out[p] = _winding(vertices, faces, triangles, start[c], start[c + 1], px, py, pz) > 0
+        else:
+            out[p] = gap[g + c] > 0
+    return out
