@@ -141,18 +141,20 @@ def shipped_mould():
 
 
 def test_inside_agrees_with_the_winding_number_on_the_shipped_mould():
-    """Random points, and the d0 lattice from the mould's lower corner, whose vertical rays run through
-    the projections of the faces' diagonals and of the vertical faces' edges."""
+    """Random points, and the d0 lattices from the mould's lower corner: at d0 = 1 mm their vertical
+    rays run through the projections of the faces' diagonals and of the vertical faces' edges; at
+    2 mm points lie on the faces at x = 25 mm and z = 15 mm too."""
     import pickle
 
     surface = shipped_mould()
     lo, hi = surface.vertices.min(axis=0), surface.vertices.max(axis=0)
-    d0 = 0.001
-    axes = [lo[a] + (np.arange(-3, round((hi[a] - lo[a]) / d0) + 3) + 0.5) * d0 for a in range(3)]
-    lattice = np.stack(np.meshgrid(*axes, indexing="ij"), axis=-1).reshape(-1, 3)
+    lattices = []
+    for d0 in (0.001, 0.002):
+        axes = [lo[a] + (np.arange(-4, round((hi[a] - lo[a]) / d0) + 4) + 0.5) * d0 for a in range(3)]
+        lattices.append(np.stack(np.meshgrid(*axes, indexing="ij"), axis=-1).reshape(-1, 3))
     rng = np.random.default_rng(1)
     random = lo - 0.1 * (hi - lo) + rng.random((4000, 3)) * 1.2 * (hi - lo)
-    for points in (lattice[::7], random):
+    for points in (lattices[0][::7], lattices[1], random):
         expected = winding_number(points, surface.vertices, surface.faces) > 0.5
         np.testing.assert_array_equal(surface.inside(points), expected)
     assert surface.columns is surface.columns  # built once per mould

@@ -6,18 +6,22 @@ of the solid's inside), and the mould must span a sensible number of particles (
 millimetres and read as metres spans a thousand times too many).
 
 Inside and outside (`Surface.inside`) come from the winding number along a vertical ray: the triangles
-a ray from the point up along +z crosses, each counted +1 where the surface leaves the solid (normal
-up) and -1 where it enters, 1 inside a closed surface and 0 outside. The triangles are binned once per
+a ray from the point up along +z crosses, each counted +1 where the ray leaves the enclosed volume
+(the outward normal points up) and -1 where it enters, 1 inside a closed surface and 0 outside. The triangles are binned once per
 surface into a uniform grid of columns in (x, y) (about one column per triangle), so a point meets
 only the few triangles above its column: the cost is points x (triangles per column), not points x
-triangles, and a mould of 10^5 facets costs about as much per point as one of 10^3. A point on the
-projection of an edge or a vertex is decided as if it were moved by an infinitesimal (e, e^2) in
-(x, y); each edge's side is computed once from its two vertices in index order, so the two triangles
-that share an edge always put the point on opposite sides of it and a ray through an edge or a vertex
-is counted once. A point exactly on the surface counts as outside where the surface above it is the
-top of the solid and inside where it is the bottom (as if moved up by an infinitesimal). This agrees
-with the generalised winding number (`winding_number`, the solid angle the surface subtends over
-4 pi; points x triangles, kept as the reference) wherever the point is off the surface.
+triangles, and a mould of 10^5 facets costs about as much per point as one of 10^3 (`column_grid`:
+in each column, a point between the slabs its triangles span is looked up by a binary search). A
+point on the projection of an edge or a vertex is decided as if it were moved by an infinitesimal
+(-e, -e^2) in (x, y); each edge's side is computed once from its two vertices in index order, so the
+two triangles that share an edge always put the point on opposite sides of it and a ray through an
+edge or a vertex is counted once. A point exactly on the surface is decided as if it were moved down,
+then by (-e, -e^2): inside on a face whose outward normal points up, and on a vertical face whose
+normal points to +x (or, along y, to +y); outside on the others. Off the surface this agrees with the
+generalised winding number (`winding_number`, the solid angle the surface subtends over 4 pi; points
+x triangles, kept as the reference), which on the surface is not defined; the shipped mould's
+lattice at d0 = 2 mm, which lies on its faces at x = 25 mm and z = 15 mm (to round-off), facing +x
+and +z, comes out the same by both.
 
 Walls are built on the lattice of spacing d0 aligned with the mould's lower corner: the lattice points
 outside the cavity within `layers` spacings of an inside point become wall particles (for `fluid:
@@ -233,7 +237,7 @@ def _bin_columns(kept, first, last, nx, ny, entries):
 @nb.njit(cache=True, inline="always")
 def _side(vertices, u, v, px, py):
     """Which side of the edge u -> v the point (px, py) lies on in (x, y), +1 left, -1 right, as if it
-    were moved by (e, e^2): computed from the lower-numbered vertex so that the two triangles sharing
+    were moved by (-e, -e^2): computed from the lower-numbered vertex so that the two triangles sharing
     the edge get exactly opposite answers; 0 only for an edge seen end-on (a vertical edge)."""
     flip = 1
     if u > v:
@@ -246,14 +250,14 @@ def _side(vertices, u, v, px, py):
         return flip
     if s < 0.0:
         return -flip
-    # on the edge's line: the moved point's side, -ey e + ex e^2
-    if ey < 0.0:
-        return flip
+    # on the edge's line: the moved point's side, ey e - ex e^2
     if ey > 0.0:
-        return -flip
-    if ex > 0.0:
         return flip
+    if ey < 0.0:
+        return -flip
     if ex < 0.0:
+        return flip
+    if ex > 0.0:
         return -flip
     return 0
 
@@ -268,17 +272,19 @@ def _winding(vertices, faces, triangles, first, last, px, py, pz):
         s0 = _side(vertices, va, vb, px, py)
         if s0 == 0 or _side(vertices, vb, vc, px, py) != s0 or _side(vertices, vc, va, px, py) != s0:
             continue
-        # the ray's height where it crosses the triangle, from barycentric weights
-        ax, ay, az = vertices[va, 0], vertices[va, 1], vertices[va, 2]
-        bx, by, bz = vertices[vb, 0], vertices[vb, 1], vertices[vb, 2]
-        cx, cy, cz = vertices[vc, 0], vertices[vc, 1], vertices[vc, 2]
+        # the height of the crossing over the point, (wa dza + wb dzb + wc dzc) / total from barycentric
+        # weights, with the vertices' heights taken from the point's (exact where they are close) so that
+        # a face at the point's height gives exactly 0
+        ax, ay = vertices[va, 0], vertices[va, 1]
+        bx, by = vertices[vb, 0], vertices[vb, 1]
+        cx, cy = vertices[vc, 0], vertices[vc, 1]
         wa = (cx - bx) * (py - by) - (cy - by) * (px - bx)
         wb = (ax - cx) * (py - cy) - (ay - cy) * (px - cx)
         wc = (bx - ax) * (py - ay) - (by - ay) * (px - ax)
         total = wa + wb + wc
-        if total == 0.0:
-            continue
-        if (wa * az + wb * bz + wc * cz) / total > pz:
+        rise = wa * (vertices[va, 2] - pz) + wb * (vertices[vb, 2] - pz) + wc * (vertices[vc, 2] - pz)
+        # a crossing at the point's own height counts as above it: the point is moved down
+        if (total > 0.0 and rise >= 0.0) or (total < 0.0 and rise <= 0.0):
             winding += s0
     return winding
 
