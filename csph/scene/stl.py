@@ -56,6 +56,7 @@ class Surface:
 
     @property
     def volume(self) -> float:
+        """The enclosed volume [m^3]."""
         return enclosed_volume(self.vertices, self.faces)
 
     @property
@@ -188,48 +189,47 @@ def column_grid(vertices: np.ndarray, faces: np.ndarray, per_triangle: float = 1
     """(origin (2,), cell size, shape (nx, ny), start (nx ny + 1,), triangles, slab_start (nx ny + 1,),
     low, high, gap): the triangles binned by their (x, y) bounding boxes into a uniform grid of columns,
     about `per_triangle` columns per triangle; column c's triangles are triangles[start[c]:start[c + 1]].
-    A triangle seen edge-on from above (a vertical face) is binned too: no ray crosses it, but it splits
-    its columns' gaps (below). Where long triangles would span so many columns that
-    the grid holds more than 16 entries per triangle, the columns are widened until it does not. Column
-    c's slabs, the merged z-ranges of its triangles, are low/high[slab_start[c]:slab_start[c + 1]],
-    and the winding number in the gap below slab k (or above the last) is gap[k + c]: a point in a gap
-    is looked up by a binary search, only a point in a slab counts the crossings of its ray."""
+    A triangle seen edge-on from above (a vertical face) is binned too: no ray crosses it, but it bounds
+    its columns' slabs. Where long triangles would span so many columns that the grid holds more than
+    16 entries per triangle, the columns are widened until it does not. Column c's slabs, the merged
+    z-ranges of its triangles, are low/high[slab_start[c]:slab_start[c + 1]], and the winding number in
+    the gap below slab k (or above the last) is gap[k + c]: a point in a gap is looked up by a binary
+    search, only a point in a slab counts the crossings of its ray."""
     a, b, c = (vertices[faces[:, k], :2] for k in range(3))
-    kept = np.arange(len(faces))
     lo = vertices[:, :2].min(axis=0)
     extent = np.maximum(vertices[:, :2].max(axis=0) - lo, 1e-300)
-    low = np.minimum(np.minimum(a, b), c)[kept]
-    high = np.maximum(np.maximum(a, b), c)[kept]
-    size = np.sqrt(extent[0] * extent[1] / max(per_triangle * len(kept), 1.0))
+    low = np.minimum(np.minimum(a, b), c)
+    high = np.maximum(np.maximum(a, b), c)
+    size = np.sqrt(extent[0] * extent[1] / max(per_triangle * len(faces), 1.0))
     size = max(size, extent.max() / 4096.0)
     while True:
         shape = np.minimum(np.floor(extent / size).astype(np.int64) + 1, 4096)
         first = np.minimum(np.floor((low - lo) / size).astype(np.int64), shape - 1)
         last = np.minimum(np.floor((high - lo) / size).astype(np.int64), shape - 1)
         entries = int(np.prod(last - first + 1, axis=1).sum())
-        if entries <= 16 * max(len(kept), 1) or shape.max() == 1:
+        if entries <= 16 * max(len(faces), 1) or shape.max() == 1:
             break
         size *= 1.5
-    start, triangles = _bin_columns(kept.astype(np.int64), first, last, int(shape[0]), int(shape[1]), entries)
+    start, triangles = _bin_columns(first, last, int(shape[0]), int(shape[1]), entries)
     origin = lo.astype(np.float64)
     slabs = _slabs(vertices, faces, origin, float(size), int(shape[0]), int(shape[1]), start, triangles)
     return (origin, float(size), shape, start, triangles, *slabs)
 
 
 @nb.njit(cache=True)
-def _bin_columns(kept, first, last, nx, ny, entries):
+def _bin_columns(first, last, nx, ny, entries):
     count = np.zeros(nx * ny + 1, dtype=np.int64)
-    for t in range(len(kept)):
+    for t in range(len(first)):
         for i in range(first[t, 0], last[t, 0] + 1):
             for j in range(first[t, 1], last[t, 1] + 1):
                 count[i * ny + j + 1] += 1
     start = np.cumsum(count)
     fill = start[:-1].copy()
     triangles = np.empty(entries, dtype=np.int64)
-    for t in range(len(kept)):
+    for t in range(len(first)):
         for i in range(first[t, 0], last[t, 0] + 1):
             for j in range(first[t, 1], last[t, 1] + 1):
-                triangles[fill[i * ny + j]] = kept[t]
+                triangles[fill[i * ny + j]] = t
                 fill[i * ny + j] += 1
     return start, triangles
 
