@@ -172,28 +172,6 @@ def _load_checked(case: Path, sets: Optional[list[str]]):
     return loaded, warnings
 
 
-def _bytes_per_particle(case) -> int:
-    """Measured Newtonian figure plus what a viscoelastic or corrected run adds per particle."""
-    from csph.engine.state import BYTES_PER_PARTICLE, BYTES_PER_PARTICLE_FLOAT32
-
-    extra = 0
-    real = 4 if case.scheme.precision == "float32" else 8
-    if case.fluid.model != "newtonian" and case.fluid.modes:
-        components = 4 if case.dimension == 2 else 6
-        # stress, its rate and its start copy; the log form adds psi's copy at the start of the step
-        arrays = 4 if case.scheme.polymer_stress_form == "log_conformation" else 3
-        extra += arrays * len(case.fluid.modes) * components * real
-    if case.scheme.gradient != "tsph":
-        extra += case.dimension**2 * real + 1  # A^-1 and the branch flag
-    if case.time.integrator == "extrapolated_midpoint":
-        # the rates before the last: acceleration and density rate (and the polymer stress rate)
-        extra += (case.dimension + 1) * real
-        if case.fluid.model != "newtonian" and case.fluid.modes:
-            extra += len(case.fluid.modes) * (4 if case.dimension == 2 else 6) * real
-    base = BYTES_PER_PARTICLE if real == 8 else BYTES_PER_PARTICLE_FLOAT32
-    return int(base) + extra
-
-
 def _human_bytes(n: float) -> str:
     for unit in ("B", "KiB", "MiB", "GiB"):
         if n < 1024 or unit == "GiB":
@@ -204,7 +182,7 @@ def _human_bytes(n: float) -> str:
 
 def _particle_counts(case) -> tuple[dict[str, int] | None, list[str]]:
     """Counts by kind from the scene builder, and its notes; None if the builder is not there."""
-    import numpy as np
+    from csph.case.derived import counts_by_kind
 
     try:
         from csph.scene.build import build_scene
@@ -213,13 +191,7 @@ def _particle_counts(case) -> tuple[dict[str, int] | None, list[str]]:
             return None, []
         raise
     scene = build_scene(case)
-    kind = np.asarray(scene.kind)
-    counts = {
-        "fluid": int(np.count_nonzero(kind == 0)),
-        "wall": int(np.count_nonzero(kind == 1)),
-        "inlet reserve": int(np.count_nonzero(kind == 2)),
-    }
-    return counts, list(getattr(scene, "notes", []) or [])
+    return counts_by_kind(scene.kind), list(getattr(scene, "notes", []) or [])
 
 
 def _s(x: float) -> str:
@@ -248,7 +220,7 @@ def validate(case: CaseArgument, set_: SetOption = None) -> None:
     from rich.table import Table
     from rich.text import Text
 
-    from csph.case.derived import derive
+    from csph.case.derived import bytes_per_particle, derive
 
     loaded, warnings = _load_checked(case, set_)
     c = loaded.case
@@ -272,7 +244,7 @@ def validate(case: CaseArgument, set_: SetOption = None) -> None:
     row("dimension", f"{c.dimension}D")
     if counts is not None:
         total = sum(counts.values())
-        row("particles", ", ".join(f"{k} {v:,}" for k, v in counts.items()) + f"; total {total:,}")
+        row("particles", ", ".join(f"{k.replace('_', ' ')} {v:,}" for k, v in counts.items()) + f"; total {total:,}")
     else:
         total = d.estimated_fluid_particles
         row("particles", f"fluid about {total:,} (walls not counted: the scene builder is not available)")
@@ -295,7 +267,7 @@ def validate(case: CaseArgument, set_: SetOption = None) -> None:
     if f.model == "newtonian":
         row("fluid", f"newtonian, rho0 = {_s(f.density)} kg/m^3, nu0 = {_s(f.kinematic_viscosity)} m^2/s")
     else:
-        from csph.physics.rheology import mode_parameters
+        from csph.case.derived import mode_parameters
 
         params = mode_parameters(f)
         modes = "; ".join(f"G0 {_s(p[0])} Pa, lambda0b {_s(p[1])} s" + (
@@ -305,7 +277,7 @@ def validate(case: CaseArgument, set_: SetOption = None) -> None:
     sch = c.scheme
     shifting = sch.particle_shifting.form
     if shifting != "none":
-        from csph.engine.options import shifting_detects_surfaces
+        from csph.case.checks import shifting_detects_surfaces
 
         shifting += (" (free-surface particles left alone)" if shifting_detects_surfaces(c)
                      else " (every fluid particle, voids included)")
@@ -322,12 +294,9 @@ def validate(case: CaseArgument, set_: SetOption = None) -> None:
     else:
         row("time step", f"adaptive, first about {_s(d.dt)} s (max speed taken as U)")
     if c.time.integrator == "extrapolated_midpoint":
-        # the predictor-corrector's limits are the damped ones three times over; it evaluates twice a step
-        from csph.case.derived import damped_limit_scale
+        from csph.case.derived import extrapolated_midpoint_cost
 
-        scale = 1.0 / damped_limit_scale("extrapolated_midpoint")
-        pc_step = min(v * (scale if k in ("viscous", "relaxation") else 1.0) for k, v in d.limits.items())
-        ratio = pc_step / (2.0 * min(d.limits.values()))
+        ratio = extrapolated_midpoint_cost(d.limits)
         row("integrator", "extrapolated midpoint: one evaluation a step; its viscous and relaxation limits are a "
             f"third of the predictor-corrector's; with the limits above it needs {ratio:.2g} times the "
             "predictor-corrector's evaluations (below 1: cheaper)")
@@ -344,7 +313,7 @@ def validate(case: CaseArgument, set_: SetOption = None) -> None:
     row("Mach", f"Ma = U / c = {d.mach:.3g}")
     if d.weissenberg is not None:
         row("Weissenberg", f"Wi = lambda0b U / L = {d.weissenberg:.3g} (longest mode)")
-    bpp = _bytes_per_particle(c)
+    bpp = bytes_per_particle(c)
     row("memory", f"about {_human_bytes(total * bpp)} ({bpp} B per particle)")
 
     console = Console(highlight=False, soft_wrap=False)

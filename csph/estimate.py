@@ -11,6 +11,7 @@ from __future__ import annotations
 import json
 import os
 import socket
+import sys
 from dataclasses import dataclass
 from datetime import datetime, timezone
 from pathlib import Path
@@ -116,10 +117,19 @@ def _this_machines_entries(path: Path | None = None) -> list[dict]:
 
 
 def default_threads() -> int:
-    """The thread count a run will use (NUMBA_NUM_THREADS, else every core)."""
-    import numba
-
-    return int(numba.config.NUMBA_NUM_THREADS)
+    """The thread count a run will use (NUMBA_NUM_THREADS, else every core this process may use), read as
+    numba reads it: `csph validate` estimates a run's time without importing numba."""
+    numba = sys.modules.get("numba")
+    if numba is not None:
+        return int(numba.config.NUMBA_NUM_THREADS)
+    try:
+        return int(os.environ["NUMBA_NUM_THREADS"])
+    except (KeyError, ValueError):
+        pass
+    try:
+        return max(1, len(os.sched_getaffinity(0)))
+    except AttributeError:
+        return max(1, os.cpu_count() or 1)
 
 
 @dataclass(frozen=True)

@@ -24,7 +24,8 @@ from pathlib import Path
 import numpy as np
 
 from csph.physics.homogeneous import integrate_homogeneous
-from csph.physics.rheology import MODEL_CODES, P_RATIO, P_RELAXATION, mode_parameters
+from csph.case.derived import mode_parameters
+from csph.physics.rheology import MODEL_CODES, P_RATIO, P_RELAXATION
 
 FLOWS = ("shear", "uniaxial", "planar")
 STEPS_PER_TIME_SCALE = 400

@@ -309,7 +309,7 @@ def test_xpp_channel_startup_matches_a_finite_difference_solve():
     particles across against a 1D finite-difference solve of the same model (tests/channel_reference.py).
     Measured: 0.94 % of the largest velocity with the linear EOS; 6.2 % with the quadratic EOS (9), whose
     pressure force does not depend on the density and so cannot balance the normal-stress gradients."""
-    from csph.physics.rheology import mode_parameters
+    from csph.case.derived import mode_parameters
     from tests.channel_reference import channel_startup
 
     L, nu, F, beta = 1e-3, 1e-6, 2e-2, 0.3

@@ -7,6 +7,8 @@ from pathlib import Path
 
 import numpy as np
 
+from csph.sph.kinds import FLUID
+
 
 def poiseuille_startup(y, t, L, nu, F, terms=200):
     """Start-up plane Poiseuille flow between plates at y = 0 and y = L (Morris et al. 1997,
@@ -39,7 +41,7 @@ def surge_front_data(path: Path | None = None, sets=("MM_a2.25in", "MM_a1.125in"
 
 def surge_front(position, kind, spacing):
     """Leading edge of the fluid along x: the furthest fluid particle plus half a spacing [m]."""
-    return float(position[kind == 0, 0].max()) + 0.5 * spacing
+    return float(position[kind == FLUID, 0].max()) + 0.5 * spacing
 
 
 def oldroyd_b_poiseuille_startup(y, t, L, nu0, beta0, lam, F, density=1000.0, terms=400):

@@ -21,6 +21,7 @@ from csph.analysis.references import (
 )
 from csph.errors import CsphError
 from csph.io.diagnostics import measure
+from csph.sph.kinds import FLUID
 
 
 def _channel(sim):
@@ -35,7 +36,7 @@ def poiseuille_newtonian(sim):
     worst = 0.0
     for t in [t for t in (0.0225, 0.1125, 1.0) if t <= sim.case.time.end] or [sim.case.time.end]:
         sim.advance_to(t)
-        fluid = sim.state.kind[: sim.state.n_owned] == 0
+        fluid = sim.state.kind[: sim.state.n_owned] == FLUID
         y, u = sim.state.position[fluid, 1], sim.state.velocity[fluid, 0]
         worst = max(worst, float(np.abs(u - poiseuille_startup(y, t, L, nu, F)).max() / umax))
     return worst, "largest |u - u_exact| / u_max of start-up Poiseuille flow at t = 0.0225, 0.1125, 1 s"
@@ -50,7 +51,7 @@ def poiseuille_oldroyd_b(sim):
     worst = 0.0
     for t in np.linspace(sim.case.time.end / 20, sim.case.time.end, 20):
         sim.advance_to(t)
-        fluid = sim.state.kind[: sim.state.n_owned] == 0
+        fluid = sim.state.kind[: sim.state.n_owned] == FLUID
         y, u = sim.state.position[fluid, 1], sim.state.velocity[fluid, 0]
         exact = oldroyd_b_poiseuille_startup(y, t, L, nu, beta0, lam, F, density=fluid_model.density)
         worst = max(worst, float(np.abs(u - exact).max() / umax))
@@ -76,10 +77,10 @@ def drop_axis_errors(sim) -> np.ndarray:
     starts from the lattice drop's own second-moment axes (0.3 % off the nominal radius at 20 across)."""
     block = sim.case.fluid_blocks[0]
     rates = np.diag(np.asarray(block.velocity.gradient))
-    fluid = sim.state.kind == 0
+    fluid = sim.state.kind == FLUID
     start = drop_semi_axes(sim.state.position[fluid], sim.state.mass[fluid])
     sim.advance_to(sim.case.time.end)
-    fluid = sim.state.kind == 0
+    fluid = sim.state.kind == FLUID
     got = drop_semi_axes(sim.state.position[fluid], sim.state.mass[fluid])
     want = ellipsoid_drop(start, rates, sim.case.time.end)
     return (got - want) / want
@@ -113,7 +114,7 @@ def spin_down(sim):
     worst = 0.0
     for t in [t for t in (0.1, 0.2, 0.4, 0.8) if t <= sim.case.time.end] or [sim.case.time.end]:
         sim.advance_to(t)
-        fluid = sim.state.kind[: sim.state.n_owned] == 0
+        fluid = sim.state.kind[: sim.state.n_owned] == FLUID
         x = sim.state.position[fluid] - centre
         u = sim.state.velocity[fluid]
         r = np.sqrt((x**2).sum(axis=1))
@@ -125,7 +126,7 @@ def spin_down(sim):
 def _mean_velocity(sim, area: float) -> float:
     """The fluid's volume flux along x over `area`: its mean velocity over the whole cell."""
     s, n = sim.state, sim.state.n_owned
-    fluid = s.kind[:n] == 0
+    fluid = s.kind[:n] == FLUID
     return float((s.mass[:n][fluid] / s.density[:n][fluid] * s.velocity[:n][fluid, 0]).sum() / area)
 
 

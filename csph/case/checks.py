@@ -29,8 +29,8 @@ from __future__ import annotations
 import math
 
 from csph.case.derived import derive, wall_layer_count
+from csph.case.geometry import cylinder_bounds
 from csph.case.loader import LoadedCase, format_value
-from csph.scene.curved import cylinder_bounds
 from csph.case.schema import (
     AXES,
     BlockWall,
@@ -45,7 +45,7 @@ from csph.case.schema import (
 )
 from csph.sph.search import search_radius
 
-__all__ = ["check_case", "has_free_surface"]
+__all__ = ["check_case", "has_free_surface", "shifting_detects_surfaces"]
 
 MACH_LIMIT = 0.1
 # more steps than this is a case of absurd scales (a year of simulated time, a nanometre spacing): at a
@@ -859,7 +859,7 @@ def _size_errors(loaded: LoadedCase) -> list[str]:
     import math
     import os
 
-    from csph.engine.state import BYTES_PER_PARTICLE
+    from csph.case.derived import BYTES_PER_PARTICLE
 
     try:
         memory = os.sysconf("SC_PAGE_SIZE") * os.sysconf("SC_PHYS_PAGES")
@@ -910,3 +910,10 @@ def check_case(loaded: LoadedCase) -> tuple[list[str], list[str]]:
             f"time.end = {c.time.end!r}; give values in SI units of a physical scale."
         )
         return errors, []
+
+
+def shifting_detects_surfaces(case: Case) -> bool:
+    """Whether particle shifting leaves particles with a truncated support unshifted, as at a free surface
+    (scheme.particle_shifting.free_surface; auto: where the case has a free surface)."""
+    mode = case.scheme.particle_shifting.free_surface
+    return mode == "divergence" or (mode == "auto" and has_free_surface(case))

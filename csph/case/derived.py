@@ -37,9 +37,26 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from csph.case.schema import Case, FluidBlock, LinearVelocity, RotationVelocity, TaylorGreenVelocity, UniformVelocity
+from csph.case.schema import (
+    Case,
+    FluidBlock,
+    Inlet,
+    LinearVelocity,
+    RotationVelocity,
+    TaylorGreenVelocity,
+    UniformVelocity,
+)
+from csph.sph.kinds import FLUID, RESERVE, WALL
 
-__all__ = ["Derived", "derive", "block_max_speed", "reference_velocity", "reference_length", "lattice_count"]
+__all__ = ["Derived", "derive", "block_max_speed", "reference_velocity", "reference_length", "lattice_count",
+           "acoustic_limit", "viscous_limit", "force_limit", "relaxation_limit", "damped_limit_scale",
+           "counts_by_kind", "bytes_per_particle", "mode_parameters"]
+
+# state, work arrays and neighbour list per particle of a Newtonian run in 3D float64 with h = 1.3 d0, as
+# measured by `csph bench` (765 bytes); bytes_per_particle adds the viscoelastic and corrected-gradient arrays
+BYTES_PER_PARTICLE = 765
+# the same with scheme.precision: float32, measured by `csph bench --precision float32`
+BYTES_PER_PARTICLE_FLOAT32 = 645
 
 # the extrapolated midpoint (time.integrator) is stable on the negative real axis for dt |lambda| <= 2/3: its
 # amplification matrix has the eigenvalue -1 there (tests/test_engine.py); the predictor-corrector's bound is 2
@@ -50,6 +67,88 @@ def damped_limit_scale(integrator: str) -> float:
     """Scale of the viscous and relaxation limits for `integrator` (time.integrator), relative to the
     predictor-corrector's."""
     return EXTRAPOLATED_REAL_AXIS_BOUND / 2.0 if integrator == "extrapolated_midpoint" else 1.0
+
+
+def acoustic_limit(acoustic_factor: float, h: float, sound_speed: float, speed: float = 0.0) -> float:
+    """acoustic_factor h / (c + speed) [s]; speed 0 gives the limit known before the run, the engine passes
+    the measured maximum speed."""
+    return acoustic_factor * h / (sound_speed + speed)
+
+
+def viscous_limit(viscous_factor: float, h: float, kinematic_viscosity: float, integrator: str) -> float:
+    """viscous_factor h^2 / nu [s], scaled by damped_limit_scale(integrator)."""
+    return damped_limit_scale(integrator) * viscous_factor * h**2 / kinematic_viscosity
+
+
+def force_limit(force_factor: float, h: float, acceleration: float) -> float:
+    """force_factor sqrt(h / a) [s] for an acceleration a > 0 (|g| before the run, the measured maximum in it)."""
+    return force_factor * math.sqrt(h / acceleration)
+
+
+def relaxation_limit(fluid, integrator: str) -> float | None:
+    """0.25 of the shortest polymer relaxation time (lambda0s = r lambda0b for XPP), scaled by
+    damped_limit_scale(integrator); None for a Newtonian fluid. The stress update is explicit, so a step
+    must resolve the fastest relaxation."""
+    if fluid.model == "newtonian" or not fluid.modes:
+        return None
+    times = [m.relaxation_time * (m.stretch_ratio if fluid.model == "xpp" and m.stretch_ratio else 1.0)
+             for m in fluid.modes]
+    return 0.25 * damped_limit_scale(integrator) * min(times)
+
+
+def extrapolated_midpoint_cost(limits: dict[str, float]) -> float:
+    """Right-hand-side evaluations of the extrapolated midpoint with these limits, over the
+    predictor-corrector's: the latter's damped limits (viscous, relaxation) are 1 / damped_limit_scale
+    times larger and it evaluates twice a step."""
+    scale = 1.0 / damped_limit_scale("extrapolated_midpoint")
+    pc_step = min(v * (scale if k in ("viscous", "relaxation") else 1.0) for k, v in limits.items())
+    return pc_step / (2.0 * min(limits.values()))
+
+
+def mode_parameters(fluid) -> np.ndarray:
+    """(modes, 5) parameter rows (G0, lambda0b, r, nu, alpha) of a viscoelastic Fluid section."""
+    eta0 = fluid.density * fluid.kinematic_viscosity
+    eta_p = (1.0 - fluid.solvent_ratio) * eta0
+    rows = []
+    for mode in fluid.modes:
+        lam = mode.relaxation_time
+        modulus = mode.modulus if mode.modulus is not None else mode.share * eta_p / lam
+        if fluid.model == "xpp":
+            rows.append((modulus, lam, mode.stretch_ratio, 2.0 / mode.arms, mode.anisotropy))
+        else:
+            rows.append((modulus, lam, 1.0, 0.0, 0.0))
+    return np.asarray(rows, dtype=np.float64)
+
+
+def counts_by_kind(kind) -> dict[str, int]:
+    """Particles of each kind in a `kind` array (csph.sph.kinds), by name; the counts of a scene, a run and
+    `csph validate`."""
+    kind = np.asarray(kind)
+    return {
+        "fluid": int(np.count_nonzero(kind == FLUID)),
+        "wall": int(np.count_nonzero(kind == WALL)),
+        "inlet_reserve": int(np.count_nonzero(kind == RESERVE)),
+    }
+
+
+def bytes_per_particle(case: Case) -> int:
+    """Measured Newtonian figure plus what a viscoelastic or corrected run adds per particle."""
+    extra = 0
+    real = 4 if case.scheme.precision == "float32" else 8
+    if case.fluid.model != "newtonian" and case.fluid.modes:
+        components = 4 if case.dimension == 2 else 6
+        # stress, its rate and its start copy; the log form adds psi's copy at the start of the step
+        arrays = 4 if case.scheme.polymer_stress_form == "log_conformation" else 3
+        extra += arrays * len(case.fluid.modes) * components * real
+    if case.scheme.gradient != "tsph":
+        extra += case.dimension**2 * real + 1  # A^-1 and the branch flag
+    if case.time.integrator == "extrapolated_midpoint":
+        # the rates before the last: acceleration and density rate (and the polymer stress rate)
+        extra += (case.dimension + 1) * real
+        if case.fluid.model != "newtonian" and case.fluid.modes:
+            extra += len(case.fluid.modes) * (4 if case.dimension == 2 else 6) * real
+    base = BYTES_PER_PARTICLE if real == 8 else BYTES_PER_PARTICLE_FLOAT32
+    return int(base) + extra
 
 
 @dataclass(frozen=True)
@@ -194,10 +293,19 @@ def inlet_area(inlet, dim: int) -> float:
     return inlet.size[0] * inlet.size[1]
 
 
+def speed_factor(inlet: Inlet, t: float) -> float:
+    """The profile's factor at time t, zero outside [start, stop)."""
+    if t < inlet.start or (inlet.stop is not None and t >= inlet.stop):
+        return 0.0
+    if not inlet.profile:
+        return 1.0
+    times = [p[0] for p in inlet.profile]
+    values = [p[1] for p in inlet.profile]
+    return float(np.interp(t, times, values))
+
+
 def inlet_volume(inlet, dim: int, t_end: float, samples: int = 2001) -> float:
     """Volume an inlet brings in by t_end, the integral of U(t) A [m^3; 2D m^2]."""
-    from csph.scene.inlets import speed_factor  # the scene's profile, so both agree
-
     base = inlet.velocity if inlet.velocity is not None else inlet.flow_rate / inlet_area(inlet, dim)
     times = [t_end * k / (samples - 1) for k in range(samples)]
     factors = [speed_factor(inlet, t) for t in times]
@@ -243,20 +351,15 @@ def derive(case: Case) -> Derived:
     u, u_src = reference_velocity(case)
     length, l_src = reference_length(case)
 
-    dt_a = t.acoustic_factor * h / c
-    damped = damped_limit_scale(t.integrator)
-    dt_v = damped * t.viscous_factor * h * h / nu
-    dt_f = t.force_factor * math.sqrt(h / g) if g > 0 else None
+    dt_a = acoustic_limit(t.acoustic_factor, h, c)
+    dt_v = viscous_limit(t.viscous_factor, h, nu, t.integrator)
+    dt_f = force_limit(t.force_factor, h, g) if g > 0 else None
     limits = {"acoustic": dt_a, "viscous": dt_v}
     if dt_f is not None:
         limits["force"] = dt_f
-    dt_r = None
+    dt_r = relaxation_limit(case.fluid, t.integrator)
     wi = None
-    if case.fluid.model != "newtonian" and case.fluid.modes:
-        # as the engine's relaxation limit (csph.engine.options.Options.relaxation_limit)
-        times = [m.relaxation_time * (m.stretch_ratio if case.fluid.model == "xpp" and m.stretch_ratio else 1.0)
-                 for m in case.fluid.modes]
-        dt_r = 0.25 * damped * min(times)
+    if dt_r is not None:
         limits["relaxation"] = dt_r
         wi = max(m.relaxation_time for m in case.fluid.modes) * u / length
     binding = min(limits, key=limits.__getitem__)
@@ -264,7 +367,7 @@ def derive(case: Case) -> Derived:
     if t.step is not None:
         dt = t.step
     else:
-        dt = min(t.acoustic_factor * h / (c + u), dt_v, dt_f if dt_f is not None else math.inf,
+        dt = min(acoustic_limit(t.acoustic_factor, h, c, u), dt_v, dt_f if dt_f is not None else math.inf,
                  dt_r if dt_r is not None else math.inf)
     try:
         steps = max(1, math.ceil(t.end / dt * (1 - 1e-12)))

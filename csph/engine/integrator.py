@@ -24,8 +24,9 @@ import math
 import numba as nb
 import numpy as np
 
+from csph.case.derived import acoustic_limit, force_limit
 from csph.physics.log_conformation import polymer_stress_from_log
-from csph.sph.passes import FLUID, RESERVE, WALL
+from csph.sph.kinds import FLUID, RESERVE, WALL
 
 # (MPI) the stale-list flag of the step's reduction: the step's last evaluation ran on a stale list, or an
 # earlier evaluation or the shift did (the reduction takes the larger)
@@ -330,14 +331,13 @@ class PredictorCorrector:
         """Current stability limits: acoustic (with the flow speed), viscous and force."""
         o = self.system.options
         limits = {
-            "acoustic": o.acoustic_factor * o.h / (o.sound_speed + max(self.umax, self.system.wall_speed)),
-            "viscous": o.damped_limit_scale * o.viscous_factor * o.h**2 / o.kinematic_viscosity,
+            "acoustic": acoustic_limit(o.acoustic_factor, o.h, o.sound_speed, max(self.umax, self.system.wall_speed)),
+            "viscous": o.viscous_limit,
         }
         if self.amax > 0:
-            limits["force"] = o.force_factor * math.sqrt(o.h / self.amax)
-        relaxation = o.relaxation_limit()
-        if relaxation is not None:
-            limits["relaxation"] = relaxation
+            limits["force"] = force_limit(o.force_factor, o.h, self.amax)
+        if o.relaxation_limit is not None:
+            limits["relaxation"] = o.relaxation_limit
         return limits
 
     def stable_step(self, limits: dict[str, float] | None = None) -> float:

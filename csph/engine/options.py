@@ -10,11 +10,11 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from csph.case.checks import has_free_surface
-from csph.case.derived import damped_limit_scale
+from csph.case.checks import shifting_detects_surfaces
+from csph.case.derived import mode_parameters, relaxation_limit, viscous_limit
 from csph.case.schema import Case
 from csph.physics.eos import EOS_CODES
-from csph.physics.rheology import MODEL_CODES, XPP, mode_parameters
+from csph.physics.rheology import MODEL_CODES
 from csph.sph.correction import GRADIENT_CODES
 from csph.sph.passes import DIFFUSION_CODES
 from csph.sph.search import SKIN_FRACTION
@@ -61,26 +61,8 @@ class Options:
     shifting_surface_divergence: float  # below it a particle counts as at a free surface and is not shifted
     shifting_corrects_fields: bool  # Taylor-correct velocity, density and polymer stress to the shifted position
     integrator: str = "predictor_corrector"  # time.integrator
-
-    @property
-    def damped_limit_scale(self) -> float:
-        """Scale of the limits set by damped modes (viscous diffusion, polymer relaxation): the integrator's
-        stability bound on the negative real axis, over the predictor-corrector's (which the factors of
-        eq. 34 were set for): 1/3 for the extrapolated midpoint (csph.case.derived)."""
-        return damped_limit_scale(self.integrator)
-
-    @property
-    def support(self) -> float:
-        return 2.0 * self.h
-
-    def relaxation_limit(self) -> float | None:
-        """0.25 of the shortest polymer relaxation time (lambda0s = r lambda0b for XPP): the stress
-        update is explicit, so a step must resolve the fastest relaxation."""
-        if not self.polymer_model:
-            return None
-        p = self.mode_parameters
-        times = p[:, 1] * (p[:, 2] if self.polymer_model == XPP else 1.0)
-        return 0.25 * self.damped_limit_scale * float(times.min())
+    viscous_limit: float = math.inf  # [s] (csph.case.derived.viscous_limit)
+    relaxation_limit: float | None = None  # [s]; None for Newtonian (csph.case.derived.relaxation_limit)
 
     @property
     def viscoelastic(self) -> bool:
@@ -89,27 +71,6 @@ class Options:
     @property
     def body_force_array(self) -> np.ndarray:
         return np.asarray(self.body_force, dtype=np.float64)
-
-    def static_step_limits(self) -> dict[str, float]:
-        """Time-step limits known before the run (paper eq. 34 plus the body-force limit)."""
-        limits = {
-            "acoustic": self.acoustic_factor * self.h / self.sound_speed,
-            "viscous": self.damped_limit_scale * self.viscous_factor * self.h**2 / self.kinematic_viscosity,
-        }
-        relaxation = self.relaxation_limit()
-        if relaxation is not None:
-            limits["relaxation"] = relaxation
-        g = float(np.linalg.norm(self.body_force_array))
-        if g > 0:
-            limits["force"] = self.force_factor * math.sqrt(self.h / g)
-        return limits
-
-
-def shifting_detects_surfaces(case: Case) -> bool:
-    """Whether particle shifting leaves particles with a truncated support unshifted, as at a free surface
-    (scheme.particle_shifting.free_surface; auto: where the case has a free surface)."""
-    mode = case.scheme.particle_shifting.free_surface
-    return mode == "divergence" or (mode == "auto" and has_free_surface(case))
 
 
 def options_from_case(case: Case) -> Options:
@@ -159,4 +120,6 @@ def options_from_case(case: Case) -> Options:
         shifting_surface_divergence=case.dimension - 0.5 if shifting_detects_surfaces(case) else -math.inf,
         shifting_corrects_fields=sch.particle_shifting.form == "fickian" and sch.particle_shifting.correct_fields,
         integrator=case.time.integrator,
+        viscous_limit=viscous_limit(case.time.viscous_factor, h, case.fluid.kinematic_viscosity, case.time.integrator),
+        relaxation_limit=relaxation_limit(case.fluid, case.time.integrator),
     )

@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import numpy as np
 
+from csph.case.derived import counts_by_kind
 from csph.case.schema import Case
 from csph.engine.inflow import Inflow
 from csph.engine.integrator import ExtrapolatedMidpoint, PredictorCorrector
@@ -14,6 +15,7 @@ from csph.engine.wall_motion import WallMotions
 from csph.engine.guard import check_state, local_checks
 from csph.errors import CaseError
 from csph.scene.build import build_scene
+from csph.sph.kinds import FLUID
 from csph.sph.correction import GRADIENT_TSPH
 
 
@@ -70,7 +72,7 @@ class Simulation:
         s = self.state
         if o.gradient_mode == GRADIENT_TSPH:
             return
-        fluid = s.kind[: s.n_owned] == 0
+        fluid = s.kind[: s.n_owned] == FLUID
         comm = self.system.comm
         if comm.any(fluid.any()) and not comm.any(np.any(s.corrected[: s.n_owned] & fluid)):
             c = self.case.scheme
@@ -127,9 +129,9 @@ class Simulation:
         """Particles of the whole run (all ranks) by kind, now."""
         s = self.state
         kind = s.kind[: s.n_owned]
-        local = np.array([np.count_nonzero(kind == code) for code in (0, 1, 2)], dtype=np.int64)
-        total = self.system.comm.sum(local)  # one reduction for the three
-        return {name: int(n) for name, n in zip(("fluid", "wall", "inlet_reserve"), total)}
+        local = counts_by_kind(kind)
+        total = self.system.comm.sum(np.array(list(local.values()), dtype=np.int64))  # one reduction for all
+        return {name: int(n) for name, n in zip(local, total)}
 
     @property
     def particle_count(self) -> int:

@@ -4,13 +4,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from csph.sph.passes import FLUID, WALL
-
-# state, work arrays and neighbour list per particle of a Newtonian run in 3D float64 with h = 1.3 d0, as
-# measured by `csph bench` (765 bytes); `csph validate` adds the viscoelastic and corrected-gradient arrays
-BYTES_PER_PARTICLE = 765
-# the same with scheme.precision: float32, measured by `csph bench --precision float32`
-BYTES_PER_PARTICLE_FLOAT32 = 645
+from csph.sph.kinds import FLUID, WALL
 
 
 class ParticleState:

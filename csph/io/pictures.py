@@ -15,6 +15,8 @@ from pathlib import Path
 
 import numpy as np
 
+from csph.sph.kinds import FLUID, RESERVE, WALL
+
 FIELDS = ("u", "v", "w", "speed", "pressure", "density")
 WALL_POINTS = 8000  # wall particles drawn in a 3D view
 WALL_COLOUR = "0.3"
@@ -58,7 +60,7 @@ def particle_pictures(snapshot: dict, field: str, stem: Path, title: str, spacin
     x = snapshot["position"]
     kind = snapshot["kind"]
     dim = x.shape[1]
-    fluid = kind == 0
+    fluid = kind == FLUID
     values = field_values(snapshot, field) if fluid.any() else np.zeros(len(kind))
     written = []
     rng = np.random.default_rng(0)
@@ -89,12 +91,12 @@ def particle_pictures(snapshot: dict, field: str, stem: Path, title: str, spacin
         f = thin(fluid)
         # walls: a random share of at most WALL_POINTS, dark and translucent, drawn first so that the
         # fluid stays in front; enough points to show the shape of a mould, too few to hide the fluid
-        walls = np.flatnonzero(kind == 1)
+        walls = np.flatnonzero(kind == WALL)
         w = rng.choice(walls, WALL_POINTS, replace=False) if len(walls) > WALL_POINTS else walls
         if len(w):
             ax.scatter(*x[w].T, s=3, c=WALL_COLOUR, alpha=0.25, depthshade=False, label="walls")
         sc = draw_fluid(ax, f, x[f].T, size=2) if len(f) else None
-        r = thin(kind == 2)
+        r = thin(kind == RESERVE)
         if len(r):
             ax.scatter(*x[r].T, s=2, c="k", label="inlet reserve")
         finish(fig, ax, sc)
@@ -115,12 +117,12 @@ def particle_pictures(snapshot: dict, field: str, stem: Path, title: str, spacin
     mid = 0.5 * (ref[:, axis].min() + ref[:, axis].max()) if dim == 3 else 0.0
     near = np.ones(len(x), dtype=bool) if dim == 2 else np.abs(x[:, axis] - mid) <= spacing
     fig, ax = plt.subplots(figsize=(7, 6))
-    w = near & (kind == 1)
+    w = near & (kind == WALL)
     if w.any():
         ax.scatter(x[w, shown[0]], x[w, shown[1]], s=1, c="0.6", label="walls")
     f = near & fluid
     sc = draw_fluid(ax, f, (x[f, shown[0]], x[f, shown[1]]), size=3) if f.any() else None
-    r = near & (kind == 2)
+    r = near & (kind == RESERVE)
     if r.any():
         ax.scatter(x[r, shown[0]], x[r, shown[1]], s=3, c="k", label="inlet reserve")
     finish(fig, ax, sc)

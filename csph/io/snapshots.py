@@ -9,11 +9,12 @@ import numpy as np
 
 from csph import __version__
 from csph.io.atomic import atomic_h5
+from csph.sph.kinds import FLUID, RESERVE, WALL
 
 SNAPSHOT_FIELDS = {
     # name: (unit, description)
     "id": ("1", "global particle id, stable for the whole run"),
-    "kind": ("1", "0 fluid, 1 wall, 2 inlet reserve"),
+    "kind": ("1", f"{FLUID} fluid, {WALL} wall, {RESERVE} inlet reserve"),
     "position": ("m", "particle position"),
     "velocity": ("m/s", "particle velocity"),
     "density": ("kg/m^3", "particle density"),

@@ -26,8 +26,10 @@ import numpy as np
 from csph.errors import CsphError
 from csph.io.output import claim_folder
 from csph.io.snapshots import OPTIONAL_FIELDS, SNAPSHOT_FIELDS, read_snapshot
+from csph.sph.kinds import FLUID, RESERVE, WALL
 
-BLOCKS = ("fluid", "walls", "reservoirs")  # block k holds the particles of kind k
+BLOCKS = ("fluid", "walls", "reservoirs")  # block k holds the particles of kind BLOCK_KINDS[k]
+BLOCK_KINDS = (FLUID, WALL, RESERVE)
 FORMATS = ("vtp", "vtu", "vtkhdf")
 # what can be exported; position is always the points, kind is the block
 EXPORTABLE = tuple(n for n in list(SNAPSHOT_FIELDS) + list(OPTIONAL_FIELDS) if n not in ("position", "kind"))
@@ -68,7 +70,7 @@ def block_arrays(snap: dict, fields, float_type) -> dict[str, tuple[np.ndarray, 
     """Per block: (points (n, 3), {field name: values}) in the export's types."""
     dim = snap["position"].shape[1]
     out = {}
-    for k, block in enumerate(BLOCKS):
+    for k, block in zip(BLOCK_KINDS, BLOCKS):
         rows = np.flatnonzero(snap["kind"] == k)
         points = np.zeros((len(rows), 3), dtype=float_type)
         points[:, :dim] = snap["position"][rows]
@@ -308,10 +310,10 @@ def _export_xml(files, target: Path, fields, float_type, fmt: str, stem: str) ->
 def _export_vtkhdf(files, target: Path, fields, float_type) -> Path:
     # a block is a file when it holds particles at some step (reserves come and go with the inlets);
     # the fluid always is, so that there is a file to open
-    present = _kinds_present(files) | {0}
+    present = _kinds_present(files) | {FLUID}
     writers: dict[str, VtkHdfWriter] = {}
     try:
-        for k, block in enumerate(BLOCKS):
+        for k, block in zip(BLOCK_KINDS, BLOCKS):
             if k in present:
                 writers[block] = VtkHdfWriter(target / f"{block}.vtkhdf", UNITS)
         for path in files:

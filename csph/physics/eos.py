@@ -9,12 +9,15 @@ from __future__ import annotations
 
 
 import numba as nb
-import numpy as np
 
-EOS_LINEAR = 0
-EOS_QUADRATIC = 1
-EOS_TAIT = 2
-EOS_CODES = {"linear": EOS_LINEAR, "quadratic": EOS_QUADRATIC, "tait": EOS_TAIT}
+from csph.physics.eos_inverse import (  # noqa: F401  (re-exported)
+    EOS_CODES,
+    EOS_LINEAR,
+    EOS_QUADRATIC,
+    EOS_TAIT,
+    density_of_pressure,
+    rest_pressure,
+)
 
 
 @nb.njit(cache=True, inline="always")
@@ -40,23 +43,6 @@ def update_pressure(form, density, pressure, kind, fluid_kind, rho0, c, p_b, gam
     for i in nb.prange(n):
         if kind[i] == fluid_kind:
             pressure[i] = pressure_of_density(form, density[i], rho0, c, p_b, gamma)
-
-
-def density_of_pressure(form: int, p, rho0: float, c: float, p_b: float, gamma: float):
-    """Inverse of the equation of state (numpy; used to set up initial states)."""
-    p = np.asarray(p, dtype=float)
-    if form == EOS_LINEAR:
-        return rho0 + (p - p_b) / (c * c)
-    if form == EOS_QUADRATIC:
-        return np.sqrt(2.0 * rho0 * p) / c
-    return rho0 * (1.0 + gamma * (p - p_b) / (rho0 * c * c)) ** (1.0 / gamma)
-
-
-def rest_pressure(form: int, rho0: float, c: float, p_b: float, gamma: float) -> float:
-    """Pressure of fluid at rest at the reference density."""
-    if form == EOS_QUADRATIC:
-        return c * c * rho0 / 2.0
-    return p_b
 
 
 __all__ = ["EOS_CODES", "pressure_of_density", "update_pressure", "density_of_pressure", "rest_pressure"]

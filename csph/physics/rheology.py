@@ -157,16 +157,3 @@ def mode_stress_rate(model, dim, grad_u, tau, params, rate):
     store_stress(dim, rate, r_xx, r_yy, r_zz, r_xy, r_xz, r_yz)
 
 
-def mode_parameters(fluid) -> np.ndarray:
-    """(modes, 5) parameter rows (G0, lambda0b, r, nu, alpha) of a viscoelastic Fluid section."""
-    eta0 = fluid.density * fluid.kinematic_viscosity
-    eta_p = (1.0 - fluid.solvent_ratio) * eta0
-    rows = []
-    for mode in fluid.modes:
-        lam = mode.relaxation_time
-        modulus = mode.modulus if mode.modulus is not None else mode.share * eta_p / lam
-        if fluid.model == "xpp":
-            rows.append((modulus, lam, mode.stretch_ratio, 2.0 / mode.arms, mode.anisotropy))
-        else:
-            rows.append((modulus, lam, 1.0, 0.0, 0.0))
-    return np.asarray(rows, dtype=np.float64)

@@ -23,10 +23,10 @@ from csph.scene.stl import stl_fluid_side, stl_surfaces, stl_wall_particles
 from csph.scene.inlets import cut_wall_holes, inlet_geometry, reservoir_particles
 from csph.scene.curved import annulus_rings, clear_of_cylinder, cylinder_bounds, cylinder_wall_particles
 from csph.scene.region import describe_cavity, describe_wall, enclosed, in_cavity, solid_side
-from csph.case.derived import inlet_peak_speed, motion_displacement, motion_velocity, wall_layer_count
+from csph.case.derived import counts_by_kind, inlet_peak_speed, motion_displacement, motion_velocity, wall_layer_count
 from csph.errors import CaseError
-from csph.physics.eos import EOS_CODES, density_of_pressure, rest_pressure
-from csph.sph.passes import FLUID, RESERVE, WALL
+from csph.physics.eos_inverse import EOS_CODES, density_of_pressure, rest_pressure
+from csph.sph.kinds import FLUID, RESERVE, WALL
 
 AXES = "xyz"
 
@@ -39,7 +39,7 @@ class Scene:
     velocity: np.ndarray  # (n, dim) [m/s]
     density: np.ndarray  # (n,) [kg/m^3]
     mass: np.ndarray  # (n,) [kg]
-    kind: np.ndarray  # (n,) int8: 0 fluid, 1 wall, 2 inlet reserve
+    kind: np.ndarray  # (n,) int8: csph.sph.kinds
     lower: np.ndarray  # (dim,) lower corner of the search region [m]
     upper: np.ndarray  # (dim,) upper corner [m]
     periodic: np.ndarray  # (dim,) bool
@@ -53,11 +53,7 @@ class Scene:
     motions: list | None = None  # the WallMotion of each moving wall, in the order wall_motion numbers them
 
     def __post_init__(self):
-        self.counts = {
-            "fluid": int(np.count_nonzero(self.kind == FLUID)),
-            "wall": int(np.count_nonzero(self.kind == WALL)),
-            "inlet_reserve": int(np.count_nonzero(self.kind == RESERVE)),
-        }
+        self.counts = counts_by_kind(self.kind)
 
     def release_particles(self) -> None:
         """Drop the per-particle arrays once the run's state and measures are set up: the state holds

@@ -12,6 +12,8 @@ import math
 
 import numpy as np
 
+from csph.case.geometry import axis_frame, cylinder_bounds  # noqa: F401  (re-exported)
+
 
 def annulus_rings(outer: float, inner: float, band: float, along: float, stagger: bool = True):
     """Ring particles filling inner < r < outer in the plane.
@@ -43,17 +45,6 @@ def annulus_rings(outer: float, inner: float, band: float, along: float, stagger
             angles.extend(offset + 2.0 * math.pi * np.arange(count) / count)
         areas.extend([band_area / count] * count)
     return np.asarray(radii), np.asarray(angles), np.asarray(areas)
-
-
-def axis_frame(axis) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-    """(e, u, v): unit axis e and two unit vectors u, v spanning the plane normal to it (right-handed)."""
-    e = np.asarray(axis, dtype=float)
-    e = e / np.linalg.norm(e)
-    helper = np.eye(3)[int(np.argmin(np.abs(e)))]
-    u = np.cross(e, helper)
-    u /= np.linalg.norm(u)
-    v = np.cross(e, u)
-    return e, u, v
 
 
 def _lattice_1d(lo: float, hi: float, step: float) -> np.ndarray:
@@ -128,12 +119,3 @@ def clear_of_cylinder(points: np.ndarray, wall, dim: int, d0: float, lower, uppe
     return ~blocked
 
 
-def cylinder_bounds(wall, dim: int) -> tuple[np.ndarray, np.ndarray]:
-    """Bounding box (lower, upper) of a cylinder wall's surface [m]."""
-    centre = np.asarray(wall.centre, dtype=float)
-    if dim == 2 or len(centre) == 2:
-        return centre - wall.radius, centre + wall.radius
-    e, _, _ = axis_frame(wall.axis if wall.axis is not None else [0.0, 0.0, 1.0])
-    top = centre + (wall.height or 0.0) * e
-    reach = wall.radius * np.sqrt(np.clip(1.0 - e * e, 0.0, 1.0))
-    return np.minimum(centre, top) - reach, np.maximum(centre, top) + reach

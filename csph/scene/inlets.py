@@ -16,7 +16,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from csph.case.derived import inlet_area
+from csph.case.derived import inlet_area, speed_factor  # noqa: F401  (speed_factor re-exported)
 from csph.case.schema import Case, Inlet
 from csph.scene.curved import annulus_rings, axis_frame
 
@@ -96,17 +96,6 @@ def inlet_geometry(case: Case, inlet: Inlet) -> InletGeometry:
         half = (0.5 * a, 0.5 * b)
         u, v = u, v
     return InletGeometry(centre, n, offsets, areas, half, (u, v), inlet_layers(case, inlet), inlet_area(inlet, dim))
-
-
-def speed_factor(inlet: Inlet, t: float) -> float:
-    """The profile's factor at time t, zero outside [start, stop)."""
-    if t < inlet.start or (inlet.stop is not None and t >= inlet.stop):
-        return 0.0
-    if not inlet.profile:
-        return 1.0
-    times = [p[0] for p in inlet.profile]
-    values = [p[1] for p in inlet.profile]
-    return float(np.interp(t, times, values))
 
 
 def base_speed(inlet: Inlet, dim: int) -> float:
