@@ -65,6 +65,10 @@ class Options:
     relaxation_limit: float | None = None  # [s]; None for Newtonian (csph.case.derived.relaxation_limit)
 
     @property
+    def support(self) -> float:
+        return 2.0 * self.h
+
+    @property
     def viscoelastic(self) -> bool:
         return self.polymer_model != 0
 
