@@ -457,7 +457,7 @@ def info(
 ) -> None:
     """What a run folder holds: the case, progress and how the run ended, snapshots, every checkpoint and
     whether its checksums hold, the last diagnostics rows, and how to resume."""
-    from csph.io.run_info import run_report
+    from csph.analysis.run_info import run_report
 
     print(run_report(source, tail))
 

@@ -10,7 +10,8 @@ import pytest
 
 from csph.case.loader import load_case
 from csph.engine.simulation import Simulation
-from csph.io.checkpoint import CheckpointError, read_checkpoint, restore_simulation, write_checkpoint
+from csph.engine.restore import restore_simulation
+from csph.io.checkpoint import CheckpointError, read_checkpoint, write_checkpoint
 from tests.test_inlets import slot_case
 from tests.test_curved import loaded
 

@@ -202,7 +202,7 @@ def test_csph_info_reports_the_contact_point_from_the_landing_on():
     within 2 % of its largest) to the end: median, amplitude and largest, in mm and in inlet widths."""
     from types import SimpleNamespace
 
-    from csph.io.run_info import _jet_lines
+    from csph.analysis.run_info import _jet_lines
 
     time = np.round(np.arange(0.0, 0.451, 0.01), 6)
     length = np.minimum(time / 0.06, 1.0) * 0.07

@@ -718,7 +718,6 @@ def test_inlet_reserves_carry_no_extra_stress_and_no_polymer_stress_rate():
     """A reserve row lists only its fluid neighbours, so it has no velocity gradient of its own: its extra stress
     and polymer-stress rates are zero, whatever its rows held before (after a sort they hold another
     particle's), since the fluid beside the inlet reads the one and a released layer's first half step the other."""
-    from csph.physics import log_conformation
     from csph.physics.rheology import XPP
     from csph.sph import polymer
 
@@ -733,7 +732,7 @@ def test_inlet_reserves_carry_no_extra_stress_and_no_polymer_stress_rate():
     params = np.array([[1.0, 0.01, 0.8, 1.0, 0.1]])  # G0, lambda0b, r, 2 / arms, alpha
     stress = np.zeros((n, 1, 4))
     for rates, state in ((polymer.polymer_stress_rates, stress),
-                         (log_conformation.log_conformation_rates, np.zeros((n, 1, 4)))):
+                         (polymer.log_conformation_rates, np.zeros((n, 1, 4)))):
         rate = np.full((n, 1, 4), np.nan)
         rates(XPP, gradient, state, params, kind, n, rate)
         assert np.all(rate[kind != passes.FLUID] == 0.0), rates.__name__

@@ -25,8 +25,8 @@ import numba as nb
 import numpy as np
 
 from csph.case.derived import acoustic_limit, force_limit
-from csph.physics.log_conformation import polymer_stress_from_log
 from csph.sph.kinds import FLUID, RESERVE, WALL
+from csph.sph.polymer import polymer_stress_from_log
 
 # (MPI) the stale-list flag of the step's reduction: the step's last evaluation ran on a stale list, or an
 # earlier evaluation or the shift did (the reduction takes the larger)

@@ -212,7 +212,7 @@ def restart_run(run_or_checkpoint: Path, overrides=(), progress: bool = True,
                 max_wall_time: float | None = None, comm=None) -> Path:
     """Continue a run from a checkpoint in its run folder; only ALLOWED_ON_RESTART may change (`overrides`)."""
     from csph.case.loader import load_case_text
-    from csph.io.checkpoint import restore_simulation
+    from csph.engine.restore import restore_simulation
 
     comm = comm or SerialCommunicator()
     checkpoint = latest_checkpoint(run_or_checkpoint)

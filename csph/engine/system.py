@@ -9,7 +9,6 @@ import numpy as np
 from csph.engine.options import Options
 from csph.engine.state import ParticleState
 from csph.parallel.serial import SerialCommunicator
-from csph.physics import log_conformation
 from csph.physics.eos import rest_pressure, update_pressure
 from csph.physics.rheology import stress_components
 from csph.sph import passes, polymer
@@ -21,7 +20,8 @@ from csph.sph.stress_momentum import stress_momentum_kernel
 from csph.sph.stress_rates import stress_rates_kernel
 from csph.sph.wall_values import wall_values_kernel
 from csph.sph.neighbours import NeighbourGrid, NeighbourList
-from csph.sph.passes import DIFFUSION_DELTA, FLUID
+from csph.sph.kinds import FLUID
+from csph.sph.passes import DIFFUSION_DELTA
 from csph.sph.shifting import (apply_field_increments, apply_shift, largest_norm, shifted_field_increments,
                                shifting_displacement)
 
@@ -249,7 +249,7 @@ class System:
                                  du, drho, dpolymer)
         apply_field_increments(s.velocity, s.density, polymer, du, drho, dpolymer, n, self._shift_moduli)
         if o.viscoelastic and o.log_conformation:
-            log_conformation.polymer_stress_from_log(s.log_conformation, o.mode_parameters, s.kind, n,
+            polymer.polymer_stress_from_log(s.log_conformation, o.mode_parameters, s.kind, n,
                                                      s.polymer_stress)
 
     def evaluate(self):
@@ -369,7 +369,7 @@ class System:
                                     else ("extra_stress",))
             self._momentum_pass()
         if o.log_conformation:
-            log_conformation.log_conformation_rates(o.polymer_model, s.velocity_gradient, s.log_conformation,
+            polymer.log_conformation_rates(o.polymer_model, s.velocity_gradient, s.log_conformation,
                                                     o.mode_parameters, s.kind, n, s.polymer_stress_rate)
         else:
             polymer.polymer_stress_rates(o.polymer_model, s.velocity_gradient, s.polymer_stress, o.mode_parameters,

@@ -30,7 +30,6 @@ import math
 import numba as nb
 
 from csph.physics.rheology import P_MODULUS, P_RELAXATION, XPP, store_stress, stress_tensor, xpp_relaxation
-from csph.sph.kinds import FLUID
 
 @nb.njit(cache=True, inline="always")
 def _rotation(app, aqq, apq):
@@ -231,30 +230,3 @@ def log_from_stress(dim, tau, modulus, psi):
     pxx, pyy, pzz, pxy, pxz, pyz = _rotate_back(v00, v01, v02, v10, v11, v12, v20, v21, v22,
                                                 m0, m1, m2, 0.0, 0.0, 0.0)
     store_stress(dim, psi, pxx, pyy, pzz, pxy, pxz, pyz)
-
-
-@nb.njit(cache=True, parallel=True)
-def log_conformation_rates(model, velocity_gradient, log_conformation, params, kind, n_owned, rate):
-    """d(psi)/dt of every mode of every fluid particle; zero for the rest (as csph.sph.polymer's
-    polymer_stress_rates)."""
-    dim = int(math.sqrt(velocity_gradient.shape[1]) + 0.5)
-    modes = log_conformation.shape[1]
-    for i in nb.prange(n_owned):
-        if kind[i] != FLUID:
-            rate[i] = 0.0
-            continue
-        for m in range(modes):
-            log_conformation_rate(model, dim, velocity_gradient[i], log_conformation[i, m], params[m], rate[i, m])
-
-
-@nb.njit(cache=True, parallel=True)
-def polymer_stress_from_log(log_conformation, params, kind, n_owned, polymer_stress):
-    """tau = G0 (exp(psi) - I) of every mode of every fluid particle (walls take theirs by eq. 35)."""
-    comps = log_conformation.shape[2]
-    dim = 3 if comps == 6 else 2
-    modes = log_conformation.shape[1]
-    for i in nb.prange(n_owned):
-        if kind[i] != FLUID:
-            continue
-        for m in range(modes):
-            stress_from_log(dim, log_conformation[i, m], params[m, P_MODULUS], polymer_stress[i, m])

@@ -14,7 +14,8 @@ import math
 import numba as nb
 import numpy as np
 
-from csph.physics.rheology import mode_stress_rate, stress_tensor
+from csph.physics.log_conformation import log_conformation_rate, stress_from_log
+from csph.physics.rheology import P_MODULUS, mode_stress_rate, stress_tensor
 from csph.sph.kinds import FLUID, WALL
 
 
@@ -92,3 +93,30 @@ def conformation_check(polymer_stress, params, velocity_gradient, kind, n_owned)
                         s2 += dpq * dpq
                 return i, m, params[m, 1] * math.sqrt(2.0 * s2)
     return -1, -1, 0.0
+
+
+@nb.njit(cache=True, parallel=True)
+def log_conformation_rates(model, velocity_gradient, log_conformation, params, kind, n_owned, rate):
+    """d(psi)/dt of every mode of every fluid particle; zero for the rest (as csph.sph.polymer's
+    polymer_stress_rates)."""
+    dim = int(math.sqrt(velocity_gradient.shape[1]) + 0.5)
+    modes = log_conformation.shape[1]
+    for i in nb.prange(n_owned):
+        if kind[i] != FLUID:
+            rate[i] = 0.0
+            continue
+        for m in range(modes):
+            log_conformation_rate(model, dim, velocity_gradient[i], log_conformation[i, m], params[m], rate[i, m])
+
+
+@nb.njit(cache=True, parallel=True)
+def polymer_stress_from_log(log_conformation, params, kind, n_owned, polymer_stress):
+    """tau = G0 (exp(psi) - I) of every mode of every fluid particle (walls take theirs by eq. 35)."""
+    comps = log_conformation.shape[2]
+    dim = 3 if comps == 6 else 2
+    modes = log_conformation.shape[1]
+    for i in nb.prange(n_owned):
+        if kind[i] != FLUID:
+            continue
+        for m in range(modes):
+            stress_from_log(dim, log_conformation[i, m], params[m, P_MODULUS], polymer_stress[i, m])
