@@ -28,7 +28,7 @@ from __future__ import annotations
 
 import math
 
-from csph.case.derived import derive, wall_layer_count
+from csph.case.derived import derive, estimated_particles, wall_layer_count
 from csph.case.geometry import cylinder_bounds
 from csph.case.loader import LoadedCase, format_value
 from csph.case.schema import (
@@ -818,39 +818,6 @@ def _warnings(loaded: LoadedCase, derived) -> list[str]:
                     )
                 )
     return out
-
-
-def estimated_particles(case: Case) -> tuple[float, float]:
-    """(fluid, wall) particle counts the scene builder will make, roughly and from above: fluid blocks
-    by their bounding boxes, box and cylinder walls by their area times the layers. Plane and STL walls
-    are left out (bounded by the other geometry)."""
-    import math
-
-    d0 = case.particles.spacing
-    dim = case.dimension
-    layers = case.wall_particles.layers
-    if layers == "auto":
-        layers = math.ceil(2.0 * case.particles.smoothing_ratio) + 1
-    fluid = sum(_volume(b.min, b.max) / d0**dim for b in case.fluid_blocks)
-    wall = 0.0
-    for w in case.walls:
-        if isinstance(w, BoxWall):
-            extent = [hi - lo + 2 * layers * d0 for lo, hi in zip(w.min, w.max)]
-            if dim == 2:
-                area = 2 * (extent[0] + extent[1])
-            else:
-                area = 2 * (extent[0] * extent[1] + extent[1] * extent[2] + extent[0] * extent[2])
-            wall += area * layers / d0 ** (dim - 1)
-        elif isinstance(w, CylinderWall):
-            rim = 2 * math.pi * (w.radius + layers * d0)
-            if dim == 2:
-                wall += rim * layers / d0
-            else:
-                ends = 2 * math.pi * (w.radius + layers * d0) ** 2
-                wall += (rim * (w.height or 0.0) + ends) * layers / d0**2
-        elif isinstance(w, BlockWall):
-            wall += _volume(w.min, w.max) / d0**dim
-    return fluid, wall
 
 
 def _size_errors(loaded: LoadedCase) -> list[str]:

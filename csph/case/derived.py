@@ -38,7 +38,10 @@ from dataclasses import dataclass
 import numpy as np
 
 from csph.case.schema import (
+    BlockWall,
+    BoxWall,
     Case,
+    CylinderWall,
     FluidBlock,
     Inlet,
     LinearVelocity,
@@ -50,7 +53,7 @@ from csph.sph.kinds import FLUID, RESERVE, WALL
 
 __all__ = ["Derived", "derive", "block_max_speed", "reference_velocity", "reference_length", "lattice_count",
            "acoustic_limit", "viscous_limit", "force_limit", "relaxation_limit", "damped_limit_scale",
-           "counts_by_kind", "bytes_per_particle", "mode_parameters"]
+           "counts_by_kind", "estimated_particles", "bytes_per_particle", "mode_parameters"]
 
 # state, work arrays and neighbour list per particle of a Newtonian run in 3D float64 with h = 1.3 d0, as
 # measured by `csph bench` (765 bytes); bytes_per_particle adds the viscoelastic and corrected-gradient arrays
@@ -118,6 +121,37 @@ def mode_parameters(fluid) -> np.ndarray:
         else:
             rows.append((modulus, lam, 1.0, 0.0, 0.0))
     return np.asarray(rows, dtype=np.float64)
+
+
+def estimated_particles(case: Case) -> tuple[float, float]:
+    """(fluid, wall) particle counts the scene builder will make, roughly and from above: fluid blocks
+    by their bounding boxes, box and cylinder walls by their area times the layers. Plane and STL walls
+    are left out (bounded by the other geometry)."""
+    d0 = case.particles.spacing
+    dim = case.dimension
+    layers = case.wall_particles.layers
+    if layers == "auto":
+        layers = math.ceil(2.0 * case.particles.smoothing_ratio) + 1
+    fluid = sum(math.prod(hi - lo for lo, hi in zip(b.min, b.max)) / d0**dim for b in case.fluid_blocks)
+    wall = 0.0
+    for w in case.walls:
+        if isinstance(w, BoxWall):
+            extent = [hi - lo + 2 * layers * d0 for lo, hi in zip(w.min, w.max)]
+            if dim == 2:
+                area = 2 * (extent[0] + extent[1])
+            else:
+                area = 2 * (extent[0] * extent[1] + extent[1] * extent[2] + extent[0] * extent[2])
+            wall += area * layers / d0 ** (dim - 1)
+        elif isinstance(w, CylinderWall):
+            rim = 2 * math.pi * (w.radius + layers * d0)
+            if dim == 2:
+                wall += rim * layers / d0
+            else:
+                ends = 2 * math.pi * (w.radius + layers * d0) ** 2
+                wall += (rim * (w.height or 0.0) + ends) * layers / d0**2
+        elif isinstance(w, BlockWall):
+            wall += math.prod(hi - lo for lo, hi in zip(w.min, w.max)) / d0**dim
+    return fluid, wall
 
 
 def counts_by_kind(kind) -> dict[str, int]:
