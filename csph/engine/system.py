@@ -20,7 +20,7 @@ from csph.sph.stress_momentum import stress_momentum_kernel
 from csph.sph.stress_rates import stress_rates_kernel
 from csph.sph.wall_values import wall_values_kernel
 from csph.sph.neighbours import NeighbourGrid, NeighbourList
-from csph.sph.kinds import FLUID
+from csph.sph.kinds import FLUID, RESERVE, WALL
 from csph.sph.passes import DIFFUSION_DELTA
 from csph.sph.shifting import (apply_field_increments, apply_shift, largest_norm, shifted_field_increments,
                                shifting_displacement)
@@ -55,7 +55,7 @@ class System:
                                            options.background_pressure, options.tait_exponent)
         # walls and inlet reserves take their pressure (and ghost velocity) from the fluid
         # (on every rank alike: a rank with no wall of its own still reads its halo's walls)
-        self.has_walls = self.comm.any(bool(np.any((state.kind == passes.WALL) | (state.kind == passes.RESERVE))))
+        self.has_walls = self.comm.any(bool(np.any((state.kind == WALL) | (state.kind == RESERVE))))
         if options.diffusion_form == DIFFUSION_DELTA:
             state.enable_density_gradient()
         # paper eq. (17): solvent stress from the velocity gradient; else Morris's Laplacian form, and with

@@ -7,7 +7,8 @@ from pathlib import Path
 
 import numpy as np
 
-from csph.sph.passes import FLUID, RESERVE, WALL
+from csph.case.derived import counts_by_kind
+from csph.sph.kinds import FLUID
 
 COLUMNS = [
     ("step", "1"), ("time", "s"), ("dt", "s"), ("n_fluid", "1"), ("n_wall", "1"), ("n_inlet_reserve", "1"),
@@ -26,10 +27,11 @@ def measure(state, rest_density: float) -> dict:
     speed2 = np.einsum("ij,ij->i", v, v)
     mom = (m[:, None] * v).sum(axis=0) if len(m) else np.zeros(state.dim)
     rho = state.density[:n][fluid]
+    counts = counts_by_kind(kind)
     return {
-        "n_fluid": int(fluid.sum()),
-        "n_wall": int((kind == WALL).sum()),
-        "n_inlet_reserve": int((kind == RESERVE).sum()),
+        "n_fluid": counts["fluid"],
+        "n_wall": counts["wall"],
+        "n_inlet_reserve": counts["inlet_reserve"],
         # fluid particles on the corrected (KGC) gradient branch; the rest use plain SPH
         "n_fluid_corrected": int(np.count_nonzero(state.corrected[:n] & fluid)) if len(state.corrected) else 0,
         "kinetic_energy": float(0.5 * (m * speed2).sum()),

@@ -26,7 +26,6 @@ from __future__ import annotations
 import math
 
 import numba as nb
-import numpy as np
 
 OLDROYD_B = 1
 XPP = 2
