@@ -1,4 +1,7 @@
-"""Numbers that follow from a validated case: resolution, time-step limits, Re and Mach.
+"""Numbers that follow from a validated case: resolution, time-step and relaxation limits, Re and Mach,
+particle counts (estimated, and by kind of a built scene or state), memory per particle and the
+polymer modes' parameter rows. numpy and the standard library only: `csph validate`, the scene builder,
+the engine and io share these formulas without importing numba.
 
 Time-step limits (paper eq. 34), with h = smoothing_ratio * spacing, c the sound speed,
 nu the kinematic viscosity and g = |body_force|:
@@ -6,6 +9,7 @@ nu the kinematic viscosity and g = |body_force|:
     acoustic  dt_a = acoustic_factor * h / c
     viscous   dt_v = viscous_factor * h^2 / nu
     force     dt_f = force_factor * sqrt(h / g)        (only when g > 0)
+    relaxation dt_r = 0.25 * min(lambda0s)             (viscoelastic; lambda0s = r lambda0b for XPP)
 
 With `time.integrator: extrapolated_midpoint` the limits set by damped modes (viscous, and the
 relaxation limit of a polymer) are a third of these: its stability bound on the negative real axis,
