@@ -28,9 +28,9 @@ from __future__ import annotations
 
 import math
 
-from csph.case.derived import derive, wall_layer_count
+from csph.case.derived import derive, estimated_particles, wall_layer_count
+from csph.case.geometry import cylinder_bounds
 from csph.case.loader import LoadedCase, format_value
-from csph.scene.curved import cylinder_bounds
 from csph.case.schema import (
     AXES,
     BlockWall,
@@ -45,7 +45,7 @@ from csph.case.schema import (
 )
 from csph.sph.search import search_radius
 
-__all__ = ["check_case", "has_free_surface"]
+__all__ = ["check_case", "has_free_surface", "shifting_detects_surfaces"]
 
 MACH_LIMIT = 0.1
 # more steps than this is a case of absurd scales (a year of simulated time, a nanometre spacing): at a
@@ -820,46 +820,13 @@ def _warnings(loaded: LoadedCase, derived) -> list[str]:
     return out
 
 
-def estimated_particles(case: Case) -> tuple[float, float]:
-    """(fluid, wall) particle counts the scene builder will make, roughly and from above: fluid blocks
-    by their bounding boxes, box and cylinder walls by their area times the layers. Plane and STL walls
-    are left out (bounded by the other geometry)."""
-    import math
-
-    d0 = case.particles.spacing
-    dim = case.dimension
-    layers = case.wall_particles.layers
-    if layers == "auto":
-        layers = math.ceil(2.0 * case.particles.smoothing_ratio) + 1
-    fluid = sum(_volume(b.min, b.max) / d0**dim for b in case.fluid_blocks)
-    wall = 0.0
-    for w in case.walls:
-        if isinstance(w, BoxWall):
-            extent = [hi - lo + 2 * layers * d0 for lo, hi in zip(w.min, w.max)]
-            if dim == 2:
-                area = 2 * (extent[0] + extent[1])
-            else:
-                area = 2 * (extent[0] * extent[1] + extent[1] * extent[2] + extent[0] * extent[2])
-            wall += area * layers / d0 ** (dim - 1)
-        elif isinstance(w, CylinderWall):
-            rim = 2 * math.pi * (w.radius + layers * d0)
-            if dim == 2:
-                wall += rim * layers / d0
-            else:
-                ends = 2 * math.pi * (w.radius + layers * d0) ** 2
-                wall += (rim * (w.height or 0.0) + ends) * layers / d0**2
-        elif isinstance(w, BlockWall):
-            wall += _volume(w.min, w.max) / d0**dim
-    return fluid, wall
-
-
 def _size_errors(loaded: LoadedCase) -> list[str]:
     """A case that cannot fit in this machine's memory (usually coordinates in mm read as m, or a
     spacing in m read as mm) is refused before the builder tries to allocate it."""
     import math
     import os
 
-    from csph.engine.state import BYTES_PER_PARTICLE
+    from csph.case.derived import BYTES_PER_PARTICLE
 
     try:
         memory = os.sysconf("SC_PAGE_SIZE") * os.sysconf("SC_PHYS_PAGES")
@@ -910,3 +877,10 @@ def check_case(loaded: LoadedCase) -> tuple[list[str], list[str]]:
             f"time.end = {c.time.end!r}; give values in SI units of a physical scale."
         )
         return errors, []
+
+
+def shifting_detects_surfaces(case: Case) -> bool:
+    """Whether particle shifting leaves particles with a truncated support unshifted, as at a free surface
+    (scheme.particle_shifting.free_surface; auto: where the case has a free surface)."""
+    mode = case.scheme.particle_shifting.free_surface
+    return mode == "divergence" or (mode == "auto" and has_free_surface(case))
