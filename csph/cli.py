@@ -202,16 +202,12 @@ def _human_bytes(n: float) -> str:
     return f"{n:.1f} GiB"
 
 
-def _particle_counts(case) -> tuple[dict[str, int] | None, list[str]]:
-    """Counts by kind from the scene builder, and its notes; None if the builder is not there."""
+def _particle_counts(case) -> tuple[dict[str, int], list[str]]:
+    """Counts by kind from the scene builder, and its notes."""
     import numpy as np
 
-    try:
-        from csph.scene.build import build_scene
-    except ModuleNotFoundError as e:
-        if e.name and (e.name == "csph.scene" or e.name.startswith("csph.scene.")):
-            return None, []
-        raise
+    from csph.scene.build import build_scene
+
     scene = build_scene(case)
     kind = np.asarray(scene.kind)
     counts = {
@@ -270,18 +266,14 @@ def validate(case: CaseArgument, set_: SetOption = None) -> None:
     if loaded.overrides:
         row("overrides", " ".join(f"--set {o}" for o in loaded.overrides))
     row("dimension", f"{c.dimension}D")
-    if counts is not None:
-        total = sum(counts.values())
-        row("particles", ", ".join(f"{k} {v:,}" for k, v in counts.items()) + f"; total {total:,}")
-    else:
-        total = d.estimated_fluid_particles
-        row("particles", f"fluid about {total:,} (walls not counted: the scene builder is not available)")
+    total = sum(counts.values())
+    row("particles", ", ".join(f"{k} {v:,}" for k, v in counts.items()) + f"; total {total:,}")
     mean_particles = float(total)  # over the run, for its time: inflow adds to it below
     if c.inlets:
         from csph.case.derived import inlet_volume
 
         injected = sum(inlet_volume(i, c.dimension, c.time.end) for i in c.inlets) / d.d0**c.dimension
-        fluid_now = counts["fluid"] if counts is not None else d.estimated_fluid_particles
+        fluid_now = counts["fluid"]
         row("inflow", f"about {injected:,.0f} fluid particles injected by t = {_s(c.time.end)} s: "
             f"about {fluid_now + injected:,.0f} fluid at the end")
         total += int(injected)

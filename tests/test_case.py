@@ -18,99 +18,14 @@ from csph.case.derived import derive
 from csph.case.loader import LoadedCase, load_case, load_case_text, parse_yaml_value
 from csph.case.schema import Case, json_schema
 from csph.errors import CaseError
+from tests.helpers import LINE, VALID, VALID_TEXT, case_errors, dump, edit, with_
 
 ROOT = Path(__file__).resolve().parents[1]
-
-# A small valid 2D case: a box tank open at the top, half full of water.
-VALID = {
-    "name": "tank",
-    "dimension": 2,
-    "particles": {"spacing": 0.05, "smoothing_ratio": 1.3},
-    "fluid": {"density": 1000.0, "kinematic_viscosity": 1.0e-6},
-    "equation_of_state": {"form": "linear", "sound_speed": 40.0},
-    "time": {"end": 0.5},
-    "body_force": [0.0, -9.81],
-    "walls": [{"type": "box", "min": [0.0, 0.0], "max": [1.0, 1.0], "open": ["+y"]}],
-    "fluid_blocks": [{"min": [0.0, 0.0], "max": [1.0, 0.5]}],
-    "output": {"every": 0.1},
-}
-
-# The same case written by hand, to know the lines of its values.
-VALID_TEXT = """\
-name: tank
-dimension: 2
-particles:
-  spacing: 0.05
-  smoothing_ratio: 1.3
-fluid:
-  density: 1000.0
-  kinematic_viscosity: 1.0e-6
-equation_of_state:
-  form: linear
-  sound_speed: 40.0
-time:
-  end: 0.5
-body_force: [0.0, -9.81]
-walls:
-  - type: box
-    min: [0.0, 0.0]
-    max: [1.0, 1.0]
-    open: [+y]
-fluid_blocks:
-  - min: [0.0, 0.0]
-    max: [1.0, 0.5]
-output:
-  every: 0.1
-"""
-LINE = {  # line numbers of VALID_TEXT
-    "particles": 3,
-    "spacing": 4,
-    "fluid": 6,
-    "density": 7,
-    "viscosity": 8,
-    "sound_speed": 11,
-    "time": 12,
-    "end": 13,
-    "walls0": 16,
-    "walls0.max": 18,
-    "block0": 21,
-    "block0.max": 22,
-}
-
-
-def dump(data: dict) -> str:
-    return yaml.safe_dump(data, sort_keys=False)
-
 
 def errors_of(text: str, overrides=(), name="case.yaml") -> list[str]:
     with pytest.raises(CaseError) as info:
         load_case_text(text, name, overrides)
     return info.value.messages
-
-
-def case_errors(data: dict, overrides=()) -> list[str]:
-    """Errors from loading, or else from the checks."""
-    try:
-        loaded = load_case_text(dump(data), "case.yaml", overrides)
-    except CaseError as e:
-        return e.messages
-    return check_case(loaded)[0]
-
-
-def edit(text: str, old: str, new: str) -> str:
-    assert text.count(old) == 1, old
-    return text.replace(old, new)
-
-
-def with_(path: str, value) -> dict:
-    """VALID with one dotted path set."""
-    data = copy.deepcopy(VALID)
-    keys = [int(k) if k.isdigit() else k for k in path.split(".")]
-    cur = data
-    for k in keys[:-1]:
-        cur = cur[k]
-    cur[keys[-1]] = value
-    return data
 
 
 # ---------------------------------------------------------------------------------------------

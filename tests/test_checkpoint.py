@@ -11,8 +11,7 @@ import pytest
 from csph.case.loader import load_case
 from csph.engine.simulation import Simulation
 from csph.io.checkpoint import CheckpointError, read_checkpoint, restore_simulation, write_checkpoint
-from tests.test_inlets import slot_case
-from tests.test_curved import loaded
+from tests.helpers import loaded, slot_case
 
 CASES = Path(__file__).resolve().parents[1] / "cases"
 
@@ -333,8 +332,7 @@ def test_a_kill_during_a_checkpoint_write_leaves_the_earlier_ones_intact(tmp_pat
         from pathlib import Path
         from csph.engine.simulation import Simulation
         from csph.io.checkpoint import write_checkpoint
-        from tests.test_inlets import slot_case
-        from tests.test_curved import loaded
+        from tests.helpers import loaded, slot_case
         sim = Simulation(loaded(slot_case()).case)
         out = Path({str(tmp_path)!r})
         write_checkpoint(out / "first.h5", sim, "name: x\\n")

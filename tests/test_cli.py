@@ -15,10 +15,7 @@ from csph import __version__
 from csph.cli import app
 from csph.errors import OutputError, SimulationError
 
-try:  # tests/ is a package
-    from .test_case import LINE, VALID, VALID_TEXT, dump, edit, with_
-except ImportError:  # tests/ holds plain modules
-    from test_case import LINE, VALID, VALID_TEXT, dump, edit, with_
+from tests.helpers import LINE, VALID, VALID_TEXT, dump, edit, with_
 
 runner = CliRunner()
 
@@ -354,15 +351,26 @@ def test_validate_all_problems_at_once(case_file):
 
 
 def test_validate_data_dump_round_trip(case_file):
+    """VALID dumped to YAML validates; the validated case, dumped (resolved_yaml) and loaded back, is the same
+    Case with VALID's values; and the dumped text validates again with the same report."""
+    from csph.case.loader import load_case, load_case_text
+    from csph.case.schema import Case
+
     p = case_file(dump(VALID))
-    assert invoke("validate", p).exit_code == 0
-
-
-def test_validate_without_scene_builder(case_file, monkeypatch):
-    monkeypatch.setitem(sys.modules, "csph.scene.build", None)  # as if the module were not there
-    result = invoke("validate", case_file())
-    assert result.exit_code == 0, result.output
-    assert "fluid about 200" in result.stdout
+    first = invoke("validate", p)
+    assert first.exit_code == 0, first.output
+    validated = load_case(p, []).case
+    assert validated == Case.model_validate(VALID)
+    text = load_case(p, []).resolved_yaml()
+    back = load_case_text(text, "resolved.yaml", []).case
+    assert back == validated
+    assert back.model_dump(mode="json") == validated.model_dump(mode="json")
+    assert back.name == "tank" and back.particles.spacing == 0.05 and list(back.body_force) == [0.0, -9.81]
+    q = case_file(text, "resolved.yaml")
+    again = invoke("validate", q)
+    assert again.exit_code == 0, again.output
+    # the same report, but for the file's name
+    assert again.stdout.replace(str(q), "FILE") == first.stdout.replace(str(p), "FILE")
 
 
 def test_bench_measures_a_small_box():

@@ -6,13 +6,12 @@ import math
 
 import numpy as np
 import pytest
-import yaml
 
-from csph.case.checks import check_case, has_free_surface
-from csph.case.loader import load_case_text
+from csph.case.checks import has_free_surface
 from csph.errors import CaseError
 from csph.scene.build import build_scene
 from csph.scene.curved import annulus_rings, cylinder_wall_particles
+from tests.helpers import errors, loaded
 
 
 def spin_case(**changes) -> dict:
@@ -30,17 +29,6 @@ def spin_case(**changes) -> dict:
     }
     data.update(changes)
     return data
-
-
-def loaded(data):
-    return load_case_text(yaml.safe_dump(data), "case.yaml", [])
-
-
-def errors(data):
-    try:
-        return check_case(loaded(data))[0]
-    except CaseError as e:
-        return e.messages
 
 
 @pytest.mark.parametrize("outer,inner,band", [(1.0, 0.0, 0.05), (1.0, 0.3, 0.05), (0.37, 0.0, 0.05), (2.0, 1.9, 0.03)])

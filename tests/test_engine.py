@@ -214,7 +214,7 @@ def test_the_walls_past_the_active_rows_change_nothing(monkeypatch):
 
 def test_wall_polymer_stress_is_the_shepard_average_of_eq_35():
     from csph.sph.wall_values import wall_values_kernel
-    from tests.test_passes import particle_set
+    from tests.helpers import particle_set
 
     s = particle_set(2, False)
     n = len(s["kind"])

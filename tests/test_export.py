@@ -17,7 +17,7 @@ from typer.testing import CliRunner
 from csph.cli import app
 from csph.io.snapshots import read_snapshot
 from csph.io.vtk_export import BLOCKS, block_arrays
-from tests.test_inlets import slot_case
+from tests.helpers import slot_case
 
 runner = CliRunner()
 

@@ -19,7 +19,7 @@ from typer.testing import CliRunner
 from csph.cli import app
 from csph.io.checkpoint import FORMAT_VERSION, WRITER_MPIO, read_checkpoint
 from csph.io.snapshots import read_snapshot
-from tests.test_inlets import slot_case
+from tests.helpers import slot_case
 
 runner = CliRunner()
 ROOT = Path(__file__).resolve().parents[1]

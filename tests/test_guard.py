@@ -16,8 +16,7 @@ from csph.engine.guard import BlowUp
 from csph.engine.simulation import Simulation
 from csph.io.checkpoint import read_checkpoint
 from csph.io.snapshots import read_snapshot
-from tests.test_curved import loaded
-from tests.test_inlets import slot_case
+from tests.helpers import loaded, slot_case
 
 CASES = Path(__file__).resolve().parents[1] / "cases"
 

@@ -10,26 +10,7 @@ import pytest
 from csph.engine.simulation import Simulation
 from csph.scene.build import build_scene
 from csph.errors import CaseError
-from tests.test_curved import errors, loaded
-
-D0 = 1e-3
-
-
-def slot_case(**inlet):
-    spec = {"shape": "circle", "centre": [0.02, 0.05], "direction": [0, -1], "diameter": 0.006, "velocity": 0.5}
-    spec.update(inlet)
-    return {
-        "name": "slot", "dimension": 2,
-        "particles": {"spacing": D0},
-        "fluid": {"density": 1000.0, "kinematic_viscosity": 1e-3},
-        "equation_of_state": {"form": "linear", "sound_speed": 20.0},
-        "time": {"end": 0.05},
-        "body_force": [0.0, -9.81],
-        "walls": [{"type": "box", "min": [0.0, 0.0], "max": [0.04, 0.05], "open": ["+y"]}],
-        "inlets": [spec],
-        "output": {"every": 0.01},
-    }
-
+from tests.helpers import D0, box_surface, errors, loaded, slot_case
 
 def nozzle_case(dim3_inlet: dict, walls=None):
     return {
@@ -269,8 +250,6 @@ def test_an_inlet_in_a_solid_is_refused_naming_the_wall(tmp_path):
     gate["walls"].append({"type": "block", "min": [0.015, 0.0], "max": [0.025, 0.035]})
     assert ("inlets.0.centre: the inlet's exit at [0.02, 0.03] lies on the solid side of walls.1 (block "
             "[0.015, 0] to [0.025, 0.035])") in scene_errors(gate)
-    from tests.test_stl import box_surface
-
     box_surface(str(tmp_path / "mould.stl"), [0, 0, 0], [0.02, 0.02, 0.03])
     mould = nozzle_case({"shape": "circle", "centre": [0.1, 0.1, 0.1], "direction": [0, 0, -1], "diameter": 0.004,
                          "velocity": 1.0}, [{"type": "stl", "file": str(tmp_path / "mould.stl")}])

@@ -15,8 +15,7 @@ from csph.analysis.fill import lost_mask
 from csph.case.loader import load_case
 from csph.engine.simulation import Simulation
 from csph.sph.kinds import FLUID, WALL
-from tests.test_case import VALID, case_errors
-from tests.test_curved import loaded
+from tests.helpers import VALID, case_errors, loaded
 
 CASES = Path(__file__).resolve().parents[1] / "cases"
 U, L, NU = 2.5e-5, 1e-3, 1e-6  # cases/couette_moving_wall.yaml: plate speed, gap, viscosity

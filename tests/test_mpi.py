@@ -21,7 +21,7 @@ import yaml
 from csph.case.loader import load_case
 from csph.io.snapshots import read_snapshot
 from tests.coarse_cases import CASES as SHIPPED
-from tests.test_inlets import slot_case
+from tests.helpers import slot_case
 
 pytestmark = pytest.mark.mpi
 

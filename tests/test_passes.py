@@ -5,38 +5,11 @@ import pytest
 
 from csph.physics.kernels import kernel_factor, kernel_value
 from csph.sph import passes
-from csph.sph.neighbours import NeighbourGrid, NeighbourList
+from csph.sph.neighbours import NeighbourList
 from tests import reference as ref
+from tests.helpers import particle_set
 
 CASES = [(2, False), (2, True), (3, False), (3, True)]
-
-
-def particle_set(dim, periodic, seed=0):
-    rng = np.random.default_rng(seed)
-    d0 = 0.1
-    n_side = 9
-    k = np.arange(n_side)
-    grid = np.stack(np.meshgrid(*[k] * dim, indexing="ij"), -1).reshape(-1, dim)
-    position = (grid + 0.5) * d0 + rng.uniform(-0.2, 0.2, grid.shape) * d0
-    kind = np.where(grid[:, -1] < 2, 1, 0).astype(np.int8)  # two bottom layers are walls
-    velocity = rng.normal(size=position.shape) * np.where(kind == 0, 1.0, 0.0)[:, None]
-    density = 1000 * (1 + 0.01 * rng.normal(size=len(kind)))
-    mass = 1000 * d0**dim * (1 + 0.05 * rng.uniform(size=len(kind)))
-    pressure = rng.normal(size=len(kind)) * 100
-    h = 1.3 * d0
-    lower = np.zeros(dim)
-    upper = np.full(dim, n_side * d0)
-    per = np.zeros(dim, bool)
-    if periodic:
-        per[0] = True
-    else:
-        lower -= 0.5
-        upper += 0.5
-    grid_ = NeighbourGrid(lower, upper, 2 * h * 1.1, per)
-    nl = NeighbourList(grid_, 2 * h, 0.2 * h)
-    nl.build(position, kind, len(kind))
-    return dict(position=position, velocity=velocity, density=density, mass=mass, kind=kind, pressure=pressure,
-                h=h, nl=nl, box=grid_.box_length, per=per)
 
 
 @pytest.mark.parametrize("dim,periodic", CASES)

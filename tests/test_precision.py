@@ -3,7 +3,7 @@ Its bit-identical restart is in test_checkpoint.py."""
 
 import numpy as np
 
-from tests.test_validation import poiseuille_error
+from tests.helpers import poiseuille_error
 
 
 def poiseuille(precision, n_across=10):

@@ -2,7 +2,6 @@
 
 from __future__ import annotations
 
-import meshio
 import numpy as np
 import pytest
 import yaml
@@ -12,19 +11,7 @@ from csph.engine.simulation import Simulation
 from csph.errors import CaseError
 from csph.scene.build import build_scene
 from csph.scene.stl import winding_number
-
-CUBE_FACES = np.array([[0, 2, 1], [0, 3, 2], [4, 5, 6], [4, 6, 7], [0, 1, 5], [0, 5, 4], [1, 2, 6], [1, 6, 5],
-                       [2, 3, 7], [2, 7, 6], [3, 0, 4], [3, 4, 7]])
-
-
-def box_surface(path, lo, hi, flip=False, drop=0):
-    lo, hi = np.asarray(lo, float), np.asarray(hi, float)
-    v = np.array([[lo[0], lo[1], lo[2]], [hi[0], lo[1], lo[2]], [hi[0], hi[1], lo[2]], [lo[0], hi[1], lo[2]],
-                  [lo[0], lo[1], hi[2]], [hi[0], lo[1], hi[2]], [hi[0], hi[1], hi[2]], [lo[0], hi[1], hi[2]]])
-    f = CUBE_FACES[:, ::-1] if flip else CUBE_FACES
-    meshio.write(path, meshio.Mesh(v, [("triangle", f[drop:])]), binary=False)
-    return path
-
+from tests.helpers import CUBE_FACES, box_surface
 
 def tank(tmp_path, wall: dict, extra_walls=(), block_max=(0.01, 0.02, 0.02)):
     data = {

@@ -11,22 +11,14 @@ import pytest
 
 from csph.analysis.references import (
     cylinder_array_darcy_velocity,
-    poiseuille_startup,
     spin_down_velocity,
     surge_front,
     surge_front_data,
     taylor_green_decay_rate,
 )
 from csph.case.loader import load_case
-from csph.engine.simulation import Simulation
 from csph.io.diagnostics import measure
-
-CASES = Path(__file__).resolve().parents[1] / "cases"
-
-
-def sim_of(case_file, *overrides):
-    return Simulation(load_case(CASES / case_file, list(overrides)).case)
-
+from tests.helpers import CASES, poiseuille_error, sim_of
 
 # --- hydrostatic tank (VALIDATION 8) ---------------------------------------------------------
 
@@ -51,25 +43,6 @@ def test_hydrostatic_tank_stays_at_rest(spacing, tolerance):
 
 
 # --- start-up Poiseuille (VALIDATION 2) ------------------------------------------------------
-
-def poiseuille_error(n_across, *overrides, sims=None):
-    """Worst |u - u_exact| / u_max at three times of the start-up; the run is appended to `sims` if given."""
-    L, nu, F = 1e-3, 1e-6, 2e-4
-    d0 = L / n_across
-    sim = sim_of("poiseuille_newtonian.yaml", f"particles.spacing={d0}",
-                 f"domain.max=[{12 * d0!r}, {L!r}]", f"fluid_blocks.0.max=[{12 * d0!r}, {L!r}]", *overrides)
-    if sims is not None:
-        sims.append(sim)
-    umax = F * L**2 / (8 * nu)
-    worst = 0.0
-    for t in (0.0225, 0.1125, 1.0):
-        sim.advance_to(t)
-        fluid = sim.state.kind == 0
-        y = sim.state.position[fluid, 1]
-        u = sim.state.velocity[fluid, 0]
-        worst = max(worst, np.abs(u - poiseuille_startup(y, t, L, nu, F)).max() / umax)
-    return worst
-
 
 def test_poiseuille_40_across_within_1_percent():
     # measured (h = 1.5 d0): 1.21 % at 10 across, 1.20 % at 20, 0.745 % at 40, 0.443 % at 80
