@@ -1,5 +1,6 @@
 """Conservation and integrator properties of the serial engine."""
 
+import math
 from pathlib import Path
 
 import numpy as np
@@ -54,16 +55,68 @@ def test_momentum_conserved_with_tsph_and_no_walls():
     assert abs(p1["kinetic_energy"] - p0["kinetic_energy"]) > 1e-6 * p0["kinetic_energy"]
 
 
+def owned_by_id(state):
+    """{id: (kind, mass)} of the owned particles, checking that no id is held twice."""
+    n = state.n_owned
+    ids = state.id[:n]
+    assert len(np.unique(ids)) == n, "an id is held by two particles"
+    return {int(i): (int(k), float(m)) for i, k, m in zip(ids, state.kind[:n], state.mass[:n])}
+
+
 def test_mass_and_particles_conserved():
+    """A periodic box, stirred and reordered by the neighbour search for 20 steps: the same particles by id,
+    each with its kind and mass, and the total mass to the last bit."""
     sim = Simulation(periodic_box_case(dim=2, n=16))
+    n = sim.state.n_owned
+    sim.state.mass[:n] *= 1 + 0.01 * np.random.default_rng(1).uniform(size=n)  # each particle's its own
     randomise(sim)
-    m0, ids0 = sim.state.mass.sum(), sim.state.id.copy()
+    start = owned_by_id(sim.state)
+    order0 = sim.state.id[: sim.state.n_owned].copy()
+    m0 = float(sim.state.mass[: sim.state.n_owned].sum())
+    x0 = {int(i): x.copy() for i, x in zip(order0, sim.state.position)}
     for _ in range(20):
         sim.step()
-    assert sim.state.mass.sum() == m0
-    assert np.array_equal(np.sort(sim.state.id), np.sort(ids0))
-    # continuity: total density change integrates the (antisymmetric) pair fluxes of equal volumes
-    assert np.all(np.isfinite(sim.state.density))
+    s = sim.state
+    assert owned_by_id(s) == start
+    assert float(s.mass[: s.n_owned].sum()) == m0
+    assert np.all(np.isfinite(s.density[: s.n_owned])) and np.all(s.density[: s.n_owned] > 0)
+    assert not np.array_equal(s.id[: s.n_owned], order0)  # the rows were reordered
+    # each particle moved a little from where it was (minimum image in the unit box): rows mixed up in the
+    # reordering would carry positions away from their ids
+    d = np.array([x - x0[int(i)] for i, x in zip(s.id, s.position[: s.n_owned])])
+    moved = np.linalg.norm(d - np.round(d), axis=1)
+    assert np.all(moved < 0.5 * sim.options.spacing) and moved.mean() > 1e-3 * sim.options.spacing
+
+
+def test_particles_conserved_and_inflow_mass_balanced_with_an_inlet():
+    """The slot inlet pouring into a box: walls keep their ids, kinds, masses and places; the fluid at the start
+    stays fluid; a particle changes kind only from inlet reserve to fluid, keeping its mass; new particles take
+    fresh ids; and the fluid's mass is rho0 times the volume the inlet reports injected."""
+    from csph.sph.kinds import FLUID, RESERVE, WALL
+    from tests.helpers import loaded, slot_case
+
+    sim = Simulation(loaded(slot_case()).case)
+    s = sim.state
+    start = owned_by_id(s)
+    walls0 = {int(i): x.copy() for i, x, k in zip(s.id, s.position, s.kind[: s.n_owned]) if k == WALL}
+    sim.advance_to(0.012)
+    s = sim.state
+    end = owned_by_id(s)
+    assert set(start) <= set(end), "particles were lost"
+    for i, (kind0, mass0) in start.items():
+        kind, mass = end[i]
+        assert mass == mass0, i
+        assert kind == kind0 or (kind0, kind) == (RESERVE, FLUID), (i, kind0, kind)
+    new = set(end) - set(start)
+    assert new and min(new) > max(start)
+    assert all(end[i][0] in (RESERVE, FLUID) for i in new)
+    walls = {int(i): x for i, x, k in zip(s.id, s.position, s.kind[: s.n_owned]) if k == WALL}
+    assert walls.keys() == walls0.keys() and all(np.array_equal(walls[i], walls0[i]) for i in walls)
+    released = sum(1 for i, (k0, _) in start.items() if (k0, end[i][0]) == (RESERVE, FLUID))
+    assert released > 0
+    fluid_mass = sum(m for k, m in end.values() if k == FLUID)
+    injected = sim.inflow.injected_volumes()[0]
+    assert injected > 0 and math.isclose(fluid_mass, 1000.0 * injected, rel_tol=1e-12)
 
 
 @settings(max_examples=25, deadline=None)
