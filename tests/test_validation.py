@@ -178,11 +178,15 @@ def test_dam_break_front_is_the_experiment_with_a_later_time_origin():
 
 
 @pytest.mark.slow
-@pytest.mark.xfail(strict=False, reason="the front leads the experiment by 9 to 17 % at T < 3, a constant time shift "
-                                        "of the release (issue 2's note)")
-def test_dam_break_front_within_5_percent():
-    errors = dam_break_errors(40)
-    assert np.abs(errors).max() < 0.05, errors
+def test_dam_break_front_at_a_40_is_the_experiment_with_a_later_time_origin():
+    # The unshifted front leads Martin & Moyce by 9 to 17 % at T < 3 (docs/validation.md); the comparison is made
+    # with a fitted time origin. Measured at a/40 (40 s on 1 thread): best dT = 0.245, every point at T < 3 within
+    # 1.64 % (errors -1.37, +1.64, -0.51, -1.61 %), by
+    #   NUMBA_NUM_THREADS=1 python -c "from tests.test_validation import dam_break_time_origin_fit as f; print(f(40))"
+    # It asserts 2 % and the shift's range.
+    shift, errors = dam_break_time_origin_fit(40)
+    assert np.abs(errors).max() < 0.02, (shift, errors)
+    assert 0.2 < shift < 0.3, shift
 
 
 # --- Oldroyd-B start-up Poiseuille (VALIDATION 3) ----------------------------------------------
@@ -267,12 +271,18 @@ def test_3d_stretching_drop_semi_major_axis_within_2_percent(gradient, shifting)
 
 
 @pytest.mark.slow
-@pytest.mark.xfail(strict=True, raises=Exception,
-                   reason="3D CSPH drop without particle shifting blows up at d0 = 0.05 (particles leave the region "
-                          "at t = 0.0069 s); with shifting it is stable; see issue 3's note")
-def test_3d_stretching_drop_csph_without_shifting():
-    errors, _ = drop_errors("drop_stretch.yaml", 0.05, "csph")
-    assert np.all(np.abs(errors) < 0.02)
+def test_3d_stretching_drop_csph_without_shifting_is_stopped_by_the_density_guard():
+    """The 3D CSPH drop without particle shifting is unstable at d0 = 0.05 (with shifting it is stable): the
+    blow-up guard stops it on the density error. Measured: step 447, t = 0.00481 s, density error 0.173 against
+    guard.density_error = 0.1, 8 particles named (51 s on 1 thread)."""
+    from csph.engine.guard import BlowUp
+
+    with pytest.raises(BlowUp) as info:
+        drop_errors("drop_stretch.yaml", 0.05, "csph")
+    stop = info.value
+    assert stop.check == "density-error", str(stop)
+    assert "blow-up guard: the density error reached" in str(stop) and "guard.density_error = 0.1" in str(stop)
+    assert 0.003 < stop.time < 0.007 and stop.particle_ids, (stop.time, stop.particle_ids)
 
 
 # --- XPP start-up channel flow against an independent 1D solve --------------------------------
