@@ -30,6 +30,7 @@ def symmetric(rng, scale=1.0):
     return m + m.T
 
 
+@pytest.mark.nojit
 @pytest.mark.parametrize("which", ["random", "repeated", "diagonal", "zero", "block_2d", "wide_range"])
 def test_jacobi_eigen_decomposition_to_round_off(which):
     rng = np.random.default_rng(3)
@@ -57,6 +58,7 @@ def test_jacobi_eigen_decomposition_to_round_off(which):
     assert np.abs(np.sort(values) - np.linalg.eigvalsh(a)).max() <= 1e-14 * scale + 1e-300
 
 
+@pytest.mark.nojit
 def test_stress_and_log_conformation_round_trip():
     rng = np.random.default_rng(5)
     g0 = 7.0
@@ -92,6 +94,7 @@ def flow_gradient(flow, rate, rng=None):
     return g
 
 
+@pytest.mark.nojit
 @pytest.mark.parametrize("model,mode", [(OLDROYD_B, OB_MODE), (XPP, XPP_MODE)], ids=["oldroyd_b", "xpp"])
 @pytest.mark.parametrize("flow,rate", [("shear", 0.1), ("shear", 10.0), ("uniaxial", 0.4), ("planar", 1.0),
                                        ("general", 0.3), ("general", 3.0)])
@@ -108,6 +111,7 @@ def test_log_form_matches_the_direct_form_in_homogeneous_flows(model, mode, flow
     assert np.abs(logged - direct).max() < 1e-9 * scale
 
 
+@pytest.mark.nojit
 def test_log_form_restarts_from_a_stressed_state():
     """A start from a given stress (the rheometer's chunked steady sweeps) continues the same solution."""
     g = flow_gradient("shear", 2.0)
@@ -118,6 +122,7 @@ def test_log_form_restarts_from_a_stressed_state():
     assert np.abs(rest[-1] - whole[-1]).max() < 1e-11 * np.abs(whole[-1]).max()
 
 
+@pytest.mark.nojit
 @pytest.mark.parametrize("model,mode", [(OLDROYD_B, OB_MODE), (XPP, XPP_MODE)], ids=["oldroyd_b", "xpp"])
 def test_2d_storage_gives_the_3d_rate_of_a_plane_flow(model, mode):
     """2D storage (xx, yy, xy, zz) with a 2x2 gradient gives the 3D rate of the same plane flow."""
@@ -137,6 +142,7 @@ def test_2d_storage_gives_the_3d_rate_of_a_plane_flow(model, mode):
         assert abs(r3[4]) < 1e-14 and abs(r3[5]) < 1e-14
 
 
+@pytest.mark.nojit
 def test_log_rate_is_the_chain_rule_of_the_direct_rate():
     """d(psi)/dt equals the derivative of log(I + tau/G0) along the direct stress rate, by finite differences."""
     rng = np.random.default_rng(8)

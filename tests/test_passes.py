@@ -12,6 +12,16 @@ from tests.helpers import particle_set
 CASES = [(2, False), (2, True), (3, False), (3, True)]
 
 
+def nojit_2d(variants):
+    """The variants with their 2D ones marked nojit: those run in about a second without the JIT."""
+    marked = []
+    for v in variants:
+        values = v if isinstance(v, tuple) else (v,)
+        marked.append(pytest.param(*values, marks=pytest.mark.nojit) if values[0] == 2 else v)
+    return marked
+
+
+@pytest.mark.nojit
 @pytest.mark.parametrize("dim,periodic", CASES)
 def test_neighbour_list_matches_all_pairs(dim, periodic):
     s = particle_set(dim, periodic)
@@ -74,7 +84,7 @@ def test_relative_motion_test_never_keeps_a_list_that_misses_a_pair(walls):
     assert kept >= 8, kept
 
 
-@pytest.mark.parametrize("dim,periodic", CASES)
+@pytest.mark.parametrize("dim,periodic", nojit_2d(CASES))
 def test_relative_motion_test_keeps_the_list_under_a_translation_and_not_under_a_shear(dim, periodic):
     s = particle_set(dim, periodic)
     nl = s["nl"]
@@ -102,7 +112,7 @@ def test_relative_motion_test_keeps_the_list_under_a_translation_and_not_under_a
     assert nl.needs_rebuild(moved, n - 5)
 
 
-@pytest.mark.parametrize("dim,periodic", CASES)
+@pytest.mark.parametrize("dim,periodic", nojit_2d(CASES))
 def test_wall_extrapolation(dim, periodic):
     s = particle_set(dim, periodic)
     g = np.zeros(dim)
@@ -118,7 +128,7 @@ def test_wall_extrapolation(dim, periodic):
         np.testing.assert_allclose(ghost, ghost_ref, rtol=1e-12, atol=1e-12)
 
 
-@pytest.mark.parametrize("dim,periodic", CASES)
+@pytest.mark.parametrize("dim,periodic", nojit_2d(CASES))
 def test_density_gradient(dim, periodic):
     s = particle_set(dim, periodic)
     out = np.zeros_like(s["position"])
@@ -128,6 +138,7 @@ def test_density_gradient(dim, periodic):
     np.testing.assert_allclose(out, want, rtol=1e-9, atol=1e-9 * np.abs(want).max())
 
 
+@pytest.mark.nojit
 def test_density_gradient_exact_for_linear_field():
     s = particle_set(3, False)
     slope = np.array([3.0, -2.0, 5.0])
@@ -138,7 +149,7 @@ def test_density_gradient_exact_for_linear_field():
     np.testing.assert_allclose(out[s["kind"] == 0], np.broadcast_to(slope, out[s["kind"] == 0].shape), rtol=1e-9)
 
 
-@pytest.mark.parametrize("dim,periodic", CASES)
+@pytest.mark.parametrize("dim,periodic", nojit_2d(CASES))
 @pytest.mark.parametrize("diffusion", [0, 1, 2])
 def test_velocity_gradient_and_density_rate(dim, periodic, diffusion):
     s = particle_set(dim, periodic)
@@ -159,7 +170,7 @@ def test_velocity_gradient_and_density_rate(dim, periodic, diffusion):
     np.testing.assert_allclose(drho, drho_ref, rtol=1e-9, atol=1e-9 * np.abs(drho_ref).max())
 
 
-@pytest.mark.parametrize("dim,periodic", CASES)
+@pytest.mark.parametrize("dim,periodic", nojit_2d(CASES))
 @pytest.mark.parametrize("laplacian", [0.0, 0.5])
 def test_momentum_rate(dim, periodic, laplacian):
     s = particle_set(dim, periodic)
@@ -182,6 +193,7 @@ def test_momentum_rate(dim, periodic, laplacian):
     np.testing.assert_allclose(acc, want, rtol=1e-9, atol=1e-9 * np.abs(want).max())
 
 
+@pytest.mark.nojit
 @pytest.mark.parametrize("dim", [2, 3])
 def test_kernel_normalisation(dim):
     """The Wendland quintic integrates to one over its support (midpoint rule on a fine grid)."""
@@ -212,7 +224,7 @@ FUSED_VARIANTS = [
 ]
 
 
-@pytest.mark.parametrize("dim,periodic,diffusion,av,laplacian", FUSED_VARIANTS)
+@pytest.mark.parametrize("dim,periodic,diffusion,av,laplacian", nojit_2d(FUSED_VARIANTS))
 def test_fused_fluid_rates(dim, periodic, diffusion, av, laplacian):
     """The fused Newtonian loop gives the density rate and acceleration of the separate references."""
     from csph.sph.fluid_rates import fluid_rates_kernel
@@ -248,7 +260,7 @@ def test_fused_fluid_rates(dim, periodic, diffusion, av, laplacian):
     assert np.all(acc[~fluid] == 0) and np.all(drho[~fluid] == 0)
 
 
-@pytest.mark.parametrize("dim", [2, 3])
+@pytest.mark.parametrize("dim", nojit_2d([2, 3]))
 def test_neighbour_list_holds_reserve_particles_but_not_their_outside_count(dim):
     """Inlet reserves are neighbours of the fluid like the rest (the reservoir supports the fluid at the
     exit); their own rows list only their fluid neighbours (their pressure comes from the fluid); and a
@@ -274,7 +286,7 @@ def test_neighbour_list_holds_reserve_particles_but_not_their_outside_count(dim)
     assert nl.outside == 1
 
 
-@pytest.mark.parametrize("dim,periodic", CASES)
+@pytest.mark.parametrize("dim,periodic", nojit_2d(CASES))
 def test_boundary_rows_may_list_only_their_fluid_neighbours(dim, periodic):
     """With boundary_fluid_only, wall and reserve rows hold exactly their fluid neighbours, fluid rows all of
     theirs, and the walls' pressure and ghost velocity (the only pass that reads wall rows) are unchanged."""
@@ -307,7 +319,7 @@ def test_boundary_rows_may_list_only_their_fluid_neighbours(dim, periodic):
     np.testing.assert_allclose(out[1][1], out[0][1], rtol=1e-13, atol=1e-12)
 
 
-@pytest.mark.parametrize("dim,periodic", CASES)
+@pytest.mark.parametrize("dim,periodic", nojit_2d(CASES))
 def test_wall_rows_far_from_the_fluid_are_empty_and_near_walls_keep_their_gradient(dim, periodic):
     """The full list (the stress form's, which reads the walls' velocity gradient): a wall row holds every
     neighbour where some fluid lies within the search radius and nothing elsewhere, and the walls' velocity
@@ -365,6 +377,7 @@ def test_wall_rows_far_from_the_fluid_are_empty_and_near_walls_keep_their_gradie
     assert nl.active_rows <= head
 
 
+@pytest.mark.nojit
 def test_spatial_order_sorts_by_cell_and_keeps_every_particle():
     s = particle_set(3, True)
     kind = s["kind"].copy()
@@ -378,7 +391,7 @@ def test_spatial_order_sorts_by_cell_and_keeps_every_particle():
     assert np.all(np.diff(linear) >= 0)
 
 
-@pytest.mark.parametrize("dim,periodic", CASES)
+@pytest.mark.parametrize("dim,periodic", nojit_2d(CASES))
 def test_shifting_displacement(dim, periodic):
     from csph.sph.shifting import shifting_displacement
 
@@ -402,7 +415,7 @@ def test_shifting_displacement(dim, periodic):
         np.testing.assert_allclose(shift, want, rtol=1e-9, atol=1e-9 * np.abs(want).max())
 
 
-@pytest.mark.parametrize("dim,periodic", CASES)
+@pytest.mark.parametrize("dim,periodic", nojit_2d(CASES))
 def test_shift_correction_carries_linear_fields_to_the_new_positions(dim, periodic):
     """Velocity, density and polymer stress that are linear in space take their values at the shifted
     positions (to round-off), next to the walls too, where the fluid-only support is cut; without the
@@ -449,7 +462,7 @@ def test_shift_correction_carries_linear_fields_to_the_new_positions(dim, period
     np.testing.assert_array_equal(du[~fluid], 0.0)
 
 
-@pytest.mark.parametrize("dim", [2, 3])
+@pytest.mark.parametrize("dim", nojit_2d([2, 3]))
 def test_shift_correction_of_the_direct_stress_keeps_the_conformation_positive(dim):
     """Where tau + increment would leave I + tau/G0 outside the positive-definite cone, that mode keeps its
     value; the other mode, and velocity and density, take their increments."""
@@ -487,7 +500,7 @@ def corrections(s, mode, completeness=0.95, conditioning=0.0, walls_are_boundary
     return correction, corrected
 
 
-@pytest.mark.parametrize("dim,periodic", CASES)
+@pytest.mark.parametrize("dim,periodic", nojit_2d(CASES))
 def test_correction_matrices_and_the_csph_criterion(dim, periodic):
     from csph.sph.correction import GRADIENT_CSPH, GRADIENT_KGC
 
@@ -506,7 +519,7 @@ def test_correction_matrices_and_the_csph_criterion(dim, periodic):
     assert np.array_equal(interior_walls_ok, fluid & (shepard >= 0.95))
 
 
-@pytest.mark.parametrize("dim,periodic", CASES)
+@pytest.mark.parametrize("dim,periodic", nojit_2d(CASES))
 def test_correction_loop_with_the_density_gradient_gives_both(dim, periodic):
     """The fused loop of a corrected run with delta-SPH: the same matrices and branch flags as the plain
     correction loop, and the density gradient of the separate pass (itself checked against the reference)."""
@@ -534,7 +547,7 @@ def test_correction_loop_with_the_density_gradient_gives_both(dim, periodic):
     np.testing.assert_allclose(gradient, want_gradient, rtol=1e-10, atol=1e-10 * np.abs(want_gradient).max())
 
 
-@pytest.mark.parametrize("dim,periodic", CASES)
+@pytest.mark.parametrize("dim,periodic", nojit_2d(CASES))
 def test_corrected_passes_match_the_references(dim, periodic):
     from csph.sph.correction import GRADIENT_CSPH
 
@@ -571,7 +584,7 @@ def test_corrected_passes_match_the_references(dim, periodic):
     np.testing.assert_allclose(acc, want, rtol=1e-9, atol=1e-9 * np.abs(want).max())
 
 
-@pytest.mark.parametrize("dim", [2, 3])
+@pytest.mark.parametrize("dim", nojit_2d([2, 3]))
 def test_kgc_gradient_of_a_linear_field_is_exact_where_tsph_is_not(dim):
     """VALIDATION 1: on a jittered set with a free surface, KGC reproduces grad u of a linear u to round-off;
     TSPH does not (its error is printed and must be large)."""
@@ -601,6 +614,7 @@ def test_kgc_gradient_of_a_linear_field_is_exact_where_tsph_is_not(dim):
     assert errors["tsph"] > 0.05
 
 
+@pytest.mark.nojit
 def test_momentum_is_conserved_by_tsph_and_not_by_the_corrected_gradient():
     """PAPER-NOTES: the corrected momentum equation is not antisymmetric in i, j."""
     from csph.sph.correction import GRADIENT_KGC
@@ -631,7 +645,7 @@ FUSED_VARIANTS = [(dim, periodic, kgc, True) for dim, periodic in CASES for kgc 
     (2, True, True, False), (3, False, True, False)]
 
 
-@pytest.mark.parametrize("dim,periodic,corrected_gradient,with_stress", FUSED_VARIANTS)
+@pytest.mark.parametrize("dim,periodic,corrected_gradient,with_stress", nojit_2d(FUSED_VARIANTS))
 def test_fused_stress_loop_matches_the_references(dim, periodic, corrected_gradient, with_stress):
     """The one loop of viscoelastic and corrected Newtonian runs (csph.sph.stress_rates): velocity
     gradient (with stress), density rate with delta-SPH diffusion, momentum with an extra stress (or
@@ -687,6 +701,7 @@ def test_fused_stress_loop_matches_the_references(dim, periodic, corrected_gradi
         assert np.all(L[~fluid] == 0)
 
 
+@pytest.mark.nojit
 def test_inlet_reserves_carry_no_extra_stress_and_no_polymer_stress_rate():
     """A reserve row lists only its fluid neighbours, so it has no velocity gradient of its own: its extra stress
     and polymer-stress rates are zero, whatever its rows held before (after a sort they hold another

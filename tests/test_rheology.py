@@ -21,6 +21,7 @@ def at(times, values, t):
     return values[k]
 
 
+@pytest.mark.nojit
 def test_ucm_startup_shear_is_exact():
     gd = 7.0
     eta_p = G * LAM
@@ -49,6 +50,7 @@ def test_oldroyd_b_unbounded_extension_is_reported_as_nan():
     assert np.isnan(steady(ucm(), "uniaxial", 0.6 / LAM)["eta_E"])
 
 
+@pytest.mark.nojit
 def test_oldroyd_b_steady_shear():
     eta_s = 1.5
     values = steady(ucm(solvent=eta_s), "shear", 3.0 / LAM)
@@ -111,6 +113,7 @@ def test_xpp_small_rate_limits():
     assert values["psi2"] / values["psi1"] == pytest.approx(-alpha / 2, rel=1e-3)
 
 
+@pytest.mark.nojit
 def test_xpp_with_alpha_zero_and_small_rates_is_oldroyd_b_like():
     """At vanishing rates every XPP mode relaxes like an Oldroyd-B mode of the same G0 and lambda0b."""
     xpp = Material(XPP, np.array([[G, LAM, 0.5, 1.0, 0.0]]), 0.0)

@@ -274,7 +274,7 @@ def test_3d_stretching_drop_semi_major_axis_within_2_percent(gradient, shifting)
 def test_3d_stretching_drop_csph_without_shifting_is_stopped_by_the_density_guard():
     """The 3D CSPH drop without particle shifting is unstable at d0 = 0.05 (with shifting it is stable): the
     blow-up guard stops it on the density error. Measured: step 447, t = 0.00481 s, density error 0.173 against
-    guard.density_error = 0.1, 8 particles named (51 s on 1 thread)."""
+    guard.density_error = 0.1, 8 particles named (15 s on 1 thread)."""
     from csph.engine.guard import BlowUp
 
     with pytest.raises(BlowUp) as info:
