@@ -31,9 +31,10 @@ from types import SimpleNamespace
 import numpy as np
 
 from csph.case.derived import inlet_peak_speed
-from csph.case.schema import Case, CylinderWall, StlWall
+from csph.case.schema import Case
 from csph.scene.region import behind_walls, cavity_walls, enclosed, solid_sides
 from csph.scene.stl import stl_surfaces
+from csph.scene.walls import wall_geometries
 from csph.sph.kinds import FLUID
 
 AXES = "xyz"
@@ -41,26 +42,22 @@ AXES = "xyz"
 
 def cavity_volume(case: Case, surfaces: dict | None = None) -> float | None:
     """Volume the fluid can fill [m^3; 2D m^2], or None when the walls do not enclose one: the inside of
-    the enclosing walls (csph.scene.region.cavity_walls) less the obstacles; `surfaces`: the STL walls'
-    surfaces by wall index (csph.scene.stl.stl_surfaces), read when not given."""
-    dim = case.dimension
+    the enclosing walls (csph.scene.region.cavity_walls) less the obstacles (each wall's solid_volume,
+    csph.scene.walls); `surfaces`: the STL walls' surfaces by wall index (csph.scene.stl.stl_surfaces),
+    read when not given."""
     found = cavity_walls(case)
     if found is None:
         return None
     kind, indices = found
-    walls = [case.walls[i] for i in indices]
-    if kind == "stl":
-        surfaces = stl_surfaces(case) if surfaces is None else surfaces
-        return sum(surfaces[i].volume for i in indices)
-    if kind == "box":
-        total = sum(math.prod(hi - lo for lo, hi in zip(w.min, w.max)) for w in walls)
-    elif kind == "cylinder":
-        total = sum(math.pi * w.radius**2 * (w.height if dim == 3 else 1.0) for w in walls)
-    else:
+    walls = wall_geometries(case, surfaces)
+    if kind == "domain":
         total = math.prod(hi - lo for lo, hi in zip(case.domain.min, case.domain.max))
-    for w in case.walls:
-        if isinstance(w, CylinderWall) and w.fluid == "outside":
-            total -= math.pi * w.radius**2 * (w.height if dim == 3 else 1.0)
+    else:
+        total = sum(walls[i].cavity_volume() for i in indices)
+    for g in walls:
+        solid = g.solid_volume()
+        if solid:
+            total -= solid
     return total
 
 
@@ -69,8 +66,8 @@ def lost_mask(case: Case, position: np.ndarray, kind: np.ndarray, lower, upper, 
     """Fluid particles more than d0/2 on the solid side of some wall (csph.scene.region.solid_side;
     `surfaces` as for cavity_volume)."""
     fluid = kind == FLUID
-    if surfaces is None and any(isinstance(w, StlWall) for w in case.walls):
-        surfaces = stl_surfaces(case)
+    if surfaces is None:
+        surfaces = stl_surfaces(case)  # read once for every wall's test
     lost = np.zeros(len(position), dtype=bool)
     lost[fluid] = behind_walls(case, position[fluid], 0.5 * case.particles.spacing, lower, upper, periodic,
                                surfaces, time)

@@ -8,21 +8,17 @@ from dataclasses import dataclass
 import numpy as np
 
 from csph.case.schema import (
-    BlockWall,
-    BoxWall,
-    StlWall,
     Case,
-    CylinderWall,
     LinearVelocity,
-    PlaneWall,
     RotationVelocity,
     TaylorGreenVelocity,
     UniformVelocity,
 )
-from csph.scene.stl import stl_fluid_side, stl_surfaces, stl_wall_particles
+from csph.scene.stl import stl_surfaces
 from csph.scene.inlets import cut_wall_holes, inlet_geometry, reservoir_particles
-from csph.scene.curved import annulus_rings, clear_of_cylinder, cylinder_bounds, cylinder_wall_particles
+from csph.scene.curved import annulus_rings
 from csph.scene.region import describe_cavity, describe_wall, enclosed, in_cavity, solid_side
+from csph.scene.walls import Region, wall_geometries
 from csph.case.derived import counts_by_kind, inlet_peak_speed, motion_displacement, motion_velocity, wall_layer_count
 from csph.errors import CaseError
 from csph.physics.eos_inverse import EOS_CODES, density_of_pressure, rest_pressure
@@ -247,135 +243,42 @@ def _periodic(case: Case) -> np.ndarray:
     return np.asarray(case.domain.periodic, dtype=bool)
 
 
-def _domain_bounds(case: Case, surfaces: dict | None = None):
-    """Domain box if given, else the bounding box of walls and fluid blocks (`surfaces`: the STL walls'
-    by wall index, read when not given)."""
+def _domain_bounds(case: Case, surfaces: dict | None = None, geometries: list | None = None):
+    """Domain box if given, else the bounding box of walls, fluid blocks and inlets (`surfaces`: the STL
+    walls' by wall index, read when not given; `geometries`: the walls', csph.scene.walls)."""
     if case.domain is not None:
         return np.asarray(case.domain.min, float), np.asarray(case.domain.max, float)
     lows, highs = [], []
     for b in case.fluid_blocks:
         lows.append(b.min)
         highs.append(b.max)
-    if surfaces is None and any(isinstance(w, StlWall) for w in case.walls):
-        surfaces = stl_surfaces(case)
-    for i, w in enumerate(case.walls):
-        if isinstance(w, (BoxWall, BlockWall)):
-            lows.append(w.min)
-            highs.append(w.max)
-        elif isinstance(w, CylinderWall):
-            lo, hi = cylinder_bounds(w, case.dimension)
-            lows.append(lo)
-            highs.append(hi)
-        elif isinstance(w, StlWall):
-            vertices = surfaces[i].vertices
-            lows.append(vertices.min(axis=0))
-            highs.append(vertices.max(axis=0))
-        else:
-            lows.append(w.point)
-            highs.append(w.point)
+    if geometries is None:
+        geometries = wall_geometries(case, surfaces)
+    for g in geometries:
+        lo, hi = g.bounds()
+        lows.append(lo)
+        highs.append(hi)
     for inlet in case.inlets:
         lows.append(inlet.centre)
         highs.append(inlet.centre)
     return np.min(np.asarray(lows, float), axis=0), np.max(np.asarray(highs, float), axis=0)
 
 
-def _containment(case: Case, surfaces: dict | None):
+def _containment(case: Case, geometries: list):
     """Per axis, the bounds (-inf, inf where none) that walls put on where the fluid can go: the union of
-    the boxes, the cylinders and STL surfaces holding fluid inside, cut by the half-space of each plane.
-    Obstacles (fluid outside) bound nothing."""
+    what the walls hold fluid in (boxes, round containers, STL moulds), cut by each bound a wall sets on
+    every point (planes). Obstacles (fluid outside) bound nothing."""
     dim = case.dimension
-    boxes = []
-    for i, w in enumerate(case.walls):
-        if isinstance(w, BoxWall):
-            boxes.append((np.asarray(w.min, float), np.asarray(w.max, float)))
-        elif isinstance(w, CylinderWall) and w.fluid == "inside":
-            boxes.append(cylinder_bounds(w, dim))
-        elif isinstance(w, StlWall) and w.fluid == "inside":
-            vertices = surfaces[i].vertices
-            boxes.append((vertices.min(axis=0), vertices.max(axis=0)))
+    boxes = [held for held in (g.holds() for g in geometries) if held is not None]
     if boxes:
         lo = np.min([b[0] for b in boxes], axis=0).astype(float)
         hi = np.max([b[1] for b in boxes], axis=0).astype(float)
     else:
         lo = np.full(dim, -np.inf)
         hi = np.full(dim, np.inf)
-    for w in case.walls:
-        if isinstance(w, PlaneWall):
-            normal = np.asarray(w.normal, float)
-            a = int(np.argmax(np.abs(normal)))
-            if normal[a] > 0:
-                lo[a] = max(lo[a], w.point[a])
-            else:
-                hi[a] = min(hi[a], w.point[a])
+    for g in geometries:
+        g.clip(lo, hi)
     return lo, hi
-
-
-def _box_wall_particles(case: Case, wall: BoxWall, layers: int):
-    dim = case.dimension
-    d0 = case.particles.spacing
-    across = case.wall_particles.spacing_across * d0
-    thickness = layers * across
-    lo = np.asarray(wall.min, float)
-    hi = np.asarray(wall.max, float)
-    open_faces = set(wall.open)
-    closed = {(a, side) for a in range(dim) for side in (-1, 1) if f"{'-' if side < 0 else '+'}{AXES[a]}" not in open_faces}
-    blocks = []
-    for a, side in sorted(closed):
-        depth = (np.arange(layers) + 0.5) * across
-        coord_a = lo[a] - depth if side < 0 else hi[a] + depth
-        axes_points = []
-        for b in range(dim):
-            if b == a:
-                axes_points.append(coord_a)
-                continue
-            pts = _lattice_1d(lo[b], hi[b], d0)
-            # corners and edges belong to the face of the lowest axis, so no two faces fill the same corner
-            if b > a:
-                n_ext = max(1, math.ceil(thickness / d0 - 1e-9))
-                ext = (np.arange(n_ext) + 0.5) * d0
-                if (b, -1) in closed:
-                    pts = np.concatenate([lo[b] - ext[::-1], pts])
-                if (b, 1) in closed:
-                    pts = np.concatenate([pts, hi[b] + ext])
-            axes_points.append(pts)
-        blocks.append(_grid(axes_points))
-    pos = np.concatenate(blocks) if blocks else np.zeros((0, dim))
-    volume = across * d0 ** (dim - 1)
-    return pos, volume
-
-
-def _plane_wall_particles(case: Case, wall: PlaneWall, layers: int, lower, upper):
-    dim = case.dimension
-    d0 = case.particles.spacing
-    across = case.wall_particles.spacing_across * d0
-    normal = np.asarray(wall.normal, float)
-    a = int(np.argmax(np.abs(normal)))
-    sign = normal[a]
-    depth = (np.arange(layers) + 0.5) * across
-    coord_a = wall.point[a] - sign * depth
-    axes_points = []
-    for b in range(dim):
-        if b == a:
-            axes_points.append(coord_a)
-        else:
-            axes_points.append(_lattice_1d(lower[b], upper[b], d0))
-    return _grid(axes_points), across * d0 ** (dim - 1)
-
-
-def _block_wall_particles(case: Case, wall: BlockWall):
-    """The d0 lattice filling the block from its lower corner, each particle a d0^dim cell of wall."""
-    d0 = case.particles.spacing
-    pts = _grid([_lattice_1d(lo, hi, d0) for lo, hi in zip(wall.min, wall.max)])
-    return pts, d0 ** case.dimension
-
-
-def clear_of_block(points: np.ndarray, wall: BlockWall, d0: float) -> np.ndarray:
-    """Points outside the block and at least d0/2 (less a rounding margin) from it."""
-    reach = 0.5 * d0 * (1 - 1e-6)
-    inside = np.ones(len(points), dtype=bool)
-    for a, (lo, hi) in enumerate(zip(wall.min, wall.max)):
-        inside &= (points[:, a] > lo - reach) & (points[:, a] < hi + reach)
-    return ~inside
 
 
 def _inlet_placement(case: Case, k: int, g, region: tuple, check_direction: bool = True) -> list[str]:
@@ -415,28 +318,6 @@ def _inlet_placement(case: Case, k: int, g, region: tuple, check_direction: bool
     return []
 
 
-def _block_overlap(case: Case, j: int, i: int, count: int, lattice: int) -> str:
-    """The error for fluid block j reaching into block wall i, where `count` of its `lattice` points lie."""
-    b, w = case.fluid_blocks[j], case.walls[i]
-    d0 = case.particles.spacing
-    dim = case.dimension
-    lo = [max(b.min[a], w.min[a]) for a in range(dim)]
-    hi = [min(b.max[a], w.max[a]) for a in range(dim)]
-    # the one cut of the fluid block that clears the solid and keeps the most of it
-    cuts = []
-    for a in range(dim):
-        if w.min[a] > b.min[a]:
-            cuts.append(((w.min[a] - b.min[a]) / (b.max[a] - b.min[a]), f"fluid_blocks.{j}.max.{a} = {w.min[a]:.6g}"))
-        if w.max[a] < b.max[a]:
-            cuts.append(((b.max[a] - w.max[a]) / (b.max[a] - b.min[a]), f"fluid_blocks.{j}.min.{a} = {w.max[a]:.6g}"))
-    hint = f", e.g. set {max(cuts)[1]}," if cuts else ""
-    return (f"fluid_blocks.{j}: the fluid block overlaps the solid {describe_wall(case, i)} on "
-            f"[{', '.join(f'{x:.6g}' for x in lo)}] to [{', '.join(f'{x:.6g}' for x in hi)}]: {count} of its {lattice} "
-            f"lattice points lie inside the solid or nearer than d0/2 = {0.5 * d0:.4g} m to it, where they cannot "
-            f"be, so the fluid would not be the block given; let the fluid block end at the solid's surface "
-            f"(touching it is fine){hint} or split it into blocks around the solid")
-
-
 def build_scene(case: Case, share=None) -> Scene:
     """Particles of the case: fluid blocks first, then walls, then inlet reserves, each in lattice order;
     a particle's global id is its index in that order (`scene.ids`).
@@ -451,7 +332,9 @@ def build_scene(case: Case, share=None) -> Scene:
     notes: list[str] = []
     periodic = _periodic(case)
     surfaces = stl_surfaces(case)  # each STL file read and checked once
-    dom_lo, dom_hi = _domain_bounds(case, surfaces)
+    walls = wall_geometries(case, surfaces)
+    dom_lo, dom_hi = _domain_bounds(case, surfaces, walls)
+    region = Region(dom_lo, dom_hi, periodic)
     # the extent of every particle, kept or not: the search region must be the same on every rank
     extent_lo, extent_hi = np.full(dim, np.inf), np.full(dim, -np.inf)
 
@@ -461,28 +344,24 @@ def build_scene(case: Case, share=None) -> Scene:
             np.maximum(extent_hi, points.max(axis=0), out=extent_hi)
 
     layers = wall_layer_count(case)
-    shaped = [(i, w) for i, w in enumerate(case.walls) if isinstance(w, (CylinderWall, StlWall, BlockWall))]
+    shaped = [g for g in walls if g.cuts_fluid]
     fluid_rows: list[tuple] = []  # (position, velocity, density, mass, ids) of the kept chunks
     n_fluid = 0
     overlaps = []  # fluid blocks reaching into a block wall, or cut away whole: errors
     for j, block in enumerate(case.fluid_blocks):
         lattice = kept_in_block = 0
-        in_solid_block = {i: 0 for i, w in shaped if isinstance(w, BlockWall)}
+        in_solid_block = {g.index: 0 for g in shaped if g.overlap_is_error}
         for pos, volume in _block_chunks(case, block, notes):
             lattice += len(pos)
             if shaped:
                 # fluid lattice points on the solid side of a curved or STL wall (or nearer than d0/2 to a
                 # curved one) are left out; inside a block wall (or nearer than d0/2 to it), they are an error
                 inside = np.ones(len(pos), dtype=bool)
-                for i, w in shaped:
-                    if isinstance(w, StlWall):
-                        inside &= stl_fluid_side(pos, surfaces[i], w.fluid)
-                    elif isinstance(w, BlockWall):
-                        clear = clear_of_block(pos, w, d0)
-                        in_solid_block[i] += int(np.count_nonzero(~clear))
-                        inside &= clear
-                    else:
-                        inside &= clear_of_cylinder(pos, w, dim, d0, dom_lo, dom_hi, periodic)
+                for g in shaped:
+                    clear = g.clear(pos, region)
+                    if g.overlap_is_error:
+                        in_solid_block[g.index] += int(np.count_nonzero(~clear))
+                    inside &= clear
                 pos = pos[inside]
                 volume = volume[inside] if volume is not None else None
             extend(pos)
@@ -494,7 +373,7 @@ def build_scene(case: Case, share=None) -> Scene:
             fluid_rows.append((pos, *_block_fields(case, block, pos, volume), ids))
         for i, count in in_solid_block.items():
             if count:
-                overlaps.append(_block_overlap(case, j, i, count, lattice))
+                overlaps.append(walls[i].overlap_error(j, count, lattice))
         dropped = lattice - kept_in_block
         if dropped:
             notes.append(
@@ -505,7 +384,7 @@ def build_scene(case: Case, share=None) -> Scene:
                 overlaps.append(
                     f"fluid_blocks.{j}: every one of its {lattice} lattice points lies on the solid side of a "
                     f"curved or STL wall, or nearer than d0/2 = {0.5 * d0:.4g} m to a curved one "
-                    f"({', '.join(f'walls.{i}' for i, w in shaped if not isinstance(w, BlockWall))}); move the block "
+                    f"({', '.join(f'walls.{g.index}' for g in shaped if not g.overlap_is_error)}); move the block "
                     f"to the fluid side of the walls"
                 )
         n_fluid += kept_in_block
@@ -519,38 +398,16 @@ def build_scene(case: Case, share=None) -> Scene:
     del fluid_rows
 
     # plane walls span the domain along their tangential axes (periodic or not)
-    plane_lo = dom_lo.copy()
-    plane_hi = dom_hi.copy()
     wall_pos_list, wall_mass_list, wall_motion_list = [], [], []
     motions = []
-    for i, w in enumerate(case.walls):
-        if isinstance(w, BoxWall):
-            wp, vol = _box_wall_particles(case, w, layers)
-        elif isinstance(w, BlockWall):
-            wp, vol = _block_wall_particles(case, w)
-            for a in range(dim):
-                if periodic[a]:
-                    length = dom_hi[a] - dom_lo[a]
-                    wp[:, a] = dom_lo[a] + np.mod(wp[:, a] - dom_lo[a], length)
-        elif isinstance(w, StlWall):
-            wp, vol = stl_wall_particles(surfaces[i], w.fluid, d0, layers), d0**3
-        elif isinstance(w, CylinderWall):
-            wp, vol = cylinder_wall_particles(
-                w, dim, d0, case.wall_particles.spacing_across * d0, case.wall_particles.spacing_along_curved * d0,
-                layers,
-            )
-            for a in range(dim):
-                if periodic[a]:
-                    length = dom_hi[a] - dom_lo[a]
-                    wp[:, a] = dom_lo[a] + np.mod(wp[:, a] - dom_lo[a], length)
-        else:
-            wp, vol = _plane_wall_particles(case, w, layers, plane_lo, plane_hi)
+    for g in walls:
+        wp, vol = g.particles(layers, region)
         wall_pos_list.append(wp)
         wall_mass_list.append(case.fluid.density * np.broadcast_to(vol, (len(wp),)))
         moving = -1
-        if isinstance(w, BlockWall) and w.motion is not None:
+        if g.motion is not None:
             moving = len(motions)
-            motions.append(w.motion)
+            motions.append(g.motion)
         wall_motion_list.append(np.full(len(wp), moving, dtype=np.int16))
     wall_pos = np.concatenate(wall_pos_list) if wall_pos_list else np.zeros((0, dim))
     wall_mass = np.concatenate(wall_mass_list) if wall_mass_list else np.zeros(0)
@@ -631,7 +488,7 @@ def build_scene(case: Case, share=None) -> Scene:
     reach = [extent_lo[None, :], extent_hi[None, :]] if np.isfinite(extent_lo).all() else []
     t_end = case.time.end
     g = _body_force(case)
-    contained_lo, contained_hi = _containment(case, surfaces)
+    contained_lo, contained_hi = _containment(case, walls)
     for spec, geo in zip(case.inlets, geometries):
         travel = inlet_peak_speed(spec, dim) * t_end
         jet_end = geo.centre + travel * geo.normal + 0.5 * g * t_end**2
