@@ -29,18 +29,14 @@ from __future__ import annotations
 import math
 
 from csph.case.derived import derive, estimated_particles, wall_layer_count
-from csph.case.geometry import cylinder_bounds
 from csph.case.loader import LoadedCase, format_value
 from csph.case.schema import (
     AXES,
-    BlockWall,
     BoxWall,
     Case,
-    CylinderWall,
     LinearVelocity,
     PlaneWall,
     RotationVelocity,
-    StlWall,
     UniformVelocity,
 )
 from csph.sph.search import search_radius
@@ -83,14 +79,7 @@ def _ceil_sig(x: float, digits: int = 3) -> float:
 def _scale(case: Case) -> float:
     coords = [abs(x) for b in case.fluid_blocks for x in (*b.min, *b.max)]
     for w in case.walls:
-        if isinstance(w, (BoxWall, BlockWall)):
-            coords += [abs(x) for x in (*w.min, *w.max)]
-        elif isinstance(w, CylinderWall):
-            coords += [abs(x) + w.radius + (w.height or 0.0) for x in w.centre]
-        elif isinstance(w, StlWall):
-            coords += [abs(x) for x in (w.translate or [])]
-        else:
-            coords += [abs(x) for x in w.point]
+        coords += w.coordinates()
     if case.domain is not None:
         coords += [abs(x) for x in (*case.domain.min, *case.domain.max)]
     return max(coords + [case.particles.spacing])
@@ -118,24 +107,8 @@ def _vectors(case: Case):
         if case.domain.periodic is not None:
             yield ("domain", "periodic"), case.domain.periodic
     for i, w in enumerate(case.walls):
-        if isinstance(w, BoxWall):
-            yield ("walls", i, "min"), w.min
-            yield ("walls", i, "max"), w.max
-        elif isinstance(w, CylinderWall):
-            yield ("walls", i, "centre"), w.centre
-            if w.axis is not None:
-                yield ("walls", i, "axis"), w.axis
-        elif isinstance(w, StlWall):
-            if w.translate is not None:
-                yield ("walls", i, "translate"), w.translate
-        elif isinstance(w, BlockWall):
-            yield ("walls", i, "min"), w.min
-            yield ("walls", i, "max"), w.max
-            if w.motion is not None:
-                yield ("walls", i, "motion", "velocity"), w.motion.velocity
-        else:
-            yield ("walls", i, "point"), w.point
-            yield ("walls", i, "normal"), w.normal
+        for key, value in w.vectors():
+            yield ("walls", i) + key, value
     for j, b in enumerate(case.fluid_blocks):
         yield ("fluid_blocks", j, "min"), b.min
         yield ("fluid_blocks", j, "max"), b.max
@@ -192,29 +165,7 @@ def _dimension_errors(loaded: LoadedCase) -> list[str]:
                         )
                     )
     for i, w in enumerate(case.walls):
-        if isinstance(w, StlWall) and dim == 2:
-            errors.append(loaded.problem(("walls", i, "type"), "an STL mould is 3D: use dimension: 3, or box, plane "
-                                         "and cylinder walls in 2D", w.type))
-        if not isinstance(w, CylinderWall):
-            continue
-        if dim == 2:
-            for key in ("axis", "height"):
-                if getattr(w, key) is not None:
-                    errors.append(loaded.problem(("walls", i, key), f"a 2D cylinder wall is a circle and takes no "
-                                                 f"{key}; remove walls.{i}.{key}", getattr(w, key)))
-            if w.open:
-                errors.append(loaded.problem(("walls", i, "open"), f"a 2D circle has no ends to open; remove "
-                                             f"walls.{i}.open", list(w.open)))
-        else:
-            if w.height is None:
-                errors.append(loaded.problem(("walls", i), f"a 3D cylinder wall needs its length: add walls.{i}.height "
-                                             f"[m] (along walls.{i}.axis, default [0, 0, 1])"))
-            if w.axis is not None and len(w.axis) == 3 and math.sqrt(sum(x * x for x in w.axis)) == 0.0:
-                errors.append(loaded.problem(("walls", i, "axis"), "the axis must be a non-zero vector, like [0, 0, 1]",
-                                             w.axis))
-            if w.fluid == "outside" and w.open:
-                errors.append(loaded.problem(("walls", i, "open"), "an obstacle (fluid: outside) has no end walls to "
-                                             f"open; remove walls.{i}.open", list(w.open)))
+        errors += [loaded.problem(("walls", i) + key, *rest) for key, *rest in w.shape_problems(i, dim)]
     for j, b in enumerate(case.fluid_blocks):
         path = ("fluid_blocks", j)
         if b.type == "cylinder":
@@ -245,18 +196,6 @@ def _dimension_errors(loaded: LoadedCase) -> list[str]:
             if dim == 3 and (not isinstance(w_, list) or len(w_) != 3):
                 errors.append(loaded.problem(path + ("velocity", "angular_velocity"), "in 3D the angular velocity is "
                                              "a vector of 3 numbers [rad/s], e.g. [0, 0, 2]", w_))
-    valid_faces = [_face(a, s) for a in range(dim) for s in (-1, 1)]
-    for i, w in enumerate(case.walls):
-        if isinstance(w, BoxWall):
-            for k, f in enumerate(w.open):
-                if f not in valid_faces:
-                    errors.append(
-                        loaded.problem(
-                            ("walls", i, "open", k),
-                            f"face {f} does not exist in {dim}D; expected one of: {', '.join(valid_faces)}",
-                            f,
-                        )
-                    )
     return errors
 
 
@@ -385,32 +324,10 @@ def _periodic_errors(loaded: LoadedCase) -> list[str]:
                     case.domain.max,
                 )
             )
-    for i, w in enumerate(case.walls):
-        if isinstance(w, BoxWall):
-            closed = [_face(a, s) for a in periodic for s in (-1, 1) if _face(a, s) not in w.open]
-            if closed:
-                axes = ", ".join(sorted({f[1] for f in closed}, key=AXES.index))
-                errors.append(
-                    loaded.problem(
-                        ("walls", i, "open"),
-                        f"a wall across a periodic axis: the box closes {', '.join(closed)} but {axes} is periodic "
-                        f"(domain.periodic = {format_value(case.domain.periodic)}); add {', '.join(closed)} to "
-                        f"walls.{i}.open, or make the axis non-periodic",
-                        list(w.open),
-                    )
-                )
-        elif isinstance(w, PlaneWall):
-            a = max(range(len(w.normal)), key=lambda k: abs(w.normal[k]))
-            if a in periodic:
-                errors.append(
-                    loaded.problem(
-                        ("walls", i, "normal"),
-                        f"a wall across a periodic axis: the plane is normal to {AXES[a]}, which is periodic "
-                        f"(domain.periodic = {format_value(case.domain.periodic)}); remove the wall or make "
-                        f"{AXES[a]} non-periodic",
-                        w.normal,
-                    )
-                )
+    if periodic:
+        text = format_value(case.domain.periodic)
+        for i, w in enumerate(case.walls):
+            errors += [loaded.problem(("walls", i) + key, *rest) for key, *rest in w.periodic_problems(i, periodic, text)]
     return errors
 
 
@@ -544,17 +461,8 @@ def _block_errors(loaded: LoadedCase) -> list[str]:
     c = case.equation_of_state.sound_speed
     errors = []
     for i, w in enumerate(case.walls):
-        if not isinstance(w, BlockWall):
-            continue
-        for a in range(case.dimension):
-            extent = w.max[a] - w.min[a]
-            if extent < thickness * (1 - 1e-9):
-                errors.append(loaded.problem(
-                    ("walls", i, "max"),
-                    f"the block is {_g(extent)} m thick along {AXES[a]}, thinner than the {layers} wall layers "
-                    f"({_g(thickness)} m at d0 = {_g(d0)} m) that fill the kernel support of the fluid beside it; "
-                    f"make walls.{i}.max.{a} at least walls.{i}.min.{a} + {_g(thickness)}",
-                    w.max))
+        errors += [loaded.problem(("walls", i) + key, *rest)
+                   for key, *rest in w.layer_problems(i, case.dimension, layers, thickness, d0)]
     for i, w, speed in _moving_blocks(case):
         if speed >= c:
             errors.append(loaded.problem(
@@ -567,9 +475,9 @@ def _block_errors(loaded: LoadedCase) -> list[str]:
 
 
 def _moving_blocks(case):
-    """(index, wall, speed) of each block wall with a motion."""
+    """(index, wall, speed) of each wall with a motion."""
     for i, w in enumerate(case.walls):
-        if isinstance(w, BlockWall) and w.motion is not None:
+        if getattr(w, "motion", None) is not None:
             yield i, w, math.sqrt(sum(v * v for v in w.motion.velocity))
 
 
@@ -670,58 +578,36 @@ def has_free_surface(case: Case) -> bool:
     dim = case.dimension
     tol = 1e-9 * _scale(case)
     periodic = set(_periodic_axes(case))
-    boxes = [w for w in case.walls if isinstance(w, BoxWall)]
-    planes = [w for w in case.walls if isinstance(w, PlaneWall)]
-    cylinders = [w for w in case.walls if isinstance(w, CylinderWall) and w.fluid == "inside"]
-    blocks = [w for w in case.walls if isinstance(w, BlockWall)]
-    containers: dict[int, list] = {}
+    containers = sorted((w.container_rank(), i) for i, w in enumerate(case.walls) if w.container_rank() is not None)
+    held: dict[int, list] = {}  # the fluid blocks of each container (by wall index; -1 the domain)
     for b in case.fluid_blocks:
         holder = None
-        for n, w in enumerate(boxes):
-            if all(b.min[a] >= w.min[a] - tol and b.max[a] <= w.max[a] + tol for a in range(dim)):
-                holder = ("box", n)
+        for _, i in containers:
+            lo, hi = case.walls[i].container_bounds(dim)
+            if all(b.min[a] >= lo[a] - tol and b.max[a] <= hi[a] + tol for a in range(dim)):
+                holder = i
                 break
-        if holder is None:
-            for n, w in enumerate(cylinders):
-                lo, hi = cylinder_bounds(w, dim)
-                if all(b.min[a] >= lo[a] - tol and b.max[a] <= hi[a] + tol for a in range(dim)):
-                    holder = ("cylinder", n)
-                    break
         if holder is None:
             if case.domain is None:
                 return True
-            holder = ("domain", 0)
-        containers.setdefault(holder, []).append(b)
-    for (kind, n), members in containers.items():
-        if kind == "box":
-            w = boxes[n]
-            if any(f[1] not in [AXES[a] for a in periodic] for f in w.open):
+            holder = -1
+        held.setdefault(holder, []).append(b)
+    for i, members in held.items():
+        if i >= 0:
+            w = case.walls[i]
+            if w.open_to_air(sorted(periodic)):
                 return True
-            lo, hi = w.min, w.max
-        elif kind == "cylinder":
-            # a block whose bounding box is the container's fills it (the lattice is cut to the circle)
-            if cylinders[n].open:
-                return True
-            lo, hi = cylinder_bounds(cylinders[n], dim)
+            lo, hi = w.container_bounds(dim)
         else:
             lo, hi = list(case.domain.min), list(case.domain.max)
             for a in range(dim):
                 if a in periodic:
                     continue
-                normals = {
-                    (1 if w.normal[a] > 0 else -1)
-                    for w in planes
-                    if abs(w.normal[a]) == 1
-                }
-                # a block wall spanning the domain across a bounds it along a like a plane (a sliding plate)
-                for w in blocks:
-                    if all(w.min[b] <= lo[b] + tol and w.max[b] >= hi[b] - tol for b in range(dim) if b != a):
-                        if w.max[a] >= case.domain.max[a] - tol and w.min[a] > lo[a] + tol:
-                            normals.add(-1)
-                            hi[a] = min(hi[a], w.min[a])
-                        elif w.min[a] <= case.domain.min[a] + tol and w.max[a] < hi[a] - tol:
-                            normals.add(1)
-                            lo[a] = max(lo[a], w.max[a])
+                normals = set()
+                for w in case.walls:
+                    side = w.domain_bound(a, lo, hi, case.domain, tol, dim)
+                    if side is not None:
+                        normals.add(side)
                 if normals != {-1, 1}:
                     return True
         filled = sum(_volume(m.min, m.max) for m in members)

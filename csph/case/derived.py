@@ -42,10 +42,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from csph.case.schema import (
-    BlockWall,
-    BoxWall,
     Case,
-    CylinderWall,
     FluidBlock,
     Inlet,
     LinearVelocity,
@@ -139,22 +136,7 @@ def estimated_particles(case: Case) -> tuple[float, float]:
     fluid = sum(math.prod(hi - lo for lo, hi in zip(b.min, b.max)) / d0**dim for b in case.fluid_blocks)
     wall = 0.0
     for w in case.walls:
-        if isinstance(w, BoxWall):
-            extent = [hi - lo + 2 * layers * d0 for lo, hi in zip(w.min, w.max)]
-            if dim == 2:
-                area = 2 * (extent[0] + extent[1])
-            else:
-                area = 2 * (extent[0] * extent[1] + extent[1] * extent[2] + extent[0] * extent[2])
-            wall += area * layers / d0 ** (dim - 1)
-        elif isinstance(w, CylinderWall):
-            rim = 2 * math.pi * (w.radius + layers * d0)
-            if dim == 2:
-                wall += rim * layers / d0
-            else:
-                ends = 2 * math.pi * (w.radius + layers * d0) ** 2
-                wall += (rim * (w.height or 0.0) + ends) * layers / d0**2
-        elif isinstance(w, BlockWall):
-            wall += math.prod(hi - lo for lo, hi in zip(w.min, w.max)) / d0**dim
+        wall += w.estimated_particles(dim, d0, layers)
     return fluid, wall
 
 

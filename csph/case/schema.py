@@ -7,8 +7,10 @@ keys and are frozen once loaded: a run reads its case, it never edits it.
 
 from __future__ import annotations
 
+import math
 from typing import Annotated, Literal, Union
 
+from csph.case.geometry import cylinder_bounds
 from pydantic import BaseModel, BeforeValidator, ConfigDict, Field, field_validator, model_validator
 
 AXES = "xyz"
@@ -338,7 +340,65 @@ class Domain(Section):
 Face = Literal["-x", "+x", "-y", "+y", "-z", "+z"]
 
 
-class BoxWall(Section):
+def _face(axis: int, side: int) -> str:
+    return f"{'-' if side < 0 else '+'}{AXES[axis]}"
+
+
+class WallEntry(Section):
+    """A `walls` entry: one subclass per wall type, its `type` field the discriminator of `Wall`.
+
+    Besides its fields, each answers what the case checks (csph.case.checks) and the estimates
+    (csph.case.derived) ask of a wall from the case alone, below; its geometry (particles, solid side,
+    cavity) is the module of the same type in csph.scene.walls (docs/adding-a-wall.md). A problem is
+    (key path inside the entry, message) or (key path, message, value), the message as csph validate
+    prints it after the path."""
+
+    def vectors(self) -> list[tuple[tuple, list]]:
+        """(key path, vector) of each field that needs one entry per axis (checked before anything else)."""
+        return []
+
+    def coordinates(self) -> list[float]:
+        """Magnitudes of the entry's coordinates and lengths [m], for the case's length scale."""
+        return []
+
+    def shape_problems(self, index: int, dim: int) -> list[tuple]:
+        """Problems of the entry's fields in `dim` dimensions (the vectors already have `dim` entries)."""
+        return []
+
+    def periodic_problems(self, index: int, periodic: list[int], periodic_text: str) -> list[tuple]:
+        """Problems of a wall across a periodic axis (`periodic`: those axes; `periodic_text`: how
+        domain.periodic is written in messages)."""
+        return []
+
+    def layer_problems(self, index: int, dim: int, layers: int, thickness: float, d0: float) -> list[tuple]:
+        """Problems of a solid too thin for the `layers` wall layers (`thickness` [m]) at spacing d0."""
+        return []
+
+    def estimated_particles(self, dim: int, d0: float, layers: int) -> float:
+        """Roughly and from above, how many wall particles the entry makes (0: bounded by the others)."""
+        return 0.0
+
+    # whether the case has a free surface (csph.case.checks.has_free_surface)
+    def container_rank(self) -> int | None:
+        """None, or the wall is a container a fluid block can sit in: a block goes to the first container
+        of the lowest rank whose `container_bounds` hold it (boxes 0, round containers 1)."""
+        return None
+
+    def container_bounds(self, dim: int) -> tuple:
+        """(lower, upper) of the container [m]: a block filling them fills the container."""
+        raise NotImplementedError
+
+    def open_to_air(self, periodic: list[int]) -> bool:
+        """Whether the container has an opening (a free surface above the fluid it holds)."""
+        return False
+
+    def domain_bound(self, axis: int, lower: list, upper: list, domain, tol: float, dim: int) -> int | None:
+        """Fluid held by the domain: the side (+1: the fluid is above, -1: below) the wall closes along
+        `axis`, or None; a wall closing it short of the domain's face moves `lower` or `upper` in place."""
+        return None
+
+
+class BoxWall(WallEntry):
     """A box whose inside holds the fluid; walls lie outside its faces."""
 
     type: Literal["box"] = Field(description="'box'.")
@@ -355,8 +415,45 @@ class BoxWall(Section):
         _check_corners(self.min, self.max)
         return self
 
+    def vectors(self):
+        return [(("min",), self.min), (("max",), self.max)]
 
-class PlaneWall(Section):
+    def coordinates(self):
+        return [abs(x) for x in (*self.min, *self.max)]
+
+    def shape_problems(self, index, dim):
+        valid_faces = [_face(a, s) for a in range(dim) for s in (-1, 1)]
+        return [(("open", k), f"face {f} does not exist in {dim}D; expected one of: {', '.join(valid_faces)}", f)
+                for k, f in enumerate(self.open) if f not in valid_faces]
+
+    def periodic_problems(self, index, periodic, periodic_text):
+        closed = [_face(a, s) for a in periodic for s in (-1, 1) if _face(a, s) not in self.open]
+        if not closed:
+            return []
+        axes = ", ".join(sorted({f[1] for f in closed}, key=AXES.index))
+        return [(("open",), f"a wall across a periodic axis: the box closes {', '.join(closed)} but {axes} is "
+                 f"periodic (domain.periodic = {periodic_text}); add {', '.join(closed)} to walls.{index}.open, or "
+                 f"make the axis non-periodic", list(self.open))]
+
+    def container_rank(self):
+        return 0
+
+    def container_bounds(self, dim):
+        return self.min, self.max
+
+    def open_to_air(self, periodic):
+        return any(f[1] not in [AXES[a] for a in periodic] for f in self.open)
+
+    def estimated_particles(self, dim, d0, layers):
+        extent = [hi - lo + 2 * layers * d0 for lo, hi in zip(self.min, self.max)]
+        if dim == 2:
+            area = 2 * (extent[0] + extent[1])
+        else:
+            area = 2 * (extent[0] * extent[1] + extent[1] * extent[2] + extent[0] * extent[2])
+        return area * layers / d0 ** (dim - 1)
+
+
+class PlaneWall(WallEntry):
     """An axis-aligned plane wall; the fluid is on the side its normal points to."""
 
     type: Literal["plane"] = Field(description="'plane'.")
@@ -371,8 +468,27 @@ class PlaneWall(Section):
             raise ValueError("normal must be a unit vector along one axis, like [0, 1, 0] or [-1, 0]")
         return v
 
+    def vectors(self):
+        return [(("point",), self.point), (("normal",), self.normal)]
 
-class CylinderWall(Section):
+    def coordinates(self):
+        return [abs(x) for x in self.point]
+
+    def periodic_problems(self, index, periodic, periodic_text):
+        a = max(range(len(self.normal)), key=lambda k: abs(self.normal[k]))
+        if a not in periodic:
+            return []
+        return [(("normal",), f"a wall across a periodic axis: the plane is normal to {AXES[a]}, which is periodic "
+                 f"(domain.periodic = {periodic_text}); remove the wall or make {AXES[a]} non-periodic",
+                 self.normal)]
+
+    def domain_bound(self, axis, lower, upper, domain, tol, dim):
+        if abs(self.normal[axis]) != 1:
+            return None
+        return 1 if self.normal[axis] > 0 else -1
+
+
+class CylinderWall(WallEntry):
     """A circular wall: a circle in 2D, a cylinder of any axis in 3D, holding the fluid inside it (a
     container) or keeping it outside (an obstacle). Its wall particles lie on concentric circles d0 apart
     (paper 3.5.1); fluid lattice points closer than d0/2 to it, or on its solid side, are left out."""
@@ -396,8 +512,51 @@ class CylinderWall(Section):
         "(fluid: outside) has no end walls: let it run from wall to wall, across a periodic axis, or above the fluid.",
     )
 
+    def vectors(self):
+        return [(("centre",), self.centre)] + ([(("axis",), self.axis)] if self.axis is not None else [])
 
-class StlWall(Section):
+    def coordinates(self):
+        return [abs(x) + self.radius + (self.height or 0.0) for x in self.centre]
+
+    def shape_problems(self, index, dim):
+        out = []
+        if dim == 2:
+            for key in ("axis", "height"):
+                if getattr(self, key) is not None:
+                    out.append(((key,), f"a 2D cylinder wall is a circle and takes no {key}; remove "
+                                f"walls.{index}.{key}", getattr(self, key)))
+            if self.open:
+                out.append((("open",), f"a 2D circle has no ends to open; remove walls.{index}.open", list(self.open)))
+            return out
+        if self.height is None:
+            out.append(((), f"a 3D cylinder wall needs its length: add walls.{index}.height [m] (along "
+                        f"walls.{index}.axis, default [0, 0, 1])"))
+        if self.axis is not None and len(self.axis) == 3 and sum(x * x for x in self.axis) ** 0.5 == 0.0:
+            out.append((("axis",), "the axis must be a non-zero vector, like [0, 0, 1]", self.axis))
+        if self.fluid == "outside" and self.open:
+            out.append((("open",), f"an obstacle (fluid: outside) has no end walls to open; remove walls.{index}.open",
+                        list(self.open)))
+        return out
+
+    def container_rank(self):
+        return 1 if self.fluid == "inside" else None
+
+    def container_bounds(self, dim):
+        # a block whose bounding box is the container's fills it (the lattice is cut to the circle)
+        return cylinder_bounds(self, dim)
+
+    def open_to_air(self, periodic):
+        return bool(self.open)
+
+    def estimated_particles(self, dim, d0, layers):
+        rim = 2 * math.pi * (self.radius + layers * d0)
+        if dim == 2:
+            return rim * layers / d0
+        ends = 2 * math.pi * (self.radius + layers * d0) ** 2
+        return (rim * (self.height or 0.0) + ends) * layers / d0**2
+
+
+class StlWall(WallEntry):
     """A mould (or an obstacle) from a closed triangulated surface, 3D only: an STL file, or any surface
     meshio reads. Its wall particles are built on the d0 lattice aligned with the surface's lower corner
     (csph.scene.stl); fluid blocks are cut to its fluid side."""
@@ -409,6 +568,18 @@ class StlWall(Section):
     fluid: Literal["inside", "outside"] = Field(
         "inside", description="inside: the surface encloses the cavity (a mould); outside: a solid obstacle."
     )
+
+    def vectors(self):
+        return [(("translate",), self.translate)] if self.translate is not None else []
+
+    def coordinates(self):
+        return [abs(x) for x in (self.translate or [])]
+
+    def shape_problems(self, index, dim):
+        if dim == 2:
+            return [(("type",), "an STL mould is 3D: use dimension: 3, or box, plane and cylinder walls in 2D",
+                     self.type)]
+        return []
 
 
 class WallMotion(Section):
@@ -427,7 +598,7 @@ class WallMotion(Section):
         return self
 
 
-class BlockWall(Section):
+class BlockWall(WallEntry):
     """A solid axis-aligned block filled with wall particles, the fluid outside it: a gate, a plate, a
     piston or a step. Its particles fill [min, max] on the d0 lattice from min. A fluid block may touch
     it but not reach into it: fluid lattice points inside it or nearer than d0/2 to it are an error. It
@@ -445,6 +616,42 @@ class BlockWall(Section):
     def _ordered(self):
         _check_corners(self.min, self.max)
         return self
+
+    def vectors(self):
+        out = [(("min",), self.min), (("max",), self.max)]
+        if self.motion is not None:
+            out.append((("motion", "velocity"), self.motion.velocity))
+        return out
+
+    def coordinates(self):
+        return [abs(x) for x in (*self.min, *self.max)]
+
+    def layer_problems(self, index, dim, layers, thickness, d0):
+        out = []
+        for a in range(dim):
+            extent = self.max[a] - self.min[a]
+            if extent < thickness * (1 - 1e-9):
+                out.append((("max",), f"the block is {extent:.4g} m thick along {AXES[a]}, thinner than the {layers} "
+                            f"wall layers ({thickness:.4g} m at d0 = {d0:.4g} m) that fill the kernel support of the "
+                            f"fluid beside it; make walls.{index}.max.{a} at least walls.{index}.min.{a} + "
+                            f"{thickness:.4g}", self.max))
+        return out
+
+    def estimated_particles(self, dim, d0, layers):
+        return math.prod(hi - lo for lo, hi in zip(self.min, self.max)) / d0**dim
+
+    def domain_bound(self, axis, lower, upper, domain, tol, dim):
+        """A block spanning the domain across `axis` bounds it along `axis` like a plane (a sliding plate)."""
+        a = axis
+        if not all(self.min[b] <= lower[b] + tol and self.max[b] >= upper[b] - tol for b in range(dim) if b != a):
+            return None
+        if self.max[a] >= domain.max[a] - tol and self.min[a] > lower[a] + tol:
+            upper[a] = min(upper[a], self.min[a])
+            return -1
+        if self.min[a] <= domain.min[a] + tol and self.max[a] < upper[a] - tol:
+            lower[a] = max(lower[a], self.max[a])
+            return 1
+        return None
 
 
 Wall = Annotated[Union[BoxWall, PlaneWall, CylinderWall, StlWall, BlockWall], Field(discriminator="type")]
