@@ -155,10 +155,10 @@ def test_union_tags_are_not_in_paths():
     (msg,) = errors_of(text)
     assert msg.startswith(f"case.yaml:{LINE['walls0.max']}:16: walls.0.max.1: must be a valid number"), msg
     assert "(got 'oops')" in msg
-    text = edit(VALID_TEXT, "  - type: box", "  - type: sphere")
+    text = edit(VALID_TEXT, "  - type: box", "  - type: torus")
     (msg,) = errors_of(text)
     assert msg == (f"case.yaml:{LINE['walls0']}:11: walls.0.type: unknown type; expected one of: box, plane, "
-                   f"cylinder, stl, block (got 'sphere')")
+                   f"cylinder, stl, block, sphere (got 'torus')")
     text = edit(VALID_TEXT, "    open: [+y]", "    open: [+y]\n    height: 2")
     (msg,) = errors_of(text)
     assert "walls.0.height: unknown key; expected one of: type, min, max, open (got 2)" in msg

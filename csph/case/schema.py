@@ -654,7 +654,33 @@ class BlockWall(WallEntry):
         return None
 
 
-Wall = Annotated[Union[BoxWall, PlaneWall, CylinderWall, StlWall, BlockWall], Field(discriminator="type")]
+class SphereWall(WallEntry):
+    """A solid sphere in the flow, 3D only, the fluid outside it: an obstacle, e.g. `{type: sphere,
+    centre: [0.14, 0.04, 0.035], radius: 0.035}`. Its wall particles lie on concentric spherical shells
+    inward from the surface, wall_particles.spacing_across x d0 apart, each shell on rings of latitude at
+    most spacing_along_curved x d0 apart (csph.scene.walls.sphere); fluid lattice points closer than d0/2
+    to it, or inside it, are left out."""
+
+    type: Literal["sphere"] = Field(description="'sphere'.")
+    centre: Vector = Field(description="Centre of the sphere [m].")
+    radius: Float = Field(gt=0, description="Radius of the sphere's surface, the fluid-side face of the wall [m].")
+
+    def vectors(self):
+        return [(("centre",), self.centre)]
+
+    def coordinates(self):
+        return [abs(x) + self.radius for x in self.centre]
+
+    def shape_problems(self, index, dim):
+        if dim == 2:
+            return [(("type",), "a sphere is 3D: in 2D use a cylinder wall (a circle) with fluid: outside", self.type)]
+        return []
+
+    def estimated_particles(self, dim, d0, layers):
+        return 4 * math.pi * self.radius**2 * layers / d0**2
+
+
+Wall = Annotated[Union[BoxWall, PlaneWall, CylinderWall, StlWall, BlockWall, SphereWall], Field(discriminator="type")]
 
 
 class WallParticles(Section):
@@ -934,7 +960,8 @@ class Case(Section):
     )
     walls: list[Wall] = Field(
         default_factory=list,
-        description="Walls; each entry has a type: box, plane, cylinder, stl or block (a solid that may move).",
+        description="Walls; each entry has a type: box, plane, cylinder, stl, block (a solid that may move) or "
+                    "sphere (a solid sphere in the flow).",
     )
     wall_particles: WallParticles = Field(default_factory=WallParticles, description="How walls are discretised.")
     fluid_blocks: list[FluidBlock] = Field(
