@@ -35,7 +35,6 @@ from csph.case.schema import (
     BoxWall,
     Case,
     LinearVelocity,
-    PlaneWall,
     RotationVelocity,
     UniformVelocity,
 )
@@ -337,7 +336,6 @@ def _geometry_errors(loaded: LoadedCase) -> list[str]:
     tol = 1e-9 * _scale(case)
     errors = []
     boxes = [(i, w) for i, w in enumerate(case.walls) if isinstance(w, BoxWall)]
-    planes = [(i, w) for i, w in enumerate(case.walls) if isinstance(w, PlaneWall)]
 
     for j, b in enumerate(case.fluid_blocks):
         bpath = ("fluid_blocks", j)
@@ -406,33 +404,9 @@ def _geometry_errors(loaded: LoadedCase) -> list[str]:
                             f"move it inside a box or add a wall around it",
                         )
                     )
-        # plane walls: on the side the normal points to
-        for i, w in planes:
-            a = max(range(len(w.normal)), key=lambda k: abs(w.normal[k]))
-            s = 1 if w.normal[a] > 0 else -1
-            p = w.point[a]
-            near, far = (b.min[a], b.max[a]) if s > 0 else (b.max[a], b.min[a])
-            side = f"{AXES[a]} {'>=' if s > 0 else '<='} {_c(p)}"
-            key = "min" if s > 0 else "max"
-            if s * (far - p) <= tol:
-                errors.append(
-                    loaded.problem(
-                        bpath,
-                        f"fluid outside its container: the block {span} lies behind plane wall walls.{i}, whose fluid "
-                        f"side is {side} (the side its normal {format_value(w.normal)} points to); move the block "
-                        f"or flip the normal",
-                    )
-                )
-            elif s * (near - p) < -tol:
-                errors.append(
-                    loaded.problem(
-                        bpath + (key,),
-                        f"fluid overlapping wall walls.{i} (plane {AXES[a]} = {_c(p)}): the block reaches "
-                        f"{AXES[a]} = {_c(near)}, past the wall surface; the fluid side is {side}, so set "
-                        f"fluid_blocks.{j}.{key}.{a} {'>=' if s > 0 else '<='} {_c(p)}",
-                        b.min if s > 0 else b.max,
-                    )
-                )
+        # each wall's own rule on the block (a plane: on the side its normal points to)
+        for i, w in enumerate(case.walls):
+            errors += [loaded.problem(path, *rest) for path, *rest in w.fluid_block_problems(i, j, b, dim, tol)]
     # blocks overlapping each other
     blocks = case.fluid_blocks
     for j in range(len(blocks)):

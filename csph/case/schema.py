@@ -378,6 +378,11 @@ class WallEntry(Section):
         """Roughly and from above, how many wall particles the entry makes (0: bounded by the others)."""
         return 0.0
 
+    def fluid_block_problems(self, index: int, block_index: int, block, dim: int, tol: float) -> list[tuple]:
+        """Problems of fluid block `block_index` against this wall alone: (path from the case's root,
+        message[, value]). `tol`: the case's length tolerance [m]."""
+        return []
+
     # whether the case has a free surface (csph.case.checks.has_free_surface)
     def container_rank(self) -> int | None:
         """None, or the wall is a container a fluid block can sit in: a block goes to the first container
@@ -481,6 +486,28 @@ class PlaneWall(WallEntry):
         return [(("normal",), f"a wall across a periodic axis: the plane is normal to {AXES[a]}, which is periodic "
                  f"(domain.periodic = {periodic_text}); remove the wall or make {AXES[a]} non-periodic",
                  self.normal)]
+
+    def fluid_block_problems(self, index, block_index, block, dim, tol):
+        """The block must lie on the side the normal points to (touching the plane is fine)."""
+        from csph.case.loader import format_value
+
+        i, j, b = index, block_index, block
+        a = max(range(len(self.normal)), key=lambda k: abs(self.normal[k]))
+        s = 1 if self.normal[a] > 0 else -1
+        p = self.point[a]
+        near, far = (b.min[a], b.max[a]) if s > 0 else (b.max[a], b.min[a])
+        side = f"{AXES[a]} {'>=' if s > 0 else '<='} {p:.15g}"
+        key = "min" if s > 0 else "max"
+        if s * (far - p) <= tol:
+            span = f"[{format_value(b.min)}, {format_value(b.max)}]"
+            return [(("fluid_blocks", j), f"fluid outside its container: the block {span} lies behind plane wall "
+                     f"walls.{i}, whose fluid side is {side} (the side its normal {format_value(self.normal)} points "
+                     f"to); move the block or flip the normal")]
+        if s * (near - p) < -tol:
+            return [(("fluid_blocks", j, key), f"fluid overlapping wall walls.{i} (plane {AXES[a]} = {p:.15g}): the "
+                     f"block reaches {AXES[a]} = {near:.15g}, past the wall surface; the fluid side is {side}, so set "
+                     f"fluid_blocks.{j}.{key}.{a} {'>=' if s > 0 else '<='} {p:.15g}", b.min if s > 0 else b.max)]
+        return []
 
     def domain_bound(self, axis, lower, upper, domain, tol, dim):
         if abs(self.normal[axis]) != 1:
