@@ -1,14 +1,14 @@
 """Measures of a fill (diagnostics.csv, `csph measure`; docs/output-format.md).
 
 - lost_particles: fluid particles more than d0/2 on the solid side of a wall (beyond a closed box face
-  or a plane wall, inside an obstacle or a block wall (where it is at the time), outside a round
+  or a plane wall, inside an obstacle (a cylinder, sphere or STL solid) or a block wall (where it is at the time), outside a round
   container or an STL mould), that is past the
   first layer of wall particles, or outside the search region; zero in a sound run, as walls must hold
   the fluid. (A particle pressed less than d0/2 into a wall by an impact is not lost: its wall layer
   still stands between it and the outside.)
 - fill_fraction: the volume at rest density of the fluid in the cavity over the cavity's volume (the
-  STL moulds', or else the box walls' inner volume, or else the round containers', less the obstacles
-  inside them; csph.scene.region). Fluid outside it does not count: the jet above an open top, fluid
+  STL moulds', or else the box walls' inner volume, or else the round containers', less the obstacles'
+  volume, cylinders' and spheres' with the fluid outside; csph.scene.region, csph.scene.walls). Fluid outside it does not count: the jet above an open top, fluid
   that left through an opening or was lost behind a wall.
 - per inlet k, with s the distance from the exit along the inflow direction:
   inlet{k}_jet_length, the largest s of its jet (the front's distance from the nozzle; after the first

@@ -10,8 +10,9 @@ from __future__ import annotations
 import math
 from typing import Annotated, Literal, Union
 
-from csph.case.geometry import cylinder_bounds
 from pydantic import BaseModel, BeforeValidator, ConfigDict, Field, field_validator, model_validator
+
+from csph.case.geometry import cylinder_bounds
 
 AXES = "xyz"
 

@@ -2,16 +2,18 @@
 
 One description of each wall type's sides, used wherever csph asks it: the scene builder (an inlet must
 open into the cavity) and the fill measures (lost particles, and the fill fraction, which counts only the
-fluid inside the cavity).
+fluid inside the cavity). Each wall type's tests are its geometry's (csph.scene.walls, one module per
+type); this module combines them over the walls of a case.
 
 - The solid side of a wall (`solid_side`): beyond a closed face of a box (within the face's span), behind
-  a plane, inside an obstacle (a cylinder or STL surface with the fluid outside) or a block wall (where
-  it is at the time), outside a round container (within its span, or beyond a closed end) or an STL
-  mould. Open faces bound nothing.
-- The cavity (`cavity_walls`, `enclosed`): the inside of the walls that hold the fluid in: the STL moulds
-  if there are any, else the boxes (each with its open faces as bounds: fluid above an open top is not
-  in the box), else the round containers, else the domain; None when nothing encloses the fluid.
-  `in_cavity` is the cavity less the solid side of every wall (obstacles, blocks, planes).
+  a plane, inside an obstacle (a cylinder, sphere or STL surface with the fluid outside) or a block wall
+  (where it is at the time), outside a round container (within its span, or beyond a closed end) or an
+  STL mould. Open faces bound nothing.
+- The cavity (`cavity_walls`, `enclosed`): the inside of the walls that hold the fluid in, those of the
+  lowest cavity rank (WallGeometry.cavity_rank): the STL moulds if there are any, else the boxes (each
+  with its open faces as bounds: fluid above an open top is not in the box), else the round containers,
+  else the domain; None when nothing encloses the fluid. `in_cavity` is the cavity less the solid side
+  of every wall (obstacles, blocks, planes).
 
 Every mask takes a tolerance `tol` [m]: a point counts as on the solid side only if it is more than
 `tol` into it (so `tol` = d0/2 spares the fluid an impact presses into the first wall layer), and as
