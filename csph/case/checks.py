@@ -32,7 +32,6 @@ from csph.case.derived import derive, estimated_particles, wall_layer_count
 from csph.case.loader import LoadedCase, format_value
 from csph.case.schema import (
     AXES,
-    BoxWall,
     Case,
     LinearVelocity,
     RotationVelocity,
@@ -88,10 +87,6 @@ def _periodic_axes(case: Case) -> list[int]:
     if case.domain is None or case.domain.periodic is None:
         return []
     return [a for a, p in enumerate(case.domain.periodic) if p]
-
-
-def _face(axis: int, side: int) -> str:
-    return f"{'-' if side < 0 else '+'}{AXES[axis]}"
 
 
 def _volume(lo, hi) -> float:
@@ -335,11 +330,9 @@ def _geometry_errors(loaded: LoadedCase) -> list[str]:
     dim = case.dimension
     tol = 1e-9 * _scale(case)
     errors = []
-    boxes = [(i, w) for i, w in enumerate(case.walls) if isinstance(w, BoxWall)]
 
     for j, b in enumerate(case.fluid_blocks):
         bpath = ("fluid_blocks", j)
-        span = f"[{format_value(b.min)}, {format_value(b.max)}]"
         # the domain
         if case.domain is not None:
             dom = case.domain
@@ -364,46 +357,10 @@ def _geometry_errors(loaded: LoadedCase) -> list[str]:
                             b.max,
                         )
                     )
-        # box walls: inside at least one
-        if boxes:
-            def outside_faces(w: BoxWall):
-                out = []
-                for a in range(dim):
-                    if _face(a, -1) not in w.open and b.min[a] < w.min[a] - tol:
-                        out.append((a, -1))
-                    if _face(a, 1) not in w.open and b.max[a] > w.max[a] + tol:
-                        out.append((a, 1))
-                return out
-
-            if not any(not outside_faces(w) for _, w in boxes):
-                overlapping = [
-                    (i, w) for i, w in boxes if all(b.min[a] < w.max[a] - tol and b.max[a] > w.min[a] + tol for a in range(dim))
-                ]
-                if overlapping:
-                    i, w = overlapping[0]
-                    for a, side in outside_faces(w):
-                        key = "min" if side < 0 else "max"
-                        wall_at = w.min[a] if side < 0 else w.max[a]
-                        bound = ">=" if side < 0 else "<="
-                        errors.append(
-                            loaded.problem(
-                                bpath + (key,),
-                                f"fluid overlapping wall walls.{i} (face {_face(a, side)} at {AXES[a]} = {_c(wall_at)}): "
-                                f"the block {'starts' if side < 0 else 'ends'} at {AXES[a]} = "
-                                f"{_c(b.min[a] if side < 0 else b.max[a])}, past the wall surface; set "
-                                f"fluid_blocks.{j}.{key}.{a} {bound} {_c(wall_at)}",
-                                b.min if side < 0 else b.max,
-                            )
-                        )
-                else:
-                    holders = "; ".join(f"walls.{i} holds [{format_value(w.min)}, {format_value(w.max)}]" for i, w in boxes)
-                    errors.append(
-                        loaded.problem(
-                            bpath,
-                            f"fluid outside its container: the block {span} is inside no box wall ({holders}); "
-                            f"move it inside a box or add a wall around it",
-                        )
-                    )
+        # the rules that weigh all the walls of one type together (boxes: the block inside one of them)
+        for kind in dict.fromkeys(type(w) for w in case.walls):
+            members = [(i, w) for i, w in enumerate(case.walls) if type(w) is kind]
+            errors += [loaded.problem(path, *rest) for path, *rest in kind.group_block_problems(members, j, b, dim, tol)]
         # each wall's own rule on the block (a plane: on the side its normal points to)
         for i, w in enumerate(case.walls):
             errors += [loaded.problem(path, *rest) for path, *rest in w.fluid_block_problems(i, j, b, dim, tol)]

@@ -379,6 +379,12 @@ class WallEntry(Section):
         """Roughly and from above, how many wall particles the entry makes (0: bounded by the others)."""
         return 0.0
 
+    @classmethod
+    def group_block_problems(cls, walls: list, block_index: int, block, dim: int, tol: float) -> list[tuple]:
+        """Problems of fluid block `block_index` against all the case's walls of this type together
+        (`walls`: their (index, entry) pairs), as fluid_block_problems'."""
+        return []
+
     def fluid_block_problems(self, index: int, block_index: int, block, dim: int, tol: float) -> list[tuple]:
         """Problems of fluid block `block_index` against this wall alone: (path from the case's root,
         message[, value]). `tol`: the case's length tolerance [m]."""
@@ -440,6 +446,45 @@ class BoxWall(WallEntry):
         return [(("open",), f"a wall across a periodic axis: the box closes {', '.join(closed)} but {axes} is "
                  f"periodic (domain.periodic = {periodic_text}); add {', '.join(closed)} to walls.{index}.open, or "
                  f"make the axis non-periodic", list(self.open))]
+
+    def _outside_faces(self, block, dim, tol):
+        """(axis, side) of each closed face the fluid block reaches past."""
+        out = []
+        for a in range(dim):
+            if _face(a, -1) not in self.open and block.min[a] < self.min[a] - tol:
+                out.append((a, -1))
+            if _face(a, 1) not in self.open and block.max[a] > self.max[a] + tol:
+                out.append((a, 1))
+        return out
+
+    @classmethod
+    def group_block_problems(cls, walls, block_index, block, dim, tol):
+        """With box walls, the block lies inside one of them (open faces do not bound); touching a face
+        is fine, reaching past it overlaps the wall."""
+        from csph.case.loader import format_value
+
+        j, b = block_index, block
+        if not walls or any(not w._outside_faces(b, dim, tol) for _, w in walls):
+            return []
+        overlapping = [(i, w) for i, w in walls
+                       if all(b.min[a] < w.max[a] - tol and b.max[a] > w.min[a] + tol for a in range(dim))]
+        if not overlapping:
+            holders = "; ".join(f"walls.{i} holds [{format_value(w.min)}, {format_value(w.max)}]" for i, w in walls)
+            span = f"[{format_value(b.min)}, {format_value(b.max)}]"
+            return [(("fluid_blocks", j), f"fluid outside its container: the block {span} is inside no box wall "
+                     f"({holders}); move it inside a box or add a wall around it")]
+        i, w = overlapping[0]
+        out = []
+        for a, side in w._outside_faces(b, dim, tol):
+            key = "min" if side < 0 else "max"
+            wall_at = w.min[a] if side < 0 else w.max[a]
+            bound = ">=" if side < 0 else "<="
+            reach = b.min[a] if side < 0 else b.max[a]
+            out.append((("fluid_blocks", j, key), f"fluid overlapping wall walls.{i} (face {_face(a, side)} at "
+                        f"{AXES[a]} = {wall_at:.15g}): the block {'starts' if side < 0 else 'ends'} at {AXES[a]} = "
+                        f"{reach:.15g}, past the wall surface; set fluid_blocks.{j}.{key}.{a} {bound} {wall_at:.15g}",
+                        b.min if side < 0 else b.max))
+        return out
 
     def container_rank(self):
         return 0
