@@ -256,16 +256,9 @@ def validate(case: CaseArgument, set_: SetOption = None) -> None:
             f"walls.{i}: {_s(sum(v * v for v in m.velocity) ** 0.5)} m/s from {_s(m.start)} s"
             + (f" to {_s(m.end)} s" if m.end is not None else "") for i, m in moving))
     f = c.fluid
-    if f.model == "newtonian":
-        row("fluid", f"newtonian, rho0 = {_s(f.density)} kg/m^3, nu0 = {_s(f.kinematic_viscosity)} m^2/s")
-    else:
-        from csph.case.derived import mode_parameters
+    from csph.physics.models import model_of
 
-        params = mode_parameters(f)
-        modes = "; ".join(f"G0 {_s(p[0])} Pa, lambda0b {_s(p[1])} s" + (
-            f", r {_s(p[2])}, q {_s(2 / p[3])}, alpha {_s(p[4])}" if f.model == "xpp" else "") for p in params)
-        row("fluid", f"{f.model}, rho0 = {_s(f.density)} kg/m^3, nu0 = {_s(f.kinematic_viscosity)} m^2/s, "
-            f"beta0 = {_s(f.solvent_ratio)}; {len(params)} mode(s): {modes}")
+    row("fluid", model_of(f).summary(f, _s))
     sch = c.scheme
     shifting = sch.particle_shifting.form
     if shifting != "none":
@@ -563,7 +556,7 @@ def rheometry(
     c = loaded.case
     if c.fluid.model == "newtonian":
         raise CsphError(f"{loaded.source}: fluid.model is newtonian; rheometry needs a viscoelastic model "
-                        f"(oldroyd_b or xpp) with its modes.")
+                        f"(oldroyd_b, xpp or giesekus) with its modes.")
     sweep_rates = None
     if rates is not None:
         lo, hi, n = _parse_rates(rates)

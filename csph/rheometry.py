@@ -11,7 +11,7 @@ and reports the steady material functions (total: solvent plus polymer)
 with tau the sum over modes. A steady value that is not reached (Oldroyd-B beyond lambda ed = 1/2 in
 uniaxial extension, where the stress grows without bound) is reported as nan.
 Integration: classical RK4 with a step of 1/400 of the fastest time scale (the shortest relaxation
-time, lambda0s = r lambda0b for XPP, and the inverse rate), which the tests check against closed
+time of the model's modes, lambda0s = r lambda0b for XPP, and the inverse rate), which the tests check against closed
 forms to 1e-8 and against scipy's Radau to 1e-6.
 """
 
@@ -25,7 +25,8 @@ import numpy as np
 
 from csph.physics.homogeneous import integrate_homogeneous
 from csph.case.derived import mode_parameters
-from csph.physics.rheology import MODEL_CODES, P_RATIO, P_RELAXATION
+from csph.physics.models import BY_CODE, MODEL_CODES
+from csph.physics.models.base import P_RELAXATION
 
 FLOWS = ("shear", "uniaxial", "planar")
 STEPS_PER_TIME_SCALE = 400
@@ -57,8 +58,8 @@ class Material:
         return float(self.params[:, P_RELAXATION].max())
 
     def fastest_time(self, rate: float) -> float:
-        times = self.params[:, P_RELAXATION] * np.where(self.model == MODEL_CODES["xpp"], self.params[:, P_RATIO], 1.0)
-        t = float(times.min())
+        model = BY_CODE[self.model]
+        t = min(float(model.fastest_relaxation(row)) for row in self.params)
         return min(t, 1.0 / rate) if rate > 0 else t
 
 

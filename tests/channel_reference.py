@@ -5,8 +5,8 @@ symmetry u = u(y, t) and the polymer stress depends on y and t only, so
     rho du/dt = rho F + eta_s d2u/dy2 + d tau_xy / dy,
 and every mode's stress obeys the model's point-wise law with L = [[0, du/dy, 0], [0, 0, 0], [0, 0, 0]].
 Second-order finite differences on a staggered grid (u at cell centres, stress at cell faces with
-du/dy there), integrated by scipy's Radau; the XPP law is written here on full 3x3 tensors, apart
-from csph's code.
+du/dy there), integrated by scipy's Radau; the XPP and Giesekus laws are written here on full 3x3
+tensors, apart from csph's code.
 """
 
 from __future__ import annotations
@@ -32,10 +32,19 @@ def xpp_rate(tau, grad, g0, lam, r, nu, alpha, oldroyd_b=False):
             - (g0 / lam * (f - 1))[:, None, None] * eye - alpha / (lam * g0) * tt + 2 * g0 * D)
 
 
-def channel_startup(times, L, rho, eta_s, F, modes, cells=200, oldroyd_b=False):
+def giesekus_rate(tau, grad, g0, lam, alpha, *unused):
+    """d tau/dt of the Giesekus law lam tau^del + tau + (alpha lam / eta_p) tau.tau = 2 eta_p D, eta_p = g0 lam,
+    for stacked 3x3 tensors tau (n, 3, 3) under velocity gradients grad (n, 3, 3)."""
+    eta_p = g0 * lam
+    grad_t = np.transpose(grad, (0, 2, 1))
+    return grad @ tau + tau @ grad_t - (tau + alpha * lam / eta_p * (tau @ tau) - eta_p * (grad + grad_t)) / lam
+
+
+def channel_startup(times, L, rho, eta_s, F, modes, cells=200, oldroyd_b=False, rate=None):
     """Velocity at cell centres y_k = (k + 1/2) L / cells at the given times; modes are rows
     (G0, lambda0b, r, nu, alpha) of XPP modes (alpha = 0 and a huge r give Oldroyd-B-like modes
-    only approximately; use it for XPP)."""
+    only approximately; use it for XPP), or the rows of the law `rate(tau, grad, *row)` when given
+    (giesekus_rate: rows (G0, lambda, alpha, ...))."""
     dy = L / cells
     y = (np.arange(cells) + 0.5) * dy
     n_faces = cells + 1
@@ -56,7 +65,10 @@ def channel_startup(times, L, rho, eta_s, F, modes, cells=200, oldroyd_b=False):
         total_xy = tau[:, :, 0, 1].sum(axis=0)
         d2u = (padded[2:] - 2 * padded[1:-1] + padded[:-2]) / dy**2
         du = F + (eta_s * d2u + (total_xy[1:] - total_xy[:-1]) / dy) / rho
-        dtau = np.stack([xpp_rate(tau[m], grad, *modes[m], oldroyd_b=oldroyd_b) for m in range(n_modes)])
+        if rate is None:
+            dtau = np.stack([xpp_rate(tau[m], grad, *modes[m], oldroyd_b=oldroyd_b) for m in range(n_modes)])
+        else:
+            dtau = np.stack([rate(tau[m], grad, *modes[m]) for m in range(n_modes)])
         return np.concatenate([du, dtau.ravel()])
 
     state0 = np.zeros(cells + n_modes * n_faces * 9)

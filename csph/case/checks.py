@@ -260,32 +260,12 @@ def _dimension_errors(loaded: LoadedCase) -> list[str]:
     return errors
 
 
-XPP_FIELDS = ("stretch_ratio", "arms", "anisotropy")
-
-
 def _fluid_errors(loaded: LoadedCase) -> list[str]:
-    """Consistency of the constitutive model and its modes."""
+    """Consistency of the polymer modes (each model's own fields are checked by its section in the schema,
+    csph.physics.models)."""
     fluid = loaded.case.fluid
     errors = []
-    if fluid.model == "newtonian":
-        for name in ("solvent_ratio", "modes"):
-            value = getattr(fluid, name)
-            if value is not None:
-                errors.append(loaded.problem(
-                    ("fluid", name),
-                    f"{name} is a viscoelastic parameter but fluid.model is newtonian; remove it, or set "
-                    f"fluid.model to oldroyd_b or xpp",
-                    value if name == "solvent_ratio" else f"{len(value)} mode(s)",
-                ))
-        return errors
-    if fluid.solvent_ratio is None:
-        errors.append(loaded.problem(
-            ("fluid",), f"fluid.model {fluid.model} needs fluid.solvent_ratio, the solvent share beta0 = eta_s / eta0 "
-            f"in [0, 1) (0 for UCM)"))
     if not fluid.modes:
-        errors.append(loaded.problem(
-            ("fluid",), f"fluid.model {fluid.model} needs fluid.modes, a list of one or more polymer modes, e.g. "
-            f"modes: [{{relaxation_time: 0.01, share: 1.0}}]"))
         return errors
     for k, mode in enumerate(fluid.modes):
         path = ("fluid", "modes", k)
@@ -293,18 +273,6 @@ def _fluid_errors(loaded: LoadedCase) -> list[str]:
             errors.append(loaded.problem(
                 path, "give exactly one of share (of the polymer viscosity) and modulus G0 [Pa]",
                 {"share": mode.share, "modulus": mode.modulus}))
-        if fluid.model == "oldroyd_b":
-            for name in XPP_FIELDS:
-                if getattr(mode, name) is not None:
-                    errors.append(loaded.problem(
-                        path + (name,), f"{name} is an XPP parameter but fluid.model is oldroyd_b; remove it, or "
-                        f"set fluid.model to xpp", getattr(mode, name)))
-        else:
-            missing = [name for name in XPP_FIELDS if getattr(mode, name) is None]
-            if missing:
-                errors.append(loaded.problem(
-                    path, f"an XPP mode needs {', '.join(missing)} (stretch_ratio r = lambda0s/lambda0b in (0, 1], "
-                    f"arms q in [1, 100], anisotropy alpha in [0, 1])"))
     if errors:
         return errors
     by_share = [m.share is not None for m in fluid.modes]

@@ -9,7 +9,7 @@ nu the kinematic viscosity and g = |body_force|:
     acoustic  dt_a = acoustic_factor * h / c
     viscous   dt_v = viscous_factor * h^2 / nu
     force     dt_f = force_factor * sqrt(h / g)        (only when g > 0)
-    relaxation dt_r = 0.25 * min(lambda0s)             (viscoelastic; lambda0s = r lambda0b for XPP)
+    relaxation dt_r = 0.25 * min(lambda0s)             (viscoelastic; each mode's fastest time, lambda0s = r lambda0b for XPP)
 
 With `time.integrator: extrapolated_midpoint` the limits set by damped modes (viscous, and the
 relaxation limit of a polymer) are a third of these: its stability bound on the negative real axis,
@@ -53,6 +53,7 @@ from csph.case.schema import (
     TaylorGreenVelocity,
     UniformVelocity,
 )
+from csph.physics.models import model_of
 from csph.sph.kinds import FLUID, RESERVE, WALL
 
 __all__ = ["Derived", "derive", "block_max_speed", "reference_velocity", "reference_length", "lattice_count",
@@ -93,13 +94,13 @@ def force_limit(force_factor: float, h: float, acceleration: float) -> float:
 
 
 def relaxation_limit(fluid, integrator: str) -> float | None:
-    """0.25 of the shortest polymer relaxation time (lambda0s = r lambda0b for XPP), scaled by
-    damped_limit_scale(integrator); None for a Newtonian fluid. The stress update is explicit, so a step
-    must resolve the fastest relaxation."""
+    """0.25 of the shortest polymer relaxation time (each model's fastest_relaxation of a mode: lambda0s =
+    r lambda0b for XPP, lambda for Oldroyd-B and Giesekus), scaled by damped_limit_scale(integrator); None
+    for a Newtonian fluid. The stress update is explicit, so a step must resolve the fastest relaxation."""
     if fluid.model == "newtonian" or not fluid.modes:
         return None
-    times = [m.relaxation_time * (m.stretch_ratio if fluid.model == "xpp" and m.stretch_ratio else 1.0)
-             for m in fluid.modes]
+    model = model_of(fluid)
+    times = [model.fastest_relaxation(row) for row in model.parameter_rows(fluid)]
     return 0.25 * damped_limit_scale(integrator) * min(times)
 
 
@@ -113,18 +114,9 @@ def extrapolated_midpoint_cost(limits: dict[str, float]) -> float:
 
 
 def mode_parameters(fluid) -> np.ndarray:
-    """(modes, 5) parameter rows (G0, lambda0b, r, nu, alpha) of a viscoelastic Fluid section."""
-    eta0 = fluid.density * fluid.kinematic_viscosity
-    eta_p = (1.0 - fluid.solvent_ratio) * eta0
-    rows = []
-    for mode in fluid.modes:
-        lam = mode.relaxation_time
-        modulus = mode.modulus if mode.modulus is not None else mode.share * eta_p / lam
-        if fluid.model == "xpp":
-            rows.append((modulus, lam, mode.stretch_ratio, 2.0 / mode.arms, mode.anisotropy))
-        else:
-            rows.append((modulus, lam, 1.0, 0.0, 0.0))
-    return np.asarray(rows, dtype=np.float64)
+    """(modes, 5) parameter rows of a viscoelastic Fluid section: (G0, lambda, then the model's own
+    parameters), as its model module gives them (csph.physics.models)."""
+    return np.asarray(model_of(fluid).parameter_rows(fluid), dtype=np.float64)
 
 
 def estimated_particles(case: Case) -> tuple[float, float]:

@@ -446,8 +446,10 @@ def _unwrap(ann) -> tuple:
             return inner
         if discriminator is None:
             models = [m for m in members if isinstance(m, type) and issubclass(m, BaseModel)]
-            if len(models) == len(members) and all("type" in m.model_fields for m in models):
-                discriminator = "type"
+            for key in ("type", "model"):  # the tags of the schema's discriminated unions
+                if len(models) == len(members) and all(key in m.model_fields for m in models):
+                    discriminator = key
+                    break
         if discriminator is not None:
             tags = {}
             for m in members:
@@ -535,6 +537,11 @@ def _validation_problems(err: ValidationError, data: dict, loc_of) -> list[str]:
         elif etype == "extra_forbidden":
             allowed = _model_keys(parent_model) if parent_model is not None else []
             msg = f"unknown key; {_suggest(path[-1], allowed)}expected one of: {', '.join(allowed)}"
+            # a section may explain a key it lacks but a sibling has (a polymer mode's, another model's)
+            explain = getattr(parent_model, "unknown_key_message", None)
+            special = explain(path[-1]) if explain is not None and isinstance(path[-1], str) else None
+            if special:
+                msg = special
             at_key = True
         elif etype == "union_tag_invalid":
             ctx = e.get("ctx", {})
@@ -686,7 +693,9 @@ def _apply_override(data: dict, path: tuple, value: Any) -> None:
         last = i == len(path) - 1
         if kind[0] == "union":
             tag = cur.get(kind[2]) if isinstance(cur, dict) else None
-            if tag in kind[1]:
+            # a key of the member the data names, or else of any member (the fluid's modes on a case that an
+            # earlier --set made Newtonian: the schema then says what is wrong with them)
+            if tag in kind[1] and isinstance(seg, str) and seg in kind[1][tag].model_fields:
                 kind = ("model", kind[1][tag])
             else:
                 keys = sorted({k for m in kind[1].values() for k in m.model_fields})

@@ -115,6 +115,15 @@ def _models_of(ann) -> list[type[BaseModel]]:
     return []
 
 
+def _tag_key(model) -> str | None:
+    """The key that tags a member of one of the schema's discriminated unions: walls' and velocities' `type`,
+    the fluid's `model`."""
+    for key in ("type", "model"):
+        if key in model.model_fields:
+            return key
+    return None
+
+
 def _type_text(ann, sections: dict) -> str:
     if ann == Vector:
         return "vector (a number per axis)"
@@ -154,8 +163,9 @@ def _type_text(ann, sections: dict) -> str:
         if models and len(models) == len(typing.get_args(ann)):
             kinds = []
             for m in models:
-                tag = typing.get_args(m.model_fields["type"].annotation)[0]
-                kinds.append(f"`type: {tag}` (see `{sections.get(m, m.__name__)}`)")
+                key = _tag_key(m)
+                tag = typing.get_args(m.model_fields[key].annotation)[0]
+                kinds.append(f"`{key}: {tag}` (see `{sections.get(m, m.__name__)}`)")
             return "mapping with " + " or ".join(kinds)
         return " or ".join(_type_text(a, sections) for a in typing.get_args(ann))
     if isinstance(ann, type) and issubclass(ann, BaseModel):
@@ -229,9 +239,10 @@ def _collect(model, path: str, out: list, sections: dict) -> None:
             sub = f"{path}.{name}" if path else name
             if is_list:
                 sub += "[]"
-            if len(models) > 1 and "type" in m.model_fields:
-                tag = typing.get_args(m.model_fields["type"].annotation)[0]
-                sub += f" (type: {tag})"
+            if len(models) > 1 and _tag_key(m):
+                key = _tag_key(m)
+                tag = typing.get_args(m.model_fields[key].annotation)[0]
+                sub += f" ({key}: {tag})"
             _collect(m, sub, out, sections)
 
 

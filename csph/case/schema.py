@@ -9,23 +9,13 @@ from __future__ import annotations
 
 from typing import Annotated, Literal, Union
 
-from pydantic import BaseModel, BeforeValidator, ConfigDict, Field, field_validator, model_validator
+from pydantic import BeforeValidator, Field, field_validator, model_validator
+
+from csph.physics.models import MODELS
+from csph.physics.models.base import DENSITY_RANGE, VISCOSITY_RANGE, Float, Int, Section  # noqa: F401 (re-exported)
 
 AXES = "xyz"
 
-
-def _not_a_boolean(value):
-    """YAML's true and false are booleans; pydantic would read them as the numbers 1 and 0."""
-    if isinstance(value, bool):
-        raise ValueError("must be a number, not a boolean: write the number itself (true and false are not "
-                         "read as 1 and 0)")
-    return value
-
-
-Float = Annotated[float, BeforeValidator(_not_a_boolean)]
-"""A number; every numeric field of the schema is one (or an Int), so that `spacing: true` is an error."""
-Int = Annotated[int, BeforeValidator(_not_a_boolean)]
-"""An integer, refusing booleans like Float."""
 
 Vector = Annotated[list[Float], Field(min_length=2, max_length=3)]
 """One number per axis (2 in 2D, 3 in 3D; the count is checked against `dimension` after loading)."""
@@ -33,15 +23,11 @@ Vector = Annotated[list[Float], Field(min_length=2, max_length=3)]
 # Physical ranges: a value outside them is a mistake (a unit, a typo, an exponent), never a material or a
 # scene csph can simulate. Each is stated in its field's description and in the error message.
 SPACING_RANGE = (1e-8, 1e3)  # m: from a tenth of a micrometre, below which no fluid is a continuum, to 1 km
-DENSITY_RANGE = (1e-3, 1e5)  # kg/m^3: from a rarefied gas to four times the densest element (osmium, 22,590)
-VISCOSITY_RANGE = (1e-9, 1e9)  # m^2/s: below any liquid's (liquid metals, about 1e-7) to above pitch's
 SOUND_SPEED_MAX = 1e5  # m/s: eight times the fastest sound in any material (diamond, about 12,000 m/s)
 PRESSURE_MAX = 1e10  # Pa: 10 GPa, the pressure at 300 km depth in the Earth
 TIME_END_MAX = 1e6  # s: 11.6 days of simulated time
 BODY_FORCE_MAX = 1e5  # m/s^2: 10,000 g, ten times a casting centrifuge's
 SPEED_MAX = SOUND_SPEED_MAX  # m/s: no inflow can outrun the fastest sound speed csph accepts
-# XPP: q arms at each end of the pom-pom backbone (docs/models.md)
-ARMS_RANGE = (1.0, 100.0)
 
 
 def _check_corners(lo: list[float], hi: list[float]) -> None:
@@ -58,11 +44,6 @@ def _check_corners(lo: list[float], hi: list[float]) -> None:
             )
 
 
-class Section(BaseModel):
-    # inf and nan are refused for every number: no physical input needs them
-    model_config = ConfigDict(extra="forbid", frozen=True, allow_inf_nan=False)
-
-
 class Particles(Section):
     """Particle lattice and kernel support."""
 
@@ -75,61 +56,18 @@ class Particles(Section):
     )
 
 
-class PolymerMode(Section):
-    """One relaxation mode of the polymer stress (docs/models.md)."""
-
-    relaxation_time: Float = Field(
-        gt=0, description="Backbone (orientation) relaxation time lambda0b [s]; Oldroyd-B's lambda."
-    )
-    share: Float | None = Field(
-        None, gt=0, le=1,
-        description="Share of the polymer viscosity eta_p = (1 - beta0) rho0 nu0 carried by this mode [-]; "
-                    "give share or modulus, the same for every mode; shares sum to 1.",
-    )
-    modulus: Float | None = Field(
-        None, gt=0, description="Modulus G0 [Pa]; the mode's viscosity is G0 lambda0b; give share or modulus."
-    )
-    stretch_ratio: Float | None = Field(
-        None, gt=0, le=1, description="XPP only: r = lambda0s / lambda0b, stretch over orientation relaxation time [-]."
-    )
-    arms: Float | None = Field(
-        None, ge=ARMS_RANGE[0], le=ARMS_RANGE[1],
-        description="XPP only: number of arms q at each end of the pom-pom molecule's backbone [-], 1 to 100; "
-                    "nu = 2/q. q = 1 is a linear chain; fewer than one arm has no meaning (nu above 2, a "
-                    "branch-point withdrawal exp(nu (Lam - 1)) steeper than any molecule's); above 100 (nu below "
-                    "0.02) the withdrawal hardly bounds the backbone stretch, and no branched melt the model "
-                    "describes has that many arms per branch point (docs/models.md).",
-    )
-    anisotropy: Float | None = Field(
-        None, ge=0, le=1, description="XPP only: anisotropy parameter alpha [-] (0 <= alpha <= 1; typically 0.1 to 0.3)."
-    )
+def _newtonian_by_default(value):
+    """A fluid section without `model` is Newtonian."""
+    if isinstance(value, dict) and "model" not in value:
+        return {**value, "model": "newtonian"}
+    return value
 
 
-class Fluid(Section):
-    """The fluid's material."""
-
-    model: Literal["newtonian", "oldroyd_b", "xpp"] = Field(
-        "newtonian",
-        description="Constitutive model: newtonian, oldroyd_b (UCM with solvent_ratio 0) or xpp (eXtended Pom-Pom); "
-                    "docs/models.md.",
-    )
-    density: Float = Field(
-        ge=DENSITY_RANGE[0], le=DENSITY_RANGE[1],
-        description="Reference density rho0 [kg/m^3], 1e-3 to 1e5 (a rarefied gas to four times osmium's).",
-    )
-    kinematic_viscosity: Float = Field(
-        ge=VISCOSITY_RANGE[0], le=VISCOSITY_RANGE[1],
-        description="Total (zero-shear) kinematic viscosity nu0 = eta0/rho0, solvent and polymer [m^2/s], 1e-9 "
-                    "to 1e9 (below liquid metals' to above pitch's).",
-    )
-    solvent_ratio: Float | None = Field(
-        None, ge=0, lt=1,
-        description="Viscoelastic models: solvent share beta0 = eta_s / eta0 [-] (0 gives UCM). "
-                    "Not used by newtonian.",
-    )
-    modes: list[PolymerMode] | None = Field(
-        None, description="Viscoelastic models: the polymer modes, one or more. Not used by newtonian."
-    )
+FluidSection = Annotated[
+    Union[tuple(m.Fluid for m in MODELS)], Field(discriminator="model"), BeforeValidator(_newtonian_by_default)
+]
+"""The fluid section: one of the models' Fluid sections (csph.physics.models), by its `model` (default
+newtonian)."""
 
 
 class EquationOfState(Section):
@@ -714,7 +652,9 @@ class Case(Section):
     description: str | None = Field(None, description="Free text.")
     dimension: Literal[2, 3] = Field(description="Number of space dimensions, 2 or 3; every vector has this many entries.")
     particles: Particles = Field(description="Particle spacing and smoothing length.")
-    fluid: Fluid = Field(description="The fluid's material.")
+    fluid: FluidSection = Field(
+        description="The fluid's material; `model` picks the constitutive model (default newtonian), docs/models.md."
+    )
     equation_of_state: EquationOfState = Field(description="Pressure law.")
     scheme: Scheme = Field(default_factory=Scheme, description="Discretisation choices.")
     time: Time = Field(description="End time and time step control.")

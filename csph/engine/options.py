@@ -14,7 +14,7 @@ from csph.case.checks import shifting_detects_surfaces
 from csph.case.derived import mode_parameters, relaxation_limit, viscous_limit
 from csph.case.schema import Case
 from csph.physics.eos import EOS_CODES
-from csph.physics.rheology import MODEL_CODES
+from csph.physics.models import MODEL_CODES
 from csph.sph.correction import GRADIENT_CODES
 from csph.sph.passes import DIFFUSION_CODES
 from csph.sph.search import SKIN_FRACTION
@@ -51,8 +51,8 @@ class Options:
     csph_completeness: float
     csph_walls_are_boundary: bool
     csph_conditioning: float
-    polymer_model: int  # 0 Newtonian, else rheology.OLDROYD_B or rheology.XPP
-    mode_parameters: np.ndarray | None  # (modes, 5) rows (G0, lambda0b, r, nu, alpha)
+    polymer_model: int  # 0 Newtonian, else the model's code (csph.physics.models)
+    mode_parameters: np.ndarray | None  # (modes, 5) rows (G0, lambda, the model's parameters)
     float32: bool  # scheme.precision: single-precision fields (positions stay double)
     log_conformation: bool  # advance psi = log(I + tau/G0) instead of tau (csph.physics.log_conformation)
     shifting_coefficient: float  # 0 when shifting is off

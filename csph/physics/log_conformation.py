@@ -8,7 +8,7 @@ bound. The log form advances psi = log(c) instead: c = exp(psi) is positive defi
 and psi varies far more gently than tau where the stress grows exponentially.
 
 The equation for psi follows from the model's own, Dc/Dt = L c + c L^T + R(tau)/G0, where R(tau) is the
-relaxation part of the stress rate (csph.physics.rheology, the rate with L = 0). R(tau) is a function
+relaxation part of the stress rate (the model's term, csph.physics.models). R(tau) is a function
 of tau alone (tau, tau.tau and I), so it is diagonal in c's eigenbasis. In that basis (c = Q diag(l) Q^T,
 l_i = exp(mu_i), M = Q^T L Q), the derivative of the matrix logarithm (Daleckii-Krein) gives
     (dpsi/dt)_ii = 2 M_ii + R_i / (G0 l_i),
@@ -29,7 +29,10 @@ import math
 
 import numba as nb
 
-from csph.physics.rheology import P_MODULUS, P_RELAXATION, XPP, store_stress, stress_tensor, xpp_relaxation
+from csph.physics.models.base import P_MODULUS
+from csph.physics.models.kernels import conformation_relaxation
+from csph.physics.rheology import store_stress, stress_tensor
+
 
 @nb.njit(cache=True, inline="always")
 def _rotation(app, aqq, apq):
@@ -133,24 +136,6 @@ def _rotate_back(v00, v01, v02, v10, v11, v12, v20, v21, v22, d00, d11, d22, d01
 
 
 @nb.njit(cache=True, inline="always")
-def _relaxation_over_conformation(model, params, l0, l1, l2):
-    """R_i / (G0 l_i) per eigendirection: the relaxation part of the stress rate at tau_i = G0 (l_i - 1),
-    divided by G0 l_i (e^{-psi} R / G0 in the eigenbasis)."""
-    modulus = params[P_MODULUS]
-    lam = params[P_RELAXATION]
-    if model == XPP:
-        t0 = modulus * (l0 - 1.0)
-        t1 = modulus * (l1 - 1.0)
-        t2 = modulus * (l2 - 1.0)
-        k, iso, a = xpp_relaxation(t0, t1, t2, 0.0, 0.0, 0.0, params)
-        return ((-k * t0 - iso - a * t0 * t0) / (modulus * l0),
-                (-k * t1 - iso - a * t1 * t1) / (modulus * l1),
-                (-k * t2 - iso - a * t2 * t2) / (modulus * l2))
-    # Oldroyd-B: R = -tau / lam, so R / (G0 l) = -(1 - 1/l) / lam
-    return -(1.0 - 1.0 / l0) / lam, -(1.0 - 1.0 / l1) / lam, -(1.0 - 1.0 / l2) / lam
-
-
-@nb.njit(cache=True, inline="always")
 def _log_divided_difference(mu_i, mu_j):
     """(mu_j - mu_i) / (e^mu_j - e^mu_i), exact also as mu_j -> mu_i (where it tends to e^-mu)."""
     d = mu_j - mu_i
@@ -196,7 +181,7 @@ def log_conformation_rate(model, dim, grad_u, psi, params, rate):
     l0 = math.exp(mu0)
     l1 = math.exp(mu1)
     l2 = math.exp(mu2)
-    r0, r1, r2 = _relaxation_over_conformation(model, params, l0, l1, l2)
+    r0, r1, r2 = conformation_relaxation(model, l0, l1, l2, params)  # R_i / (G0 l_i), the model's term
     d01 = (l1 * m01 + l0 * m10) * _log_divided_difference(mu0, mu1)
     d02 = (l2 * m02 + l0 * m20) * _log_divided_difference(mu0, mu2)
     d12 = (l2 * m12 + l1 * m21) * _log_divided_difference(mu1, mu2)

@@ -10,29 +10,27 @@ Storage. A mode's stress is symmetric and kept as its distinct components:
 In 2D the out-of-plane tau_zz is kept because the XPP model drives it even in plane flow (its
 isotropic term -(G0/lam)(f - 1) I); the momentum equation uses only the first three.
 
-Models (upper-convected derivative, G0 lam = eta_p of the mode):
-    dtau/dt = L tau + tau L^T - (f/lam) tau - (G0/lam)(f - 1) I - (alpha/(lam G0)) tau.tau + 2 G0 D
-  Oldroyd-B (UCM when the solvent share beta0 = 0): f = 1, alpha = 0.
-  XPP (Verbeeten et al. 2001):
-    f = (2/r) exp(nu (Lam - 1)) (1 - 1/Lam) + (1/Lam^2) (1 - alpha tr(tau.tau) / (3 G0^2)),
-    Lam = sqrt(1 + |tr tau| / (3 G0)),  r = lambda0s / lambda0b,  nu = 2 / q.
-  (Eq. 19 as printed squares the 3; PAPER-NOTES gives the form above.)
+The rate is the upper-convected derivative plus 2 G0 D, shared by every model, plus the model's
+relaxation term R(tau) (csph.physics.models, one module per model; csph.physics.models.kernels picks
+it by the model code):
+    dtau/dt = L tau + tau L^T + 2 G0 D + R(tau),
+e.g. R = -tau/lam for Oldroyd-B (UCM when the solvent share beta0 = 0).
 
-Mode parameters are rows of a float array: (G0 [Pa], lambda0b [s], r [-], nu [-], alpha [-]).
+Mode parameters are rows of a float array, (G0 [Pa], lambda [s], then the model's own parameters)
+(csph.physics.models.base).
 """
 
 from __future__ import annotations
 
-import math
-
 import numba as nb
 
-OLDROYD_B = 1
-XPP = 2
-MODEL_CODES = {"oldroyd_b": OLDROYD_B, "xpp": XPP}
+from csph.physics.models import MODEL_CODES, giesekus, oldroyd_b, xpp  # noqa: F401 (MODEL_CODES: re-exported)
+from csph.physics.models.base import P_MODULUS, P_RELAXATION  # noqa: F401 (re-exported)
+from csph.physics.models.kernels import stress_relaxation
 
-# columns of the mode-parameter array
-P_MODULUS, P_RELAXATION, P_RATIO, P_NU, P_ALPHA = range(5)
+OLDROYD_B = oldroyd_b.CODE
+XPP = xpp.CODE
+GIESEKUS = giesekus.CODE
 
 
 def stress_components(dim: int) -> int:
@@ -50,25 +48,6 @@ def stress_tensor(dim, tau):
         xz = 0.0
         yz = 0.0
     return xx, yy, zz, xy, xz, yz
-
-
-@nb.njit(cache=True)
-def xpp_f(xx, yy, zz, xy, xz, yz, modulus, ratio, nu, alpha):
-    """The XPP relaxation function f(Lam, tau) (PAPER-NOTES form of eqs. 19-20)."""
-    trace = xx + yy + zz
-    lam_b = math.sqrt(1.0 + abs(trace) / (3.0 * modulus))  # backbone stretch Lam
-    tau_tau = xx * xx + yy * yy + zz * zz + 2.0 * (xy * xy + xz * xz + yz * yz)  # tr(tau . tau)
-    return (2.0 / ratio) * math.exp(nu * (lam_b - 1.0)) * (1.0 - 1.0 / lam_b) \
-        + (1.0 - alpha * tau_tau / (3.0 * modulus * modulus)) / (lam_b * lam_b)
-
-
-@nb.njit(cache=True, inline="always")
-def xpp_relaxation(xx, yy, zz, xy, xz, yz, params):
-    """(k, iso, a) of the XPP relaxation part of the stress rate, -k tau - iso I - a tau.tau, at tau."""
-    modulus = params[P_MODULUS]
-    lam = params[P_RELAXATION]
-    f = xpp_f(xx, yy, zz, xy, xz, yz, modulus, params[P_RATIO], params[P_NU], params[P_ALPHA])
-    return f / lam, modulus / lam * (f - 1.0), params[P_ALPHA] / (lam * modulus)
 
 
 @nb.njit(cache=True, inline="always")
@@ -92,7 +71,6 @@ def store_stress(dim, sym, xx, yy, zz, xy, xz, yz):
 def mode_stress_rate(model, dim, grad_u, tau, params, rate):
     """rate = d(tau)/dt of one mode; grad_u[a * dim + b] = du_a/dx_b; tau, rate in symmetric storage."""
     modulus = params[P_MODULUS]
-    lam = params[P_RELAXATION]
     xx, yy, zz, xy, xz, yz = stress_tensor(dim, tau)
     # velocity gradient as a 3x3 (zero out of plane in 2D)
     l00 = grad_u[0]
@@ -130,29 +108,14 @@ def mode_stress_rate(model, dim, grad_u, tau, params, rate):
     r_xy = lt01 + lt10 + modulus * (l01 + l10)
     r_xz = lt02 + lt20 + modulus * (l02 + l20)
     r_yz = lt12 + lt21 + modulus * (l12 + l21)
-    if model == XPP:
-        k, iso, a = xpp_relaxation(xx, yy, zz, xy, xz, yz, params)
-        # (tau . tau) components
-        tt_xx = xx * xx + xy * xy + xz * xz
-        tt_yy = xy * xy + yy * yy + yz * yz
-        tt_zz = xz * xz + yz * yz + zz * zz
-        tt_xy = xx * xy + xy * yy + xz * yz
-        tt_xz = xx * xz + xy * yz + xz * zz
-        tt_yz = xy * xz + yy * yz + yz * zz
-        r_xx += -k * xx - iso - a * tt_xx
-        r_yy += -k * yy - iso - a * tt_yy
-        r_zz += -k * zz - iso - a * tt_zz
-        r_xy += -k * xy - a * tt_xy
-        r_xz += -k * xz - a * tt_xz
-        r_yz += -k * yz - a * tt_yz
-    else:
-        k = 1.0 / lam
-        r_xx -= k * xx
-        r_yy -= k * yy
-        r_zz -= k * zz
-        r_xy -= k * xy
-        r_xz -= k * xz
-        r_yz -= k * yz
+    # the model's relaxation term
+    q_xx, q_yy, q_zz, q_xy, q_xz, q_yz = stress_relaxation(model, xx, yy, zz, xy, xz, yz, params)
+    r_xx += q_xx
+    r_yy += q_yy
+    r_zz += q_zz
+    r_xy += q_xy
+    r_xz += q_xz
+    r_yz += q_yz
     store_stress(dim, rate, r_xx, r_yy, r_zz, r_xy, r_xz, r_yz)
 
 
