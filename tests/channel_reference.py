@@ -40,11 +40,12 @@ def giesekus_rate(tau, grad, g0, lam, alpha, *unused):
     return grad @ tau + tau @ grad_t - (tau + alpha * lam / eta_p * (tau @ tau) - eta_p * (grad + grad_t)) / lam
 
 
-def channel_startup(times, L, rho, eta_s, F, modes, cells=200, oldroyd_b=False, rate=None):
+def channel_startup(times, L, rho, eta_s, F, modes, cells=200, oldroyd_b=False, rate=None, sparse=False):
     """Velocity at cell centres y_k = (k + 1/2) L / cells at the given times; modes are rows
     (G0, lambda0b, r, nu, alpha) of XPP modes (alpha = 0 and a huge r give Oldroyd-B-like modes
     only approximately; use it for XPP), or the rows of the law `rate(tau, grad, *row)` when given
-    (giesekus_rate: rows (G0, lambda, alpha, ...))."""
+    (giesekus_rate: rows (G0, lambda, alpha, ...)). sparse: give Radau the Jacobian's sparsity (each face's
+    stress couples to itself and the two cells beside it), which makes the solve many times faster."""
     dy = L / cells
     y = (np.arange(cells) + 0.5) * dy
     n_faces = cells + 1
@@ -72,6 +73,28 @@ def channel_startup(times, L, rho, eta_s, F, modes, cells=200, oldroyd_b=False, 
         return np.concatenate([du, dtau.ravel()])
 
     state0 = np.zeros(cells + n_modes * n_faces * 9)
-    sol = solve_ivp(rhs, (0, times[-1]), state0, method="Radau", t_eval=times, rtol=1e-7, atol=1e-12)
+    options = {}
+    if sparse:
+        from scipy.sparse import lil_matrix
+
+        n = len(state0)
+        pattern = lil_matrix((n, n), dtype=bool)
+        for k in range(cells):
+            for j in (k - 1, k, k + 1):  # the viscous term
+                if 0 <= j < cells:
+                    pattern[k, j] = True
+        for m in range(n_modes):
+            for f in range(n_faces):
+                rows = cells + (m * n_faces + f) * 9 + np.arange(9)
+                for r in rows:
+                    pattern[r, rows] = True  # the face's own stress
+                    for k in (f - 1, f):  # du/dy there
+                        if 0 <= k < cells:
+                            pattern[r, k] = True
+                for k in (f - 1, f):  # the cells the face's shear stress pushes
+                    if 0 <= k < cells:
+                        pattern[k, rows[1]] = True
+        options["jac_sparsity"] = pattern.tocsr()
+    sol = solve_ivp(rhs, (0, times[-1]), state0, method="Radau", t_eval=times, rtol=1e-7, atol=1e-12, **options)
     assert sol.success, sol.message
     return y, sol.y[:cells].T

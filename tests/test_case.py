@@ -242,9 +242,13 @@ def test_every_numeric_field_of_the_schema_refuses_booleans():
             return not refuses(metadata) if inner in (float, int) else bare(inner)
         return any(bare(a) for a in typing.get_args(ann))
 
+    from csph.physics.models import MODELS
+
     numeric = 0
-    for model in vars(schema).values():
-        if isinstance(model, type) and issubclass(model, BaseModel) and model.__module__ == schema.__name__:
+    sections = [*vars(schema).values(), *(v for m in MODELS for v in vars(m).values())]
+    for model in sections:
+        if isinstance(model, type) and issubclass(model, BaseModel) and model.__module__ in (
+                schema.__name__, *(m.__name__ for m in MODELS)):
             for name, field in model.model_fields.items():
                 # pydantic moves the metadata of a field's own Annotated type into the field
                 if field.annotation in (float, int):

@@ -131,3 +131,24 @@ def test_the_homogeneous_integrator_runs_giesekus_in_both_forms_alike():
     scale = np.abs(direct).max()
     assert scale > 0.5 * G
     assert np.abs(logged - direct).max() < 1e-8 * scale
+
+
+def test_the_documented_case_validates_and_prints_its_fluid_line():
+    """docs/adding-a-model.md's example case loads, passes the checks, and its summary line is the one shown."""
+    import re
+    from pathlib import Path
+
+    from csph.case.checks import check_case
+    from csph.case.derived import mode_parameters, relaxation_limit
+    from csph.case.loader import load_case_text
+    from csph.physics.models import model_of
+
+    doc = (Path(__file__).resolve().parents[1] / "docs" / "adding-a-model.md").read_text(encoding="utf-8")
+    (text,) = re.findall(r"```yaml\n(.*?)```", doc, re.S)
+    loaded = load_case_text(text)
+    assert check_case(loaded) == ([], [])
+    fluid = loaded.case.fluid
+    line = model_of(fluid).summary(fluid, lambda x: f"{x:.4g}")
+    assert line in doc, line
+    np.testing.assert_array_equal(mode_parameters(fluid), [[0.7 * 1000 * 1e-6 / 0.1, 0.1, 0.3, 0.0, 0.0]])
+    assert relaxation_limit(fluid, "predictor_corrector") == 0.25 * 0.1

@@ -313,6 +313,50 @@ def test_xpp_channel_startup_matches_a_finite_difference_solve():
     assert worst < 0.02, worst
 
 
+def giesekus_channel_error(n, t_end, mobility=0.3):
+    """Worst |u - u_ref| / max |u_ref| of a Giesekus start-up channel at n particles across, at 10 times up to
+    t_end, against a 1D finite-difference solve of the same model (tests/channel_reference.py); and the
+    reference's centre velocity at t_end over the Newtonian F L^2 / (8 nu0)."""
+    from csph.case.derived import mode_parameters
+    from tests.channel_reference import channel_startup, giesekus_rate
+
+    L, nu, F, beta = 1e-3, 1e-6, 2e-2, 0.3
+    d0 = L / n
+    # the shipped XPP channel (plain SPH, linear EOS) with a Giesekus fluid of the same lambda and beta0
+    sim = sim_of("poiseuille_xpp.yaml", f"particles.spacing={d0}", f"domain.max=[{12 * d0!r}, {L!r}]",
+                 f"fluid_blocks.0.max=[{12 * d0!r}, {L!r}]", "scheme.gradient=tsph", "fluid.model=giesekus",
+                 f"fluid.modes=[{{relaxation_time: 0.1, share: 1.0, mobility: {mobility}}}]")
+    times = np.linspace(t_end / 10, t_end, 10)
+    y, u_ref = channel_startup(times, L, 1000.0, beta * 1000.0 * nu, F, mode_parameters(sim.case.fluid), cells=100,
+                               rate=giesekus_rate, sparse=True)
+    worst = 0.0
+    for k, t in enumerate(times):
+        sim.advance_to(t)
+        fluid = sim.state.kind == 0
+        ys, us = sim.state.position[fluid, 1], sim.state.velocity[fluid, 0]
+        worst = max(worst, np.abs(us - np.interp(ys, y, u_ref[k])).max() / np.abs(u_ref).max())
+    return worst, u_ref[-1].max() / (F * L**2 / (8 * nu))
+
+
+def test_giesekus_channel_startup_matches_a_finite_difference_solve():
+    """Giesekus start-up (alpha = 0.3, Wi about 1 at the wall) at 20 particles across to t = 0.5 s (about 1100
+    steps), against a 1D finite-difference solve of the same model. The fluid has thinned: its centre velocity
+    is 1.20 times the Newtonian one at 0.5 s, where Oldroyd-B's is 1.02, so a missing or wrong tau.tau term
+    misses by 15 %. Measured: 0.92 % of the largest velocity (4.8 % at 10 across)."""
+    worst, centre = giesekus_channel_error(20, 0.5)
+    assert centre > 1.15, centre
+    assert worst < 0.02, worst
+
+
+@pytest.mark.slow
+def test_giesekus_channel_startup_at_40_across():
+    """The same at 40 across to t = 1.0 s (centre velocity 1.23 times the Newtonian one). Measured: 0.45 % of
+    the largest velocity."""
+    worst, centre = giesekus_channel_error(40, 1.0)
+    assert centre > 1.2, centre
+    assert worst < 0.01, worst
+
+
 # --- spin-down in a circular container (VALIDATION 7) ----------------------------------------
 
 def spin_down_error(*overrides):

@@ -693,9 +693,11 @@ def _apply_override(data: dict, path: tuple, value: Any) -> None:
         last = i == len(path) - 1
         if kind[0] == "union":
             tag = cur.get(kind[2]) if isinstance(cur, dict) else None
-            # a key of the member the data names, or else of any member (the fluid's modes on a case that an
-            # earlier --set made Newtonian: the schema then says what is wrong with them)
-            if tag in kind[1] and isinstance(seg, str) and seg in kind[1][tag].model_fields:
+            # the member the data names; a null or empty value of another member's key is let through (it says
+            # there is none: fluid.modes=[] on a case an earlier --set made Newtonian), and the schema judges it
+            clearing = last and (value is None or value == []) and not (
+                tag in kind[1] and isinstance(seg, str) and seg in kind[1][tag].model_fields)
+            if tag in kind[1] and not clearing:
                 kind = ("model", kind[1][tag])
             else:
                 keys = sorted({k for m in kind[1].values() for k in m.model_fields})

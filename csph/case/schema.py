@@ -12,7 +12,8 @@ from typing import Annotated, Literal, Union
 from pydantic import BeforeValidator, Field, field_validator, model_validator
 
 from csph.physics.models import MODELS
-from csph.physics.models.base import DENSITY_RANGE, VISCOSITY_RANGE, Float, Int, Section  # noqa: F401 (re-exported)
+from csph.physics.models.base import (  # noqa: F401 (re-exported: the case's number types and section base)
+    DENSITY_RANGE, VISCOSITY_RANGE, Float, Int, Section, _not_a_boolean)
 
 AXES = "xyz"
 
