@@ -302,7 +302,8 @@ def test_xpp_channel_startup_matches_a_finite_difference_solve():
     sim = sim_of("poiseuille_xpp.yaml", f"particles.spacing={d0}", f"domain.max=[{12 * d0!r}, {L!r}]",
                  f"fluid_blocks.0.max=[{12 * d0!r}, {L!r}]", "scheme.gradient=tsph")
     times = np.linspace(0.1, 1.0, 10)
-    y, u_ref = channel_startup(times, L, 1000.0, beta * 1000.0 * nu, F, mode_parameters(sim.case.fluid), cells=100)
+    y, u_ref = channel_startup(times, L, 1000.0, beta * 1000.0 * nu, F, mode_parameters(sim.case.fluid), cells=100,
+                               sparse=True)
     assert u_ref[-1].max() > 1.3 * F * L**2 / (8 * nu)  # the XPP fluid has thinned
     worst = 0.0
     for k, t in enumerate(times):
