@@ -555,8 +555,10 @@ def rheometry(
         _err(f"warning: {w}")
     c = loaded.case
     if c.fluid.model == "newtonian":
+        from csph.physics.models import MODEL_CODES
+
         raise CsphError(f"{loaded.source}: fluid.model is newtonian; rheometry needs a viscoelastic model "
-                        f"(oldroyd_b, xpp or giesekus) with its modes.")
+                        f"({', '.join(MODEL_CODES)}) with its modes.")
     sweep_rates = None
     if rates is not None:
         lo, hi, n = _parse_rates(rates)

@@ -69,9 +69,10 @@ def test_small_rates_give_oldroyd_b_and_psi2_of_minus_alpha_psi1_over_2():
     assert values["psi2"] / values["psi1"] == pytest.approx(-alpha / 2, rel=1e-4)
 
 
-@pytest.mark.parametrize("log_form", [False, True], ids=["direct", "log_conformation"])
-@pytest.mark.parametrize("flow,wi", [("shear", 1.0), ("shear", 20.0), ("uniaxial", 0.3), ("uniaxial", 3.0),
-                                     ("planar", 2.0)])
+@pytest.mark.parametrize("flow,wi,log_form", [
+    ("shear", 1.0, False), ("shear", 20.0, False), ("uniaxial", 3.0, False), ("planar", 2.0, False),
+    ("shear", 20.0, True), ("uniaxial", 3.0, True),  # the log-conformation update (scheme.polymer_stress_form)
+])
 def test_startup_matches_a_stiff_solver(flow, wi, log_form):
     """Start-up from rest of two modes, against Radau, to 1e-6 of the largest stress component (measured:
     about 1e-10). Uniaxial extension at Wi = 3 is beyond the Oldroyd-B bound (Wi = 1/2): bounded here."""

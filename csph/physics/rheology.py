@@ -24,13 +24,12 @@ from __future__ import annotations
 
 import numba as nb
 
-from csph.physics.models import MODEL_CODES, giesekus, oldroyd_b, xpp  # noqa: F401 (MODEL_CODES: re-exported)
+from csph.physics.models import MODEL_CODES, oldroyd_b, xpp  # noqa: F401 (MODEL_CODES: re-exported)
 from csph.physics.models.base import P_MODULUS, P_RELAXATION  # noqa: F401 (re-exported)
 from csph.physics.models.kernels import stress_relaxation
 
 OLDROYD_B = oldroyd_b.CODE
 XPP = xpp.CODE
-GIESEKUS = giesekus.CODE
 
 
 def stress_components(dim: int) -> int:

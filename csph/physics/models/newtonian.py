@@ -19,7 +19,8 @@ class Fluid(FluidBase):
     """The fluid's material: a Newtonian fluid (fluid.model newtonian, the default)."""
 
     model: Literal["newtonian"] = Field(
-        "newtonian", description="Constitutive model: newtonian, oldroyd_b, xpp or giesekus (docs/models.md).")
+        "newtonian", description="Constitutive model: newtonian, the default; the viscoelastic models have "
+                                 "sections of their own below (docs/models.md).")
 
     @model_validator(mode="before")
     @classmethod
