@@ -48,14 +48,14 @@ def stiff_reference(L, modes, times):
 @pytest.mark.parametrize("alpha", [0.1, 0.5])
 @pytest.mark.parametrize("wi", [0.3, 3.0, 10.0])
 def test_steady_shear_is_the_closed_form(alpha, wi):
-    """eta, Psi1 and Psi2 against the closed form to 1e-7 (measured: 2e-10 or better)."""
+    """eta, Psi1 and Psi2 against the closed form to 1e-9 (measured: 8e-14 or better)."""
     eta_s = 1.5
     values = steady(Material(GIESEKUS, giesekus(alpha), eta_s), "shear", wi / LAM)
     eta, psi1, psi2 = steady_shear_closed_form(wi, alpha)
     eta_p = G * LAM
-    assert values["eta"] == pytest.approx(eta_s + eta_p * eta, rel=1e-7)
-    assert values["psi1"] == pytest.approx(eta_p * LAM * psi1, rel=1e-7)
-    assert values["psi2"] == pytest.approx(eta_p * LAM * psi2, rel=1e-7)
+    assert values["eta"] == pytest.approx(eta_s + eta_p * eta, rel=1e-9)
+    assert values["psi1"] == pytest.approx(eta_p * LAM * psi1, rel=1e-9)
+    assert values["psi2"] == pytest.approx(eta_p * LAM * psi2, rel=1e-9)
     if wi >= 3.0:  # it has thinned: not the Oldroyd-B eta_s + eta_p
         assert values["eta"] < eta_s + 0.9 * eta_p
 
@@ -74,8 +74,8 @@ def test_small_rates_give_oldroyd_b_and_psi2_of_minus_alpha_psi1_over_2():
     ("shear", 20.0, True), ("uniaxial", 3.0, True),  # the log-conformation update (scheme.polymer_stress_form)
 ])
 def test_startup_matches_a_stiff_solver(flow, wi, log_form):
-    """Start-up from rest of two modes, against Radau, to 1e-6 of the largest stress component (measured:
-    about 1e-10). Uniaxial extension at Wi = 3 is beyond the Oldroyd-B bound (Wi = 1/2): bounded here."""
+    """Start-up from rest of two modes, against Radau, to 1e-8 of the largest stress component (measured:
+    2.5e-12 or better). Uniaxial extension at Wi = 3 is beyond the Oldroyd-B bound (Wi = 1/2): bounded here."""
     modes = np.array([[300.0, 0.05, 0.3, 0.0, 0.0], [40.0, 0.5, 0.1, 0.0, 0.0]])
     material = Material(GIESEKUS, modes, 0.0, log_form)
     rate = wi / 0.5  # per the longest time
@@ -86,7 +86,7 @@ def test_startup_matches_a_stiff_solver(flow, wi, log_form):
     for k, w in zip(picks, want):
         s = tau[k]
         got = np.array([[s[0], s[3], s[4]], [s[3], s[1], s[5]], [s[4], s[5], s[2]]])
-        assert np.abs(got - w).max() < 1e-6 * np.abs(w).max(), (times[k], got, w)
+        assert np.abs(got - w).max() < 1e-8 * np.abs(w).max(), (times[k], got, w)
 
 
 @pytest.mark.nojit
