@@ -1,6 +1,8 @@
 """The Giesekus model in homogeneous flows: the closed-form steady shear (Bird, Armstrong & Hassager 1987)
 and an independent stiff solve of the stress ODE (scipy's Radau on full 3x3 tensors)."""
 
+from pathlib import Path
+
 import numpy as np
 import pytest
 from scipy.integrate import solve_ivp
@@ -137,7 +139,6 @@ def test_the_homogeneous_integrator_runs_giesekus_in_both_forms_alike():
 def test_the_documented_case_validates_and_prints_its_fluid_line():
     """docs/adding-a-model.md's example case loads, passes the checks, and its summary line is the one shown."""
     import re
-    from pathlib import Path
 
     from csph.case.checks import check_case
     from csph.case.derived import mode_parameters, relaxation_limit
@@ -153,3 +154,18 @@ def test_the_documented_case_validates_and_prints_its_fluid_line():
     assert line in doc, line
     np.testing.assert_array_equal(mode_parameters(fluid), [[0.7 * 1000 * 1e-6 / 0.1, 0.1, 0.3, 0.0, 0.0]])
     assert relaxation_limit(fluid, "predictor_corrector") == 0.25 * 0.1
+
+
+def test_quadratic_eos_with_giesekus_is_a_warning_and_with_oldroyd_b_not():
+    """Giesekus, like XPP, has a normal stress across a shear flow (tau_yy), which the quadratic EOS cannot
+    balance: its start-up channel came out 5.6 % off with it at 20 across (0.92 % with the linear EOS)."""
+    from csph.case.checks import check_case
+    from csph.case.loader import load_case
+
+    base = Path(__file__).resolve().parents[1] / "cases" / "poiseuille_xpp.yaml"
+    giesekus_fluid = ["fluid.model=giesekus", "fluid.modes=[{relaxation_time: 0.1, share: 1.0, mobility: 0.3}]"]
+    _, warnings = check_case(load_case(base, [*giesekus_fluid, "equation_of_state.form=quadratic"]))
+    assert any("cannot balance the Giesekus model's normal-stress differences" in w for w in warnings), warnings
+    _, warnings = check_case(load_case(base, ["fluid.model=oldroyd_b", "fluid.modes=[{relaxation_time: 0.1, share: 1.0}]",
+                                              "equation_of_state.form=quadratic"]))
+    assert not any("cannot balance" in w for w in warnings), warnings

@@ -43,6 +43,7 @@ from csph.case.schema import (
     StlWall,
     UniformVelocity,
 )
+from csph.physics.models import model_of
 from csph.sph.search import search_radius
 
 __all__ = ["check_case", "has_free_surface", "shifting_detects_surfaces"]
@@ -737,13 +738,15 @@ def _warnings(loaded: LoadedCase, derived) -> list[str]:
                 eos.form,
             )
         )
-    if eos.form == "quadratic" and case.fluid.model == "xpp":
+    model = model_of(case.fluid)
+    if eos.form == "quadratic" and getattr(model, "NORMAL_STRESS_ACROSS_SHEAR", False):
         out.append(
             loaded.problem(
                 ("equation_of_state", "form"),
                 "with the quadratic equation of state p / rho^2 is the same for every particle, so the pressure "
-                "cannot balance the XPP model's normal-stress differences: a start-up XPP channel flow came out "
-                "6 % off with it and 0.9 % with form: linear (docs/validation.md); use form: linear or form: tait",
+                f"cannot balance the {model.TITLE} model's normal-stress differences: a start-up channel flow "
+                f"came out 6 % off with it (XPP; Giesekus 5.6 %) and 0.9 % with form: linear (docs/validation.md); "
+                f"use form: linear or form: tait",
                 eos.form,
             )
         )

@@ -8,6 +8,8 @@ A model module declares, without numba:
   parameter_rows(fluid)        the float rows of its modes (csph.case.derived.mode_parameters)
   fastest_relaxation(row)      a mode's shortest relaxation time (the relaxation step limit, the rheometer)
   summary(fluid, fmt)          its line in the case summary (`csph validate`, `csph info`, run.log)
+  NORMAL_STRESS_ACROSS_SHEAR   (optional) True where shear has a normal stress across it (tau_yy), so that
+                               the quadratic equation of state draws a warning
   stress_relaxation, conformation_relaxation
                                the relaxation part of the stress rate, in stress and log-conformation form,
                                as plain arithmetic that csph.physics.models.kernels compiles with numba

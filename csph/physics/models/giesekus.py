@@ -25,6 +25,9 @@ NAME = "giesekus"
 CODE = 3
 TITLE = "Giesekus"
 A_TITLE = "a Giesekus"
+# a shear flow has a normal stress across it (tau_yy, a second normal-stress difference), which a pressure
+# that does not depend on the density (the quadratic equation of state) cannot balance (csph.case.checks)
+NORMAL_STRESS_ACROSS_SHEAR = True
 P_MOBILITY = 2  # this model's column of a parameter row
 
 

@@ -24,6 +24,9 @@ NAME = "xpp"
 CODE = 2
 TITLE = "XPP"
 A_TITLE = "an XPP"
+# a shear flow has a normal stress across it (tau_yy, a second normal-stress difference), which a pressure
+# that does not depend on the density (the quadratic equation of state) cannot balance (csph.case.checks)
+NORMAL_STRESS_ACROSS_SHEAR = True
 
 # q arms at each end of the pom-pom backbone (docs/models.md)
 ARMS_RANGE = (1.0, 100.0)
