@@ -49,15 +49,14 @@ def worker(case_file: str, steps: int) -> None:
     from csph.engine.simulation import Simulation
     from csph.io.checkpoint import write_checkpoint
     from csph.parallel.launch import communicator
-    from csph.parallel.serial import SerialCommunicator
 
-    comm = communicator() or SerialCommunicator()
+    comm = communicator()
     case = load_case(case_file).case
     t0 = time.perf_counter()
-    sim = Simulation(case, comm=comm if comm.parallel else None)
+    sim = Simulation(case, comm=comm)
     sim.step()
     setup = time.perf_counter() - t0
-    timers0 = dict(getattr(comm, "timers", {}))
+    timers0 = dict(comm.timers)
     builds0 = sim.system.neighbours.builds
     comm.barrier()
     t1 = time.perf_counter()
@@ -65,7 +64,7 @@ def worker(case_file: str, steps: int) -> None:
         sim.step()
     comm.barrier()
     loop = time.perf_counter() - t1
-    timers = {k: v - timers0.get(k, 0.0) for k, v in getattr(comm, "timers", {}).items()}
+    timers = {k: v - timers0.get(k, 0.0) for k, v in comm.timers.items()}
     # I/O: what the run loop does at an output time (gather and write a snapshot) and a checkpoint
     from csph.engine.run import _output_view, on_root
     from csph.io.snapshots import write_snapshot
@@ -86,7 +85,7 @@ def worker(case_file: str, steps: int) -> None:
             "busy_seconds": loop - sum(timers.values()),
             "halo_seconds": timers.get("halo", 0.0), "migration_seconds": timers.get("migration", 0.0),
             "reduction_seconds": timers.get("reduction", 0.0)}
-    everyone = comm.comm.gather(mine, root=0) if comm.parallel else [mine]
+    everyone = comm.gather(mine, root=0)
     if comm.rank == 0:
         import numba
         import shutil

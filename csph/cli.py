@@ -130,12 +130,9 @@ def _parallel_exit(error: CsphError, rank: int) -> None:
             _err(str(error))
         raise typer.Exit(error.exit_code)
     _err(f"rank {rank}: {error}")
-    try:
-        from mpi4py import MPI
+    from csph.parallel.launch import abort_job
 
-        MPI.COMM_WORLD.Abort(error.exit_code)
-    except ImportError:
-        pass
+    abort_job(error.exit_code)
     raise typer.Exit(error.exit_code)
 
 
@@ -343,15 +340,16 @@ def run(
     checkpoint and stops (exit 0; resume with csph restart); SIGUSR1 writes a checkpoint and goes on."""
     from csph.parallel.launch import communicator
 
-    comm = communicator()  # None unless this is one of several MPI ranks
+    comm = communicator()  # an MpiCommunicator when this is one of several MPI ranks
     loaded, warnings = _load_checked(case, set_)
-    if comm is None or comm.rank == 0:
+    if comm.rank == 0:
         for w in warnings:
             _err(f"warning: {w}")
+    from csph.analysis.fill import FillMeasures
     from csph.engine.run import run_case
 
     run_case(loaded, output_dir=output, overwrite=overwrite, progress=progress, warnings=warnings,
-             max_wall_time=max_wall_time, comm=comm)
+             max_wall_time=max_wall_time, comm=comm, measures=FillMeasures)
 
 
 @app.command()
@@ -367,10 +365,12 @@ def restart(
     output intervals, the guard's thresholds, the step's safety factors and an inlet's perturbation may
     change (--set time.end=2); with only the first three changed, the continued run is the same run, bit
     for bit."""
+    from csph.analysis.fill import FillMeasures
     from csph.engine.run import restart_run
     from csph.parallel.launch import communicator
 
-    restart_run(run_dir, tuple(set_ or ()), progress=progress, max_wall_time=max_wall_time, comm=communicator())
+    restart_run(run_dir, tuple(set_ or ()), progress=progress, max_wall_time=max_wall_time, comm=communicator(),
+                measures=FillMeasures)
 
 
 @app.command()

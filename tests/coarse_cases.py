@@ -97,6 +97,7 @@ def run_specs(out: Path, specs: list[dict]) -> None:
     """Run each spec ({name, case, overrides}) into out/NAME, one after the other in this process, under MPI
     when launched so. A case with too few particles for the ranks is refused on every rank alike
     (csph.engine.run): its refusal goes into out/NAME.refused and the next case runs."""
+    from csph.analysis.fill import FillMeasures
     from csph.case.loader import load_case
     from csph.engine.run import run_case
     from csph.errors import CaseError
@@ -106,7 +107,7 @@ def run_specs(out: Path, specs: list[dict]) -> None:
         comm = communicator()  # a fresh one per case: run.log counts its reductions
         loaded = load_case(Path(spec["case"]), tuple(spec["overrides"]))
         try:
-            run_case(loaded, output_dir=out / spec["name"], progress=False, comm=comm)
+            run_case(loaded, output_dir=out / spec["name"], progress=False, comm=comm, measures=FillMeasures)
         except CaseError as e:
             if "per rank" not in str(e):
                 raise

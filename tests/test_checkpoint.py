@@ -126,10 +126,7 @@ class OneRank:
     """A communicator of one rank that the parallel writers take for MPI: gathers and broadcasts of one
     value, and rank 0's own rows as the only share."""
 
-    parallel, rank, size = True, 0, 1
-
-    def __init__(self):
-        self.comm = self
+    whole_state, rank, size = False, 0, 1
 
     def gather(self, value, root=0):
         return [value]
@@ -140,8 +137,11 @@ class OneRank:
     def bcast(self, value):
         return value
 
-    def rows_in_turn(self, state, names):
-        yield {name: getattr(state, name)[: state.n_owned] for name in names}
+    def rows_in_turn(self, rows):
+        yield rows
+
+    def open_collective_h5(self, path, **options):
+        return h5py.File(path, "w", driver="mpio", comm=self, **options)
 
 
 @pytest.mark.parametrize("writer", ["serial", "rank 0", "mpio"])
@@ -375,7 +375,7 @@ def test_the_mpio_driver_is_chosen_only_with_a_parallel_h5py_and_ranks(monkeypat
     from csph.io.checkpoint import mpio_available
     from csph.parallel.serial import SerialCommunicator
 
-    ranks = SimpleNamespace(parallel=True)
+    ranks = SimpleNamespace(whole_state=False)
     assert not mpio_available(SerialCommunicator())
     monkeypatch.setattr(h5py, "get_config", lambda: SimpleNamespace(mpi=False))
     assert not mpio_available(ranks)  # the pip wheels: rank 0 writes

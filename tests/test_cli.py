@@ -36,7 +36,8 @@ def fake_run(monkeypatch):
     calls = []
     module = types.ModuleType("csph.engine.run")
 
-    def run_case(loaded, output_dir=None, overwrite=False, progress=True, warnings=None, max_wall_time=None, comm=None):
+    def run_case(loaded, output_dir=None, overwrite=False, progress=True, warnings=None, max_wall_time=None, comm=None,
+                 measures=None):
         calls.append({"loaded": loaded, "output_dir": output_dir, "overwrite": overwrite, "progress": progress,
                       "warnings": warnings, "max_wall_time": max_wall_time, "comm": comm})
         if module.raise_ is not None:

@@ -168,3 +168,30 @@ def test_validate_does_not_import_numba():
     out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True)
     assert out.returncode == 0, out.stderr + out.stdout
     assert out.stdout.strip().splitlines()[-1] == "False"
+
+
+def _mpi_uses(path: Path) -> list[str]:
+    """Where a module outside csph.parallel imports mpi4py, asks a communicator whether it is parallel
+    (`comm.parallel`) or reaches through it to the MPI communicator (`comm.comm.*`, `comm.MPI`)."""
+    found = []
+    for node in ast.walk(ast.parse(path.read_text(), filename=str(path))):
+        where = f"{path.relative_to(PACKAGE.parent)}:{getattr(node, 'lineno', 0)}"
+        if isinstance(node, ast.Import) and any(a.name.split(".")[0] == "mpi4py" for a in node.names):
+            found.append(f"{where} imports mpi4py")
+        elif isinstance(node, ast.ImportFrom) and (node.module or "").split(".")[0] == "mpi4py":
+            found.append(f"{where} imports mpi4py")
+        elif isinstance(node, ast.Attribute) and node.attr in ("parallel", "comm", "MPI"):
+            # comm.parallel, x.comm.y, comm.MPI: the communicator's own name, seen from outside it
+            inner = node.value
+            name = inner.attr if isinstance(inner, ast.Attribute) else getattr(inner, "id", "")
+            if name == "comm":
+                found.append(f"{where} uses {name}.{node.attr}")
+    return found
+
+
+def test_only_the_parallel_package_knows_about_mpi():
+    """The serial communicator answers every call the engine and io make, so no module outside
+    csph.parallel asks whether the run is parallel, touches the MPI communicator or imports mpi4py."""
+    uses = [use for path in sorted(PACKAGE.rglob("*.py")) if "parallel" not in path.relative_to(PACKAGE).parts[:1]
+            for use in _mpi_uses(path)]
+    assert not uses, "MPI outside csph.parallel:\n" + "\n".join(uses)

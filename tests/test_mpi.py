@@ -327,23 +327,23 @@ import numpy as np
 from csph.case.loader import load_case
 from csph.engine.integrator import PredictorCorrector
 from csph.engine.simulation import Simulation
-from csph.engine.system import System
 from csph.parallel.mpi import MpiCommunicator
+from csph.parallel.step_plan import MpiStepPlan
 
-plan = System.plan_step
+plan = MpiStepPlan.plan_step
 integrator, miss = sys.argv[2], sys.argv[3]
 if miss == "end":
     # ignore the shifts: the final evaluation, after the shift, misses
-    System.plan_step = lambda self, dt, d, u, a, shift, box=None: plan(self, dt, d, u, a, 0.0, box)
+    MpiStepPlan.plan_step = lambda self, dt, d, u, a, shift, box=None: plan(self, dt, d, u, a, 0.0, box)
 else:
     # a fifth of the speed: the midpoint (or, after a rebuild there, the shift) misses
-    System.plan_step = lambda self, dt, d, u, a, shift, box=None: plan(self, dt, d, 0.2 * u, a, 0.0, box)
+    MpiStepPlan.plan_step = lambda self, dt, d, u, a, shift, box=None: plan(self, dt, d, 0.2 * u, a, 0.0, box)
 redone = [0]
 measure = PredictorCorrector._measure
 
 
 def counting(self):
-    redone[0] += bool(self.system.stale)
+    redone[0] += bool(self.system.step_plan.stale)
     return measure(self)
 
 

@@ -78,15 +78,18 @@ def check_state(sim) -> None:
         raise _blow_up(sim, "non-finite", _non_finite(s),
                        "the state became non-finite (NaN or infinity in velocity, acceleration or density)")
     comm = sim.system.comm
-    parallel = comm.parallel and len(it.checks) == 2
+    # (MPI) the verdicts every rank agreed on in the step's reduction; one process, or before the
+    # reduction carried them, tests the state itself
+    agreed = sim.system.step_plan.checks
+    reduced = len(agreed) == 2
     if o.viscoelastic:
-        i, mode, wi = sim.last_conformation if parallel else conformation_check(
+        i, mode, wi = sim.last_conformation if reduced else conformation_check(
             s.polymer_stress, o.mode_parameters, s.velocity_gradient, s.kind, s.n_owned)
-        if (it.checks[0] > 0) if parallel else comm.any(i >= 0):
+        if (agreed[0] > 0) if reduced else comm.any(i >= 0):
             raise _blow_up(sim, "conformation", np.array([i] if i >= 0 else [], dtype=np.int64),
                            f"the polymer conformation I + tau/G0 of mode {mode} lost positive-definiteness "
                            f"(local Weissenberg number {wi:.3g} at the first such particle)")
-    if (it.checks[1] > 0) if parallel else comm.any(sim.system.neighbours.outside > 0):
+    if (agreed[1] > 0) if reduced else comm.any(sim.system.neighbours.outside > 0):
         rows = outside_rows(s, sim.system.grid)
         raise _blow_up(sim, "left-domain", rows,
                        f"{{count}} particle(s) left the simulation region "
@@ -144,13 +147,12 @@ def _blow_up(sim, check: str, rows: np.ndarray, what: str) -> BlowUp:
     count = len(rows)
     ids = [int(i) for i in s.id[rows]]
     comm = sim.system.comm
-    if comm.parallel:
-        # every rank raises the same error: the particles are named from all of them
-        parts = comm.comm.allgather((named, count, what if count else None, ids))
-        named = [text for part in parts for text in part[0]][:NAMED]
-        count = sum(part[1] for part in parts)
-        ids = [i for part in parts for i in part[3]]
-        what = next((part[2] for part in parts if part[2] is not None), what)
+    # every rank raises the same error: the particles are named from all of them
+    parts = comm.allgather((named, count, what if count else None, ids))
+    named = [text for part in parts for text in part[0]][:NAMED]
+    count = sum(part[1] for part in parts)
+    ids = [i for part in parts for i in part[3]]
+    what = next((part[2] for part in parts if part[2] is not None), what)
     what = what.replace("{count}", str(count))
     more = f" and {count - NAMED} more" if count > NAMED else ""
     particles = ("; ".join(named) + more) if named else "no single particle could be named"
@@ -158,7 +160,7 @@ def _blow_up(sim, check: str, rows: np.ndarray, what: str) -> BlowUp:
              f"Particles: {particles}.",
              "Likely causes: " + _causes(sim, check)]
     error = BlowUp("\n".join(lines), check, sim.step_count, sim.time, ids)
-    error.collective = comm.parallel  # every rank raises it, with the same message
+    error.collective = True  # every rank raises it, with the same message
     return error
 
 

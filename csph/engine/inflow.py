@@ -60,6 +60,8 @@ class Inflow:
     case: object
     geometries: list[InletGeometry]
     states: list[InletState] = field(default_factory=list)
+    # reserves are spread over the ranks of an MPI run: the released mass and the rear are reduced
+    comm: object = field(default_factory=SerialCommunicator)
 
     def __post_init__(self):
         d0 = self.case.particles.spacing
@@ -72,7 +74,14 @@ class Inflow:
                                       speed=b * speed_factor(inlet, 0.0))
                            for inlet, b in zip(self.case.inlets, self.base)]
         self.next_id = None
-        self.comm = SerialCommunicator()  # an MPI run sets its communicator: reserves are spread over ranks
+
+    def state_dict(self) -> dict:
+        """Each inlet's state and the next global id, as scalars."""
+        return {"states": [st.to_dict() for st in self.states], "next_id": self.next_id}
+
+    def load_state(self, state: dict) -> None:
+        self.states = [InletState(**st) for st in state["states"]]
+        self.next_id = state["next_id"]
 
     def before_step(self, state, t: float, dt: float) -> None:
         """Give each inlet's reserves the speed at the middle of the coming step (when it changed)."""

@@ -25,13 +25,10 @@ import numba as nb
 import numpy as np
 
 from csph.case.derived import acoustic_limit, force_limit
+from csph.parallel.step_plan import STALE_WITHIN_STEP
 from csph.sph.kinds import FLUID, RESERVE, WALL
 from csph.sph.polymer import polymer_stress_from_log
 
-# (MPI) the stale-list flag of the step's reduction: the step's last evaluation ran on a stale list, or an
-# earlier evaluation or the shift did (the reduction takes the larger)
-STALE_AT_END = 1.0
-STALE_WITHIN_STEP = 2.0
 
 
 @nb.njit(cache=True, parallel=True)
@@ -230,16 +227,10 @@ class PredictorCorrector:
         self.density_error = 0.0
         self.finite = True
         # under MPI the guard's local checks and the run loop's flags (signals, the wall clock) ride on
-        # the step's one reduction: `local_checks` and `external_flags` give this rank's values, and
-        # `checks` / `external` hold every rank's maxima after it
+        # the step's one reduction (csph.parallel.step_plan): `local_checks` and `external_flags` give this
+        # rank's values
         self.local_checks = None
         self.external_flags = None
-        self.checks = np.zeros(0)
-        self.external = np.zeros(0)
-        # under MPI the step's reduction also carries what the next step's rebuild plan needs
-        self.displacement = math.inf  # largest displacement since the neighbour list was built, all ranks
-        self.displacement_box = None  # per axis lowest and highest displacement since then, all ranks
-        self.largest_shift = 0.0  # largest shift of the last step, all ranks
         # fluid_extremes' chunk maxima, 8 columns so that each chunk has a cache line of its own
         self._extremes_work = np.zeros((4 * nb.get_num_threads(), 8))
         self._extremes_taken = False  # whether _extremes_work holds the present state's
@@ -259,37 +250,26 @@ class PredictorCorrector:
             umax, amax, error, finite = fluid_extremes(s.velocity, s.acceleration, s.density, s.kind,
                                                        self.system.stepped_rows,
                                                        o.rest_density, self._extremes_work)
-        comm = self.system.comm
-        if comm.parallel:
-            # one reduction gives every rank the same step size, the same guard verdicts and the same
-            # stop requests (NaN compares false, so a non-finite value travels as its own flag)
-            checks = list(self.local_checks()) if self.local_checks is not None else []
-            external = list(self.external_flags()) if self.external_flags is not None else []
-            sys = self.system
-            # the displacement is inf where the list has no rows for these particles: MAX passes it on
-            # and the box of all displacements (its lows negated, so that MAX reduces both ends)
-            largest, box = sys.neighbours.displacement_extent(s.position)
-            dim = s.dim
-            # 2: an evaluation or the shift before the step's last evaluation ran on a stale list (the step is
-            # wrong); 1: only the last evaluation did (its rates are)
-            stale = STALE_WITHIN_STEP if self._stale_within_step else (STALE_AT_END if sys.stale else 0.0)
-            plan = [largest, stale, sys.largest_shift] + list(-box[:dim]) + list(box[dim:])
-            reduced = comm.max_values([umax if finite else 0.0, amax if finite else 0.0, error if finite else 0.0,
-                                       0.0 if finite else 1.0] + plan + checks + external)
-            umax, amax, error, bad = reduced[:4]
-            self.displacement, stale, self.largest_shift = reduced[4:7]
-            end = 7 + 2 * dim
-            self.displacement_box = np.concatenate([-reduced[7: 7 + dim], reduced[7 + dim: end]])
-            self.checks = reduced[end: end + len(checks)]
-            self.external = reduced[end + len(checks):]
-            finite = bad == 0.0
-            if not finite:
-                umax = amax = error = float("nan")
-            self._stale_within_step = False
-            if stale:
-                self._recover_stale(stale == STALE_WITHIN_STEP)
-                return
+        # every rank's measures (one process: its own), and whether some rank's list went stale
+        umax, amax, error, finite, stale = self.system.step_plan.agree(
+            umax, amax, error, finite, self.local_checks, self.external_flags, self._stale_within_step)
+        self._stale_within_step = False
+        if stale:
+            self._recover_stale(stale == STALE_WITHIN_STEP)
+            return
         self.umax, self.amax, self.density_error, self.finite = umax, amax, error, finite
+
+    def state_dict(self) -> dict:
+        """What a restart needs of the integrator: the measures of the state's rates (scalars)."""
+        return {"umax": self.umax, "amax": self.amax, "density_error": self.density_error, "finite": bool(self.finite)}
+
+    def load_state(self, state: dict) -> bool:
+        """Take the measures of a state_dict (this integrator's or another's); whether the state's rates must
+        be evaluated afresh: those of the extrapolated midpoint's state (it carries `rate_age`) are a
+        midpoint's, not the present state's."""
+        self.umax, self.amax = state["umax"], state["amax"]
+        self.density_error, self.finite = state["density_error"], state["finite"]
+        return "rate_age" in state
 
     def _recover_stale(self, within_step: bool):
         """(MPI) Some rank's evaluation ran on a list the plan wrongly kept. Where that was the step's last
@@ -298,8 +278,7 @@ class PredictorCorrector:
         step's start, rebuilds, evaluates there and takes the step again, each evaluation deciding its rebuild
         with a reduction of its own. Then all measure afresh."""
         sys = self.system
-        sys.stale = False
-        sys.planned_rebuild = None
+        sys.step_plan.forget()
         sys.neighbours.reference_position = None
         if within_step and self._step_size is not None:
             self._restore_start()
@@ -364,15 +343,13 @@ class PredictorCorrector:
 
     def step(self, dt: float):
         """One step of size dt from the state whose rates were evaluated last."""
-        sys = self.system
-        if sys.comm.parallel:
-            sys.plan_step(dt, self.displacement, self.umax, self._planned_acceleration(), self.largest_shift,
-                          self.displacement_box)
+        plan = self.system.step_plan
+        plan.before_step(dt, self.umax, self._planned_acceleration())
         self._step_size = dt
         self._take_step(dt)
         self._measure()
         self._step_size = None
-        sys.planned_rebuild = None  # evaluations outside a step decide for themselves
+        plan.after_step()
 
     def _planned_acceleration(self) -> float:
         """(MPI) The largest acceleration the step's rebuild plan counts with: the measured one."""
@@ -404,7 +381,7 @@ class PredictorCorrector:
         if sys.shifting:
             sys.shift_particles(dt, self.umax)
         # (MPI) a stale list so far (the midpoint's, or the shift's) makes the step's reduction redo the step
-        self._stale_within_step = sys.stale
+        self._stale_within_step = sys.step_plan.stale
         sys.evaluate()
 
 
@@ -422,6 +399,23 @@ class ExtrapolatedMidpoint(PredictorCorrector):
         self.history_age: float | None = None
         self.previous_amax = 0.0
         super().__init__(system)
+
+    def state_dict(self) -> dict:
+        """The measures, and the history: how old the rates in the state are."""
+        return {**super().state_dict(), "rate_age": self.rate_age, "history_age": self.history_age,
+                "previous_amax": self.previous_amax}
+
+    def load_state(self, state: dict) -> bool:
+        """The rates in the state are taken as they are: with their history, or from the predictor-corrector
+        (no `rate_age`), whose rates are the present state's, exact for a first step."""
+        super().load_state(state)
+        if "rate_age" in state:
+            self.rate_age, self.history_age = state["rate_age"], state["history_age"]
+            self.previous_amax = state["previous_amax"]
+        else:
+            self.rate_age, self.history_age = 0.0, None
+            self.previous_amax = self.amax
+        return False
 
     def extrapolation_ratio(self) -> float:
         """How far past the last midpoint the rates are extrapolated, in units of the spacing between the
@@ -474,5 +468,5 @@ class ExtrapolatedMidpoint(PredictorCorrector):
         self.rate_age = 0.5 * dt
         if sys.shifting:
             sys.shift_particles(dt, self.umax)
-        self._stale_within_step = sys.stale  # (MPI) the step's reduction then redoes the step
+        self._stale_within_step = sys.step_plan.stale  # (MPI) the step's reduction then redoes the step
         self.previous_amax = self.amax

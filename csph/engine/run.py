@@ -9,19 +9,20 @@ import time as _time
 import traceback
 from pathlib import Path
 
-from csph import __version__
 import numpy as np
 
+from csph import __version__
 from csph.engine.guard import BlowUp
 from csph.engine.guard import outside_rows as guard_outside
+from csph.engine.restore import (ALLOWED_ON_RESTART, _allowed_on_restart, latest_checkpoint, read_restart,  # noqa: F401
+                                 restart_notes, restore_simulation, truncate_after, write_restart_case)
 from csph.engine.simulation import Simulation
-from csph.analysis.fill import FillMeasures
 from csph.errors import CaseError, CsphError, InternalError, OutputError
 from csph.parallel.serial import SerialCommunicator
 from csph.io.diagnostics import inflow_measures, DiagnosticsWriter, measure
 from csph.io.output import check_output_dir, prepare_output_dir
 from csph.io.progress import Progress
-from csph.io.snapshots import snapshot_name, write_snapshot
+from csph.io.snapshots import OUTPUT_ROWS, snapshot_name, write_snapshot
 
 
 def _output_times(end: float, every: float):
@@ -49,33 +50,13 @@ def _output_schedule(end: float, snapshot_every: float, diagnostics_every: float
     return schedule
 
 
-# what a restart may change: when the run ends, what it writes, the guard's thresholds, the step's
-# safety factors and integrator (so that a run the guard stopped can go on from its last checkpoint with a
-# smaller step, or a run can change to the integrator its binding limit favours),
-# and an inlet's perturbation (it acts only on the layers released from then on, so a jet that stayed
-# symmetric can be seeded later). Each entry covers the fields below it; N stands for any list index.
-ALLOWED_ON_RESTART = ("time.end", "time.max_steps", "time.step", "time.integrator", "time.acoustic_factor",
-                      "time.viscous_factor",
-                      "time.force_factor", "output.every", "output.diagnostics_every", "output.checkpoint_every",
-                      "output.checkpoint_wall_every", "output.checkpoints_kept", "guard.", "inlets.N.perturbation")
-
-
-def _allowed_on_restart(path: str) -> bool:
-    """Whether a restart may change this dotted path (an entry of ALLOWED_ON_RESTART or a field below one)."""
-    parts = path.split(".")
-    for entry in ALLOWED_ON_RESTART:
-        wanted = entry.rstrip(".").split(".")
-        below = entry.endswith(".")  # "guard.": the section's fields, not the section itself
-        if len(parts) >= len(wanted) + below and all(
-                w == p or (w == "N" and p.isdigit()) for w, p in zip(wanted, parts)):
-            return True
-    return False
-
-
 def run_case(loaded, output_dir: Path | None = None, overwrite: bool = False, progress: bool = True,
-             warnings: list[str] | None = None, max_wall_time: float | None = None, comm=None) -> Path:
+             warnings: list[str] | None = None, max_wall_time: float | None = None, comm=None,
+             measures=None) -> Path:
     """Run a loaded case into its output folder; `warnings` from the case checks go into the log.
-    `comm`: the MpiCommunicator when this is one of several ranks (rank 0 writes the files)."""
+    `comm`: the MpiCommunicator when this is one of several ranks (rank 0 writes the files).
+    `measures`: a factory (case, scene) -> an object with columns() and measure(state, outside, time), the
+    case-specific measures of each diagnostics row (csph.analysis.fill.FillMeasures); None: none."""
     comm = comm or SerialCommunicator()
     case = loaded.case
     out = Path(output_dir) if output_dir is not None else Path("runs") / case.name
@@ -86,7 +67,7 @@ def run_case(loaded, output_dir: Path | None = None, overwrite: bool = False, pr
     on_root(comm, lambda: check_output_dir(out, overwrite, keep=keep))
     wall0 = _time.perf_counter()
     try:
-        sim = Simulation(case, comm=comm if comm.parallel else None)
+        sim = Simulation(case, comm=comm)
     except CaseError as e:
         raise CaseError(loaded.locate(e.messages)) from None
     _check_rank_count(comm, sim)
@@ -98,7 +79,8 @@ def run_case(loaded, output_dir: Path | None = None, overwrite: bool = False, pr
         (out / "case.yaml").write_text(loaded.resolved_yaml())
 
     on_root(comm, prepare)
-    return _run(sim, loaded, out, wall0, setup_s, progress, warnings, resume=None, max_wall_time=max_wall_time)
+    return _run(sim, loaded, out, wall0, setup_s, progress, warnings, resume=None, max_wall_time=max_wall_time,
+                measures=measures)
 
 
 def _report_setup(comm, sim, setup_s: float, end: float) -> None:
@@ -110,41 +92,17 @@ def _report_setup(comm, sim, setup_s: float, end: float) -> None:
               flush=True)
 
 
-# fewer particles than this per rank leaves the ranks waiting on each other more than computing
-MIN_PARTICLES_PER_RANK = 100
-
-
 def on_root(comm, action):
     """Run `action` on rank 0 only; what it raises (a CsphError, an OSError) is raised on every rank alike,
     so that no rank goes on waiting for one that has stopped."""
-    if not comm.parallel:
-        return action()
-    failure = None
-    result = None
-    if comm.rank == 0:
-        try:
-            result = action()
-        except CsphError as e:
-            failure = ("csph", e.message, e.exit_code)
-        except OSError as e:
-            failure = ("os", e.errno, e.strerror, e.filename)
-    failure = comm.bcast(failure)
-    if failure is not None:
-        if failure[0] == "os":
-            raise OSError(failure[1], failure[2], failure[3])
-        error = OutputError(failure[1])
-        error.exit_code, error.collective = failure[2], True
-        raise error
-    return comm.bcast(result)
+    return comm.on_root(action)
 
 
 def _check_same_case(comm, loaded) -> None:
-    if not comm.parallel:
-        return
     import hashlib
 
     digest = hashlib.sha256(loaded.resolved_yaml().encode()).hexdigest()
-    digests = comm.comm.allgather(digest)
+    digests = comm.allgather(digest)
     differing = [r for r, d in enumerate(digests) if d != digests[0]]
     if differing:
         raise CaseError([f"{loaded.name}: the ranks read different cases (ranks {differing} differ from rank 0); "
@@ -153,179 +111,35 @@ def _check_same_case(comm, loaded) -> None:
 
 
 def _check_rank_count(comm, sim) -> None:
-    if not comm.parallel:
-        return
-    total = sim.particle_count
-    if total < MIN_PARTICLES_PER_RANK * comm.size:
-        raise CaseError([f"mpiexec -n {comm.size}: the case has {total} particles, fewer than "
-                         f"{MIN_PARTICLES_PER_RANK} per rank, so most of the ranks' time would go into waiting "
-                         f"for each other; use at most {max(1, total // MIN_PARTICLES_PER_RANK)} ranks"])
-
-
-def latest_checkpoint(run_or_checkpoint: Path) -> Path:
-    """The checkpoint a restart continues from: the file given, or the latest in RUN/checkpoints.
-    Either way it must sit in the checkpoints folder of a run folder, which the restart writes into."""
-    path = Path(run_or_checkpoint)
-    if path.is_file():
-        run = path.parent.parent
-        if path.parent.name != "checkpoints" or not (run / "case.yaml").is_file():
-            raise OutputError(f"restart: {path} is not in the checkpoints folder of a run folder (no "
-                              f"{run / 'case.yaml'}); the restart writes into the run folder the checkpoint "
-                              f"belongs to, so give RUN/checkpoints/checkpoint_*.h5 or the run folder")
-        return path
-    if not path.exists():
-        raise OutputError(f"restart: {path} does not exist; give a run folder or a checkpoint file")
-    found = sorted((path / "checkpoints").glob("checkpoint_*.h5")) if path.is_dir() else []
-    unfinished = sorted((path / "checkpoints").glob("checkpoint_*.h5.tmp")) if path.is_dir() else []
-    if not found and unfinished and (path / "case.yaml").is_file():
-        raise OutputError(f"restart: {path} has no checkpoint to continue from: {unfinished[-1].name} is an "
-                          f"unfinished checkpoint write (a process killed while writing; safe to delete); start the "
-                          f"run again with csph run {path / 'case.yaml'} -o {path} --overwrite (that case.yaml is "
-                          f"the case as it ran, overrides applied)")
-    if not found or not (path / "case.yaml").is_file():
-        raise OutputError(f"restart: {path} is not a run folder with checkpoints (no case.yaml or no "
-                          f"checkpoints/checkpoint_*.h5); give a run folder that `csph run` wrote with "
-                          f"checkpoints, or a checkpoint file")
-    return found[-1]
-
-
-def _read_restart_checkpoint(checkpoint: Path, load: bool = True) -> dict:
-    """Read (`load`) or only verify a checkpoint to restart from. One that does not verify is refused with
-    the newest checkpoint of the same run that does."""
-    from csph.io.checkpoint import CheckpointError, newest_verified, read_checkpoint
-
-    try:
-        return read_checkpoint(checkpoint, load=load)
-    except CheckpointError as e:
-        if not e.damaged:
-            raise CsphError(f"restart: {e.message}") from None
-        valid = newest_verified(checkpoint.parent, skip=checkpoint)
-        hint = (f"The newest checkpoint of this run that verifies is {valid}; continue from it with: "
-                f"csph restart {valid}" if valid else
-                f"No other checkpoint in {checkpoint.parent} verifies; start the run again with: "
-                f"csph run {checkpoint.parent.parent / 'case.yaml'} --output <a new folder>")
-        raise CsphError(f"restart: {e.message}. The file was damaged or changed after csph wrote it, so the "
-                        f"run cannot continue from it. {hint}") from None
+    comm.check_particle_count(sim.particle_count)
 
 
 def restart_run(run_or_checkpoint: Path, overrides=(), progress: bool = True,
-                max_wall_time: float | None = None, comm=None) -> Path:
-    """Continue a run from a checkpoint in its run folder; only ALLOWED_ON_RESTART may change (`overrides`)."""
-    from csph.case.loader import load_case_text
-    from csph.engine.restore import restore_simulation
-
+                max_wall_time: float | None = None, comm=None, measures=None) -> Path:
+    """Continue a run from a checkpoint in its run folder; only ALLOWED_ON_RESTART may change (`overrides`).
+    `measures` as for run_case."""
     comm = comm or SerialCommunicator()
-    checkpoint = latest_checkpoint(run_or_checkpoint)
-    out = checkpoint.parent.parent
-    if comm.parallel:
-        # rank 0 verifies the checksums block by block; every rank then reads the attributes here and
-        # its own rows in restore_simulation, so no rank holds the whole checkpoint
-        on_root(comm, lambda: _read_restart_checkpoint(checkpoint, load=False) and None)
-        from csph.io.checkpoint import read_checkpoint
-
-        data = read_checkpoint(checkpoint, load=False, verify=False)
-    else:
-        data = _read_restart_checkpoint(checkpoint)
-    original = load_case_text(data["case_yaml"], out / "case.yaml", ()).case
-    loaded = load_case_text(data["case_yaml"], out / "case.yaml", tuple(overrides))
-    differences = _case_differences(original.model_dump(mode="json"), loaded.case.model_dump(mode="json"))
-    refused = [d for d in differences if not _allowed_on_restart(d[0])]
-    if refused:
-        raise CaseError([f"--set {path}: a restart may change only {', '.join(ALLOWED_ON_RESTART)}; this changes "
-                         f"{path} from {old!r} to {new!r}. Start a new run for another case." for path, old, new in refused])
-    if loaded.case.time.end <= float(data["time"]):
-        raise CaseError([f"time.end: the checkpoint is at t = {float(data['time']):.6g} s, at or past the end time "
-                         f"{loaded.case.time.end:.6g} s; give a later end with --set time.end=..."])
+    checkpoint, out, data, loaded = read_restart(run_or_checkpoint, overrides, comm)
     _check_same_case(comm, loaded)
     wall0 = _time.perf_counter()
-    sim = restore_simulation(data, loaded.case, comm=comm if comm.parallel else None)
+    sim = restore_simulation(data, loaded.case, comm=comm)
     _check_rank_count(comm, sim)
     setup_s = _time.perf_counter() - wall0
     _report_setup(comm, sim, setup_s, loaded.case.time.end)
-
-    def write_case():
-        try:
-            (out / "case.yaml").write_text(loaded.resolved_yaml())
-        except OSError as e:
-            raise OutputError(f"restart: cannot write into the run folder {out} ({e.strerror}); it must be "
-                              f"writable (and have free space) for the continued run") from None
-
-    on_root(comm, write_case)
-    notes = []
-    if data.get("csph_version") != __version__:
-        notes.append(f"the checkpoint was written by csph {data.get('csph_version')}, this is csph {__version__}: "
-                     f"the continued run need not match, bit for bit, one run without a stop")
-        if comm.rank == 0:
-            print(f"warning: {notes[-1]}", file=sys.stderr)
-    written_on = int(data.get("ranks", 1))
-    if written_on != comm.size:
-        notes.append(f"the checkpoint was written on {written_on} rank(s) and continues on {comm.size}: the same "
-                     f"physics, not the same bits as a run without a stop")
+    comm.on_root(lambda: write_restart_case(out, loaded))
+    notes = restart_notes(data, comm)
     resume = {"checkpoint": checkpoint, "snapshot_index": int(data["snapshot_index"]),
               "wall_seconds": float(data["wall_seconds"]), "step": int(data["step"])}
     return _run(sim, loaded, out, wall0 - float(data["wall_seconds"]), setup_s, progress, notes, resume=resume,
-                max_wall_time=max_wall_time)
-
-
-def _case_differences(a, b, prefix=""):
-    """(dotted path, value in a, value in b) where two case dumps differ."""
-    if isinstance(a, dict) and isinstance(b, dict):
-        out = []
-        for k in sorted(set(a) | set(b)):
-            out += _case_differences(a.get(k), b.get(k), f"{prefix}.{k}" if prefix else str(k))
-        return out
-    if isinstance(a, list) and isinstance(b, list) and len(a) == len(b):
-        out = []
-        for k, (x, y) in enumerate(zip(a, b)):
-            out += _case_differences(x, y, f"{prefix}.{k}")
-        return out
-    return [] if a == b else [(prefix, a, b)]
-
-
-def _truncate_after(out: Path, step: int, snapshot_index: int) -> None:
-    """Drop what an interrupted run wrote after its checkpoint: diagnostics rows of later steps and
-    snapshots from `snapshot_index` on."""
-    diag = out / "diagnostics.csv"
-    if diag.is_file():
-        lines = diag.read_text().splitlines(keepends=True)
-        kept = lines[:1] + [line for line in lines[1:] if int(line.split(",", 1)[0]) <= step]
-        diag.write_text("".join(kept))
-    for path in sorted((out / "snapshots").glob("snapshot_*.h5")):
-        if int(path.stem.split("_")[1]) >= snapshot_index:
-            path.unlink()
-
-
-def _threads() -> int:
-    import numba
-
-    return numba.get_num_threads()
-
-
-class _OutputView:
-    """The owned particles of every rank, gathered on rank 0, with the attributes the diagnostics and
-    snapshot writers read from a state."""
-
-    def __init__(self, rows: dict, dim: int):
-        for name, array in rows.items():
-            setattr(self, name, array)
-        self.dim = dim
-        self.n_owned = len(rows["id"])
-        self.polymer_stress = rows.get("polymer_stress")
-        if "corrected" not in rows:
-            self.corrected = np.zeros(0, dtype=np.bool_)
+                max_wall_time=max_wall_time, measures=measures)
 
 
 def _output_view(sim):
     """The state for diagnostics and snapshots: the state itself, or under MPI the gathered one (on
     rank 0; None on the others)."""
-    comm = sim.system.comm
     s = sim.state
-    if not comm.parallel:
-        return s
-    names = ["id", "kind", "position", "velocity", "density", "pressure", "mass"]
-    names += [n for n in ("polymer_stress", "corrected", "inlet") if n in s.row_names()]
-    rows = comm.gather_rows(s, names)
-    return _OutputView(rows, s.dim) if rows is not None else None
+    carried = s.row_names()
+    return sim.system.comm.gathered_state(s, [name for name in OUTPUT_ROWS if name in carried])
 
 
 class _QuietFileHandler(logging.FileHandler):
@@ -367,10 +181,11 @@ class WallTimeLimit:
     timed (at first 1 s plus its size at CHECKPOINT_WRITE_RATE), and the steps before the stop takes
     effect: the current one, and under MPI the next (the request travels in that step's reduction)."""
 
-    def __init__(self, limit: float, checkpoint_bytes: float, parallel: bool):
+    def __init__(self, limit: float, checkpoint_bytes: float, request_lag: int):
+        """`request_lag`: the steps between a stop request and every rank acting on it (MPI: 1)."""
         self.limit = limit
         self.write_seconds = 1.0 + checkpoint_bytes / CHECKPOINT_WRITE_RATE
-        self.steps_to_stop = 2 if parallel else 1
+        self.steps_to_stop = 1 + request_lag
         self.step_seconds = 0.0
         self._last_step = _time.perf_counter()
 
@@ -393,10 +208,9 @@ class WallTimeLimit:
                 f"elapsed, {self.margin():.1f} s kept for the checkpoint and the last step)")
 
 
-def _internal_error(error: Exception, sim, out: Path, rank: int | None) -> InternalError:
-    """The one-paragraph report of a fault in csph during a run: where it stopped, on which rank, and what is
-    kept (run.log gets the traceback)."""
-    where = f" on rank {rank}" if rank is not None else ""
+def _internal_error(error: Exception, sim, out: Path, where: str) -> InternalError:
+    """The one-paragraph report of a fault in csph during a run: where it stopped, on which rank (`where`,
+    the communicator's rank_label()), and what is kept (run.log gets the traceback)."""
     checkpoints = sorted((out / "checkpoints").glob("checkpoint_*.h5"))
     kept = (f"The checkpoints written before are kept (the latest: {checkpoints[-1].name})" if checkpoints
             else "No checkpoint had been written")
@@ -417,38 +231,242 @@ class _StopRequested(Exception):
     """Raised between steps to end a run early with a checkpoint (a signal or the wall-time limit)."""
 
 
-def _run(sim, loaded, out: Path, wall0: float, setup_s: float, progress: bool, warnings, resume,
-         max_wall_time: float | None = None) -> Path:
-    """The run loop. SIGTERM and SIGINT finish the current step, write a checkpoint and end the run
-    (exit 0, with how to resume); SIGUSR1 writes a checkpoint and goes on; `max_wall_time` [s since this
-    process started] ends the run with a checkpoint like a signal, before a batch system's limit."""
-    import signal
+class _NoMeasures:
+    """The case-specific measures of a run whose caller hands in none: no columns."""
 
-    from csph.io.checkpoint import write_checkpoint
+    def __init__(self, case, scene):
+        pass
 
-    requests = {"stop": None, "checkpoint": False}
+    def columns(self) -> list[tuple[str, str]]:
+        return []
 
-    def on_stop(signum, frame):
-        requests["stop"] = signal.Signals(signum).name
+    def measure(self, state, outside: int, time: float) -> dict:
+        return {}
 
-    def on_checkpoint(signum, frame):
-        requests["checkpoint"] = True
 
-    previous = {}
-    for sig, handler_ in ((signal.SIGTERM, on_stop), (signal.SIGINT, on_stop),
-                          (getattr(signal, "SIGUSR1", None), on_checkpoint)):
-        if sig is None:
-            continue
-        try:
-            previous[sig] = signal.signal(sig, handler_)
-        except ValueError:  # not the main thread: no signal handling
-            pass
+class _Outputs:
+    """The output times: a diagnostics row and, at snapshot times, a snapshot of the whole run's particles
+    (gathered on rank 0 under MPI, which writes the files). `measures` (made by the caller's factory from
+    the case and the scene, csph.analysis.fill.FillMeasures for `csph run`) add their columns."""
+
+    def __init__(self, sim, loaded, out: Path, wall0: float, measures, resume, log):
+        self.sim, self.case, self.out, self.wall0, self.log = sim, loaded.case, out, wall0, log
+        self.comm = sim.system.comm
+        self.measures = measures
+        self.diagnostics = None
+        self.snapshot_index = 0 if resume is None else resume["snapshot_index"]
+        extra = [c for c in measures.columns() if c[0].startswith("inlet")]
+
+        def open_diagnostics():
+            if resume is None:
+                self.diagnostics = DiagnosticsWriter(out / "diagnostics.csv", extra)
+            else:
+                truncate_after(out, resume["step"], resume["snapshot_index"])
+                self.diagnostics = DiagnosticsWriter(out / "diagnostics.csv", extra, append=True)
+
+        self.comm.on_root(open_diagnostics)
+
+    def write(self, snapshot: bool) -> None:
+        sim = self.sim
+        view = _output_view(sim)  # the whole run's particles (gathered on rank 0 under MPI)
+        outside = self.comm.count_outside(sim.system.neighbours, lambda: len(guard_outside(sim.state, sim.system.grid)))
+
+        def write():
+            row = {"step": sim.step_count, "time": sim.time, "dt": sim.dt,
+                   "wall_seconds": _time.perf_counter() - self.wall0}
+            row.update(measure(view, sim.options.rest_density))
+            row.update(inflow_measures(sim.inflow))
+            row.update(self.measures.measure(view, outside, sim.time))
+            self.diagnostics.write(row)
+            if snapshot:
+                name = snapshot_name(self.snapshot_index)
+                write_snapshot(self.out / "snapshots" / name, view, sim.time, sim.step_count, sim.dt, self.case.name)
+                self.log.info("snapshot %s: step %d, t = %.6g s", name, sim.step_count, sim.time)
+
+        self.comm.on_root(write)
+        if snapshot:
+            self.snapshot_index += 1
+
+    def crash_snapshot(self) -> Path:
+        sim = self.sim
+        crash = self.out / f"crash_step_{sim.step_count:09d}.h5"
+        view = _output_view(sim)
+        self.comm.on_root(lambda: write_snapshot(crash, view, sim.time, sim.step_count, sim.dt, self.case.name))
+        return crash
+
+    def close(self) -> None:
+        if self.diagnostics is not None:
+            self.diagnostics.close()
+
+
+class _Checkpoints:
+    """Checkpoints, and their rotation: only after a new one is safely on disk do the oldest go, so that
+    output.checkpoints_kept remain."""
+
+    def __init__(self, sim, loaded, out: Path, wall0: float, outputs: _Outputs, log):
+        from csph.io.checkpoint import write_checkpoint
+
+        self.write_checkpoint = write_checkpoint
+        self.sim, self.loaded, self.out, self.wall0, self.outputs, self.log = sim, loaded, out, wall0, outputs, log
+        self.comm = sim.system.comm
+        self.kept: list[Path] = sorted((out / "checkpoints").glob("checkpoint_*.h5")) if self.comm.rank == 0 else []
+        self.last_written = _time.perf_counter()  # for output.checkpoint_wall_every
+        self.limit: WallTimeLimit | None = None  # told how long each write took
+
+    def name(self) -> str:
+        return f"checkpoint_{self.sim.step_count:09d}.h5"
+
+    def write(self) -> None:
+        sim = self.sim
+        path = self.out / "checkpoints" / self.name()
+        started = _time.perf_counter()
+        self.write_checkpoint(path, sim, self.loaded.resolved_yaml(),
+                              {"snapshot_index": self.outputs.snapshot_index,
+                               "wall_seconds": _time.perf_counter() - self.wall0})
+        if self.limit is not None:
+            self.limit.checkpoint_took(_time.perf_counter() - started)
+
+        def keep_latest():
+            if path not in self.kept:
+                self.kept.append(path)
+            while len(self.kept) > self.loaded.case.output.checkpoints_kept:
+                self.kept.pop(0).unlink(missing_ok=True)
+
+        self.comm.on_root(keep_latest)
+        self.last_written = _time.perf_counter()
+        self.log.info("checkpoint %s: step %d, t = %.6g s", path.name, sim.step_count, sim.time)
+
+    def write_unless_written(self) -> None:
+        """A checkpoint of the last state, so that a longer run can continue from it (unless the last one
+        written holds it)."""
+        last = self.comm.bcast(self.kept[-1].name if self.kept else None)
+        if last != self.name():
+            self.write()
+
+    def latest(self) -> Path | None:
+        """The newest checkpoint kept (every rank alike)."""
+        kept = self.comm.bcast(self.kept)
+        return kept[-1] if kept else None
+
+
+class _StopRequests:
+    """Requests from outside the run: SIGTERM and SIGINT stop it after the current step with a checkpoint,
+    SIGUSR1 asks for a checkpoint; --max-wall-time stops it like a signal and output.checkpoint_wall_every
+    asks for a checkpoint by the wall clock (rank 0's). Under MPI the flags travel in the step's reduction
+    (csph.parallel.step_plan), so that every rank acts on them at the same step."""
+
+    def __init__(self):
+        import signal
+
+        self.stop: str | None = None
+        self.checkpoint = False
+        self.checkpoints: _Checkpoints | None = None
+        self.limit: WallTimeLimit | None = None
+        self.wall_every: float | None = None
+        self.root = True
+
+        def on_stop(signum, frame):
+            self.stop = signal.Signals(signum).name
+
+        def on_checkpoint(signum, frame):
+            self.checkpoint = True
+
+        self.previous = {}
+        for sig, handler in ((signal.SIGTERM, on_stop), (signal.SIGINT, on_stop),
+                             (getattr(signal, "SIGUSR1", None), on_checkpoint)):
+            if sig is None:
+                continue
+            try:
+                self.previous[sig] = signal.signal(sig, handler)
+            except ValueError:  # not the main thread: no signal handling
+                pass
+
+    def watch(self, checkpoints: _Checkpoints, wall_every: float | None, limit: WallTimeLimit | None,
+              root: bool) -> None:
+        self.checkpoints, self.wall_every, self.limit, self.root = checkpoints, wall_every, limit, root
+        checkpoints.limit = limit
+
+    def flags(self) -> list[float]:
+        """This rank's requests: stop, checkpoint, a wall-clock checkpoint due (rank 0's clock)."""
+        return [1.0 if self.stop else 0.0, 1.0 if self.checkpoint else 0.0,
+                1.0 if (self.root and self.wall_every is not None
+                        and _time.perf_counter() - self.checkpoints.last_written >= self.wall_every) else 0.0]
+
+    def after_step(self, sim) -> None:
+        if self.limit is not None:
+            self.limit.step_done()
+            if self.limit.due():
+                self.stop = self.stop or self.limit.reason()
+        # (MPI) act only on what the step's reduction carried: a request that came after it is carried by
+        # the next one
+        flags = sim.system.step_plan.agreed_flags(self.flags())
+        stop = (self.stop or "a signal to another rank") if flags[0] else None
+        if flags[1]:
+            self.checkpoint = False
+            self.checkpoints.write()
+        elif flags[2]:
+            self.checkpoints.write()
+        if stop:
+            self.checkpoints.write()
+            raise _StopRequested(stop)
+
+    def close(self) -> None:
+        import signal
+
+        for sig, old_handler in self.previous.items():
+            signal.signal(sig, old_handler)
+
+
+class _ProgressLine:
+    """The progress line on rank 0's terminal."""
+
+    def __init__(self, sim, case, enabled: bool):
+        self.bar = Progress(case.time.end, sim.particle_count, enabled=enabled, start_step=sim.step_count,
+                            start_time=sim.time)
+        self.comm = sim.system.comm
+
+    def after_step(self, sim) -> None:
+        # one process knows its count; under MPI the bar keeps the start's (a count needs a reduction)
+        self.bar.update(sim.step_count, sim.time, sim.dt, particles=self.comm.known_total(sim.state.n_owned))
+
+    def finish(self, sim) -> None:
+        self.bar.update(sim.step_count, sim.time, sim.dt, force=True)
+
+    def close(self) -> None:
+        self.bar.close()
+
+
+class _DensityWarning:
+    """guard.density_warning: one warning, in the log and on rank 0's terminal, the first time the density
+    error passes it."""
+
+    def __init__(self, case, log, root: bool):
+        self.case, self.log, self.root = case, log, root
+        self.warned = False
+
+    def after_step(self, sim) -> None:
+        threshold = self.case.guard.density_warning
+        error = sim.integrator.density_error
+        if threshold is None or self.warned or not error > threshold:
+            return
+        # the integrator's error is global (reduced over the ranks), so every rank agrees
+        self.warned = True
+        text = (f"the density error reached {error:.3g} at step {sim.step_count}, "
+                f"t = {sim.time:.6g} s, above guard.density_warning = {threshold:g}: the flow is more "
+                f"compressible than weakly compressible SPH intends (Mach number max|u| / c0 = "
+                f"{sim.integrator.umax / sim.options.sound_speed:.3g}); raise equation_of_state.sound_speed "
+                f"or refine. The run goes on; guard.density_error = {self.case.guard.density_error} stops it.")
+        self.log.warning(text)
+        if self.root:
+            print(f"warning: {text}", file=sys.stderr)
+
+
+def _open_log(sim, out: Path):
+    """The run's logger and its handler: run.log on rank 0, nothing on the other ranks."""
     comm = sim.system.comm
-    root = comm.rank == 0  # under MPI rank 0 writes the log, the diagnostics and the files
-    case = loaded.case
     log = logging.getLogger(f"csph.run.{id(out)}.{comm.rank}")
     log.setLevel(logging.INFO)
-    if root:
+    if comm.rank == 0:
         (out / "checkpoints").mkdir(exist_ok=True)
         handler = _QuietFileHandler(out / "run.log")
         handler.setFormatter(logging.Formatter("%(asctime)s %(levelname)s %(message)s"))
@@ -456,6 +474,50 @@ def _run(sim, loaded, out: Path, wall0: float, setup_s: float, progress: bool, w
         log.propagate = False
         handler = logging.NullHandler()
     log.addHandler(handler)
+    return log, handler
+
+
+def _step_through(sim, case, parts, outputs: _Outputs, checkpoints: _Checkpoints, log) -> None:
+    """Step to each output time in turn, with the checkpoints at their own times (the steps land on both)
+    and the parts' after_step after every step."""
+    def on_step(s):
+        for part in parts:
+            part.after_step(s)
+
+    schedule = _output_schedule(case.time.end, case.output.every, case.output.diagnostics_every or case.output.every)
+    schedule = [(t, snap) for t, snap in schedule if t > sim.time * (1 + 1e-12) + 1e-300]
+    checkpoint_times = (_output_times(case.time.end, case.output.checkpoint_every)
+                        if case.output.checkpoint_every else [])
+    max_steps = sim.options.max_steps
+    for t, snapshot in schedule:
+        for tc in [tc for tc in checkpoint_times if sim.time * (1 + 1e-12) < tc < t * (1 - 1e-12)]:
+            sim.advance_to(tc, on_step=on_step)
+            checkpoints.write()
+        sim.advance_to(t, on_step=on_step)
+        stopped = max_steps is not None and sim.step_count >= max_steps
+        # a run cut short by time.max_steps ends with a snapshot of its last state
+        outputs.write(snapshot or stopped)
+        if any(abs(tc - t) <= 1e-9 * max(t, 1e-300) for tc in checkpoint_times):
+            checkpoints.write()
+        if stopped:
+            if sim.time < case.time.end * (1 - 1e-12):
+                log.info("stopped by time.max_steps = %d at t = %.6g s, before the end time %.6g s",
+                         max_steps, sim.time, case.time.end)
+            break
+
+
+def _run(sim, loaded, out: Path, wall0: float, setup_s: float, progress: bool, warnings, resume,
+         max_wall_time: float | None = None, measures=None) -> Path:
+    """The run loop: steps through the output times, with its parts (outputs, checkpoints, stop requests,
+    progress) acting after each step. SIGTERM and SIGINT finish the current step, write a checkpoint and end
+    the run (exit 0, with how to resume); SIGUSR1 writes a checkpoint and goes on; `max_wall_time` [s since
+    this process started] ends the run with a checkpoint like a signal, before a batch system's limit.
+    `measures`: a factory (case, scene) -> the case-specific measures of each diagnostics row."""
+    stops = _StopRequests()
+    comm = sim.system.comm
+    root = comm.rank == 0  # under MPI rank 0 writes the log, the diagnostics and the files
+    case = loaded.case
+    log, handler = _open_log(sim, out)
     if resume is None:
         log.info("csph %s, case %s from %s", __version__, case.name, loaded.source)
     else:
@@ -463,173 +525,46 @@ def _run(sim, loaded, out: Path, wall0: float, setup_s: float, progress: bool, w
                  resume["checkpoint"], sim.step_count, sim.time,
                  "; overrides " + " ".join(loaded.overrides) if loaded.overrides else "")
     try:
-        if comm.parallel:
-            log.info("%d MPI ranks, %d numba thread(s) each", comm.size, _threads())
+        if comm.setup_note():
+            log.info("%s", comm.setup_note())
         log.info("particles: %s; set-up and compilation %.2f s", sim.particle_counts(), setup_s)
         for warning in warnings or []:
             log.warning(warning)
         if resume is None:
             for note in sim.scene.notes:
                 log.warning(note)
-        fill = FillMeasures(case, sim.scene)
+        case_measures = (measures or _NoMeasures)(case, sim.scene)
         sim.scene.release_particles()  # the state holds this rank's share; the whole scene is not needed again
-        extra = [c for c in fill.columns() if c[0].startswith("inlet")]
-        diag = None
-
-        def open_diagnostics():
-            nonlocal diag
-            if resume is None:
-                diag = DiagnosticsWriter(out / "diagnostics.csv", extra)
-            else:
-                _truncate_after(out, resume["step"], resume["snapshot_index"])
-                diag = DiagnosticsWriter(out / "diagnostics.csv", extra, append=True)
-
-        on_root(comm, open_diagnostics)
-        snap_index = 0 if resume is None else resume["snapshot_index"]
-        kept: list[Path] = sorted((out / "checkpoints").glob("checkpoint_*.h5")) if root else []
-        last_wall_checkpoint = _time.perf_counter()
+        outputs = _Outputs(sim, loaded, out, wall0, case_measures, resume, log)
+        checkpoints = _Checkpoints(sim, loaded, out, wall0, outputs, log)
         limit = None
         if max_wall_time is not None:
             limit = WallTimeLimit(max_wall_time, sim.particle_count * _checkpoint_bytes_per_row(sim.state),
-                                  comm.parallel)
+                                  sim.system.step_plan.request_lag)
             log.info("wall-time limit %g s from the process start (%.1f s ago): the run stops with a checkpoint "
                      "once less than the checkpoint's write (estimated %.1f s) and the last step are left",
                      max_wall_time, process_age(), limit.write_seconds)
-
-        def checkpoint():
-            nonlocal last_wall_checkpoint
-            path = out / "checkpoints" / f"checkpoint_{sim.step_count:09d}.h5"
-            started = _time.perf_counter()
-            write_checkpoint(path, sim, loaded.resolved_yaml(), {"snapshot_index": snap_index,
-                                                                 "wall_seconds": _time.perf_counter() - wall0})
-            if limit is not None:
-                limit.checkpoint_took(_time.perf_counter() - started)
-
-            def keep_latest():
-                if path not in kept:
-                    kept.append(path)
-                # only after the new one is safely on disk do the oldest go
-                while len(kept) > case.output.checkpoints_kept:
-                    kept.pop(0).unlink(missing_ok=True)
-
-            on_root(comm, keep_latest)
-            last_wall_checkpoint = _time.perf_counter()
-            log.info("checkpoint %s: step %d, t = %.6g s", path.name, sim.step_count, sim.time)
-
-        def write_outputs(snapshot: bool):
-            nonlocal snap_index
-            view = _output_view(sim)  # the whole run's particles (gathered on rank 0 under MPI)
-            outside = (sim.system.neighbours.outside if not comm.parallel
-                       else int(comm.sum(len(guard_outside(sim.state, sim.system.grid)))))
-
-            def write():
-                row = {"step": sim.step_count, "time": sim.time, "dt": sim.dt,
-                       "wall_seconds": _time.perf_counter() - wall0}
-                row.update(measure(view, sim.options.rest_density))
-                row.update(inflow_measures(sim.inflow))
-                row.update(fill.measure(view, outside, sim.time))
-                diag.write(row)
-                if snapshot:
-                    name = snapshot_name(snap_index)
-                    write_snapshot(out / "snapshots" / name, view, sim.time, sim.step_count, sim.dt, case.name)
-                    log.info("snapshot %s: step %d, t = %.6g s", name, sim.step_count, sim.time)
-
-            on_root(comm, write)
-            if snapshot:
-                snap_index += 1
-
+        stops.watch(checkpoints, case.output.checkpoint_wall_every, limit, root)
         if resume is None:
-            write_outputs(True)
-        schedule = _output_schedule(case.time.end, case.output.every,
-                                    case.output.diagnostics_every or case.output.every)
-        schedule = [(t, snap) for t, snap in schedule if t > sim.time * (1 + 1e-12) + 1e-300]
-        checkpoint_times = (_output_times(case.time.end, case.output.checkpoint_every)
-                            if case.output.checkpoint_every else [])
-        wall_every = case.output.checkpoint_wall_every
-        max_steps = sim.options.max_steps
-        bar = Progress(case.time.end, sim.particle_count, enabled=progress and root, start_step=sim.step_count,
-                       start_time=sim.time)
-        if comm.parallel:
-            sim.integrator.external_flags = lambda: [
-                1.0 if requests["stop"] else 0.0, 1.0 if requests["checkpoint"] else 0.0,
-                1.0 if (root and wall_every is not None
-                        and _time.perf_counter() - last_wall_checkpoint >= wall_every) else 0.0]
+            outputs.write(True)
+        line = _ProgressLine(sim, case, enabled=progress and root)
+        # the run loop's requests, which under MPI travel in the step's reduction
+        sim.integrator.external_flags = stops.flags
+        parts = (line, _DensityWarning(case, log, root), stops)
         loop0 = _time.perf_counter()
         step0 = sim.step_count
-
-        warned = {"density": False}
-
-        def on_step(s):
-            # one process knows its count; under MPI the bar keeps the start's (a count needs a reduction)
-            bar.update(s.step_count, s.time, s.dt, particles=None if comm.parallel else s.state.n_owned)
-            threshold = case.guard.density_warning
-            if threshold is not None and not warned["density"] and s.integrator.density_error > threshold:
-                # the integrator's error is global (reduced over the ranks), so every rank agrees
-                warned["density"] = True
-                text = (f"the density error reached {s.integrator.density_error:.3g} at step {s.step_count}, "
-                        f"t = {s.time:.6g} s, above guard.density_warning = {threshold:g}: the flow is more "
-                        f"compressible than weakly compressible SPH intends (Mach number max|u| / c0 = "
-                        f"{s.integrator.umax / sim.options.sound_speed:.3g}); raise equation_of_state.sound_speed "
-                        f"or refine. The run goes on; guard.density_error = {case.guard.density_error} stops it.")
-                log.warning(text)
-                if root:
-                    print(f"warning: {text}", file=sys.stderr)
-            wall_due = wall_every is not None and _time.perf_counter() - last_wall_checkpoint >= wall_every
-            if limit is not None:
-                limit.step_done()
-                if limit.due():
-                    requests["stop"] = requests["stop"] or limit.reason()
-            stop = requests["stop"]
-            do_checkpoint = requests["checkpoint"]
-            if comm.parallel:
-                # act only on what the step's reduction carried (external_flags below), so that a signal to
-                # any rank, or rank 0's clock, acts on every rank at the same step; a request that came
-                # after the reduction is carried by the next one
-                flags = s.integrator.external
-                stop = (requests["stop"] or "a signal to another rank") if flags[0] else None
-                do_checkpoint = bool(flags[1])
-                wall_due = bool(flags[2])
-            if do_checkpoint:
-                requests["checkpoint"] = False
-                checkpoint()
-            elif wall_due:
-                checkpoint()
-            if stop:
-                checkpoint()
-                raise _StopRequested(stop)
-
         stopped_by = None
         try:
-            for t, snapshot in schedule:
-                # checkpoints at their own times: the steps land on them, as on output times
-                for tc in [tc for tc in checkpoint_times if sim.time * (1 + 1e-12) < tc < t * (1 - 1e-12)]:
-                    sim.advance_to(tc, on_step=on_step)
-                    checkpoint()
-                sim.advance_to(t, on_step=on_step)
-                stopped = max_steps is not None and sim.step_count >= max_steps
-                # a run cut short by time.max_steps ends with a snapshot of its last state
-                write_outputs(snapshot or stopped)
-                if any(abs(tc - t) <= 1e-9 * max(t, 1e-300) for tc in checkpoint_times):
-                    checkpoint()
-                if stopped:
-                    if sim.time < case.time.end * (1 - 1e-12):
-                        log.info("stopped by time.max_steps = %d at t = %.6g s, before the end time %.6g s",
-                                 max_steps, sim.time, case.time.end)
-                    break
-            bar.update(sim.step_count, sim.time, sim.dt, force=True)
-            last = comm.bcast(kept[-1].name if kept else None)
-            if last != f"checkpoint_{sim.step_count:09d}.h5":
-                checkpoint()  # the last state, so that a longer run can continue from it
+            _step_through(sim, case, parts, outputs, checkpoints, log)
+            line.finish(sim)
+            checkpoints.write_unless_written()
         except _StopRequested as e:
             stopped_by = str(e)
         except BlowUp as e:
-            crash = out / f"crash_step_{sim.step_count:09d}.h5"
-            view = _output_view(sim)
-            on_root(comm, lambda: write_snapshot(crash, view, sim.time, sim.step_count, sim.dt, case.name))
-            e.add(f"Crash snapshot of the last state: {crash}.")
-            kept = comm.bcast(kept)
-            if kept:
-                e.add(f"The last good checkpoint, {kept[-1]}, is kept: after a change to the step "
+            e.add(f"Crash snapshot of the last state: {outputs.crash_snapshot()}.")
+            latest = checkpoints.latest()
+            if latest is not None:
+                e.add(f"The last good checkpoint, {latest}, is kept: after a change to the step "
                       f"(--set time.acoustic_factor=..., time.step=...) or the guard (--set guard....), "
                       f"continue with: csph restart {out} --set ...")
             else:
@@ -637,17 +572,14 @@ def _run(sim, loaded, out: Path, wall0: float, setup_s: float, progress: bool, w
                       "a long run from near the failure.")
             raise
         finally:
-            bar.close()
-            if diag is not None:
-                diag.close()
-        if comm.parallel:
-            timers = ", ".join(f"{k} {v:.3g} s" for k, v in comm.timers.items())
-            log.info("MPI rank %d: %d reductions in %d steps, %d neighbour-list builds; %s", comm.rank,
-                     comm.reductions, sim.step_count - step0, sim.system.neighbours.builds, timers)
+            line.close()
+            outputs.close()
+        summary_note = comm.summary_note(sim.step_count - step0, sim.system.neighbours.builds)
+        if summary_note:
+            log.info("%s", summary_note)
         if stopped_by is not None:
-            name = f"checkpoint_{sim.step_count:09d}.h5"
             message = (f"stopped by {stopped_by} at step {sim.step_count}, t = {sim.time:.6g} s, with a checkpoint "
-                       f"({name}); continue with: csph restart {out}")
+                       f"({checkpoints.name()}); continue with: csph restart {out}")
             log.info(message)
             if root:
                 print(message)
@@ -677,13 +609,13 @@ def _run(sim, loaded, out: Path, wall0: float, setup_s: float, progress: bool, w
                    f"{e.strerror or e}{f' ({e.filename})' if getattr(e, 'filename', None) else ''}. {then}")
         log.error("run stopped: %s", message)
         error = OutputError(message)
-        error.collective = comm.parallel  # on_root raised it on every rank
+        error.collective = True  # on_root raised it on every rank
         raise error from None
     except CsphError as e:
         log.error("run stopped: %s", e)
         raise
     except Exception as e:  # noqa: BLE001 - a fault in csph: recorded in run.log, reported as an InternalError
-        error = _internal_error(e, sim, out, comm.rank if comm.parallel else None)
+        error = _internal_error(e, sim, out, comm.rank_label())
         trace = "".join(traceback.format_exception(e)).rstrip("\n").replace("\n", "\n| ")
         if root:
             log.error("run stopped: %s\n| %s", error.message, trace)
@@ -696,6 +628,5 @@ def _run(sim, loaded, out: Path, wall0: float, setup_s: float, progress: bool, w
     finally:
         log.removeHandler(handler)
         handler.close()
-        for sig, old_handler in previous.items():
-            signal.signal(sig, old_handler)
+        stops.close()
     return out

@@ -14,7 +14,7 @@ from csph.engine.system import System
 from csph.engine.wall_motion import WallMotions
 from csph.engine.guard import check_state, local_checks
 from csph.errors import CaseError
-from csph.scene.build import build_scene
+from csph.parallel.serial import SerialCommunicator
 from csph.sph.kinds import FLUID
 from csph.sph.correction import GRADIENT_TSPH
 
@@ -24,11 +24,9 @@ class Simulation:
         """`comm`: an MpiCommunicator to run as one of several ranks (csph.parallel.mpi); default serial."""
         self.case = case
         self.options = options_from_case(case)
-        if comm is not None and comm.parallel:
-            # each rank builds its own share of the scene; a scene given whole is cut by rank 0
-            self.scene = comm.build_share(case) if scene is None else comm.distribute_scene(lambda: scene)
-        else:
-            self.scene = scene if scene is not None else build_scene(case)
+        comm = comm if comm is not None else SerialCommunicator()
+        # each rank builds its own share of the scene; a scene given whole is cut by rank 0
+        self.scene = comm.build_share(case) if scene is None else comm.distribute_scene(lambda: scene)
         sc = self.scene
         ids, total = sc.ids, sc.global_count  # global ids: the index in the whole scene's order
         self.state = ParticleState(sc.position, sc.velocity, sc.density, sc.mass,
@@ -36,10 +34,8 @@ class Simulation:
         self.inflow = None
         if sc.inlet is not None:
             self.state.enable_inlets(sc.inlet)
-            self.inflow = Inflow(case, sc.inlet_geometries)
-            if comm is not None and comm.parallel:
-                self.inflow.comm = comm
-                self.inflow.next_id = total  # ids are global: the next after the whole scene's
+            self.inflow = Inflow(case, sc.inlet_geometries, comm=comm)
+            self.inflow.next_id = total  # ids are global: the next after the whole scene's
         self.wall_motions = None
         if sc.wall_motion is not None:
             self.state.enable_wall_motion(sc.wall_motion)
@@ -53,10 +49,9 @@ class Simulation:
             self.system.wall_speed = self.wall_motions.largest_speed(0.0)
         integrator = ExtrapolatedMidpoint if self.options.integrator == "extrapolated_midpoint" else PredictorCorrector
         self.integrator = integrator(self.system)
-        if self.system.comm.parallel:
-            # from the first step on, the guard's local flags travel in the step's reduction
-            self.integrator.local_checks = lambda: local_checks(self)
-            self.integrator._measure()
+        # (MPI) from the first step on, the guard's local flags travel in the step's reduction
+        self.integrator.local_checks = lambda: local_checks(self)
+        self.integrator._measure()
         self._check_gradient_branches()
         self.time = 0.0
         self.step_count = 0
@@ -124,6 +119,27 @@ class Simulation:
             self.step(min(dt, remaining))
             if on_step is not None:
                 on_step(self)
+
+    def state_dict(self) -> dict:
+        """What a checkpoint holds of the simulation besides the particles: the step, time and time step,
+        the integrator's and the inlets' state, and the positions the neighbour list was last built at."""
+        out = {"time": float(self.time), "step": int(self.step_count), "dt": float(self.dt),
+               "integrator": self.integrator.state_dict(),
+               "neighbour_reference": self.system.neighbours.reference_position}
+        if self.inflow is not None:
+            out["inflow"] = self.inflow.state_dict()
+        return out
+
+    def load_state(self, state: dict) -> bool:
+        """Take a state_dict (the particles already in place); whether the rates must be evaluated afresh
+        (the integrator's load_state)."""
+        self.time = float(state["time"])
+        self.step_count = int(state["step"])
+        self.dt = float(state["dt"])
+        fresh_rates = self.integrator.load_state(state["integrator"])
+        if self.inflow is not None and state.get("inflow") is not None:
+            self.inflow.load_state(state["inflow"])
+        return fresh_rates
 
     def particle_counts(self) -> dict[str, int]:
         """Particles of the whole run (all ranks) by kind, now."""

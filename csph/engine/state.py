@@ -77,6 +77,28 @@ class ParticleState:
             names.append("wall_motion")
         return names
 
+    def state_dict(self) -> dict[str, np.ndarray]:
+        """Every array of the state, as it is (a checkpoint of one process holds them all)."""
+        return {name: array for name, array in vars(self).items() if isinstance(array, np.ndarray)}
+
+    def owned_rows(self) -> dict[str, np.ndarray]:
+        """The owned rows of every per-particle array this run carries (a rank's share of a checkpoint)."""
+        n = self.n_owned
+        return {name: getattr(self, name)[:n] for name in self.row_names()}
+
+    def load_state(self, rows: dict[str, np.ndarray]) -> None:
+        """Take the per-particle arrays of `rows` (owned rows, as a checkpoint holds them): those this run
+        carries that `rows` lacks (the rate history, restarting the extrapolated midpoint from a
+        predictor-corrector's checkpoint) start at zero, as at a run's start."""
+        count = len(rows["id"])
+        for name in self.row_names():
+            if name in rows:
+                setattr(self, name, np.ascontiguousarray(rows[name]))
+            else:
+                array = getattr(self, name)
+                setattr(self, name, np.zeros((count,) + array.shape[1:], dtype=array.dtype))
+        self.n_owned = count
+
     @property
     def n(self) -> int:
         return self.position.shape[0]

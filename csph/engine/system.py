@@ -2,8 +2,6 @@
 
 from __future__ import annotations
 
-import math
-
 import numpy as np
 
 from csph.engine.options import Options
@@ -22,8 +20,7 @@ from csph.sph.wall_values import wall_values_kernel
 from csph.sph.neighbours import NeighbourGrid, NeighbourList
 from csph.sph.kinds import FLUID, RESERVE, WALL
 from csph.sph.passes import DIFFUSION_DELTA
-from csph.sph.shifting import (apply_field_increments, apply_shift, largest_norm, shifted_field_increments,
-                               shifting_displacement)
+from csph.sph.shifting import apply_field_increments, apply_shift, shifted_field_increments, shifting_displacement
 
 
 _NO_POLYMER = np.zeros((0, 0, 0))
@@ -45,9 +42,9 @@ class System:
         # walls that move (block walls with a motion) make every row's displacement count
         self.walls_move = getattr(state, "wall_motion", None) is not None
         self.wall_speed = 0.0  # the largest speed a wall moves at in the coming step [m/s]
-        self.neighbours = NeighbourList(self.grid, options.support, options.skin, relative=not self.comm.parallel,
-                                        boundary_fluid_only=options.viscous_form != "stress",
-                                        walls_move=self.walls_move)
+        self.neighbours = self.comm.neighbour_list(self.grid, options.support, options.skin,
+                                                   boundary_fluid_only=options.viscous_form != "stress",
+                                                   walls_move=self.walls_move)
         self.box_length = self.grid.box_length
         self.periodic = self.grid.periodic
         self.body_force = options.body_force_array
@@ -111,50 +108,9 @@ class System:
         self._shift_moduli = (np.ascontiguousarray(options.mode_parameters[:, 0])
                               if options.viscoelastic and not options.log_conformation else _NO_MODULI)
         self.evaluations = 0
-        # MPI: whether the neighbour list is rebuilt during a step is decided once, at the step's start, from
-        # the previous step's one reduction (plan_step); None: each evaluation decides with a reduction of its own
-        self.planned_rebuild: bool | None = None
-        self.stale = False  # an evaluation found the list stale where the plan said it would not be
-        self.largest_shift = 0.0  # this rank's largest shift in the last step [m]
         self.reserve_speed = 0.0  # the speed inlet reserves move at in the coming step [m/s]
-        # (MPI) the displacement box the step's plan kept the list for, (low, high); None: the half-skin test
-        self.planned_box = None
-        # (MPI) a bound on the rounding of one step's displacement [m]: a few units in the last place of the
-        # largest coordinate in the search region (positions are float64 in every precision)
-        extent = np.concatenate([np.abs(self.grid.lower), np.abs(self.grid.upper)])
-        self.rounding_margin = 16.0 * np.finfo(np.float64).eps * float(np.max(extent[np.isfinite(extent)], initial=1.0))
-
-    def plan_step(self, dt: float, displacement: float, umax: float, amax: float, shift: float, box=None):
-        """(MPI) Decide for the coming step of size dt whether its first evaluation rebuilds the neighbour
-        list, from the largest displacement since the last build, speed, acceleration and shift of all
-        ranks (the previous step's reduction), so that the step needs no reduction of its own.
-
-        Within the step a particle moves at most reach = dt (max(umax, reserve and wall speeds) + dt amax / 2) before
-        its shift: the midpoint is x0 + dt u0 / 2, the end x0 + dt u_mid with |u_mid| <= umax + dt amax / 2.
-        The shift is taken as at most 1.5 times the last step's largest; should it exceed that, the final
-        evaluation finds the list stale and the step's reduction has every rank rebuild and evaluate again.
-        After a rebuild at the midpoint, the end (where the shift pass reads the list) lies within 1.5 reach
-        of it; a step for which that exceeds half the skin decides at each evaluation instead."""
-        half_skin = 0.5 * self.neighbours.skin
-        # the bound is tight where particles move at exactly the speed it counts (inlet reserves, and fluid
-        # released from them before it has accelerated): the rounding of x0 + dt u and of the displacements
-        # measured from the build then decides, so each step's reach carries that rounding as a margin
-        reach = dt * (max(umax, self.reserve_speed, self.wall_speed) + 0.5 * dt * amax) + self.rounding_margin
-        self.planned_box = None
-        if not (math.isfinite(reach) and math.isfinite(displacement)) or 1.5 * reach > half_skin:
-            self.planned_rebuild = None
-        else:
-            growth = reach + 1.5 * shift
-            self.planned_rebuild = displacement + growth > half_skin
-            if self.planned_rebuild and box is not None and np.all(np.isfinite(box)):
-                # the list also holds while the box of all displacements has a diagonal no longer than the
-                # skin (|d_i - d_j| is at most that diagonal): a flow moving one way keeps it twice as long
-                dim = self.state.dim
-                low, high = box[:dim] - growth, box[dim:] + growth
-                if float(np.sum((high - low) ** 2)) <= self.neighbours.skin ** 2:
-                    self.planned_rebuild = False
-                    self.planned_box = (low, high)  # each rank checks its rows stayed inside it
-        self.stale = False
+        # when the neighbour list is rebuilt, and (MPI) what the ranks agree on once a step (csph.parallel.step_plan)
+        self.step_plan = self.comm.step_plan(self)
 
     @property
     def active_rows(self) -> int:
@@ -171,7 +127,7 @@ class System:
         """The rows the integrator updates: the active rows on one process; under MPI every owned row, as
         the recovery from a stale list (integrator) restores rows from their start-of-step copies after
         migration, which must then hold every row's."""
-        return self.state.n_owned if self.comm.parallel else self.active_rows
+        return self.step_plan.stepped_rows(self)
 
     def _rest_dormant_walls(self):
         """Give the walls past the active rows the values the wall pass gives a wall with no fluid
@@ -189,26 +145,11 @@ class System:
         """The neighbour list, rebuilt if particles moved too far since it was built."""
         s = self.state
         nl = self.neighbours
-        if self.planned_rebuild is None:
-            rebuild = self.comm.any(nl.needs_rebuild(s.position, s.n_owned))
-        else:
-            # the same on every rank: the plan is, and so is a list dropped by an inflow release or a restart
-            rebuild = self.planned_rebuild or nl.reference_position is None
-            self.planned_rebuild = False  # at most once in the step
-            if rebuild:
-                self.planned_box = None  # a fresh list: the half-skin test applies from it
-            elif self.planned_box is not None:
-                self.stale |= not nl.within_box(s.position, *self.planned_box)
-            else:
-                self.stale |= nl.needs_rebuild(s.position, s.n_owned)
-        if rebuild:
-            if self.comm.parallel:
-                # migrate, rebalance, sort by cell and take the halo rows of the new list
-                self.comm.rebuild(s, nl.support + nl.skin, self.grid.period,
-                                  lambda st: nl.spatial_order(st.position, st.kind, st.n_owned))
-            else:
-                # keep neighbours close in memory: sort the particles by cell before each rebuild
-                s.permute(nl.spatial_order(s.position, s.kind, s.n_owned))
+        if self.step_plan.rebuild_now(nl, s.position, s.n_owned):
+            # (MPI: migrate, rebalance and take the halo rows of the new list) sort the particles by cell, so
+            # that neighbours sit close in memory
+            self.comm.rebuild(s, nl.support + nl.skin, self.grid.period,
+                              lambda st: nl.spatial_order(st.position, st.kind, st.n_owned))
             nl.build(s.position, s.kind, s.n_owned)
             self._rest_dormant_walls()
         return nl
@@ -226,8 +167,7 @@ class System:
         if o.shifting_corrects_fields:
             self._correct_shifted_fields(nl)
         apply_shift(s.position, s.shift, s.kind, n, self.grid.lower, self.grid.box_length, self.periodic)
-        if self.comm.parallel:
-            self.largest_shift = largest_norm(s.shift, s.kind, n)
+        self.step_plan.shifted(s.shift, s.kind, n)  # (MPI) the next step's plan counts it
 
     def _correct_shifted_fields(self, nl):
         """Carry velocity, density and the polymer field to the shifted positions (first-order Taylor), from

@@ -120,18 +120,20 @@ def write_checkpoint(path: Path, sim, resolved_case_yaml: str, run_state: dict |
     """Write `sim` to `path` atomically; `run_state` holds the run loop's counters (snapshot index, wall
     seconds so far). Returns the path."""
     path = Path(path)
-    if sim.system.comm.parallel:
-        return _write_parallel(path, sim, resolved_case_yaml, run_state)
-    s = sim.state
-    nl = sim.system.neighbours
-    arrays = {f"state/{name}": array for name, array in vars(s).items() if isinstance(array, np.ndarray)}
-    if nl.reference_position is not None:
-        arrays["neighbours/reference_position"] = nl.reference_position
+    comm = sim.system.comm
+    state = sim.state_dict()
+    if not comm.whole_state:
+        # each rank holds a share: the shares go into one file, without the ranks' neighbour lists
+        return _write_parallel(path, comm, state, sim.state.owned_rows(), resolved_case_yaml, run_state)
+    particles = sim.state.state_dict()
+    arrays = {f"state/{name}": array for name, array in particles.items()}
+    if state["neighbour_reference"] is not None:
+        arrays["neighbours/reference_position"] = state["neighbour_reference"]
     size = sum(a.nbytes for a in arrays.values())
     digests = {}
     with atomic_h5(path, size, userblock_size=_userblock_size(arrays),
                    seal=lambda tmp: _seal(tmp, digests)) as f:
-        _write_attributes(f, sim, resolved_case_yaml, run_state, int(s.n_owned), WRITER_SERIAL)
+        _write_attributes(f, state, comm.size, resolved_case_yaml, run_state, len(particles["id"]), WRITER_SERIAL)
         for label, array in arrays.items():
             f.create_dataset(label, data=array)
             digests[label] = _digest(array)
@@ -143,28 +145,35 @@ def write_checkpoint(path: Path, sim, resolved_case_yaml: str, run_state: dict |
 WRITER_SERIAL, WRITER_RANK0, WRITER_MPIO = "serial", "rank 0, one rank's share at a time", "mpio (every rank its rows)"
 
 
-def _write_attributes(f, sim, resolved_case_yaml: str, run_state: dict | None, n_owned: int, writer: str) -> None:
+def _write_attributes(f, state: dict, ranks: int, resolved_case_yaml: str, run_state: dict | None, n_owned: int,
+                      writer: str) -> None:
+    """The attributes of a checkpoint: the simulation's state_dict (less the particles), the run loop's
+    counters and what wrote it."""
     f.attrs["format"] = FORMAT
     f.attrs["writer"] = writer
     f.attrs["format_version"] = FORMAT_VERSION
     f.attrs["csph_version"] = __version__
-    f.attrs["time"] = float(sim.time)
-    f.attrs["step"] = int(sim.step_count)
-    f.attrs["dt"] = float(sim.dt)
+    f.attrs["time"] = float(state["time"])
+    f.attrs["step"] = int(state["step"])
+    f.attrs["dt"] = float(state["dt"])
     f.attrs["case_yaml"] = resolved_case_yaml
-    f.attrs["ranks"] = int(sim.system.comm.size)
-    it = sim.integrator
-    measures = {"umax": it.umax, "amax": it.amax, "density_error": it.density_error, "finite": bool(it.finite)}
-    if hasattr(it, "rate_age"):
-        # the extrapolated midpoint's history: how old the rates in the state are
-        measures.update(rate_age=it.rate_age, history_age=it.history_age, previous_amax=it.previous_amax)
-    f.attrs["integrator"] = json.dumps(measures)
+    f.attrs["ranks"] = int(ranks)
+    f.attrs["integrator"] = json.dumps(state["integrator"])
     f.attrs["n_owned"] = n_owned
     for key, value in (run_state or {"snapshot_index": 0, "wall_seconds": 0.0}).items():
         f.attrs[key] = value
-    if sim.inflow is not None:
-        f.attrs["inflow"] = json.dumps({"states": [st.to_dict() for st in sim.inflow.states],
-                                        "next_id": sim.inflow.next_id})
+    if state.get("inflow") is not None:
+        f.attrs["inflow"] = json.dumps(state["inflow"])
+
+
+def simulation_state(data: dict) -> dict:
+    """The simulation's state_dict (less the particles and the neighbour list) from the attributes that
+    read_checkpoint gives."""
+    out = {"time": float(data["time"]), "step": int(data["step"]), "dt": float(data["dt"]),
+           "integrator": json.loads(data["integrator"])}
+    if "inflow" in data:
+        out["inflow"] = json.loads(data["inflow"])
+    return out
 
 
 def _sync_folder(path: Path) -> None:
@@ -180,37 +189,36 @@ def _sync_folder(path: Path) -> None:
 
 
 def mpio_available(comm) -> bool:
-    """Whether the ranks can write one checkpoint together with HDF5's MPI-IO driver: an h5py built with
-    parallel HDF5 (the pip wheels are not), unless CSPH_NO_MPIO is set (a file system without MPI-IO)."""
-    return bool(comm.parallel and getattr(h5py.get_config(), "mpi", False) and not os.environ.get("CSPH_NO_MPIO"))
+    """Whether the ranks can write one checkpoint together with HDF5's MPI-IO driver: ranks that each hold a
+    share, and an h5py built with parallel HDF5 (the pip wheels are not), unless CSPH_NO_MPIO is set (a file
+    system without MPI-IO)."""
+    return bool(not comm.whole_state and getattr(h5py.get_config(), "mpi", False)
+                and not os.environ.get("CSPH_NO_MPIO"))
 
 
-def _write_mpio(path: Path, sim, resolved_case_yaml: str, run_state: dict | None) -> Path:
+def _write_mpio(path: Path, comm, state: dict, rows: dict, resolved_case_yaml: str, run_state: dict | None) -> Path:
     """Every rank writes its owned rows at its offset into one file opened with the `mpio` driver (the
     datasets and attributes are created collectively, with the same values on every rank); rank 0 then
     writes the checksum header, reading the file back block by block, and renames the file into place."""
-    comm = sim.system.comm
-    s = sim.state
-    n = s.n_owned
-    names = s.row_names()
-    counts = comm.comm.allgather(n)
+    n = len(rows["id"])
+    names = list(rows)
+    counts = comm.allgather(n)
     offset, total = int(sum(counts[: comm.rank])), int(sum(counts))
     run_state = comm.bcast(run_state)  # the wall clock differs between ranks; the attributes must not
     tmp = path.with_name(path.name + ".tmp")
     failure = None
     try:
-        with h5py.File(tmp, "w", driver="mpio", comm=comm.comm,
-                       userblock_size=_userblock_size(f"state/{name}" for name in names)) as f:
-            _write_attributes(f, sim, resolved_case_yaml, run_state, total, WRITER_MPIO)
+        with comm.open_collective_h5(tmp, userblock_size=_userblock_size(f"state/{name}" for name in names)) as f:
+            _write_attributes(f, state, comm.size, resolved_case_yaml, run_state, total, WRITER_MPIO)
             group = f.create_group("state")
-            datasets = [group.create_dataset(name, shape=(total,) + getattr(s, name).shape[1:],
-                                             dtype=getattr(s, name).dtype) for name in names]
+            datasets = [group.create_dataset(name, shape=(total,) + rows[name].shape[1:], dtype=rows[name].dtype)
+                        for name in names]
             if n:
                 for name, ds in zip(names, datasets):
-                    ds[offset: offset + n] = getattr(s, name)[:n]
+                    ds[offset: offset + n] = rows[name]
     except OSError as e:
         failure = (e.errno, e.strerror, e.filename)
-    failure = next((f for f in comm.comm.allgather(failure) if f is not None), None)
+    failure = next((f for f in comm.allgather(failure) if f is not None), None)
     if failure is None and comm.rank == 0:
         try:
             _seal(tmp)
@@ -224,30 +232,29 @@ def _write_mpio(path: Path, sim, resolved_case_yaml: str, run_state: dict | None
     return path
 
 
-def _write_parallel(path: Path, sim, resolved_case_yaml: str, run_state: dict | None) -> Path:
+def _write_parallel(path: Path, comm, state: dict, rows: dict, resolved_case_yaml: str,
+                    run_state: dict | None) -> Path:
     """With an MPI-enabled h5py, _write_mpio. Otherwise rank 0 writes the owned rows of every rank in turn
     into one file (one rank's share in memory at a time, its checksums computed as the blocks go by), the
     same layout as a serial checkpoint less the neighbour list; a failure there reaches every rank as the
     same OSError."""
-    comm = sim.system.comm
     if mpio_available(comm):
-        return _write_mpio(path, sim, resolved_case_yaml, run_state)
-    s = sim.state
-    names = s.row_names()
-    counts = comm.comm.gather(s.n_owned, root=0)
+        return _write_mpio(path, comm, state, rows, resolved_case_yaml, run_state)
+    names = list(rows)
+    counts = comm.gather(len(rows["id"]), root=0)
     failure = None
-    parts = comm.rows_in_turn(s, names)
+    parts = comm.rows_in_turn(rows)
     if comm.rank == 0:
         total = int(sum(counts))
-        size = sum(getattr(s, name)[: s.n_owned].nbytes for name in names) * comm.size
+        size = sum(rows[name].nbytes for name in names) * comm.size
         try:
             digests = {f"state/{name}": hashlib.sha256() for name in names}
             with atomic_h5(path, size, userblock_size=_userblock_size(digests),
                            seal=lambda tmp: _seal(tmp, {k: d.hexdigest() for k, d in digests.items()})) as f:
-                _write_attributes(f, sim, resolved_case_yaml, run_state, total, WRITER_RANK0)
+                _write_attributes(f, state, comm.size, resolved_case_yaml, run_state, total, WRITER_RANK0)
                 g = f.create_group("state")
-                datasets = {name: g.create_dataset(name, shape=(total,) + getattr(s, name).shape[1:],
-                                                   dtype=getattr(s, name).dtype) for name in names}
+                datasets = {name: g.create_dataset(name, shape=(total,) + rows[name].shape[1:],
+                                                   dtype=rows[name].dtype) for name in names}
                 offset = 0
                 for part in parts:
                     m = len(part["id"])
@@ -432,13 +439,14 @@ def read_share(path: Path, keep) -> dict:
     return out
 
 
-def checkpoint_decomposition(path: Path, comm, lower, upper, periodic) -> None:
-    """Rank 0 cuts the boxes from a checkpoint's particles (their positions and kinds) and every rank
-    gets them: only rank 0 reads every particle's position."""
-    cut = None
-    if comm.rank == 0:
-        with _open(Path(path)) as f:
-            n = int(f.attrs["n_owned"])
-            comm.decompose(f["state"]["position"][:n], f["state"]["kind"][:n], lower, upper, periodic)
-        cut = (comm.decomposition, comm.region)
-    comm.decomposition, comm.region = comm.bcast(cut)
+def checkpoint_positions(path: Path) -> tuple[np.ndarray, np.ndarray]:
+    """The positions and kinds of a checkpoint's particles (to cut the ranks' boxes from)."""
+    with _open(Path(path)) as f:
+        n = int(f.attrs["n_owned"])
+        return f["state"]["position"][:n], f["state"]["kind"][:n]
+
+
+def read_neighbour_reference(path: Path) -> np.ndarray | None:
+    """The positions the neighbour list was last built at, where the checkpoint holds them (a serial one)."""
+    with _open(Path(path)) as f:
+        return f["neighbours/reference_position"][()] if "neighbours" in f else None

@@ -30,6 +30,11 @@ OPTIONAL_FIELDS = {
 }
 
 
+# the rows an output time reads (under MPI gathered on rank 0, csph.engine.run): the snapshot's fields, and
+# for the diagnostics and the fill measures the classification and the inlets
+OUTPUT_ROWS = tuple(SNAPSHOT_FIELDS) + tuple(OPTIONAL_FIELDS) + ("corrected", "inlet")
+
+
 def snapshot_name(index: int) -> str:
     return f"snapshot_{index:06d}.h5"
 

@@ -34,10 +34,12 @@ class ParallelError(CsphError):
 
 
 def communicator():
-    """An MpiCommunicator when this process is one of several ranks, else None (a serial run)."""
+    """An MpiCommunicator when this process is one of several ranks, else a SerialCommunicator."""
+    from csph.parallel.serial import SerialCommunicator
+
     rank, size = launched_ranks()
     if size <= 1:
-        return None
+        return SerialCommunicator()
     try:
         from mpi4py import MPI  # noqa: F401
     except ImportError:
@@ -49,7 +51,7 @@ def communicator():
 
     comm = MpiCommunicator()
     if comm.size <= 1:
-        return None
+        return SerialCommunicator()
     _share_threads(comm)
     return comm
 
@@ -64,3 +66,13 @@ def _share_threads(comm) -> None:
     per_rank = max(1, (os.cpu_count() or 1) // local.Get_size())
     numba.set_num_threads(min(per_rank, numba.config.NUMBA_NUM_THREADS))
     local.Free()
+
+
+def abort_job(exit_code: int) -> None:
+    """End every rank of the job (one rank met an error of its own, which the others would wait on for
+    ever); nothing to do where mpi4py is missing."""
+    try:
+        from mpi4py import MPI
+    except ImportError:
+        return
+    MPI.COMM_WORLD.Abort(exit_code)

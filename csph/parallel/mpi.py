@@ -23,7 +23,11 @@ import time
 import numpy as np
 
 from csph.parallel.decomposition import Decomposition, bisect
+from csph.parallel.step_plan import MpiStepPlan
 from csph.sph.kinds import WALL
+
+# fewer particles than this per rank leaves the ranks waiting on each other more than computing
+MIN_PARTICLES_PER_RANK = 100
 
 # a rebalance sample of at most this many positions in all, gathered to every rank
 SAMPLE = 200_000
@@ -40,7 +44,9 @@ def particle_weights(kind: np.ndarray) -> np.ndarray:
 
 
 class MpiCommunicator:
-    parallel = True
+    # each rank owns a share of the particles, followed by halo copies of other ranks' (csph.io.checkpoint
+    # writes the shares in turn, without the neighbour lists)
+    whole_state = False
 
     def __init__(self, comm=None, imbalance: float = 1.25):
         from mpi4py import MPI
@@ -97,11 +103,106 @@ class MpiCommunicator:
         self.reductions += 1
         return self.comm.allreduce(value, op=self.MPI.MIN)
 
+    def max(self, value):
+        """The largest value over the ranks (set-up only: not counted among the step's reductions)."""
+        return self.comm.allreduce(value, op=self.MPI.MAX)
+
+    def gather(self, value, root: int = 0) -> list | None:
+        return self.comm.gather(value, root=root)
+
+    def allgather(self, value) -> list:
+        return self.comm.allgather(value)
+
     def barrier(self) -> None:
         self.comm.Barrier()
 
     def bcast(self, value):
         return self.comm.bcast(value, root=0)
+
+    def on_root(self, action):
+        """Run `action` on rank 0 only and give every rank its result; what it raises (a CsphError, an
+        OSError) is raised on every rank alike, so that no rank goes on waiting for one that has stopped."""
+        from csph.errors import CsphError, OutputError
+
+        failure = None
+        result = None
+        if self.rank == 0:
+            try:
+                result = action()
+            except CsphError as e:
+                failure = ("csph", e.message, e.exit_code)
+            except OSError as e:
+                failure = ("os", e.errno, e.strerror, e.filename)
+        failure = self.bcast(failure)
+        if failure is not None:
+            if failure[0] == "os":
+                raise OSError(failure[1], failure[2], failure[3])
+            error = OutputError(failure[1])
+            error.exit_code, error.collective = failure[2], True
+            raise error
+        return self.bcast(result)
+
+    def check_particle_count(self, total: int) -> None:
+        """Refuse a case with too few particles for the ranks (every rank alike: `total` is global)."""
+        from csph.errors import CaseError
+
+        if total < MIN_PARTICLES_PER_RANK * self.size:
+            raise CaseError([f"mpiexec -n {self.size}: the case has {total} particles, fewer than "
+                             f"{MIN_PARTICLES_PER_RANK} per rank, so most of the ranks' time would go into waiting "
+                             f"for each other; use at most {max(1, total // MIN_PARTICLES_PER_RANK)} ranks"])
+
+    # ---------------------------------------------------------------- neighbours and the step's plan
+
+    def neighbour_list(self, grid, support: float, skin: float, **options):
+        """A rank sees only its rows and its halo, which is rebuilt with the list: the list holds while no
+        particle has moved half the skin (not relative to its neighbours)."""
+        from csph.sph.neighbours import NeighbourList
+
+        return NeighbourList(grid, support, skin, relative=False, **options)
+
+    def step_plan(self, system) -> MpiStepPlan:
+        return MpiStepPlan(self, system)
+
+    # ---------------------------------------------------------------- what the run loop reports
+
+    def count_outside(self, neighbours, count_now) -> int:
+        """Particles outside the region, all ranks: each counts its own now (count_now())."""
+        return int(self.sum(count_now()))
+
+    def known_total(self, local_count: int) -> int | None:
+        """The whole run's particle count needs a reduction: None."""
+        return None
+
+    def rank_label(self) -> str:
+        return f" on rank {self.rank}"
+
+    def setup_note(self) -> str | None:
+        import numba
+
+        return f"{self.size} MPI ranks, {numba.get_num_threads()} numba thread(s) each"
+
+    def summary_note(self, steps: int, builds: int) -> str | None:
+        timers = ", ".join(f"{k} {v:.3g} s" for k, v in self.timers.items())
+        return (f"MPI rank {self.rank}: {self.reductions} reductions in {steps} steps, {builds} neighbour-list "
+                f"builds; {timers}")
+
+    # ---------------------------------------------------------------- checkpoints
+
+    def open_collective_h5(self, path, **options):
+        """`path` opened for writing by every rank together (the mpio driver)."""
+        import h5py
+
+        return h5py.File(path, "w", driver="mpio", comm=self.comm, **options)
+
+    def cut_boxes(self, positions_and_kinds, lower, upper, periodic) -> None:
+        """Rank 0 cuts the boxes from the particles positions_and_kinds() gives (called there only, so
+        that only rank 0 reads every particle's position) and every rank gets them."""
+        cut = None
+        if self.rank == 0:
+            position, kind = positions_and_kinds()
+            self.decompose(position, kind, lower, upper, periodic)
+            cut = (self.decomposition, self.region)
+        self.decomposition, self.region = self.bcast(cut)
 
     # ---------------------------------------------------------------- ownership
 
@@ -398,6 +499,11 @@ class MpiCommunicator:
 
     # ---------------------------------------------------------------- gathering for output
 
+    def gathered_state(self, state, names):
+        """The owned rows of `names` of every rank on rank 0, as a GatheredState (None elsewhere)."""
+        rows = self.gather_rows(state, names)
+        return GatheredState(rows, state.dim) if rows is not None else None
+
     def gather_rows(self, state, names) -> dict | None:
         """The owned rows of `names` from every rank, concatenated on rank 0 (None elsewhere)."""
         n = state.n_owned
@@ -407,11 +513,10 @@ class MpiCommunicator:
             return None
         return {name: np.concatenate([p[name] for p in parts]) for name in local}
 
-    def rows_in_turn(self, state, names):
-        """On rank 0, yield the owned rows of `names` of each rank in turn (rank order), one rank's share
+    def rows_in_turn(self, rows: dict):
+        """On rank 0, yield each rank's owned `rows` (name -> array) in turn (rank order), one rank's share
         in memory at a time; on the other ranks, send theirs and yield nothing."""
-        n = state.n_owned
-        local = {name: getattr(state, name)[:n] for name in names}
+        local = rows
         if self.rank != 0:
             for q in range(1, self.size):
                 if q == self.rank:
@@ -420,6 +525,20 @@ class MpiCommunicator:
         yield local
         for q in range(1, self.size):
             yield self.comm.recv(source=q, tag=77)
+
+
+class GatheredState:
+    """The owned particles of every rank, gathered on rank 0, with the attributes the diagnostics and
+    snapshot writers read from a state."""
+
+    def __init__(self, rows: dict, dim: int):
+        for name, array in rows.items():
+            setattr(self, name, array)
+        self.dim = dim
+        self.n_owned = len(rows["id"])
+        self.polymer_stress = rows.get("polymer_stress")
+        if "corrected" not in rows:
+            self.corrected = np.zeros(0, dtype=np.bool_)
 
 
 def _drop_halo(state) -> None:
