@@ -195,3 +195,10 @@ def test_only_the_parallel_package_knows_about_mpi():
     uses = [use for path in sorted(PACKAGE.rglob("*.py")) if "parallel" not in path.relative_to(PACKAGE).parts[:1]
             for use in _mpi_uses(path)]
     assert not uses, "MPI outside csph.parallel:\n" + "\n".join(uses)
+
+
+def test_the_engine_takes_its_measures_from_the_caller():
+    """The run loop's case-specific measures (the fill measures) are handed in by its caller: no engine
+    module imports csph.analysis."""
+    found = [where for unit, target, where in _edges() if unit == "csph.engine" and target == "csph.analysis"]
+    assert not found, "\n".join(found)

@@ -232,7 +232,9 @@ class _StopRequested(Exception):
 
 
 class _NoMeasures:
-    """The case-specific measures of a run whose caller hands in none: no columns."""
+    """The measures of a run whose caller hands in none: no extra columns; of the standard fill columns,
+    the particles that left the region count as lost (which walls' solid sides hold is the fill
+    measures' to test) and the fill fraction is not measured (NaN)."""
 
     def __init__(self, case, scene):
         pass
@@ -241,7 +243,7 @@ class _NoMeasures:
         return []
 
     def measure(self, state, outside: int, time: float) -> dict:
-        return {}
+        return {"lost_particles": int(outside), "fill_fraction": float("nan")}
 
 
 class _Outputs:
