@@ -66,14 +66,14 @@ def worker(case_file: str, steps: int) -> None:
     loop = time.perf_counter() - t1
     timers = {k: v - timers0.get(k, 0.0) for k, v in comm.timers.items()}
     # I/O: what the run loop does at an output time (gather and write a snapshot) and a checkpoint
-    from csph.engine.run import _output_view, on_root
+    from csph.engine.run_parts import output_view
     from csph.io.snapshots import write_snapshot
 
     out = Path(tempfile.mkdtemp(prefix="csph-scaling-")) if comm.rank == 0 else None
     out = comm.bcast(str(out) if out else None)
     t2 = time.perf_counter()
-    view = _output_view(sim)
-    on_root(comm, lambda: write_snapshot(Path(out) / "snapshot.h5", view, sim.time, sim.step_count, sim.dt))
+    view = output_view(sim)
+    comm.on_root(lambda: write_snapshot(Path(out) / "snapshot.h5", view, sim.time, sim.step_count, sim.dt))
     write_checkpoint(Path(out) / "checkpoint.h5", sim, "name: scaling\n")
     comm.barrier()
     io = time.perf_counter() - t2

@@ -383,3 +383,33 @@ def test_the_mpio_driver_is_chosen_only_with_a_parallel_h5py_and_ranks(monkeypat
     assert mpio_available(ranks)
     monkeypatch.setenv("CSPH_NO_MPIO", "1")
     assert not mpio_available(ranks)
+
+
+def test_a_simulation_gives_and_takes_its_own_state():
+    """The simulation, its integrator and its inlets give their state as a dict of scalars and arrays and
+    take it back; the extrapolated midpoint's dict carries the age of its rates, which tells the
+    predictor-corrector to evaluate them afresh, and without it the extrapolated midpoint starts without
+    history."""
+    def sim_of(integrator):
+        data = slot_case()
+        data["time"]["integrator"] = integrator
+        return Simulation(loaded(data).case)
+
+    extrapolated, corrector = sim_of("extrapolated_midpoint"), sim_of("predictor_corrector")
+    for _ in range(5):
+        extrapolated.step()
+        corrector.step()
+    state = extrapolated.state_dict()
+    assert (state["step"], state["time"], state["dt"]) == (5, extrapolated.time, extrapolated.dt)
+    assert set(state["integrator"]) == {"umax", "amax", "density_error", "finite", "rate_age", "history_age",
+                                        "previous_amax"}
+    assert state["inflow"]["states"] and state["neighbour_reference"] is not None
+    fresh = sim_of("extrapolated_midpoint")
+    assert fresh.load_state(state) is False
+    assert fresh.state_dict()["integrator"] == state["integrator"] and fresh.step_count == 5
+    assert fresh.state_dict()["inflow"] == state["inflow"]
+    assert sim_of("predictor_corrector").load_state(state) is True  # a midpoint's rates: evaluate afresh
+    assert fresh.load_state(corrector.state_dict()) is False
+    assert fresh.integrator.history_age is None and fresh.integrator.previous_amax == corrector.integrator.amax
+    rows = corrector.state.owned_rows()
+    assert list(rows) == corrector.state.row_names() and len(rows["id"]) == corrector.state.n_owned
