@@ -30,7 +30,6 @@ from csph.sph.kinds import FLUID, RESERVE, WALL
 from csph.sph.polymer import polymer_stress_from_log
 
 
-
 @nb.njit(cache=True, parallel=True)
 def save_start(position, velocity, density, position_start, velocity_start, density_start, n):
     dim = position.shape[1]
