@@ -14,7 +14,8 @@ from csph.errors import CaseError, CsphError, OutputError
 from csph.io.checkpoint import (checkpoint_positions, read_checkpoint, read_neighbour_reference, read_share,
                                 simulation_state)
 
-__all__ = ["restore_simulation", "latest_checkpoint", "read_restart", "ALLOWED_ON_RESTART"]
+__all__ = ["ALLOWED_ON_RESTART", "latest_checkpoint", "read_restart", "restart_notes", "restore_simulation",
+           "truncate_after", "write_restart_case"]
 
 
 # what a restart may change: when the run ends, what it writes, the guard's thresholds, the step's
@@ -67,13 +68,13 @@ def latest_checkpoint(run_or_checkpoint: Path) -> Path:
     return found[-1]
 
 
-def _read_restart_checkpoint(checkpoint: Path, load: bool = True) -> dict:
-    """Read (`load`) or only verify a checkpoint to restart from. One that does not verify is refused with
-    the newest checkpoint of the same run that does."""
+def _verify_restart_checkpoint(checkpoint: Path) -> None:
+    """Verify a checkpoint to restart from (and read its attributes). One that does not verify is refused
+    with the newest checkpoint of the same run that does."""
     from csph.io.checkpoint import CheckpointError, newest_verified
 
     try:
-        return read_checkpoint(checkpoint, load=load)
+        read_checkpoint(checkpoint, load=False)
     except CheckpointError as e:
         if not e.damaged:
             raise CsphError(f"restart: {e.message}") from None
@@ -88,14 +89,14 @@ def _read_restart_checkpoint(checkpoint: Path, load: bool = True) -> dict:
 
 def read_restart(run_or_checkpoint: Path, overrides, comm):
     """What a restart continues: (checkpoint, run folder, the checkpoint's attributes, the case with
-    `overrides`, notes for the log), after refusing a change the restart may not make and an end time the
-    checkpoint has reached. Rank 0 verifies the checksums block by block; every rank then reads the
+    `overrides`), after refusing a change the restart may not make and an end time the checkpoint has
+    reached. Rank 0 verifies the checksums block by block; every rank then reads the
     attributes, and its own rows later in restore_simulation, so no rank holds the whole checkpoint."""
     from csph.case.loader import load_case_text
 
     checkpoint = latest_checkpoint(run_or_checkpoint)
     out = checkpoint.parent.parent
-    comm.on_root(lambda: _read_restart_checkpoint(checkpoint, load=False) and None)
+    comm.on_root(lambda: _verify_restart_checkpoint(checkpoint))
     data = read_checkpoint(checkpoint, load=False, verify=False)
     original = load_case_text(data["case_yaml"], out / "case.yaml", ()).case
     loaded = load_case_text(data["case_yaml"], out / "case.yaml", tuple(overrides))

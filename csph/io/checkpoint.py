@@ -1,8 +1,11 @@
-"""Checkpoints: the complete state of a simulation in one HDF5 file, and a simulation restored from it.
+"""Checkpoints: the complete state of a simulation in one HDF5 file.
 
 A checkpoint holds every per-particle array of the state (reservoirs, polymer stress, the rates the
 next step starts from and the positions the neighbour list was last built at), the step, time and
-time step, the integrator's measures, the inlets' state, the resolved case and the csph version. It is
+time step, the integrator's measures, the inlets' state, the resolved case and the csph version. The
+simulation gives them as dicts of arrays and scalars (its state_dict(), its particles' state_dict() or,
+under MPI, each rank's owned_rows()); simulation_state() gives the dict back from the attributes, and
+csph.engine.restore has the simulation take it (load_state()). It is
 written to a temporary name, flushed and fsync'ed, then renamed, so an earlier checkpoint is never
 damaged by a later write (a process killed mid-write leaves only a `.tmp` file behind).
 
