@@ -202,3 +202,18 @@ def test_the_engine_takes_its_measures_from_the_caller():
     module imports csph.analysis."""
     found = [where for unit, target, where in _edges() if unit == "csph.engine" and target == "csph.analysis"]
     assert not found, "\n".join(found)
+
+
+def test_the_serial_communicator_answers_every_call_of_the_mpi_one():
+    """Each public method of the MPI communicator and of its step plan has its serial counterpart, so code
+    outside csph.parallel never needs to ask which one it holds."""
+    from csph.parallel.mpi import MpiCommunicator
+    from csph.parallel.serial import SerialCommunicator
+    from csph.parallel.step_plan import LocalStepPlan, MpiStepPlan
+
+    def methods(cls):
+        return {name for name in dir(cls) if not name.startswith("_") and callable(getattr(cls, name))}
+
+    assert methods(MpiCommunicator) <= methods(SerialCommunicator), methods(MpiCommunicator) - methods(SerialCommunicator)
+    # plan_step is the MPI plan's own arithmetic, called from its before_step
+    assert methods(MpiStepPlan) - {"plan_step"} <= methods(LocalStepPlan)

@@ -72,6 +72,9 @@ class SerialCommunicator:
     def cut_boxes(self, positions_and_kinds, lower, upper, periodic) -> None:
         """No boxes to cut: every particle is this process's."""
 
+    def decompose(self, position, kind, lower, upper, periodic) -> None:
+        """No boxes to cut."""
+
     def check_particle_count(self, total: int) -> None:
         """Any number of particles suits one process."""
 
@@ -98,6 +101,17 @@ class SerialCommunicator:
     def gathered_state(self, state, names):
         """The whole run's particles for diagnostics and snapshots: the state itself."""
         return state
+
+    def gather_rows(self, state, names) -> dict:
+        """The owned rows of `names`: all of them, this process's."""
+        n = state.n_owned
+        return {name: getattr(state, name)[:n] for name in names if getattr(state, name, None) is not None}
+
+    def open_collective_h5(self, path, **options):
+        """`path` opened for writing by the ranks together: by this process alone."""
+        import h5py
+
+        return h5py.File(path, "w", **options)
 
     def rows_in_turn(self, rows: dict):
         """Each rank's owned `rows` (name -> array) in turn: this process's, which are all of them."""
