@@ -126,10 +126,7 @@ class OneRank:
     """A communicator of one rank that the parallel writers take for MPI: gathers and broadcasts of one
     value, and rank 0's own rows as the only share."""
 
-    parallel, rank, size = True, 0, 1
-
-    def __init__(self):
-        self.comm = self
+    whole_state, rank, size = False, 0, 1
 
     def gather(self, value, root=0):
         return [value]
@@ -140,8 +137,11 @@ class OneRank:
     def bcast(self, value):
         return value
 
-    def rows_in_turn(self, state, names):
-        yield {name: getattr(state, name)[: state.n_owned] for name in names}
+    def rows_in_turn(self, rows):
+        yield rows
+
+    def open_collective_h5(self, path, **options):
+        return h5py.File(path, "w", driver="mpio", comm=self, **options)
 
 
 @pytest.mark.parametrize("writer", ["serial", "rank 0", "mpio"])
@@ -375,7 +375,7 @@ def test_the_mpio_driver_is_chosen_only_with_a_parallel_h5py_and_ranks(monkeypat
     from csph.io.checkpoint import mpio_available
     from csph.parallel.serial import SerialCommunicator
 
-    ranks = SimpleNamespace(parallel=True)
+    ranks = SimpleNamespace(whole_state=False)
     assert not mpio_available(SerialCommunicator())
     monkeypatch.setattr(h5py, "get_config", lambda: SimpleNamespace(mpi=False))
     assert not mpio_available(ranks)  # the pip wheels: rank 0 writes
@@ -383,3 +383,33 @@ def test_the_mpio_driver_is_chosen_only_with_a_parallel_h5py_and_ranks(monkeypat
     assert mpio_available(ranks)
     monkeypatch.setenv("CSPH_NO_MPIO", "1")
     assert not mpio_available(ranks)
+
+
+def test_a_simulation_gives_and_takes_its_own_state():
+    """The simulation, its integrator and its inlets give their state as a dict of scalars and arrays and
+    take it back; the extrapolated midpoint's dict carries the age of its rates, which tells the
+    predictor-corrector to evaluate them afresh, and without it the extrapolated midpoint starts without
+    history."""
+    def sim_of(integrator):
+        data = slot_case()
+        data["time"]["integrator"] = integrator
+        return Simulation(loaded(data).case)
+
+    extrapolated, corrector = sim_of("extrapolated_midpoint"), sim_of("predictor_corrector")
+    for _ in range(5):
+        extrapolated.step()
+        corrector.step()
+    state = extrapolated.state_dict()
+    assert (state["step"], state["time"], state["dt"]) == (5, extrapolated.time, extrapolated.dt)
+    assert set(state["integrator"]) == {"umax", "amax", "density_error", "finite", "rate_age", "history_age",
+                                        "previous_amax"}
+    assert state["inflow"]["states"] and state["neighbour_reference"] is not None
+    fresh = sim_of("extrapolated_midpoint")
+    assert fresh.load_state(state) is False
+    assert fresh.state_dict()["integrator"] == state["integrator"] and fresh.step_count == 5
+    assert fresh.state_dict()["inflow"] == state["inflow"]
+    assert sim_of("predictor_corrector").load_state(state) is True  # a midpoint's rates: evaluate afresh
+    assert fresh.load_state(corrector.state_dict()) is False
+    assert fresh.integrator.history_age is None and fresh.integrator.previous_amax == corrector.integrator.amax
+    rows = corrector.state.owned_rows()
+    assert list(rows) == corrector.state.row_names() and len(rows["id"]) == corrector.state.n_owned
