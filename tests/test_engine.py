@@ -266,6 +266,7 @@ def test_the_walls_past_the_active_rows_change_nothing(monkeypatch):
 
 
 def test_wall_polymer_stress_is_the_shepard_average_of_eq_35():
+    from csph.sph.loop_options import LoopOptions
     from csph.sph.wall_values import wall_values_kernel
     from tests.helpers import particle_set
 
@@ -276,7 +277,7 @@ def test_wall_polymer_stress_is_the_shepard_average_of_eq_35():
     fluid_tau = tau.copy()
     pressure = s["pressure"].copy()
     ghost = np.zeros_like(s["velocity"])
-    wall_values_kernel(2, False, True)(s["position"], s["velocity"], pressure, s["density"], tau, s["kind"],
+    wall_values_kernel(LoopOptions(2, polymer=True))(s["position"], s["velocity"], pressure, s["density"], tau, s["kind"],
                                        s["nl"].start, s["nl"].index, n, s["h"], np.zeros(2), np.zeros(2), 7.0,
                                        np.zeros(2), False, ghost)
     r = np.linalg.norm(s["position"][:, None] - s["position"][None], axis=-1)

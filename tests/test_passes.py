@@ -227,7 +227,8 @@ FUSED_VARIANTS = [
 @pytest.mark.parametrize("dim,periodic,diffusion,av,laplacian", nojit_2d(FUSED_VARIANTS))
 def test_fused_fluid_rates(dim, periodic, diffusion, av, laplacian):
     """The fused Newtonian loop gives the density rate and acceleration of the separate references."""
-    from csph.sph.fluid_rates import fluid_rates_kernel
+    from csph.sph.loop_options import VISCOSITY_MORRIS, VISCOSITY_NONE, LoopOptions
+    from csph.sph.pair_rates import NeighbourRows, PairFields, PairParameters, PairRates, fused_rates_kernel
 
     s = particle_set(dim, periodic)
     n = len(s["kind"])
@@ -245,9 +246,13 @@ def test_fused_fluid_rates(dim, periodic, diffusion, av, laplacian):
     inverse = np.where(per, 1 / extent, 0.0)
     drho = np.zeros(n)
     acc = np.zeros((n, dim))
-    kernel = fluid_rates_kernel(dim, diffusion, av, laplacian, periodic)
-    kernel(s["position"], s["velocity"], no_slip, s["density"], s["pressure"], s["mass"], s["kind"], dgrad,
-           s["nl"].start, s["nl"].index, n, s["h"], period, inverse, 0.1, 30.0, chi, 1.0, 0.5, eta, body, drho, acc)
+    kernel = fused_rates_kernel(LoopOptions(dim, periodic, False, diffusion, av,
+                                            VISCOSITY_MORRIS if laplacian else VISCOSITY_NONE))
+    kernel(PairFields(s["position"], s["velocity"], no_slip, s["density"], s["pressure"], s["mass"], s["kind"], dgrad,
+                      np.zeros((0, 0)), np.zeros((0, dim * dim)), np.zeros((0, dim * dim)), np.zeros(0, bool)),
+           NeighbourRows(s["nl"].start, s["nl"].index, n),
+           PairParameters(s["h"], period, inverse, 0.1, 30.0, chi, 1.0, 0.5, eta, body),
+           PairRates(drho, acc, np.zeros((0, dim * dim))))
     _, drho_ref = ref.velocity_gradient_and_density_rate(
         s["position"], s["velocity"], ghost, s["density"], s["mass"], s["kind"], s["h"], s["box"], per,
         diffusion, 0.1, 30.0, dgrad if diffusion == 2 else None)
@@ -290,6 +295,7 @@ def test_neighbour_list_holds_reserve_particles_but_not_their_outside_count(dim)
 def test_boundary_rows_may_list_only_their_fluid_neighbours(dim, periodic):
     """With boundary_fluid_only, wall and reserve rows hold exactly their fluid neighbours, fluid rows all of
     theirs, and the walls' pressure and ghost velocity (the only pass that reads wall rows) are unchanged."""
+    from csph.sph.loop_options import LoopOptions
     from csph.sph.wall_values import wall_values_kernel
 
     s = particle_set(dim, periodic)
@@ -307,7 +313,7 @@ def test_boundary_rows_may_list_only_their_fluid_neighbours(dim, periodic):
         want = near if kind[i] == 0 else [j for j in near if kind[j] == 0]
         assert sorted(pruned.index[pruned.start[i]:pruned.start[i + 1]].tolist()) == sorted(want)
     assert pruned.pairs < full.pairs
-    kernel = wall_values_kernel(dim, periodic, False)
+    kernel = wall_values_kernel(LoopOptions(dim, periodic))
     out = []
     for nl in (full, pruned):
         pressure = s["pressure"].copy()
@@ -324,8 +330,8 @@ def test_wall_rows_far_from_the_fluid_are_empty_and_near_walls_keep_their_gradie
     """The full list (the stress form's, which reads the walls' velocity gradient): a wall row holds every
     neighbour where some fluid lies within the search radius and nothing elsewhere, and the walls' velocity
     gradient, where fluid reads it, is that of the complete list."""
-    from csph.sph.gradient_rates import gradient_rates_kernel
-    from csph.sph.passes import DIFFUSION_NONE
+    from csph.sph.loop_options import VISCOSITY_STRESS, LoopOptions
+    from csph.sph.pair_rates import NeighbourRows, PairFields, PairParameters, PairRates, gradient_pass_kernel
 
     s = particle_set(dim, periodic)
     position = s["position"]
@@ -348,13 +354,17 @@ def test_wall_rows_far_from_the_fluid_are_empty_and_near_walls_keep_their_gradie
         complete += near
         complete_start[i + 1] = len(complete)
     assert empty > 0
-    kernel = gradient_rates_kernel(dim, True, False, DIFFUSION_NONE, periodic)
+    kernel = gradient_pass_kernel(LoopOptions(dim, periodic, viscosity=VISCOSITY_STRESS))
     out = []
     for start, index in ((nl.start, nl.index), (complete_start, np.array(complete, dtype=np.int32))):
         gradient = np.zeros((n, dim * dim))
-        kernel(position, s["velocity"], s["velocity"], s["density"], s["mass"], kind, start, index, n, s["h"],
-               nl.grid.period, nl.grid.inverse_period, 0.0, 30.0, np.zeros((0, dim)), np.zeros((0, dim, dim)),
-               np.zeros(0, dtype=np.bool_), gradient, np.zeros(n))
+        kernel(PairFields(position, s["velocity"], s["velocity"], s["density"], np.zeros(0), s["mass"], kind,
+                          np.zeros((0, dim)), np.zeros((0, 0)), gradient, np.zeros((0, dim * dim)),
+                          np.zeros(0, dtype=np.bool_)),
+               NeighbourRows(start, index, n),
+               PairParameters(s["h"], nl.grid.period, nl.grid.inverse_period, 0.0, 30.0, 0.0, 0.0, 0.0, 0.0,
+                              np.zeros(dim)),
+               PairRates(np.zeros(n), np.zeros((0, dim)), gradient))
         out.append(gradient)
     read = np.zeros(n, dtype=bool)  # rows some fluid particle reads: fluid, and walls in a fluid's support
     for i in np.where(kind == 0)[0]:
@@ -524,6 +534,7 @@ def test_correction_loop_with_the_density_gradient_gives_both(dim, periodic):
     """The fused loop of a corrected run with delta-SPH: the same matrices and branch flags as the plain
     correction loop, and the density gradient of the separate pass (itself checked against the reference)."""
     from csph.sph.correction import GRADIENT_CSPH, correction_kernel
+    from csph.sph.loop_options import DIFFUSION_DELTA, LoopOptions
 
     s = particle_set(dim, periodic)
     n = len(s["kind"])
@@ -538,7 +549,7 @@ def test_correction_loop_with_the_density_gradient_gives_both(dim, periodic):
     correction = np.zeros((n, dim * dim))
     corrected = np.zeros(n, bool)
     gradient = np.full_like(s["position"], np.nan)
-    fused = correction_kernel(dim, bool(np.any(s["per"])), density_gradient=True)
+    fused = correction_kernel(LoopOptions(dim, bool(np.any(s["per"])), True, DIFFUSION_DELTA))
     fused(s["position"], density, s["mass"], s["kind"], s["nl"].start, s["nl"].index, n, s["h"], period, inverse,
           GRADIENT_CSPH, 0.95, 0.0, True, correction, corrected, gradient)
     assert np.array_equal(corrected, want_corrected)
@@ -647,12 +658,12 @@ FUSED_VARIANTS = [(dim, periodic, kgc, True) for dim, periodic in CASES for kgc 
 
 @pytest.mark.parametrize("dim,periodic,corrected_gradient,with_stress", nojit_2d(FUSED_VARIANTS))
 def test_fused_stress_loop_matches_the_references(dim, periodic, corrected_gradient, with_stress):
-    """The one loop of viscoelastic and corrected Newtonian runs (csph.sph.stress_rates): velocity
+    """The one loop of viscoelastic and corrected Newtonian runs (csph.sph.pair_rates): velocity
     gradient (with stress), density rate with delta-SPH diffusion, momentum with an extra stress (or
     none), artificial and Morris viscosity, on fluid rows."""
     from csph.sph.correction import GRADIENT_CSPH
-    from csph.sph.gradient_rates import DIFFUSION_DELTA
-    from csph.sph.stress_rates import stress_rates_kernel
+    from csph.sph.loop_options import DIFFUSION_DELTA, VISCOSITY_MORRIS, LoopOptions
+    from csph.sph.pair_rates import NeighbourRows, PairFields, PairParameters, PairRates, fused_rates_kernel
 
     s = particle_set(dim, periodic)
     n = len(s["kind"])
@@ -679,11 +690,13 @@ def test_fused_stress_loop_matches_the_references(dim, periodic, corrected_gradi
     L = np.full((n, dim * dim), np.nan)
     drho = np.full(n, np.nan)
     acc = np.full((n, dim), np.nan)
-    kernel = stress_rates_kernel(dim, corrected_gradient, DIFFUSION_DELTA, True, True, periodic,
-                                 extra_stress=with_stress, need_gradient=with_stress)
-    kernel(s["position"], s["velocity"], ghost, s["density"], s["pressure"], stress, s["mass"], s["kind"],
-           s["nl"].start, s["nl"].index, n, s["h"], period, inverse, 0.1, 30.0, density_gradient, 0.1, 1.0, 0.5,
-           0.02, body, correction, corrected, L, drho, acc)
+    kernel = fused_rates_kernel(LoopOptions(dim, periodic, corrected_gradient, DIFFUSION_DELTA, True, VISCOSITY_MORRIS,
+                                            polymer=with_stress))
+    kernel(PairFields(s["position"], s["velocity"], ghost, s["density"], s["pressure"], s["mass"], s["kind"],
+                      density_gradient, stress, np.zeros((0, dim * dim)), correction, corrected),
+           NeighbourRows(s["nl"].start, s["nl"].index, n),
+           PairParameters(s["h"], period, inverse, 0.1, 30.0, 0.1, 1.0, 0.5, 0.02, body),
+           PairRates(drho, acc, L))
     L_ref, drho_ref = ref.velocity_gradient_and_density_rate(
         s["position"], s["velocity"], ghost, s["density"], s["mass"], s["kind"], s["h"], s["box"], s["per"],
         2, 0.1, 30.0, density_gradient, A, corrected)

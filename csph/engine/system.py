@@ -14,21 +14,37 @@ from csph.physics.rheology import stress_components
 from csph.sph import passes, polymer
 from csph.sph.correction import GRADIENT_TSPH, correction_kernel
 from csph.sph.density_gradient import density_gradient_kernel
-from csph.sph.fluid_rates import fluid_rates_kernel
-from csph.sph.gradient_rates import gradient_rates_kernel
-from csph.sph.stress_momentum import stress_momentum_kernel
-from csph.sph.stress_rates import stress_rates_kernel
+from csph.sph.loop_options import (DIFFUSION_DELTA, VISCOSITY_MORRIS, VISCOSITY_NONE, VISCOSITY_SPLIT,
+                                   VISCOSITY_STRESS, LoopOptions)
+from csph.sph.pair_rates import (NeighbourRows, PairFields, PairParameters, PairRates, fused_rates_kernel,
+                                 gradient_pass_kernel, momentum_pass_kernel)
 from csph.sph.wall_values import wall_values_kernel
 from csph.sph.neighbours import NeighbourGrid, NeighbourList
 from csph.sph.kinds import FLUID, RESERVE, WALL
-from csph.sph.passes import DIFFUSION_DELTA
 from csph.sph.shifting import (apply_field_increments, apply_shift, largest_norm, shifted_field_increments,
                                shifting_displacement)
 
 
 _NO_POLYMER = np.zeros((0, 0, 0))
 _NO_MODULI = np.zeros(0)
-_NO_STRESS = np.zeros((0, 0))
+
+
+def loop_options(options: Options, dim: int, periodic) -> LoopOptions:
+    """The compile-time options of the run's pair loops (csph.sph.loop_options), from the engine's options and
+    the periodic axes: the one key of every kernel factory the run calls."""
+    if options.viscous_form == "stress":
+        # paper eq. (17): the solvent stress eta (L + L^T), from this evaluation's velocity gradient
+        viscosity = VISCOSITY_STRESS
+    elif options.dynamic_viscosity <= 0:
+        viscosity = VISCOSITY_NONE
+    elif options.viscous_form == "split":
+        viscosity = VISCOSITY_SPLIT
+    else:
+        viscosity = VISCOSITY_MORRIS
+    return LoopOptions(dim=int(dim), periodic=bool(np.any(periodic)),
+                       corrected_gradient=options.gradient_mode != GRADIENT_TSPH,
+                       diffusion_form=int(options.diffusion_form), artificial_viscosity=options.av_coefficient > 0,
+                       viscosity=viscosity, polymer=bool(options.viscoelastic)).check()
 
 
 class System:
@@ -58,51 +74,35 @@ class System:
         self.has_walls = self.comm.any(bool(np.any((state.kind == WALL) | (state.kind == RESERVE))))
         if options.diffusion_form == DIFFUSION_DELTA:
             state.enable_density_gradient()
+        self.loops = loops = loop_options(options, state.dim, self.periodic)
         # paper eq. (17): solvent stress from the velocity gradient; else Morris's Laplacian form, and with
-        # split the divergence of eta L^T besides it (csph.sph.stress_momentum), which reads the gradient
-        self.stress_viscosity = options.viscous_form == "stress"
-        self.split_viscosity = options.viscous_form == "split" and options.dynamic_viscosity > 0
-        needs_gradient = options.viscoelastic or self.stress_viscosity or self.split_viscosity
-        self.corrected_gradient = options.gradient_mode != GRADIENT_TSPH
+        # split the divergence of eta L^T besides it (csph.sph.pair_rates), which reads the gradient
+        self.stress_viscosity = loops.viscosity == VISCOSITY_STRESS
+        self.split_viscosity = loops.viscosity == VISCOSITY_SPLIT
+        self.corrected_gradient = loops.corrected_gradient
         if self.corrected_gradient:
             state.enable_correction()
-        # the fused loop is the Newtonian TSPH path with Morris viscosity; everything else uses the separate passes
-        self.fused = not (needs_gradient or self.corrected_gradient)
         if options.viscoelastic:
             state.enable_polymer(options.mode_parameters.shape[0], stress_components(state.dim),
                                  log_conformation=options.log_conformation)
-        any_periodic = bool(np.any(self.periodic))
         if self.has_walls:
             # walls take pressure, ghost velocity and (viscoelastic runs) polymer stress from the fluid, eq. (35)
-            self.wall_values = wall_values_kernel(state.dim, any_periodic, options.viscoelastic)
+            self.wall_values = wall_values_kernel(loops)
         if self.corrected_gradient:
             # with delta-SPH the correction loop also gives the density gradient (one traversal for both)
-            self.correction_matrices = correction_kernel(state.dim, any_periodic,
-                                                         density_gradient=options.diffusion_form == DIFFUSION_DELTA)
+            self.correction_matrices = correction_kernel(loops)
         elif options.diffusion_form == DIFFUSION_DELTA:
-            self.density_gradient = density_gradient_kernel(state.dim, any_periodic)
+            self.density_gradient = density_gradient_kernel(loops)
+        # with Morris's solvent term (or none) the momentum reads only the current state (the polymer stress,
+        # if any), so one loop gives the velocity gradient (viscoelastic runs), density rate and momentum
+        # together; the stress and split forms need the gradient first and take two passes
+        self.fused = loops.fused
         if self.fused:
-            # Morris's Laplacian needs no velocity gradient: one fused loop gives both rates
-            self.fluid_rates = fluid_rates_kernel(state.dim, options.diffusion_form, options.av_coefficient > 0,
-                                                  options.dynamic_viscosity > 0, any_periodic)
-        # with Morris's solvent term the momentum reads only the current polymer stress (if any), so one
-        # loop gives the velocity gradient (viscoelastic runs), density rate and momentum together;
-        # the stress form of the solvent (eq. 17) needs the gradient first and keeps separate passes
-        self.fused_stress = not self.fused and not (self.stress_viscosity or self.split_viscosity)
-        if self.fused_stress:
-            self.stress_rates = stress_rates_kernel(
-                state.dim, self.corrected_gradient, options.diffusion_form, options.av_coefficient > 0,
-                options.dynamic_viscosity > 0, any_periodic, extra_stress=options.viscoelastic,
-                need_gradient=options.viscoelastic)
-        elif not self.fused:
-            # the separate passes, compiled once for this run's options
-            self.gradient_rates = gradient_rates_kernel(
-                state.dim, needs_gradient, self.corrected_gradient,
-                options.diffusion_form, any_periodic)
-            self.stress_momentum = stress_momentum_kernel(
-                state.dim, self.corrected_gradient, options.av_coefficient > 0,
-                not self.stress_viscosity and options.dynamic_viscosity > 0, any_periodic,
-                transpose_viscosity=self.split_viscosity)
+            self.rates = fused_rates_kernel(loops)
+        else:
+            self.gradient_rates = gradient_pass_kernel(loops)
+            self.momentum_rates = momentum_pass_kernel(loops)
+        self._no_stress = np.zeros((0, 0), dtype=state.extra_stress.dtype)  # for loops that read no extra stress
         self.shifting = options.shifting_coefficient > 0
         if self.shifting:
             state.enable_shifting()
@@ -285,52 +285,41 @@ class System:
             self.comm.exchange_halo(s, ("density_gradient",), moving_only=True)  # zero on walls
         if o.viscoelastic:
             self._viscoelastic_rates()
-        elif self.fused_stress:
-            self._fused_stress_rates(_NO_STRESS)
-        elif not self.fused:
-            self._separate_pass_rates()
+        elif self.fused:
+            self._fused_rates(self._no_stress)
         else:
-            self.fluid_rates(s.position, s.velocity, s.no_slip_velocity if self.has_walls else s.velocity,
-                             s.density, s.pressure, s.mass, s.kind, s.density_gradient, nl.start, nl.index, n,
-                             o.h, self.grid.period, self.grid.inverse_period, o.diffusion_coefficient,
-                             o.sound_speed, o.av_coefficient, o.av_alpha, o.av_beta, o.dynamic_viscosity,
-                             self.body_force, s.density_rate, s.acceleration)
+            self._separate_pass_rates()
         self.evaluations += 1
 
-    def _gradient_pass(self):
-        """Velocity gradient (27; when the run needs it) and density rate (15/25 with diffusion 30)."""
+    def _rate_arguments(self, extra_stress):
+        """The argument groups of the rates loop (csph.sph.pair_rates) for the current state."""
         o = self.options
         s = self.state
         nl = self.neighbours
-        self.gradient_rates(s.position, s.velocity, s.no_slip_velocity, s.density, s.mass, s.kind, nl.start, nl.index,
-                            self.active_rows, o.h, self.grid.period, self.grid.inverse_period, o.diffusion_coefficient,
-                            o.sound_speed, s.density_gradient, s.correction, s.corrected, s.velocity_gradient,
-                            s.density_rate)
+        fields = PairFields(s.position, s.velocity, s.no_slip_velocity if self.has_walls else s.velocity, s.density,
+                            s.pressure, s.mass, s.kind, s.density_gradient, extra_stress, s.velocity_gradient,
+                            s.correction, s.corrected)
+        # the stress form carries the solvent in the extra stress, so the momentum pass adds no viscous term
+        parameters = PairParameters(float(o.h), self.grid.period, self.grid.inverse_period,
+                                    float(o.diffusion_coefficient), float(o.sound_speed), float(o.av_coefficient),
+                                    float(o.av_alpha), float(o.av_beta),
+                                    0.0 if self.stress_viscosity else float(o.dynamic_viscosity), self.body_force)
+        return (fields, NeighbourRows(nl.start, nl.index, self.active_rows), parameters,
+                PairRates(s.density_rate, s.acceleration, s.velocity_gradient))
+
+    def _gradient_pass(self):
+        """Velocity gradient (27) of fluid and wall rows and density rate (15/25 with diffusion 30)."""
+        self.gradient_rates(*self._rate_arguments(self._no_stress))
 
     def _momentum_pass(self):
         """Momentum (16/26) with the extra stress in s.extra_stress; Morris's solvent term (and with
         viscous_form: split the divergence of eta L^T) unless the solvent stress is already in the extra
         stress (viscous_form: stress)."""
-        o = self.options
-        s = self.state
-        nl = self.neighbours
-        self.stress_momentum(s.position, s.velocity, s.no_slip_velocity, s.density, s.pressure, s.extra_stress,
-                             s.velocity_gradient, s.mass, s.kind, nl.start, nl.index, self.active_rows, o.h, self.grid.period,
-                             self.grid.inverse_period, o.sound_speed, o.av_coefficient, o.av_alpha, o.av_beta,
-                             0.0 if self.stress_viscosity else o.dynamic_viscosity, self.body_force,
-                             s.correction, s.corrected, s.acceleration)
+        self.momentum_rates(*self._rate_arguments(self.state.extra_stress))
 
-    def _fused_stress_rates(self, extra_stress):
-        """Velocity gradient (viscoelastic runs), density rate and momentum in one loop (csph.sph.stress_rates)."""
-        o = self.options
-        s = self.state
-        nl = self.neighbours
-        self.stress_rates(s.position, s.velocity, s.no_slip_velocity if self.has_walls else s.velocity, s.density,
-                          s.pressure, extra_stress, s.mass, s.kind, nl.start, nl.index, self.active_rows, o.h,
-                          self.grid.period, self.grid.inverse_period, o.diffusion_coefficient, o.sound_speed,
-                          s.density_gradient, o.av_coefficient, o.av_alpha, o.av_beta, o.dynamic_viscosity,
-                          self.body_force, s.correction, s.corrected, s.velocity_gradient, s.density_rate,
-                          s.acceleration)
+    def _fused_rates(self, extra_stress):
+        """Velocity gradient (viscoelastic runs), density rate and momentum in one loop (csph.sph.pair_rates)."""
+        self.rates(*self._rate_arguments(extra_stress))
 
     def _separate_pass_rates(self):
         """Newtonian rates by separate passes: the velocity gradient (when the stress form needs it) and
@@ -353,12 +342,11 @@ class System:
         o = self.options
         s = self.state
         n = self.active_rows
-        nl = self.neighbours
-        if self.fused_stress:
+        if self.fused:
             # sigma needs only the current polymer stress: sum the modes, then one loop for all rates
             polymer.total_extra_stress(s.polymer_stress, s.velocity_gradient, 0.0, s.kind, n, s.extra_stress)
             self.comm.exchange_halo(s, ("extra_stress",))
-            self._fused_stress_rates(s.extra_stress)
+            self._fused_rates(s.extra_stress)
         else:
             self._gradient_pass()
             # split: the solvent's force is Morris's plus div(eta L^T) in the momentum pass, not in the stress

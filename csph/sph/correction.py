@@ -21,11 +21,18 @@ import functools
 import numba as nb
 import numpy as np
 
-from csph.physics.kernels import kernel_factor, kernel_value
+from csph.physics.kernels import (
+    gradient_factor_of,
+    gradient_scale,
+    kernel_factor,
+    kernel_value,
+    kernel_value_of,
+)
 from csph.sph.compile import FASTMATH
 from csph.sph.density_gradient import renormalised_solve
 from csph.sph.kinds import FLUID, WALL
-from csph.sph.pair_geometry import pair_offset
+from csph.sph.loop_options import DIFFUSION_DELTA, LoopOptions
+from csph.sph.pair_terms import add_renormalisation, pair_geometry
 
 GRADIENT_TSPH = 0
 GRADIENT_KGC = 1
@@ -33,16 +40,21 @@ GRADIENT_CSPH = 2
 GRADIENT_CODES = {"tsph": GRADIENT_TSPH, "kgc": GRADIENT_KGC, "csph": GRADIENT_CSPH}
 
 
-@functools.lru_cache(maxsize=None)
-def correction_kernel(dim: int, periodic: bool, density_gradient: bool = False):
-    """correction_matrices compiled for one dimension and periodicity (the loop then vectorises).
+def correction_kernel(options: LoopOptions):
+    """correction_matrices compiled for the run's dimension and periodicity (the loop then vectorises).
 
-    With `density_gradient` the same traversal of the pairs also gives delta-SPH's renormalised density
+    With delta-SPH diffusion the same traversal of the pairs also gives delta-SPH's renormalised density
     gradient (csph.sph.density_gradient, the same sums over fluid neighbours) into `gradient`, so a
     corrected run with delta-SPH reads its neighbours once for both; else `gradient` is not touched."""
+    options.check()
+    return _correction_kernel(options.dim, bool(options.periodic), options.diffusion_form == DIFFUSION_DELTA)
+
+
+@functools.lru_cache(maxsize=None)
+def _correction_kernel(dim: int, periodic: bool, density_gradient: bool):
     three = dim == 3
-    with_period = bool(periodic)
-    delta = bool(density_gradient)
+    with_period = periodic
+    delta = density_gradient
 
     @nb.njit(cache=True, parallel=True, fastmath=FASTMATH)
     def correction_loop(position, density, mass, kind, start, index, n_owned, h, period, inverse_period, mode,
@@ -50,7 +62,7 @@ def correction_kernel(dim: int, periodic: bool, density_gradient: bool = False):
         """Fill correction[i] = A_i^{-1} and corrected[i] for the first n_owned particles (and gradient[i])."""
         w0 = kernel_factor(dim, h)
         inv_h = 1.0 / h
-        f_scale = -10.0 * w0 / (h * h)  # grad_i W_ij = F x_ij, F = f_scale (2 - q)^3
+        f_scale = gradient_scale(w0, h)
         for i in nb.prange(n_owned):
             corrected[i] = False
             for c in range(dim * dim):
@@ -74,11 +86,9 @@ def correction_kernel(dim: int, periodic: bool, density_gradient: bool = False):
             for s in range(start[i], start[i + 1]):
                 j = index[s]
                 # x_ji = -x_ij
-                dx, dy, dz = pair_offset(position, j, i, three, with_period, period, inverse_period)
-                q = np.sqrt(dx * dx + dy * dy + dz * dz) * inv_h
-                t = max(2.0 - q, 0.0)
+                dx, dy, dz, _, q, t = pair_geometry(position, j, i, three, with_period, period, inverse_period, inv_h)
                 volume = mass[j] / density[j]
-                vw = volume * w0 * t * t * t * t * (2.0 * q + 1.0)  # V_j W_ij, zero beyond 2h
+                vw = volume * kernel_value_of(t, q, w0)  # V_j W_ij, zero beyond 2h
                 shepard += vw
                 wall_weight += vw if kind[j] == WALL else 0.0
                 a00 += vw * dx * dx
@@ -88,22 +98,10 @@ def correction_kernel(dim: int, periodic: bool, density_gradient: bool = False):
                 a12 += vw * dy * dz
                 a22 += vw * dz * dz
                 if delta:
-                    # M = sum V_j (-F) x_ij x_ij^T, b = sum V_j (rho_j - rho_i) F x_ij over fluid j; with
-                    # x_ij = -(dx, dy, dz) the products of two components keep their sign
-                    f = f_scale * t * t * t * volume * (1.0 if kind[j] == FLUID else 0.0)
-                    fx = f * dx
-                    fy = f * dy
-                    m00 -= fx * dx
-                    m01 -= fx * dy
-                    m11 -= fy * dy
-                    drho = rho_i - density[j]  # (rho_j - rho_i) times the sign of x_ij = -x_ji
-                    b0 += drho * fx
-                    b1 += drho * fy
-                    if three:
-                        m02 -= fx * dz
-                        m12 -= fy * dz
-                        m22 -= f * dz * dz
-                        b2 += drho * f * dz
+                    # the renormalisation sums over fluid j, with x_ji for x_ij (rho_i - rho_j for rho_j - rho_i)
+                    f = gradient_factor_of(t, f_scale) * volume * (1.0 if kind[j] == FLUID else 0.0)
+                    m00, m01, m02, m11, m12, m22, b0, b1, b2 = add_renormalisation(
+                        three, f, dx, dy, dz, rho_i - density[j], m00, m01, m02, m11, m12, m22, b0, b1, b2)
             if delta:
                 g0, g1, g2 = renormalised_solve(three, m00, m01, m02, m11, m12, m22, b0, b1, b2)
                 gradient[i, 0] = g0
@@ -148,7 +146,7 @@ def correction_kernel(dim: int, periodic: bool, density_gradient: bool = False):
 def correction_matrices(position, density, mass, kind, start, index, n_owned, h, period, inverse_period, mode,
                         completeness, conditioning, walls_are_boundary, correction, corrected):
     """Fill correction[i] = A_i^{-1} and corrected[i] for the first n_owned particles."""
-    kernel = correction_kernel(position.shape[1], bool(np.any(period > 0)))
+    kernel = correction_kernel(LoopOptions(position.shape[1], bool(np.any(period > 0)), corrected_gradient=True))
     kernel(position, density, mass, kind, start, index, n_owned, h, period, inverse_period, mode, completeness,
            conditioning, walls_are_boundary, correction, corrected, _NO_GRADIENT)
 

@@ -16,11 +16,12 @@ from __future__ import annotations
 import functools
 
 import numba as nb
-import numpy as np
 
+from csph.physics.kernels import gradient_factor_of, gradient_scale, kernel_factor
 from csph.sph.compile import FASTMATH
 from csph.sph.kinds import FLUID
-from csph.sph.pair_geometry import pair_offset
+from csph.sph.loop_options import LoopOptions
+from csph.sph.pair_terms import add_renormalisation, pair_geometry
 
 
 @nb.njit(cache=True, inline="always")
@@ -47,21 +48,22 @@ def renormalised_solve(three, m00, m01, m02, m11, m12, m22, b0, b1, b2):
     return 0.0, 0.0, 0.0
 
 
-@functools.lru_cache(maxsize=None)
-def density_gradient_kernel(dim: int, periodic: bool):
-    """The pass for one dimension and periodicity; signature
+def density_gradient_kernel(options: LoopOptions):
+    """The pass for the run's dimension and periodicity; signature
     (position, density, mass, kind, start, index, n_owned, h, period, inverse_period, gradient)."""
-    if dim not in (2, 3):
-        raise ValueError(f"dimension must be 2 or 3, not {dim}")
+    return _density_gradient_kernel(options.check().dim, bool(options.periodic))
+
+
+@functools.lru_cache(maxsize=None)
+def _density_gradient_kernel(dim: int, periodic: bool):
     three = dim == 3
-    with_period = bool(periodic)
-    w0_numerator = 21.0 / (256.0 * np.pi) if three else 7.0 / (64.0 * np.pi)
+    with_period = periodic
 
     @nb.njit(cache=True, parallel=True, fastmath=FASTMATH)
     def density_gradient(position, density, mass, kind, start, index, n_owned, h, period, inverse_period,
                          gradient):
-        w0 = w0_numerator / (h * h * h) if three else w0_numerator / (h * h)
-        f_scale = -10.0 * w0 / (h * h)  # grad_i W_ij = F x_ij, F = f_scale (2 - q)^3
+        w0 = kernel_factor(dim, h)
+        f_scale = gradient_scale(w0, h)
         inv_h = 1.0 / h
         for i in nb.prange(n_owned):
             for d in range(dim):
@@ -73,26 +75,12 @@ def density_gradient_kernel(dim: int, periodic: bool):
             b0 = b1 = b2 = 0.0
             for s in range(start[i], start[i + 1]):
                 j = index[s]
-                dx, dy, dz = pair_offset(position, i, j, three, with_period, period, inverse_period)
-                q = np.sqrt(dx * dx + dy * dy + dz * dz) * inv_h
-                t = max(2.0 - q, 0.0)
+                dx, dy, dz, _, _, t = pair_geometry(position, i, j, three, with_period, period, inverse_period, inv_h)
                 fluid_j = 1.0 if kind[j] == FLUID else 0.0
                 # V_j F, fluid neighbours only
-                f = f_scale * t * t * t * fluid_j * mass[j] / density[j]
-                # M = sum V_j (-F) x_ij x_ij^T ; b = sum V_j (rho_j - rho_i) F x_ij
-                fx = f * dx
-                fy = f * dy
-                m00 -= fx * dx
-                m01 -= fx * dy
-                m11 -= fy * dy
-                drho = density[j] - rho_i
-                b0 += drho * fx
-                b1 += drho * fy
-                if three:
-                    m02 -= fx * dz
-                    m12 -= fy * dz
-                    m22 -= f * dz * dz
-                    b2 += drho * f * dz
+                f = gradient_factor_of(t, f_scale) * fluid_j * mass[j] / density[j]
+                m00, m01, m02, m11, m12, m22, b0, b1, b2 = add_renormalisation(
+                    three, f, dx, dy, dz, density[j] - rho_i, m00, m01, m02, m11, m12, m22, b0, b1, b2)
             g0, g1, g2 = renormalised_solve(three, m00, m01, m02, m11, m12, m22, b0, b1, b2)
             gradient[i, 0] = g0
             gradient[i, 1] = g1

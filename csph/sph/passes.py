@@ -15,12 +15,23 @@ import numba as nb
 import numpy as np
 
 from csph.sph.density_gradient import density_gradient_kernel
-from csph.sph.gradient_rates import (  # noqa: F401  (re-exported)
-    DIFFUSION_CODES, DIFFUSION_DELTA, DIFFUSION_MOLTENI, DIFFUSION_NONE, gradient_rates_kernel)
 from csph.sph.kinds import FLUID, RESERVE, WALL  # noqa: F401  (re-exported)
-from csph.sph.stress_momentum import stress_momentum_kernel
+from csph.sph.loop_options import (  # noqa: F401  (re-exported)
+    DIFFUSION_CODES,
+    DIFFUSION_DELTA,
+    DIFFUSION_MOLTENI,
+    DIFFUSION_NONE,
+    LoopOptions,
+)
+from csph.sph.pair_rates import (
+    NeighbourRows,
+    PairFields,
+    PairParameters,
+    PairRates,
+    RatePass,
+    rate_pass_kernel,
+)
 from csph.sph.wall_values import wall_values_kernel
-
 
 
 def period_arrays(box_length, periodic):
@@ -52,7 +63,7 @@ def wall_extrapolation(position, velocity, pressure, density, kind, start, index
     rho_f g.(x_w - x_f) with `hydrostatic`; the ghost velocity -sum_f u_f w / sum_f w; fluid rows of
     `no_slip_velocity` are the particle's own velocity."""
     period, inverse_period = period_arrays(box_length, periodic)
-    kernel = wall_values_kernel(position.shape[1], bool(np.any(periodic)), False)
+    kernel = wall_values_kernel(LoopOptions(position.shape[1], bool(np.any(periodic))))
     kernel(position, velocity, pressure, density, _NO_POLYMER, kind, start, index, n_owned, h, period,
            inverse_period, rest_pressure, np.asarray(gravity, dtype=np.float64), hydrostatic, no_slip_velocity)
 
@@ -64,7 +75,7 @@ def density_gradient(position, density, mass, kind, start, index, n_owned, h, bo
     """Renormalised density gradient of fluid particles over fluid neighbours (Antuono et al. 2010;
     csph.sph.density_gradient, whose compiled kernel the engine calls directly)."""
     period, inverse_period = period_arrays(box_length, periodic)
-    kernel = density_gradient_kernel(position.shape[1], bool(np.any(periodic)))
+    kernel = density_gradient_kernel(LoopOptions(position.shape[1], bool(np.any(periodic))))
     kernel(position, density, mass, kind, start, index, n_owned, h, period, inverse_period, gradient)
 
 
@@ -88,12 +99,17 @@ def velocity_gradient_and_density_rate(position, velocity, no_slip_velocity, den
     An empty `correction` means plain SPH everywhere.
     """
     period, inverse_period = period_arrays(box_length, periodic)
-    # the engine calls the compiled kernel directly (csph.engine.system); this entry picks it per call
-    kernel = gradient_rates_kernel(position.shape[1], bool(need_gradient), correction.shape[0] > 0,
-                                   int(diffusion_form), bool(np.any(periodic)))
-    kernel(position, velocity, no_slip_velocity, density, mass, kind, start, index, n_owned, h, period,
-           inverse_period, diffusion_coefficient, sound_speed, density_grad, correction, corrected,
-           velocity_gradient, density_rate)
+    dim = position.shape[1]
+    # the engine builds its passes from its LoopOptions (csph.sph.pair_rates); this entry picks one per call
+    kernel = rate_pass_kernel(RatePass(dim, bool(np.any(periodic)), correction.shape[0] > 0, int(diffusion_form),
+                                       True, bool(need_gradient), bool(need_gradient), False, False, False, False,
+                                       False))
+    kernel(PairFields(position, velocity, no_slip_velocity, density, np.zeros(0), mass, kind, density_grad,
+                      np.zeros((0, 0)), velocity_gradient, correction, corrected),
+           NeighbourRows(start, index, n_owned),
+           PairParameters(float(h), period, inverse_period, float(diffusion_coefficient), float(sound_speed), 0.0, 0.0,
+                          0.0, 0.0, np.zeros(dim)),
+           PairRates(density_rate, np.zeros((0, dim)), velocity_gradient))
 
 
 @nb.njit(cache=True, parallel=True)
@@ -128,11 +144,14 @@ def momentum_rate(position, velocity, no_slip_velocity, density, pressure, extra
     26, 28); viscosity and artificial viscosity keep the plain one (eq. 31).
     """
     period, inverse_period = period_arrays(box_length, periodic)
-    # the engine calls the compiled kernel directly (csph.engine.system); this entry picks it per call
-    kernel = stress_momentum_kernel(position.shape[1], correction.shape[0] > 0, av_coefficient > 0,
-                                    laplacian_viscosity > 0, bool(np.any(periodic)))
-    unread_gradient = np.zeros((0, position.shape[1] ** 2))  # read only by viscous_form: split
-    kernel(position, velocity, no_slip_velocity, density, pressure, extra_stress, unread_gradient, mass, kind, start,
-           index, n_owned,
-           h, period, inverse_period, sound_speed, av_coefficient, av_alpha, av_beta, laplacian_viscosity, body_force,
-           correction, corrected, acceleration)
+    dim = position.shape[1]
+    # the engine builds its passes from its LoopOptions (csph.sph.pair_rates); this entry picks one per call
+    kernel = rate_pass_kernel(RatePass(dim, bool(np.any(periodic)), correction.shape[0] > 0, DIFFUSION_NONE, False,
+                                       False, False, True, True, av_coefficient > 0, laplacian_viscosity > 0, False))
+    unread_gradient = np.zeros((0, dim * dim))  # read only by viscous_form: split
+    kernel(PairFields(position, velocity, no_slip_velocity, density, pressure, mass, kind, np.zeros((0, dim)),
+                      extra_stress, unread_gradient, correction, corrected),
+           NeighbourRows(start, index, n_owned),
+           PairParameters(float(h), period, inverse_period, 0.0, float(sound_speed), float(av_coefficient),
+                          float(av_alpha), float(av_beta), float(laplacian_viscosity), np.asarray(body_force, float)),
+           PairRates(np.zeros(0), acceleration, unread_gradient))

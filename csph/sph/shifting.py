@@ -29,10 +29,16 @@ import math
 import numba as nb
 import numpy as np
 
-from csph.physics.kernels import kernel_factor
+from csph.physics.kernels import (
+    gradient_factor_of,
+    gradient_scale,
+    kernel_factor,
+    kernel_value,
+    kernel_value_of,
+)
 from csph.sph.compile import FASTMATH
 from csph.sph.kinds import FLUID
-from csph.sph.pair_geometry import pair_offset
+from csph.sph.pair_terms import pair_geometry
 
 
 @nb.njit(cache=True, parallel=True, fastmath=FASTMATH)
@@ -44,11 +50,9 @@ def shifting_displacement(position, density, mass, kind, start, index, n_owned, 
     dim = position.shape[1]
     three = dim == 3
     w0 = kernel_factor(dim, h)
-    f_scale = -10.0 * w0 / (h * h)
+    f_scale = gradient_scale(w0, h)
     inv_h = 1.0 / h
-    q0 = spacing / h
-    w_d0 = w0 * (2.0 - q0) ** 4 * (2.0 * q0 + 1.0)
-    inv_w_d0 = 1.0 / w_d0
+    inv_w_d0 = 1.0 / kernel_value(spacing, h, w0)
     for i in nb.prange(n_owned):
         for d in range(dim):
             shift[i, d] = 0.0
@@ -60,20 +64,10 @@ def shifting_displacement(position, density, mass, kind, start, index, n_owned, 
         divergence = 0.0
         for s in range(start[i], start[i + 1]):
             j = index[s]
-            dx = position[i, 0] - position[j, 0]
-            dx -= period[0] * np.rint(dx * inverse_period[0])
-            dy = position[i, 1] - position[j, 1]
-            dy -= period[1] * np.rint(dy * inverse_period[1])
-            dz = 0.0
-            if three:
-                dz = position[i, 2] - position[j, 2]
-                dz -= period[2] * np.rint(dz * inverse_period[2])
-            r2 = dx * dx + dy * dy + dz * dz
-            q = np.sqrt(r2) * inv_h
-            t = max(2.0 - q, 0.0)
+            dx, dy, dz, r2, q, t = pair_geometry(position, i, j, three, True, period, inverse_period, inv_h)
             volume = mass[j] / density[j]
-            f = f_scale * t * t * t * volume  # V_j F(r)
-            w = w0 * t * t * t * t * (2.0 * q + 1.0) * inv_w_d0
+            f = gradient_factor_of(t, f_scale) * volume  # V_j F(r)
+            w = kernel_value_of(t, q, w0) * inv_w_d0
             weight = f * (1.0 + anticlumping * w * w * w * w)
             gx += weight * dx
             gy += weight * dy
@@ -138,7 +132,7 @@ def shifted_field_increments(position, density, mass, kind, start, index, n_owne
     comps = polymer.shape[2]
     has_polymer = polymer.shape[0] > 0
     w0 = kernel_factor(dim, h)
-    f_scale = -10.0 * w0 / (h * h)
+    f_scale = gradient_scale(w0, h)
     inv_h = 1.0 / h
     for i in nb.prange(n_owned):
         for d in range(dim):
@@ -166,9 +160,8 @@ def shifted_field_increments(position, density, mass, kind, start, index, n_owne
             j = index[s]
             if kind[j] != FLUID:
                 continue
-            dx, dy, dz = pair_offset(position, i, j, three, True, period, inverse_period)
-            t = max(2.0 - np.sqrt(dx * dx + dy * dy + dz * dz) * inv_h, 0.0)
-            f = -f_scale * t * t * t * mass[j] / density[j]
+            dx, dy, dz, _, _, t = pair_geometry(position, i, j, three, True, period, inverse_period, inv_h)
+            f = -gradient_factor_of(t, f_scale) * mass[j] / density[j]
             lxx += f * dx * dx
             lxy += f * dx * dy
             lyy += f * dy * dy
@@ -201,10 +194,9 @@ def shifted_field_increments(position, density, mass, kind, start, index, n_owne
             j = index[s]
             if kind[j] != FLUID:
                 continue
-            dx, dy, dz = pair_offset(position, i, j, three, True, period, inverse_period)
-            t = max(2.0 - np.sqrt(dx * dx + dy * dy + dz * dz) * inv_h, 0.0)
+            dx, dy, dz, _, _, t = pair_geometry(position, i, j, three, True, period, inverse_period, inv_h)
             # V_j e . grad_i W_ij
-            weight = f_scale * t * t * t * mass[j] / density[j] * (ex * dx + ey * dy + ez * dz)
+            weight = gradient_factor_of(t, f_scale) * mass[j] / density[j] * (ex * dx + ey * dy + ez * dz)
             for d in range(dim):
                 velocity_increment[i, d] += weight * (velocity[j, d] - velocity[i, d])
             density_increment[i] += weight * (density[j] - density[i])

@@ -23,19 +23,23 @@ import numba as nb
 import numpy as np
 
 from csph.sph.kinds import FLUID, RESERVE, WALL
-from csph.sph.pair_geometry import pair_offset
+from csph.sph.loop_options import LoopOptions
+from csph.sph.pair_terms import pair_offset
+
+
+def wall_values_kernel(options: LoopOptions):
+    """Signature: (position, velocity, pressure, density, polymer_stress, kind, start, index, n_owned, h,
+    period, inverse_period, rest_pressure, gravity, hydrostatic, no_slip_velocity). Without polymer stress
+    (options.polymer) the polymer_stress argument is not read (any 3D float array)."""
+    options.check()
+    return _wall_values_kernel(options.dim, bool(options.periodic), bool(options.polymer))
 
 
 @functools.lru_cache(maxsize=None)
-def wall_values_kernel(dim: int, periodic: bool, polymer: bool):
-    """Signature: (position, velocity, pressure, density, polymer_stress, kind, start, index, n_owned, h,
-    period, inverse_period, rest_pressure, gravity, hydrostatic, no_slip_velocity). Without `polymer`
-    the polymer_stress argument is not read (any 3D float array)."""
-    if dim not in (2, 3):
-        raise ValueError(f"dimension must be 2 or 3, not {dim}")
+def _wall_values_kernel(dim: int, periodic: bool, polymer: bool):
     three = dim == 3
-    with_period = bool(periodic)
-    with_polymer = bool(polymer)
+    with_period = periodic
+    with_polymer = polymer
 
     @nb.njit(cache=True, parallel=True)
     def wall_values(position, velocity, pressure, density, polymer_stress, kind, start, index, n_owned, h, period,
