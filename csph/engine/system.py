@@ -1,4 +1,4 @@
-"""One evaluation of the right-hand side: neighbours, walls, rates (ARCHITECTURE.md)."""
+"""One evaluation of the right-hand side: neighbours, walls, rates."""
 
 from __future__ import annotations
 

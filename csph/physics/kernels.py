@@ -1,4 +1,4 @@
-"""Wendland quintic C2 kernel in the paper's scaling (paper eq. 14, normalisation per PAPER-NOTES).
+"""Wendland quintic C2 kernel in the paper's scaling (paper eq. 14, normalised to integrate to one).
 
 W(r, h) = w0 (2 - q)^4 (2 q + 1), q = r / h, support 2h,
 w0 = 7 / (64 pi h^2) in 2D and 21 / (256 pi h^3) in 3D (the printed 21 / (2^11 pi h^3)

@@ -76,7 +76,7 @@ class PairFields(NamedTuple):
 
     position: np.ndarray  # (n, dim)
     velocity: np.ndarray  # (n, dim)
-    no_slip_velocity: np.ndarray  # (n, dim): walls' ghost velocity (eq. 35); read only for wall neighbours
+    no_slip_velocity: np.ndarray  # (n, dim): walls' ghost velocity (eq. 35), the others' own velocity
     density: np.ndarray
     pressure: np.ndarray
     mass: np.ndarray
@@ -245,7 +245,7 @@ def rate_pass_kernel(work: RatePass):
             uiz = velocity[i, 2] if three else 0.0
             vix, viy, viz = uix, uiy, uiz
             if wall_rows:
-                vix, viy, viz = ghost_velocity(velocity, no_slip_velocity, i, 0.0 if fluid_i else 1.0, three)
+                vix, viy, viz = ghost_velocity(no_slip_velocity, i, three)
             rho_i = density[i]
             inv_rho2_i = 1.0 / (rho_i * rho_i)
             p_i = pressure[i] * inv_rho2_i if with_momentum else 0.0
@@ -300,7 +300,7 @@ def rate_pass_kernel(work: RatePass):
                 duy = uiy - velocity[j, 1]
                 duz = uiz - velocity[j, 2] if three else 0.0
                 if gradient or with_viscosity:
-                    vjx, vjy, vjz = ghost_velocity(velocity, no_slip_velocity, j, wall_j, three)
+                    vjx, vjy, vjz = ghost_velocity(no_slip_velocity, j, three)
                 if gradient:
                     k00, k01, k02, k10, k11, k12, k20, k21, k22 = add_outer(
                         three, k00, k01, k02, k10, k11, k12, k20, k21, k22, vjx - vix, vjy - viy, vjz - viz, gx, gy,

@@ -43,13 +43,11 @@ def pair_geometry(position, i, j, three, with_period, period, inverse_period, in
 
 
 @pair_term
-def ghost_velocity(velocity, no_slip_velocity, j, wall_j, three):
-    """The velocity neighbour j enters the viscous terms and the velocity gradient with: its own, or for a
-    wall (wall_j = 1) its ghost velocity (paper eq. 35), so that the wall holds no slip."""
-    vx = velocity[j, 0] + wall_j * (no_slip_velocity[j, 0] - velocity[j, 0])
-    vy = velocity[j, 1] + wall_j * (no_slip_velocity[j, 1] - velocity[j, 1])
-    vz = velocity[j, 2] + wall_j * (no_slip_velocity[j, 2] - velocity[j, 2]) if three else 0.0
-    return vx, vy, vz
+def ghost_velocity(no_slip_velocity, j, three):
+    """The velocity neighbour j enters the viscous terms and the velocity gradient with: no_slip_velocity
+    holds a wall's ghost velocity (paper eq. 35), so that the wall holds no slip, and every other
+    particle's own velocity (csph.sph.wall_values writes both)."""
+    return no_slip_velocity[j, 0], no_slip_velocity[j, 1], no_slip_velocity[j, 2] if three else 0.0
 
 
 @pair_term

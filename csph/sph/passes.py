@@ -1,4 +1,4 @@
-"""Pair loops of one right-hand-side evaluation (ARCHITECTURE.md, "One right-hand-side evaluation").
+"""Pair loops of one right-hand-side evaluation: the entries the all-pairs reference tests call.
 
 Every loop runs over owned particles i (the first `n_owned`) and their neighbour
 list, reads any particle j (halo copies included) and writes only i, so the
@@ -79,6 +79,12 @@ def density_gradient(position, density, mass, kind, start, index, n_owned, h, bo
     kernel(position, density, mass, kind, start, index, n_owned, h, period, inverse_period, gradient)
 
 
+def _ghost_or_own(kind, ghost, velocity):
+    """The no-slip velocity the rates loop reads: the walls' ghost velocity, every other particle's own (as
+    csph.sph.wall_values writes it), from a `ghost` whose non-wall rows may hold anything."""
+    return np.where((kind == WALL)[:, None], ghost, velocity)
+
+
 def velocity_gradient_and_density_rate(position, velocity, no_slip_velocity, density, mass, kind, start, index,
                                        n_owned, h, box_length, periodic, diffusion_form, diffusion_coefficient,
                                        sound_speed, density_grad, need_gradient, correction, corrected,
@@ -100,6 +106,7 @@ def velocity_gradient_and_density_rate(position, velocity, no_slip_velocity, den
     """
     period, inverse_period = period_arrays(box_length, periodic)
     dim = position.shape[1]
+    no_slip_velocity = _ghost_or_own(kind, no_slip_velocity, velocity)
     # the engine builds its passes from its LoopOptions (csph.sph.pair_rates); this entry picks one per call
     kernel = rate_pass_kernel(RatePass(dim, bool(np.any(periodic)), correction.shape[0] > 0, int(diffusion_form),
                                        True, bool(need_gradient), bool(need_gradient), False, False, False, False,
@@ -145,6 +152,7 @@ def momentum_rate(position, velocity, no_slip_velocity, density, pressure, extra
     """
     period, inverse_period = period_arrays(box_length, periodic)
     dim = position.shape[1]
+    no_slip_velocity = _ghost_or_own(kind, no_slip_velocity, velocity)
     # the engine builds its passes from its LoopOptions (csph.sph.pair_rates); this entry picks one per call
     kernel = rate_pass_kernel(RatePass(dim, bool(np.any(periodic)), correction.shape[0] > 0, DIFFUSION_NONE, False,
                                        False, False, True, True, av_coefficient > 0, laplacian_viscosity > 0, False))
