@@ -18,8 +18,7 @@ is dx -= L rint(dx / L) with L = 0 on open axes, walls and fluid are told apart 
 vectorises the loop. Floating-point reassociation is allowed (`reassoc`, `contract`): it only reorders
 sums. NaN and infinity keep their IEEE meaning, so the blow-up checks still see them.
 
-Inlet-reserve particles are never in the neighbour list (csph.sph.neighbours), so every neighbour is
-fluid or wall. Walls enter with their own velocity in continuity and the artificial viscosity
+A fluid row lists fluid, wall and inlet-reserve neighbours. Walls and reserves enter with their own velocity in continuity and the artificial viscosity
 (impermeability) and with their ghost velocity in the viscous term and the velocity gradient (no slip).
 On the corrected branch (KGC / CSPH), fluid particles use A_i^{-1} x_ji W_ij in the velocity gradient,
 continuity and the stress term; diffusion, artificial and Morris viscosity keep the plain gradient.
@@ -295,7 +294,9 @@ def rate_pass_kernel(work: RatePass):
                         gx = sx / rho_j
                         gy = sy / rho_j
                         gz = sz / rho_j
-                wall_j = 1.0 if kind[j] == WALL else 0.0
+                # fluid rows list inlet reserves too (the plug behind the exit); diffusion and the split form's
+                # L_j^T take fluid neighbours only
+                fluid_j = 1.0 if kind[j] == FLUID else 0.0
                 dux = uix - velocity[j, 0]
                 duy = uiy - velocity[j, 1]
                 duz = uiz - velocity[j, 2] if three else 0.0
@@ -317,7 +318,7 @@ def rate_pass_kernel(work: RatePass):
                         if delta:
                             difference = delta_sph_density_difference(rho_i, rho_j, density_gradient, j, gix, giy,
                                                                       giz, dx, dy, dz, three)
-                        diffusion += density_diffusion_term(difference, 1.0 - wall_j, volume_f)
+                        diffusion += density_diffusion_term(difference, fluid_j, volume_f)
                 if with_momentum:
                     inv_rho2_j = 1.0 / (rho_j * rho_j)
                     pp = p_i + pressure[j] * inv_rho2_j
@@ -337,7 +338,7 @@ def rate_pass_kernel(work: RatePass):
                         # a wall neighbour adds no L_j^T: at a no-slip wall L^T . n = grad(u . n) is zero, and
                         # the walls' rows hold only their fluid neighbours, so their gradient is not the wall's
                         ex, ey, ez = transpose_viscosity_traction(
-                            three, velocity_gradient_in, j, (1.0 - wall_j) * viscosity * inv_rho2_j, txx_i, txy_i,
+                            three, velocity_gradient_in, j, fluid_j * viscosity * inv_rho2_j, txx_i, txy_i,
                             txz_i, tyx_i, tyy_i, tyz_i, tzx_i, tzy_i, tzz_i, sx, sy, sz)
                         tx += ex
                         ty += ey
