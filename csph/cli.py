@@ -276,9 +276,10 @@ def validate(case: CaseArgument, set_: SetOption = None) -> None:
     else:
         row("time step", f"adaptive, first about {_s(d.dt)} s (max speed taken as U)")
     if c.time.integrator == "extrapolated_midpoint":
-        from csph.case.derived import extrapolated_midpoint_cost
+        from csph.case.derived import elastic_limit, extrapolated_midpoint_cost
 
-        ratio = extrapolated_midpoint_cost(d.limits)
+        ratio = extrapolated_midpoint_cost(d.limits, elastic_limit(c.fluid, c.time.viscous_factor, d.h,
+                                                                   "predictor_corrector"))
         row("integrator", "extrapolated midpoint: one evaluation a step; its viscous and relaxation limits are a "
             f"third of the predictor-corrector's; with the limits above it needs {ratio:.2g} times the "
             "predictor-corrector's evaluations (below 1: cheaper)")

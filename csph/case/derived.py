@@ -7,13 +7,28 @@ Time-step limits (paper eq. 34), with h = smoothing_ratio * spacing, c the sound
 nu the kinematic viscosity and g = |body_force|:
 
     acoustic  dt_a = acoustic_factor * h / c
-    viscous   dt_v = viscous_factor * h^2 / nu
+    viscous   dt_v = viscous_factor * h^2 / nu_s       (nu_s: nu0 Newtonian, the solvent's beta0 nu0 viscoelastic)
     force     dt_f = force_factor * sqrt(h / g)        (only when g > 0)
     relaxation dt_r = 0.25 * min(lambda0s)             (viscoelastic; each mode's fastest time, lambda0s = r lambda0b for XPP)
+    elastic   dt_e                                     (viscoelastic; the polymer's elastic wave, below)
 
 With `time.integrator: extrapolated_midpoint` the limits set by damped modes (viscous, and the
 relaxation limit of a polymer) are a third of these: its stability bound on the negative real axis,
 dt |lambda| <= 2/3, against the predictor-corrector's 2, which the factors were set for.
+
+The polymer stress is integrated explicitly, so of the zero-shear viscosity only the solvent's part
+diffuses the velocity; the polymer's part is a relaxation (dt_r) and an elastic shear wave of speed
+c_e = sqrt(sum G0 / rho0). With K = 2 / (viscous_factor h^2), the largest eigenvalue of the discrete
+Laplacian in the viscous limit's calibration, and lambda_max the slowest mode's relaxation time:
+
+    predictor-corrector    dt_e = (4 (nu_s K + 1 / lambda_max) / (c_e^4 K^2))^(1/3)
+    extrapolated midpoint  dt_e = 0.7 / (c_e sqrt(K))  (= 0.175 h / c_e at viscous_factor 0.125)
+
+The predictor-corrector damps no undamped oscillation (|1 + z + z^2/2| > 1 on the imaginary axis), so
+its elastic limit is where the solvent's and the relaxation's damping outweigh that growth; the
+extrapolated midpoint damps up to dt omega = 0.77 on the imaginary axis. With dt_v and dt_r these keep
+the coupled modal problem stable (csph.case.modal; docs/stability.md); at the shipped cases' beta0 the
+solvent limit binds.
 
 A fixed `time.step` must not exceed the smallest of them. The adaptive step
 uses the same limits with the acoustic one taken at the current maximum speed,
@@ -55,6 +70,7 @@ from csph.sph.kinds import FLUID, RESERVE, WALL
 
 __all__ = ["Derived", "derive", "block_max_speed", "reference_velocity", "reference_length", "lattice_count",
            "acoustic_limit", "viscous_limit", "force_limit", "relaxation_limit", "damped_limit_scale",
+           "solvent_kinematic_viscosity", "elastic_limit", "ELASTIC_EXTRAPOLATED_BOUND",
            "counts_by_kind", "estimated_particles", "bytes_per_particle", "mode_parameters"]
 
 # state, work arrays and neighbour list per particle of a Newtonian run in 3D float64 with h = 1.3 d0, as
@@ -101,13 +117,44 @@ def relaxation_limit(fluid, integrator: str) -> float | None:
     return 0.25 * damped_limit_scale(integrator) * min(times)
 
 
-def extrapolated_midpoint_cost(limits: dict[str, float]) -> float:
+# the extrapolated midpoint's elastic-wave bound dt omega_max <= 0.7, omega_max = c_e sqrt(K): below its
+# imaginary-axis bound 0.77, and stable on the modal problem with the viscous and relaxation limits
+# (tests/test_stability.py)
+ELASTIC_EXTRAPOLATED_BOUND = 0.7
+
+
+def solvent_kinematic_viscosity(fluid) -> float:
+    """The part of the viscosity that diffuses the velocity [m^2/s]: nu0 for a Newtonian fluid, the solvent's
+    beta0 nu0 for a viscoelastic one (its polymer part is the explicit stress)."""
+    if fluid.model == "newtonian" or not fluid.modes:
+        return fluid.kinematic_viscosity
+    return fluid.solvent_ratio * fluid.kinematic_viscosity
+
+
+def elastic_limit(fluid, viscous_factor: float, h: float, integrator: str) -> float | None:
+    """The polymer's elastic-wave limit dt_e [s] of the module docstring; None for a Newtonian fluid."""
+    if fluid.model == "newtonian" or not fluid.modes:
+        return None
+    rows = model_of(fluid).parameter_rows(fluid)
+    c2 = sum(row[0] for row in rows) / fluid.density  # c_e^2 = sum G0 / rho0
+    if c2 <= 0.0:
+        return None
+    k = 2.0 / (viscous_factor * h**2)
+    if integrator == "extrapolated_midpoint":
+        return ELASTIC_EXTRAPOLATED_BOUND / math.sqrt(c2 * k)
+    damping = solvent_kinematic_viscosity(fluid) * k + 1.0 / max(row[1] for row in rows)
+    return (4.0 * damping / (c2**2 * k**2)) ** (1.0 / 3.0)
+
+
+def extrapolated_midpoint_cost(limits: dict[str, float], pc_elastic: float | None = None) -> float:
     """Right-hand-side evaluations of the extrapolated midpoint with these limits, over the
     predictor-corrector's: the latter's damped limits (viscous, relaxation) are 1 / damped_limit_scale
-    times larger and it evaluates twice a step."""
+    times larger, its elastic limit is pc_elastic (elastic_limit), and it evaluates twice a step."""
     scale = 1.0 / damped_limit_scale("extrapolated_midpoint")
-    pc_step = min(v * (scale if k in ("viscous", "relaxation") else 1.0) for k, v in limits.items())
-    return pc_step / (2.0 * min(limits.values()))
+    pc = {k: v * (scale if k in ("viscous", "relaxation") else 1.0) for k, v in limits.items()}
+    if "elastic" in pc and pc_elastic is not None:
+        pc["elastic"] = pc_elastic
+    return min(pc.values()) / (2.0 * min(limits.values()))
 
 
 def mode_parameters(fluid) -> np.ndarray:
@@ -175,11 +222,11 @@ class Derived:
     kinematic_viscosity: float  # nu [m^2/s]
     body_force_magnitude: float  # |g| [m/s^2]
     dt_acoustic: float  # acoustic_factor h / c [s]
-    dt_viscous: float  # viscous_factor h^2 / nu [s]
+    dt_viscous: float  # viscous_factor h^2 / nu_s [s] (nu_s: solvent_kinematic_viscosity)
     dt_force: float | None  # force_factor sqrt(h / g) [s]; None without a body force
     dt_relaxation: float | None  # 0.25 of the shortest polymer relaxation time [s]; None for Newtonian
     dt_limit: float  # the smallest limit [s]
-    dt_binding: str  # "acoustic" | "viscous" | "force"
+    dt_binding: str  # "acoustic" | "viscous" | "force" | "relaxation" | "elastic"
     dt_fixed: bool  # time.step was given
     dt: float  # the fixed step, or the first adaptive step, estimated with max|u| = U [s]
     reference_velocity: float  # U [m/s]
@@ -191,6 +238,7 @@ class Derived:
     estimated_steps: int  # ceil(end / dt), at most time.max_steps
     estimated_fluid_particles: int  # from the block lattices
     weissenberg: float | None = None  # lambda_max U / L; None for Newtonian
+    dt_elastic: float | None = None  # the polymer's elastic-wave limit [s] (elastic_limit); None for Newtonian
 
     @property
     def limits(self) -> dict[str, float]:
@@ -200,6 +248,8 @@ class Derived:
             out["force"] = self.dt_force
         if self.dt_relaxation is not None:
             out["relaxation"] = self.dt_relaxation
+        if self.dt_elastic is not None:
+            out["elastic"] = self.dt_elastic
         return out
 
 
@@ -364,7 +414,7 @@ def derive(case: Case) -> Derived:
     length, l_src = reference_length(case)
 
     dt_a = acoustic_limit(t.acoustic_factor, h, c)
-    dt_v = viscous_limit(t.viscous_factor, h, nu, t.integrator)
+    dt_v = viscous_limit(t.viscous_factor, h, solvent_kinematic_viscosity(case.fluid), t.integrator)
     dt_f = force_limit(t.force_factor, h, g) if g > 0 else None
     limits = {"acoustic": dt_a, "viscous": dt_v}
     if dt_f is not None:
@@ -374,13 +424,16 @@ def derive(case: Case) -> Derived:
     if dt_r is not None:
         limits["relaxation"] = dt_r
         wi = max(m.relaxation_time for m in case.fluid.modes) * u / length
+    dt_e = elastic_limit(case.fluid, t.viscous_factor, h, t.integrator)
+    if dt_e is not None:
+        limits["elastic"] = dt_e
     binding = min(limits, key=limits.__getitem__)
     dt_limit = limits[binding]
     if t.step is not None:
         dt = t.step
     else:
         dt = min(acoustic_limit(t.acoustic_factor, h, c, u), dt_v, dt_f if dt_f is not None else math.inf,
-                 dt_r if dt_r is not None else math.inf)
+                 dt_r if dt_r is not None else math.inf, dt_e if dt_e is not None else math.inf)
     try:
         steps = max(1, math.ceil(t.end / dt * (1 - 1e-12)))
     except (OverflowError, ZeroDivisionError, ValueError):
@@ -413,6 +466,7 @@ def derive(case: Case) -> Derived:
         estimated_steps=steps,
         estimated_fluid_particles=sum(lattice_count(b, d0) for b in case.fluid_blocks),
         weissenberg=wi,
+        dt_elastic=dt_e,
     )
 
 

@@ -306,7 +306,8 @@ class PredictorCorrector:
         from step to step restarts from them (the predictor-corrector carries nothing)."""
 
     def step_limits(self) -> dict[str, float]:
-        """Current stability limits: acoustic (with the flow speed), viscous and force."""
+        """Current stability limits: acoustic (with the flow speed), viscous, force, and the polymer's relaxation
+        and elastic ones (csph.case.derived)."""
         o = self.system.options
         limits = {
             "acoustic": acoustic_limit(o.acoustic_factor, o.h, o.sound_speed, max(self.umax, self.system.wall_speed)),
@@ -316,6 +317,8 @@ class PredictorCorrector:
             limits["force"] = force_limit(o.force_factor, o.h, self.amax)
         if o.relaxation_limit is not None:
             limits["relaxation"] = o.relaxation_limit
+        if o.elastic_limit is not None:
+            limits["elastic"] = o.elastic_limit
         return limits
 
     def stable_step(self, limits: dict[str, float] | None = None) -> float:

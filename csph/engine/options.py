@@ -11,7 +11,8 @@ from dataclasses import dataclass
 import numpy as np
 
 from csph.case.checks import shifting_detects_surfaces
-from csph.case.derived import mode_parameters, relaxation_limit, viscous_limit
+from csph.case.derived import (elastic_limit, mode_parameters, relaxation_limit, solvent_kinematic_viscosity,
+                               viscous_limit)
 from csph.case.schema import Case
 from csph.physics.eos import EOS_CODES
 from csph.physics.models import MODEL_CODES
@@ -26,7 +27,7 @@ class Options:
     spacing: float
     h: float
     rest_density: float
-    kinematic_viscosity: float  # total nu0 (solvent and polymer): the viscous step limit
+    kinematic_viscosity: float  # total nu0 (solvent and polymer)
     dynamic_viscosity: float  # the solvent's: rho0 nu0 for Newtonian, beta0 rho0 nu0 for viscoelastic
     eos_form: int
     sound_speed: float
@@ -63,6 +64,7 @@ class Options:
     integrator: str = "predictor_corrector"  # time.integrator
     viscous_limit: float = math.inf  # [s] (csph.case.derived.viscous_limit)
     relaxation_limit: float | None = None  # [s]; None for Newtonian (csph.case.derived.relaxation_limit)
+    elastic_limit: float | None = None  # [s]; None for Newtonian (csph.case.derived.elastic_limit)
 
     @property
     def support(self) -> float:
@@ -124,6 +126,8 @@ def options_from_case(case: Case) -> Options:
         shifting_surface_divergence=case.dimension - 0.5 if shifting_detects_surfaces(case) else -math.inf,
         shifting_corrects_fields=sch.particle_shifting.form == "fickian" and sch.particle_shifting.correct_fields,
         integrator=case.time.integrator,
-        viscous_limit=viscous_limit(case.time.viscous_factor, h, case.fluid.kinematic_viscosity, case.time.integrator),
+        viscous_limit=viscous_limit(case.time.viscous_factor, h, solvent_kinematic_viscosity(case.fluid),
+                                    case.time.integrator),
         relaxation_limit=relaxation_limit(case.fluid, case.time.integrator),
+        elastic_limit=elastic_limit(case.fluid, case.time.viscous_factor, h, case.time.integrator),
     )
