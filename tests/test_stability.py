@@ -63,3 +63,91 @@ def test_moderate_runs_stay_bounded(tmp_path, case, sets, largest):
     diag = read_diagnostics(tmp_path / "run" / "diagnostics.csv")
     assert diag["max_density_error"].max() < largest
     assert diag["lost_particles"].max() == 0
+
+
+# --- the viscoelastic step limit on the modal problem (csph.case.modal, docs/stability.md) ---------------------
+
+def modal_parameters(case_file, sets, integrator):
+    """(K_max, nu_s, [G_m / rho0], [lambda_m]) of a case's linearised modal problem, and its derived limits."""
+    from csph.case.derived import derive, mode_parameters, solvent_kinematic_viscosity
+    from csph.case.loader import load_case
+
+    case = load_case(CASES / case_file, list(sets) + [f"time.integrator={integrator}"]).case
+    d = derive(case)
+    rows = mode_parameters(case.fluid)
+    k_max = 2.0 / (case.time.viscous_factor * d.h**2)
+    return (k_max, solvent_kinematic_viscosity(case.fluid), list(rows[:, 0] / case.fluid.density),
+            list(rows[:, 1])), d
+
+
+MODAL_CASES = [
+    ("two_inlet.yaml", []),                                   # beta0 0.3, XPP, D/8: the solvent limit binds
+    ("two_inlet.yaml", ["particles.spacing=1e-3"]),           # D/4
+    ("poiseuille_xpp.yaml", []),
+    ("poiseuille_oldroyd_b.yaml", []),
+    ("jet_coiling_xpp.yaml", []),
+    ("cylinder_channel_oldroyd_b.yaml", []),                  # beta0 0.2
+    # beta0 0.01 and a stiff polymer: the elastic wave binds
+    ("poiseuille_oldroyd_b.yaml", ["fluid.solvent_ratio=0.01", "fluid.modes.0.relaxation_time=1"]),
+    # a fast relaxation: the relaxation limit binds
+    ("poiseuille_oldroyd_b.yaml", ["fluid.modes.0.relaxation_time=1e-4"]),
+]
+
+
+@pytest.mark.parametrize("integrator", ["predictor_corrector", "extrapolated_midpoint"])
+@pytest.mark.parametrize("case,sets", MODAL_CASES)
+def test_viscoelastic_step_limit_is_stable_and_below_the_modal_bound(case, sets, integrator):
+    from csph.case.modal import largest_stable_step, spectral_radius
+
+    (k_max, nu_s, elastic, relaxation), d = modal_parameters(case, sets, integrator)
+    bound = largest_stable_step(k_max, nu_s, elastic, relaxation, integrator, samples=151, iterations=30)
+    # the bound is sharp: stable at 0.9 of it, unstable at 1.1
+    assert spectral_radius(0.9 * bound, k_max, nu_s, elastic, relaxation, integrator, 401) <= 1.0 + 1e-12
+    assert spectral_radius(1.1 * bound, k_max, nu_s, elastic, relaxation, integrator, 401) > 1.0 + 1e-6
+    # the derived limits without the acoustic and force ones (which the modal problem leaves out) stay below it
+    step = min(v for k, v in d.limits.items() if k in ("viscous", "relaxation", "elastic"))
+    assert step <= bound
+    assert spectral_radius(step, k_max, nu_s, elastic, relaxation, integrator, 401) <= 1.0 + 1e-12
+    if not sets:
+        # the shipped cases: the solvent limit binds and is the bound itself, so 1.1 times it is unstable
+        assert step == d.dt_viscous
+        assert step > 0.95 * bound
+        assert spectral_radius(1.1 * step, k_max, nu_s, elastic, relaxation, integrator, 401) > 1.0 + 1e-6
+    # the viscous limit is the solvent's
+    scale = 1.0 if integrator == "predictor_corrector" else 1.0 / 3.0
+    assert d.dt_viscous == pytest.approx(scale * 0.125 * d.h**2 / nu_s)
+
+
+def test_two_modes_stay_within_the_modal_bound():
+    from csph.case.modal import largest_stable_step
+
+    sets = ["fluid.solvent_ratio=0.01",
+            "fluid.modes=[{relaxation_time: 1, share: 0.5}, {relaxation_time: 0.05, share: 0.5}]"]
+    for integrator in ("predictor_corrector", "extrapolated_midpoint"):
+        (k_max, nu_s, elastic, relaxation), d = modal_parameters("poiseuille_oldroyd_b.yaml", sets, integrator)
+        assert len(elastic) == 2
+        step = min(d.dt_viscous, d.dt_relaxation, d.dt_elastic)
+        assert step <= largest_stable_step(k_max, nu_s, elastic, relaxation, integrator, samples=151, iterations=30)
+
+
+def test_the_derived_step_limit_of_a_viscoelastic_case_takes_the_solvent_viscosity():
+    from csph.case.derived import derive
+    from csph.case.loader import load_case
+
+    case = load_case(CASES / "two_inlet.yaml", []).case
+    d = derive(case)
+    nu0, beta0 = case.fluid.kinematic_viscosity, case.fluid.solvent_ratio
+    assert d.dt_viscous == pytest.approx(0.125 * d.h**2 / (beta0 * nu0))
+    assert set(d.limits) == {"acoustic", "viscous", "force", "relaxation", "elastic"}
+    assert d.dt_binding == "viscous" and d.dt_elastic > 10 * d.dt_viscous
+    # 0.45 s in 25,563 steps; with the total viscosity nu0 it took 85,208
+    assert d.estimated_steps == 25563
+    # the engine takes the same limits
+    from csph.engine.options import options_from_case
+
+    o = options_from_case(case)
+    assert o.viscous_limit == d.dt_viscous and o.elastic_limit == d.dt_elastic
+    # a Newtonian fluid has no elastic limit and keeps nu0
+    newtonian = load_case(CASES / "two_inlet_newtonian.yaml", []).case
+    dn = derive(newtonian)
+    assert dn.dt_elastic is None and dn.dt_viscous == pytest.approx(0.125 * dn.h**2 / newtonian.fluid.kinematic_viscosity)
