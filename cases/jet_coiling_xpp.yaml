@@ -24,8 +24,8 @@ fluid:
     - {relaxation_time: 0.01, share: 1.0, stretch_ratio: 0.8, arms: 2, anisotropy: 0.1}
 # c = 20 m/s, not the paper's 8: the jet reaches the floor at 1.54 m/s (Mach 0.19 at c = 8), and at the
 # default D / 8 the impact then stops the run at t = 0.061 s (density error 10.1 %, measured). At 20 m/s
-# (Mach 0.08) the impact stays below 1 % and the run costs no more: the viscous limit (5.3e-6 s at D / 8)
-# sets the step, not the acoustic one (8.1e-6 s). The paper's value: --set equation_of_state.sound_speed=8
+# (Mach 0.08) the impact stays below 1 %; the acoustic limit (8.1e-6 s at D / 8) sets the step, the solvent's
+# viscous limit being 1.76e-5 s (at c = 8 the two are about equal). The paper's value: --set equation_of_state.sound_speed=8
 equation_of_state: {form: linear, sound_speed: 20.0}
 scheme:
   viscous_form: stress  # paper eq. 17: a zero-traction free surface, so the jet can buckle; docs/scenes.md

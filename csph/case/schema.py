@@ -245,7 +245,7 @@ class Time(Section):
         "A fixed step above the limits is refused.",
     )
     acoustic_factor: Float = Field(0.25, gt=0, le=0.5, description="dt <= factor * h / (c + max|u|) [-].")
-    viscous_factor: Float = Field(0.125, gt=0, le=0.25, description="dt <= factor * h^2 / nu0 [-].")
+    viscous_factor: Float = Field(0.125, gt=0, le=0.25, description="dt <= factor * h^2 / nu (the solvent's beta0 nu0 for a viscoelastic fluid) [-].")
     force_factor: Float = Field(0.25, gt=0, le=0.5, description="dt <= factor * sqrt(h / max|a|) [-].")
     integrator: Literal["predictor_corrector", "extrapolated_midpoint"] = Field(
         "predictor_corrector",
