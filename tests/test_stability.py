@@ -151,3 +151,13 @@ def test_the_derived_step_limit_of_a_viscoelastic_case_takes_the_solvent_viscosi
     newtonian = load_case(CASES / "two_inlet_newtonian.yaml", []).case
     dn = derive(newtonian)
     assert dn.dt_elastic is None and dn.dt_viscous == pytest.approx(0.125 * dn.h**2 / newtonian.fluid.kinematic_viscosity)
+
+
+def test_a_fixed_step_above_the_viscoelastic_limits_names_each():
+    from csph.case.checks import check_case
+    from csph.case.loader import load_case
+
+    errors = check_case(load_case(CASES / "poiseuille_xpp.yaml", ["time.step=1.0"]))[0]
+    assert len(errors) == 1
+    assert "viscous 0.125 h^2/(beta0 nu0) = 0.002344 s" in errors[0]
+    assert "relaxation = 0.0075 s" in errors[0] and "elastic = 0.02058 s" in errors[0]

@@ -430,7 +430,8 @@ def _time_step_errors(loaded: LoadedCase, derived) -> list[str]:
     t = case.time
     names = {
         "acoustic": f"acoustic {_g(t.acoustic_factor)} h/c = {_g(derived.dt_acoustic)} s",
-        "viscous": f"viscous {_g(t.viscous_factor)} h^2/nu_s = {_g(derived.dt_viscous)} s",
+        "viscous": f"viscous {_g(t.viscous_factor)} h^2/"
+                   f"{'nu' if case.fluid.model == 'newtonian' else '(beta0 nu0)'} = {_g(derived.dt_viscous)} s",
         "force": f"force {_g(t.force_factor)} sqrt(h/|g|) = {_g(derived.dt_force or 0.0)} s",
         "relaxation": f"relaxation = {_g(derived.dt_relaxation or 0.0)} s",
         "elastic": f"elastic = {_g(derived.dt_elastic or 0.0)} s",
