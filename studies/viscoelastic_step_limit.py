@@ -77,6 +77,7 @@ def cases():
 
 def channel(multiples, sets):
     from csph.analysis.references import oldroyd_b_poiseuille_startup
+    from csph.engine.guard import BlowUp
     from csph.engine.simulation import Simulation
 
     L, nu, F, beta0, lam, d0 = 1e-3, 1e-6, 2e-4, 0.3, 0.1, 5e-5
@@ -97,7 +98,7 @@ def channel(multiples, sets):
                 exact = oldroyd_b_poiseuille_startup(y, t, L, nu, beta, tau, F)
                 worst = max(worst, np.abs(u - exact).max() / (F * L**2 / (8 * nu)))
             out = f"bounded, {sim.step_count} steps, worst {100 * worst:.3f} % of u_max"
-        except Exception as exc:  # the blow-up guard
+        except BlowUp as exc:
             out = f"stopped at step {sim.step_count}: {str(exc).splitlines()[0][:120]}"
         print(f"{m} x the {d.dt_binding} limit ({m * d.dt_limit:.4g} s): {out}", flush=True)
 

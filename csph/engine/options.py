@@ -11,8 +11,13 @@ from dataclasses import dataclass
 import numpy as np
 
 from csph.case.checks import shifting_detects_surfaces
-from csph.case.derived import (elastic_limit, mode_parameters, relaxation_limit, solvent_kinematic_viscosity,
-                               viscous_limit)
+from csph.case.derived import (
+    elastic_limit,
+    mode_parameters,
+    relaxation_limit,
+    solvent_kinematic_viscosity,
+    viscous_limit,
+)
 from csph.case.schema import Case
 from csph.physics.eos import EOS_CODES
 from csph.physics.models import MODEL_CODES
