@@ -32,6 +32,7 @@ SHIPPED = [
     ("jet_coiling_xpp.yaml", []),
     ("cylinder_channel_oldroyd_b.yaml", []),
     ("poiseuille_oldroyd_b.yaml", ["fluid.solvent_ratio=0.01", "fluid.modes.0.relaxation_time=1"]),
+    ("poiseuille_oldroyd_b.yaml", ["fluid.solvent_ratio=0.001", "fluid.modes.0.relaxation_time=1"]),
     ("poiseuille_oldroyd_b.yaml", ["fluid.modes.0.relaxation_time=1e-4"]),
 ]
 

@@ -89,6 +89,7 @@ MODAL_CASES = [
     ("cylinder_channel_oldroyd_b.yaml", []),                  # beta0 0.2
     # beta0 0.01 and a stiff polymer: the elastic wave binds
     ("poiseuille_oldroyd_b.yaml", ["fluid.solvent_ratio=0.01", "fluid.modes.0.relaxation_time=1"]),
+    ("poiseuille_oldroyd_b.yaml", ["fluid.solvent_ratio=0.001", "fluid.modes.0.relaxation_time=1"]),
     # a fast relaxation: the relaxation limit binds
     ("poiseuille_oldroyd_b.yaml", ["fluid.modes.0.relaxation_time=1e-4"]),
 ]
@@ -108,6 +109,10 @@ def test_viscoelastic_step_limit_is_stable_and_below_the_modal_bound(case, sets,
     step = min(v for k, v in d.limits.items() if k in ("viscous", "relaxation", "elastic"))
     assert step <= bound
     assert spectral_radius(step, k_max, nu_s, elastic, relaxation, integrator, 401) <= 1.0 + 1e-12
+    if d.dt_elastic == step:
+        # where the elastic wave binds, its limit is within 0.75 of the bound (0.79 to 0.98 on the grid of
+        # docs/stability.md)
+        assert step >= 0.75 * bound
     if not sets:
         # the shipped cases: the solvent limit binds and is the bound itself, so 1.1 times it is unstable
         assert step == d.dt_viscous
