@@ -287,30 +287,36 @@ def test_3d_stretching_drop_csph_without_shifting_is_stopped_by_the_density_guar
 
 # --- XPP start-up channel flow against an independent 1D solve --------------------------------
 
-def test_xpp_channel_startup_matches_a_finite_difference_solve():
-    """Shear-thinning XPP start-up (Wi about 1 at the wall, centre velocity 1.35 times the Newtonian one) at 20
-    particles across against a 1D finite-difference solve of the same model (tests/channel_reference.py).
-    Measured: 0.94 % of the largest velocity with the linear EOS; 6.2 % with the quadratic EOS (9), whose
-    pressure force does not depend on the density and so cannot balance the normal-stress gradients."""
+def channel_startup_error(n, times, sets=(), rate=None):
+    """Worst |u - u_ref| / max |u_ref| of the shipped XPP channel (plain SPH, linear EOS, 12 spacings long) at
+    n particles across, with the overrides `sets`, at `times`, against a 1D finite-difference solve of the
+    same fluid (tests/channel_reference.py; `rate` the model's law, XPP when None); and the reference."""
     from csph.case.derived import mode_parameters
     from tests.channel_reference import channel_startup
 
     L, nu, F, beta = 1e-3, 1e-6, 2e-2, 0.3
-    n = 20
     d0 = L / n
-    # the shipped case, with plain SPH (as measured) at 20 across and a channel 12 spacings long
     sim = sim_of("poiseuille_xpp.yaml", f"particles.spacing={d0}", f"domain.max=[{12 * d0!r}, {L!r}]",
-                 f"fluid_blocks.0.max=[{12 * d0!r}, {L!r}]", "scheme.gradient=tsph")
-    times = np.linspace(0.1, 1.0, 10)
+                 f"fluid_blocks.0.max=[{12 * d0!r}, {L!r}]", "scheme.gradient=tsph", *sets)
     y, u_ref = channel_startup(times, L, 1000.0, beta * 1000.0 * nu, F, mode_parameters(sim.case.fluid), cells=100,
-                               sparse=True)
-    assert u_ref[-1].max() > 1.3 * F * L**2 / (8 * nu)  # the XPP fluid has thinned
+                               rate=rate, sparse=True)
     worst = 0.0
     for k, t in enumerate(times):
         sim.advance_to(t)
         fluid = sim.state.kind == 0
         ys, us = sim.state.position[fluid, 1], sim.state.velocity[fluid, 0]
         worst = max(worst, np.abs(us - np.interp(ys, y, u_ref[k])).max() / np.abs(u_ref).max())
+    return worst, u_ref
+
+
+def test_xpp_channel_startup_matches_a_finite_difference_solve():
+    """Shear-thinning XPP start-up (Wi about 1 at the wall, centre velocity 1.35 times the Newtonian one) at 20
+    particles across against a 1D finite-difference solve of the same model (tests/channel_reference.py).
+    Measured: 0.94 % of the largest velocity with the linear EOS; 6.2 % with the quadratic EOS (9), whose
+    pressure force does not depend on the density and so cannot balance the normal-stress gradients."""
+    L, nu, F = 1e-3, 1e-6, 2e-2
+    worst, u_ref = channel_startup_error(20, np.linspace(0.1, 1.0, 10))
+    assert u_ref[-1].max() > 1.3 * F * L**2 / (8 * nu)  # the XPP fluid has thinned
     assert worst < 0.02, worst
 
 
@@ -318,24 +324,14 @@ def giesekus_channel_error(n, t_end, mobility=0.3):
     """Worst |u - u_ref| / max |u_ref| of a Giesekus start-up channel at n particles across, at 10 times up to
     t_end, against a 1D finite-difference solve of the same model (tests/channel_reference.py); and the
     reference's centre velocity at t_end over the Newtonian F L^2 / (8 nu0)."""
-    from csph.case.derived import mode_parameters
-    from tests.channel_reference import channel_startup, giesekus_rate
+    from tests.channel_reference import giesekus_rate
 
-    L, nu, F, beta = 1e-3, 1e-6, 2e-2, 0.3
-    d0 = L / n
-    # the shipped XPP channel (plain SPH, linear EOS) with a Giesekus fluid of the same lambda and beta0
-    sim = sim_of("poiseuille_xpp.yaml", f"particles.spacing={d0}", f"domain.max=[{12 * d0!r}, {L!r}]",
-                 f"fluid_blocks.0.max=[{12 * d0!r}, {L!r}]", "scheme.gradient=tsph", "fluid.model=giesekus",
-                 f"fluid.modes=[{{relaxation_time: 0.1, share: 1.0, mobility: {mobility}}}]")
-    times = np.linspace(t_end / 10, t_end, 10)
-    y, u_ref = channel_startup(times, L, 1000.0, beta * 1000.0 * nu, F, mode_parameters(sim.case.fluid), cells=100,
-                               rate=giesekus_rate, sparse=True)
-    worst = 0.0
-    for k, t in enumerate(times):
-        sim.advance_to(t)
-        fluid = sim.state.kind == 0
-        ys, us = sim.state.position[fluid, 1], sim.state.velocity[fluid, 0]
-        worst = max(worst, np.abs(us - np.interp(ys, y, u_ref[k])).max() / np.abs(u_ref).max())
+    L, nu, F = 1e-3, 1e-6, 2e-2
+    # the XPP channel with a Giesekus fluid of the same lambda and beta0
+    worst, u_ref = channel_startup_error(
+        n, np.linspace(t_end / 10, t_end, 10),
+        ("fluid.model=giesekus", f"fluid.modes=[{{relaxation_time: 0.1, share: 1.0, mobility: {mobility}}}]"),
+        rate=giesekus_rate)
     return worst, u_ref[-1].max() / (F * L**2 / (8 * nu))
 
 
