@@ -51,7 +51,3 @@ class LoopOptions(NamedTuple):
         evaluation (no solvent stress from this evaluation's velocity gradient)."""
         return self.viscosity not in (VISCOSITY_STRESS, VISCOSITY_SPLIT)
 
-    @property
-    def needs_gradient(self) -> bool:
-        """Whether the velocity gradient is computed (polymer rates, the stress and split forms)."""
-        return self.polymer or not self.fused
