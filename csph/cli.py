@@ -270,6 +270,8 @@ def validate(case: CaseArgument, set_: SetOption = None) -> None:
     limits = ", ".join(
         f"{name} {_s(value)} s" + (" (binding)" if name == d.dt_binding else "") for name, value in d.limits.items()
     )
+    if d.implicit_viscosity:
+        limits += f"; viscous {_s(d.dt_viscous)} s removed by the implicit solve (time.viscosity: implicit)"
     row("dt limits", limits)
     if d.dt_fixed:
         row("time step", f"fixed {_s(d.dt)} s")
@@ -279,8 +281,9 @@ def validate(case: CaseArgument, set_: SetOption = None) -> None:
         from csph.case.derived import elastic_limit, extrapolated_midpoint_cost
 
         ratio = extrapolated_midpoint_cost(d.limits, elastic_limit(c.fluid, c.time.viscous_factor, d.h,
-                                                                   "predictor_corrector"))
-        row("integrator", "extrapolated midpoint: one evaluation a step; its viscous and relaxation limits are a "
+                                                                   "predictor_corrector", d.implicit_viscosity))
+        damped = "relaxation limit is" if d.implicit_viscosity else "viscous and relaxation limits are"
+        row("integrator", f"extrapolated midpoint: one evaluation a step; its {damped} a "
             f"third of the predictor-corrector's; with the limits above it needs {ratio:.2g} times the "
             "predictor-corrector's evaluations (below 1: cheaper)")
     else:

@@ -28,7 +28,7 @@ from __future__ import annotations
 
 import math
 
-from csph.case.derived import derive, estimated_particles, wall_layer_count
+from csph.case.derived import derive, estimated_particles, solvent_kinematic_viscosity, wall_layer_count
 from csph.case.loader import LoadedCase, format_value
 from csph.case.schema import (
     AXES,
@@ -547,6 +547,11 @@ def _warnings(loaded: LoadedCase, derived) -> list[str]:
                 ("walls", i, "motion", "start"),
                 f"the motion starts at {_g(w.motion.start)} s, not before time.end = {_g(case.time.end)} s: the "
                 f"wall never moves", w.motion.start))
+    if case.time.viscosity == "implicit" and solvent_kinematic_viscosity(case.fluid) <= 0.0:
+        out.append(loaded.problem(
+            ("time", "viscosity"),
+            "implicit viscosity asked for a fluid without solvent viscosity: there is nothing to solve, and the "
+            "run steps as with viscosity: explicit", case.time.viscosity))
     eos = case.equation_of_state
     if eos.form == "quadratic" and has_free_surface(case):
         pb = eos.sound_speed**2 * case.fluid.density / 2

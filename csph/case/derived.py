@@ -30,6 +30,11 @@ extrapolated midpoint damps up to dt omega = 0.77 on the imaginary axis. With dt
 the coupled modal problem stable (csph.case.modal; docs/stability.md); at the shipped cases' beta0 the
 solvent limit binds.
 
+With `time.viscosity: implicit` the solvent's viscous term is solved for the new velocity each step
+(csph.engine.viscous_solve), so dt_v no longer applies; it is still computed, to show what the solve
+removes. The elastic limit is then the modal problem's bound for the implicit-explicit step (the
+implicit solvent damps the elastic wave), found by bisection.
+
 A fixed `time.step` must not exceed the smallest of them. The adaptive step
 uses the same limits with the acoustic one taken at the current maximum speed,
 h / (c + max|u|); its first value is estimated here with max|u| = U, the
@@ -50,6 +55,7 @@ Re = U L / nu and Mach = U / c.
 
 from __future__ import annotations
 
+import functools
 import itertools
 import math
 from dataclasses import dataclass
@@ -131,8 +137,12 @@ def solvent_kinematic_viscosity(fluid) -> float:
     return fluid.solvent_ratio * fluid.kinematic_viscosity
 
 
-def elastic_limit(fluid, viscous_factor: float, h: float, integrator: str) -> float | None:
-    """The polymer's elastic-wave limit dt_e [s] of the module docstring; None for a Newtonian fluid."""
+def elastic_limit(fluid, viscous_factor: float, h: float, integrator: str,
+                  implicit_solvent: bool = False) -> float | None:
+    """The polymer's elastic-wave limit dt_e [s] of the module docstring; None for a Newtonian fluid. With
+    `implicit_solvent` (time.viscosity: implicit) it is the modal problem's bound for the implicit-explicit
+    step (csph.case.modal, found by bisection): the implicit solvent damps the wave, so the bound lies far
+    above the explicit one whenever the solvent viscosity is not small."""
     if fluid.model == "newtonian" or not fluid.modes:
         return None
     rows = model_of(fluid).parameter_rows(fluid)
@@ -140,10 +150,22 @@ def elastic_limit(fluid, viscous_factor: float, h: float, integrator: str) -> fl
     if c2 <= 0.0:
         return None
     k = 2.0 / (viscous_factor * h**2)
+    if implicit_solvent:
+        return _implicit_elastic_limit(k, solvent_kinematic_viscosity(fluid),
+                                       tuple(row[0] / fluid.density for row in rows), tuple(row[1] for row in rows),
+                                       integrator)
     if integrator == "extrapolated_midpoint":
         return ELASTIC_EXTRAPOLATED_BOUND / math.sqrt(c2 * k)
     damping = solvent_kinematic_viscosity(fluid) * k + 1.0 / max(row[1] for row in rows)
     return (4.0 * damping / (c2**2 * k**2)) ** (1.0 / 3.0)
+
+
+@functools.lru_cache(maxsize=64)
+def _implicit_elastic_limit(k_max: float, nu_s: float, elastic: tuple, relaxation: tuple, integrator: str) -> float:
+    from csph.case.modal import largest_stable_step
+
+    return largest_stable_step(k_max, nu_s, list(elastic), list(relaxation), integrator, samples=201,
+                               iterations=36, implicit_solvent=True)
 
 
 def extrapolated_midpoint_cost(limits: dict[str, float], pc_elastic: float | None = None) -> float:
@@ -239,11 +261,14 @@ class Derived:
     estimated_fluid_particles: int  # from the block lattices
     weissenberg: float | None = None  # lambda_max U / L; None for Newtonian
     dt_elastic: float | None = None  # the polymer's elastic-wave limit [s] (elastic_limit); None for Newtonian
+    implicit_viscosity: bool = False  # time.viscosity: implicit, which removes dt_viscous from the limits
 
     @property
     def limits(self) -> dict[str, float]:
         """The time-step limits that apply, by name."""
-        out = {"acoustic": self.dt_acoustic, "viscous": self.dt_viscous}
+        out = {"acoustic": self.dt_acoustic}
+        if not self.implicit_viscosity:
+            out["viscous"] = self.dt_viscous
         if self.dt_force is not None:
             out["force"] = self.dt_force
         if self.dt_relaxation is not None:
@@ -416,7 +441,8 @@ def derive(case: Case) -> Derived:
     dt_a = acoustic_limit(t.acoustic_factor, h, c)
     dt_v = viscous_limit(t.viscous_factor, h, solvent_kinematic_viscosity(case.fluid), t.integrator)
     dt_f = force_limit(t.force_factor, h, g) if g > 0 else None
-    limits = {"acoustic": dt_a, "viscous": dt_v}
+    implicit = t.viscosity == "implicit"
+    limits = {"acoustic": dt_a} if implicit else {"acoustic": dt_a, "viscous": dt_v}
     if dt_f is not None:
         limits["force"] = dt_f
     dt_r = relaxation_limit(case.fluid, t.integrator)
@@ -424,7 +450,7 @@ def derive(case: Case) -> Derived:
     if dt_r is not None:
         limits["relaxation"] = dt_r
         wi = max(m.relaxation_time for m in case.fluid.modes) * u / length
-    dt_e = elastic_limit(case.fluid, t.viscous_factor, h, t.integrator)
+    dt_e = elastic_limit(case.fluid, t.viscous_factor, h, t.integrator, implicit)
     if dt_e is not None:
         limits["elastic"] = dt_e
     binding = min(limits, key=limits.__getitem__)
@@ -432,7 +458,8 @@ def derive(case: Case) -> Derived:
     if t.step is not None:
         dt = t.step
     else:
-        dt = min(acoustic_limit(t.acoustic_factor, h, c, u), dt_v, dt_f if dt_f is not None else math.inf,
+        dt = min(acoustic_limit(t.acoustic_factor, h, c, u), math.inf if implicit else dt_v,
+                 dt_f if dt_f is not None else math.inf,
                  dt_r if dt_r is not None else math.inf, dt_e if dt_e is not None else math.inf)
     try:
         steps = max(1, math.ceil(t.end / dt * (1 - 1e-12)))
@@ -467,6 +494,7 @@ def derive(case: Case) -> Derived:
         estimated_fluid_particles=sum(lattice_count(b, d0) for b in case.fluid_blocks),
         weissenberg=wi,
         dt_elastic=dt_e,
+        implicit_viscosity=implicit,
     )
 
 

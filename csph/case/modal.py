@@ -23,7 +23,7 @@ from __future__ import annotations
 
 import numpy as np
 
-__all__ = ["modal_matrix", "step_matrix", "spectral_radius", "largest_stable_step"]
+__all__ = ["modal_matrix", "step_matrix", "implicit_step_matrix", "spectral_radius", "largest_stable_step"]
 
 
 def modal_matrix(k: np.ndarray, nu_s: float, elastic: list[float], relaxation: list[float]) -> np.ndarray:
@@ -40,11 +40,15 @@ def modal_matrix(k: np.ndarray, nu_s: float, elastic: list[float], relaxation: l
     return a
 
 
-def step_matrix(a: np.ndarray, dt: float, integrator: str) -> np.ndarray:
-    """One step of `integrator` (time.integrator) on y' = A y, for stacked A, at a constant step dt."""
+def step_matrix(a: np.ndarray, dt: float, integrator: str, implicit_solvent: bool = False) -> np.ndarray:
+    """One step of `integrator` (time.integrator) on y' = A y, for stacked A, at a constant step dt; with
+    `implicit_solvent` (time.viscosity: implicit), the solvent entry A[0, 0] is taken implicitly by the
+    implicit-explicit step of implicit_step_matrix."""
     n = a.shape[-1]
     z = dt * a
     eye = np.broadcast_to(np.eye(n), z.shape)
+    if implicit_solvent:
+        return implicit_step_matrix(a, dt, integrator)
     if integrator == "predictor_corrector":
         return eye + z + z @ z / 2.0
     if integrator != "extrapolated_midpoint":
@@ -58,24 +62,61 @@ def step_matrix(a: np.ndarray, dt: float, integrator: str) -> np.ndarray:
     return np.concatenate([top, z @ half, bottom], axis=-2)
 
 
+def implicit_step_matrix(a: np.ndarray, dt: float, integrator: str) -> np.ndarray:
+    """One step of the implicit-explicit scheme of csph.engine.integrator on y' = A y: A = A_I + A_E, the
+    implicit part A_I the solvent entry A[0, 0], the explicit part A_E the rest, stages at 0, 1/2 and 1:
+
+        Y2 = y^n + dt/2 E^n + dt/4 A_I (y^n + Y2)
+        y^{n+1} = y^n + dt A_E Y2 + dt/3 A_I (y^n + Y2 + y^{n+1})
+
+    E^n is A_E y^n (predictor_corrector) or the extrapolation 3/2 A_E Y2^{n-1} - 1/2 A_E Y2^{n-2} of the
+    last two midpoints (extrapolated_midpoint, whose state is then (y^n, dt A_E Y2^{n-1}, dt A_E Y2^{n-2}))."""
+    n = a.shape[-1]
+    ai = np.zeros_like(a)
+    ai[..., 0, 0] = a[..., 0, 0]
+    ae = a - ai
+    eye = np.broadcast_to(np.eye(n), a.shape)
+    s2 = np.linalg.inv(eye - 0.25 * dt * ai)
+    s3 = np.linalg.inv(eye - dt / 3.0 * ai)
+    zi = dt * ai
+    ze = dt * ae
+    if integrator == "predictor_corrector":
+        y2 = s2 @ (eye + 0.5 * ze + 0.25 * zi)
+        return s3 @ (eye + zi / 3.0 + (ze + zi / 3.0) @ y2)
+    if integrator != "extrapolated_midpoint":
+        raise ValueError(f"unknown integrator {integrator!r}")
+    # y2 = s2 [(I + zi/4) y^n + 1/2 (3/2 g1 - 1/2 g2)], g = dt A_E Y2 of the last two midpoints
+    zero = np.zeros_like(a)
+    y2 = np.concatenate([s2 @ (eye + 0.25 * zi), 0.75 * s2, -0.25 * s2], axis=-1)
+    top = s3 @ (np.concatenate([eye + zi / 3.0, zero, zero], axis=-1) + (ze + zi / 3.0) @ y2)
+    return np.concatenate([top, ze @ y2, np.concatenate([zero, eye, zero], axis=-1)], axis=-2)
+
+
 def spectral_radius(dt: float, k_max: float, nu_s: float, elastic: list[float], relaxation: list[float],
-                    integrator: str, samples: int = 801) -> float:
+                    integrator: str, samples: int = 801, implicit_solvent: bool = False) -> float:
     """Largest |eigenvalue| of one step over K in [0, k_max] (samples points, and k_max itself)."""
     k = np.linspace(0.0, k_max, samples)
-    g = step_matrix(modal_matrix(k, nu_s, elastic, relaxation), dt, integrator)
+    g = step_matrix(modal_matrix(k, nu_s, elastic, relaxation), dt, integrator, implicit_solvent)
     return float(np.abs(np.linalg.eigvals(g)).max())
 
 
 def largest_stable_step(k_max: float, nu_s: float, elastic: list[float], relaxation: list[float],
-                        integrator: str, samples: int = 801, iterations: int = 48) -> float:
+                        integrator: str, samples: int = 801, iterations: int = 48,
+                        implicit_solvent: bool = False) -> float:
     """The largest dt [s] with spectral_radius <= 1 (bisection on a log scale; the stable steps form an
     interval from 0 on this problem)."""
-    rates = [nu_s * k_max] + [1.0 / lam for lam in relaxation] + [np.sqrt(e * k_max) for e in elastic]
+    # the explicit rates bound the step from above; an implicit solvent sets no bound of its own and damps
+    # the elastic wave, whose bound then lies far above its frequency's inverse
+    if implicit_solvent:
+        rates = [1.0 / lam for lam in relaxation] + [0.1 * np.sqrt(e * k_max) for e in elastic]
+    else:
+        rates = [nu_s * k_max] + [1.0 / lam for lam in relaxation] + [np.sqrt(e * k_max) for e in elastic]
     hi = 10.0 / max(rates)
     lo = hi * 1e-8
     for _ in range(iterations):
         mid = np.sqrt(lo * hi)
-        if spectral_radius(mid, k_max, nu_s, elastic, relaxation, integrator, samples) <= 1.0 + 1e-12:
+        if spectral_radius(mid, k_max, nu_s, elastic, relaxation, integrator, samples,
+                           implicit_solvent) <= 1.0 + 1e-12:
             lo = mid
         else:
             hi = mid

@@ -256,6 +256,24 @@ class Time(Section):
         "(docs/method.md).",
     )
     max_steps: Int | None = Field(None, gt=0, description="Stop after this many steps even before the end time.")
+    viscosity: Literal["explicit", "implicit"] = Field(
+        "explicit",
+        description="explicit: the solvent's viscous term is a rate like the others, and its limit "
+        "viscous_factor h^2 / nu bounds the step. implicit: each step solves it for the new velocity (a "
+        "second-order, L-stable implicit-explicit step whose explicit part is the integrator's), matrix-free "
+        "with preconditioned conjugate gradients or BiCGSTAB, so the viscous limit no longer applies "
+        "(docs/method.md, implicit solvent viscosity).",
+    )
+    viscous_tolerance: Float = Field(
+        1e-6, gt=0, lt=0.1,
+        description="With viscosity: implicit, the solve stops when its residual is below this fraction of "
+        "its right-hand side's norm [-], between 0 and 0.1.",
+    )
+    viscous_max_iterations: Int = Field(
+        300, gt=0, le=100_000,
+        description="With viscosity: implicit, a solve that has not reached viscous_tolerance after this many "
+        "iterations stops the run (exit code 3) with the step and the residual.",
+    )
 
 
 class Domain(Section):

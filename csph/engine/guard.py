@@ -164,6 +164,23 @@ def _blow_up(sim, check: str, rows: np.ndarray, what: str) -> BlowUp:
     return error
 
 
+def viscous_solve_stop(sim, failed, dt: float) -> BlowUp:
+    """The stop for an implicit viscous solve that missed its tolerance (every rank alike: the solver's
+    numbers are reduced over them)."""
+    o = sim.options
+    lines = [f"blow-up guard: the implicit viscous solve of {failed.stage} did not converge at step "
+             f"{sim.step_count + 1}, t = {sim.time:.6g} s, dt = {dt:.4g} s (viscous-solve): its residual is "
+             f"{failed.residual:.3g} of the right-hand side after {failed.iterations} iterations, against "
+             f"time.viscous_tolerance = {failed.tolerance:.3g}.",
+             f"What to change: raise time.viscous_max_iterations (now {o.viscous_max_iterations}) or "
+             "time.viscous_tolerance; if the residual is not finite or stalls, the state itself is failing (look "
+             "at the crash snapshot), or the step is too long for the explicit part: lower time.acoustic_factor "
+             "or set time.step."]
+    error = BlowUp("\n".join(lines), "viscous-solve", sim.step_count, sim.time, [])
+    error.collective = True
+    return error
+
+
 def _causes(sim, check: str) -> str:
     """The numbers that usually explain a blow-up: the step against its limits, Mach, Weissenberg."""
     o = sim.options

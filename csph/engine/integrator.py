@@ -19,6 +19,7 @@ unit of simulated time costs about 1.5 times as much.
 
 from __future__ import annotations
 
+import functools
 import math
 
 import numba as nb
@@ -28,6 +29,7 @@ from csph.case.derived import acoustic_limit, force_limit
 from csph.parallel.step_plan import STALE_WITHIN_STEP
 from csph.sph.kinds import FLUID, RESERVE, WALL
 from csph.sph.polymer import polymer_stress_from_log
+from csph.sph.viscous_operator import combine, combine3, largest_change
 
 
 @nb.njit(cache=True, parallel=True)
@@ -235,6 +237,9 @@ class PredictorCorrector:
         self._extremes_taken = False  # whether _extremes_work holds the present state's
         self._step_size: float | None = None  # the step being taken, for a redo (_recover_stale)
         self._stale_within_step = False  # (MPI) a list went stale before the step's last evaluation
+        # with implicit viscosity: the last step's largest velocity change over dt [m/s^2], the acceleration
+        # the force limit and the rebuild plan see (the explicit rates alone miss the viscous part)
+        self._implicit_acceleration: float | None = None
         system.evaluate()
         self._measure()
 
@@ -249,6 +254,8 @@ class PredictorCorrector:
             umax, amax, error, finite = fluid_extremes(s.velocity, s.acceleration, s.density, s.kind,
                                                        self.system.stepped_rows,
                                                        o.rest_density, self._extremes_work)
+        if self._implicit_acceleration is not None:
+            amax = self._implicit_acceleration
         # every rank's measures (one process: its own), and whether some rank's list went stale
         umax, amax, error, finite, stale = self.system.step_plan.agree(
             umax, amax, error, finite, self.local_checks, self.external_flags, self._stale_within_step)
@@ -260,7 +267,10 @@ class PredictorCorrector:
 
     def state_dict(self) -> dict:
         """What a restart needs of the integrator: the measures of the state's rates (scalars)."""
-        return {"umax": self.umax, "amax": self.amax, "density_error": self.density_error, "finite": bool(self.finite)}
+        out = {"umax": self.umax, "amax": self.amax, "density_error": self.density_error, "finite": bool(self.finite)}
+        if self._implicit_acceleration is not None:
+            out["implicit_acceleration"] = self._implicit_acceleration
+        return out
 
     def load_state(self, state: dict) -> bool:
         """Take the measures of a state_dict (this integrator's or another's); whether the state's rates must
@@ -268,6 +278,8 @@ class PredictorCorrector:
         midpoint's, not the present state's."""
         self.umax, self.amax = state["umax"], state["amax"]
         self.density_error, self.finite = state["density_error"], state["finite"]
+        if self.system.viscous_solver is not None:
+            self._implicit_acceleration = state.get("implicit_acceleration")
         return "rate_age" in state
 
     def _recover_stale(self, within_step: bool):
@@ -311,8 +323,9 @@ class PredictorCorrector:
         o = self.system.options
         limits = {
             "acoustic": acoustic_limit(o.acoustic_factor, o.h, o.sound_speed, max(self.umax, self.system.wall_speed)),
-            "viscous": o.viscous_limit,
         }
+        if self.system.viscous_solver is None:
+            limits["viscous"] = o.viscous_limit
         if self.amax > 0:
             limits["force"] = force_limit(o.force_factor, o.h, self.amax)
         if o.relaxation_limit is not None:
@@ -347,6 +360,8 @@ class PredictorCorrector:
         """One step of size dt from the state whose rates were evaluated last."""
         plan = self.system.step_plan
         plan.before_step(dt, self.umax, self._planned_acceleration())
+        if self.system.viscous_solver is not None:
+            self.system.viscous_solver.start_step()
         self._step_size = dt
         self._take_step(dt)
         self._measure()
@@ -357,8 +372,55 @@ class PredictorCorrector:
         """(MPI) The largest acceleration the step's rebuild plan counts with: the measured one."""
         return self.amax
 
+    def _implicit_midpoint(self, dt: float):
+        """The implicit-explicit step's midpoint stage (time.viscosity: implicit), run by the midpoint's
+        evaluation once its neighbours and wall values are the midpoint's: with L and b the solvent operator's
+        linear and constant parts there (csph.engine.viscous_solve), the predicted velocity
+        u* = u^n + dt/2 a_E^n becomes U2, the solution of (I - dt/4 L) U2 = u* + dt/4 L u^n + dt/2 b."""
+        sys = self.system
+        s = sys.state
+        solver = sys.viscous_solver
+        solver.prepare()
+        n = s.n_owned
+        start_operator = solver.vector("start_operator")
+        solver.apply(s.velocity_start, start_operator)
+        rhs = solver.vector("rhs")
+        combine3(rhs, s.velocity, 0.25 * dt, start_operator, 0.5 * dt, solver.affine, s.kind, n)
+        midpoint = solver.vector("midpoint")
+        combine(midpoint, s.velocity_start, 0.0, s.velocity_start, s.kind, n)  # the guess: u^n
+        solver.solve(0.25 * dt, rhs, midpoint, "the midpoint stage")
+        solver.apply(midpoint, solver.vector("midpoint_operator"))
+        combine(s.velocity, midpoint, 0.0, midpoint, s.kind, n)
+        sys.refresh_wall_values()
+
+    def _implicit_end(self, dt: float):
+        """The implicit-explicit step's last stage, at the midpoint's operator: U3 solves
+        (I - dt/3 L) U3 = u^n + dt a_E(midpoint) + dt/3 (L u^n + L U2) + dt b; left in the solver's "end"
+        vector (the guess 2 U2 - u^n)."""
+        sys = self.system
+        s = sys.state
+        solver = sys.viscous_solver
+        n = s.n_owned
+        rhs = solver.vector("rhs")
+        combine3(rhs, s.velocity_start, dt, s.acceleration, dt / 3.0, solver.vector("start_operator"), s.kind, n)
+        combine3(rhs, rhs, dt / 3.0, solver.vector("midpoint_operator"), dt, solver.affine, s.kind, n)
+        end = solver.vector("end")
+        midpoint = solver.vector("midpoint")
+        combine3(end, midpoint, 1.0, midpoint, -1.0, s.velocity_start, s.kind, n)
+        solver.solve(dt / 3.0, rhs, end, "the end of the step")
+        return end
+
+    def _finish_implicit(self, dt: float, end):
+        """The fluid's velocity becomes U3 (the advance has moved the particles with U2); the step's largest
+        velocity change over dt is the acceleration the next step's limits see."""
+        s = self.system.state
+        combine(s.velocity, end, 0.0, end, s.kind, s.n_owned)
+        self._implicit_acceleration = math.sqrt(largest_change(s.velocity, s.velocity_start, s.kind, s.n_owned)) / dt
+
     def _take_step(self, dt: float):
-        """The midpoint step with two evaluations, and the shift before the second."""
+        """The midpoint step with two evaluations, and the shift before the second. With implicit viscosity
+        the velocity's stages are the implicit-explicit ones (csph.case.modal.implicit_step_matrix): the
+        solves at the midpoint, the rest as without."""
         sys = self.system
         s = sys.state
         # walls far from the fluid stay as they are: the rows past the active ones are such walls, whose
@@ -374,10 +436,14 @@ class PredictorCorrector:
                 sys.walls_move)
         if polymer:
             self._advance_polymer(n, 0.5 * dt)
-        sys.evaluate()
+        implicit = sys.viscous_solver is not None
+        sys.evaluate(functools.partial(self._implicit_midpoint, dt) if implicit else None)
         n = sys.stepped_rows  # the evaluation's rebuild may have moved particles (with their start values)
+        end = self._implicit_end(dt) if implicit else None
         advance(s.position, s.velocity, s.density, s.position_start, s.velocity_start, s.density_start,
                 s.acceleration, s.density_rate, s.kind, n, dt, self.lower, g.box_length, g.periodic, sys.walls_move)
+        if implicit:
+            self._finish_implicit(dt, end)
         if polymer:
             self._advance_polymer(n, dt)
         if sys.shifting:
@@ -456,14 +522,25 @@ class ExtrapolatedMidpoint(PredictorCorrector):
             save_polymer_start(*self._polymer_pair(), n)
             extrapolate_rates(s.polymer_stress_rate, s.polymer_stress_rate_previous, n, ratio)
             self._advance_polymer(n, 0.5 * dt)
-        sys.evaluate()
+        implicit = sys.viscous_solver is not None
+        sys.evaluate(functools.partial(self._implicit_midpoint, dt) if implicit else None)
         n = sys.stepped_rows  # the evaluation's rebuild may have moved particles (with their history)
-        advance_with_extremes(s.position, s.velocity, s.density, s.position_start, s.velocity_start, s.density_start,
-                              s.acceleration, s.density_rate, s.kind, n, dt, self.lower, g.box_length, g.periodic,
-                              sys.walls_move, sys.options.rest_density, self._extremes_work)
-        # the shift below moves positions (and with correct_fields nudges velocity and density by delta_r .
-        # grad phi, under a tenth of a spacing's change of them): the extremes stand
-        self._extremes_taken = True
+        if implicit:
+            # the velocity the advance gives is replaced by the last stage's solution: the extremes are
+            # measured after it (_measure)
+            end = self._implicit_end(dt)
+            advance(s.position, s.velocity, s.density, s.position_start, s.velocity_start, s.density_start,
+                    s.acceleration, s.density_rate, s.kind, n, dt, self.lower, g.box_length, g.periodic,
+                    sys.walls_move)
+            self._finish_implicit(dt, end)
+        else:
+            advance_with_extremes(s.position, s.velocity, s.density, s.position_start, s.velocity_start,
+                                  s.density_start, s.acceleration, s.density_rate, s.kind, n, dt, self.lower,
+                                  g.box_length, g.periodic, sys.walls_move, sys.options.rest_density,
+                                  self._extremes_work)
+            # the shift below moves positions (and with correct_fields nudges velocity and density by delta_r .
+            # grad phi, under a tenth of a spacing's change of them): the extremes stand
+            self._extremes_taken = True
         if polymer:
             self._advance_polymer(n, dt)
         self.history_age = self.rate_age + dt

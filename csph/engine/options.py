@@ -70,6 +70,10 @@ class Options:
     viscous_limit: float = math.inf  # [s] (csph.case.derived.viscous_limit)
     relaxation_limit: float | None = None  # [s]; None for Newtonian (csph.case.derived.relaxation_limit)
     elastic_limit: float | None = None  # [s]; None for Newtonian (csph.case.derived.elastic_limit)
+    # time.viscosity: implicit, with a solvent viscosity to solve for (csph.engine.viscous_solve)
+    implicit_viscosity: bool = False
+    viscous_tolerance: float = 1e-6
+    viscous_max_iterations: int = 300
 
     @property
     def support(self) -> float:
@@ -90,6 +94,8 @@ def options_from_case(case: Case) -> Options:
     eos = case.equation_of_state
     sch = case.scheme
     body = case.body_force if case.body_force is not None else [0.0] * case.dimension
+    # with no solvent viscosity there is nothing to solve (csph validate warns), and the run is explicit
+    implicit = case.time.viscosity == "implicit" and solvent_kinematic_viscosity(case.fluid) > 0.0
     return Options(
         dim=case.dimension,
         spacing=d0,
@@ -134,5 +140,8 @@ def options_from_case(case: Case) -> Options:
         viscous_limit=viscous_limit(case.time.viscous_factor, h, solvent_kinematic_viscosity(case.fluid),
                                     case.time.integrator),
         relaxation_limit=relaxation_limit(case.fluid, case.time.integrator),
-        elastic_limit=elastic_limit(case.fluid, case.time.viscous_factor, h, case.time.integrator),
+        elastic_limit=elastic_limit(case.fluid, case.time.viscous_factor, h, case.time.integrator, implicit),
+        implicit_viscosity=implicit,
+        viscous_tolerance=case.time.viscous_tolerance,
+        viscous_max_iterations=case.time.viscous_max_iterations,
     )

@@ -11,6 +11,7 @@ from pathlib import Path
 
 from csph.engine.guard import outside_rows as guard_outside
 from csph.engine.restore import truncate_after
+from csph.engine.viscous_solve import DIAGNOSTICS_COLUMNS as VISCOUS_SOLVE_COLUMNS
 from csph.io.diagnostics import DiagnosticsWriter, inflow_measures, measure
 from csph.io.progress import Progress
 from csph.io.snapshots import OUTPUT_ROWS, snapshot_name, write_snapshot
@@ -80,6 +81,9 @@ class Outputs:
         self.diagnostics = None
         self.snapshot_index = 0 if resume is None else resume["snapshot_index"]
         extra = [c for c in measures.columns() if c[0].startswith("inlet")]
+        self.solver = sim.system.viscous_solver
+        if self.solver is not None:
+            extra += VISCOUS_SOLVE_COLUMNS
 
         def open_diagnostics():
             if resume is None:
@@ -101,6 +105,8 @@ class Outputs:
             row.update(measure(view, sim.options.rest_density))
             row.update(inflow_measures(sim.inflow))
             row.update(self.measures.measure(view, outside, sim.time))
+            if self.solver is not None:
+                row.update(self.solver.take_row())
             self.diagnostics.write(row)
             if snapshot:
                 name = snapshot_name(self.snapshot_index)

@@ -11,8 +11,9 @@ from csph.engine.integrator import ExtrapolatedMidpoint, PredictorCorrector
 from csph.engine.options import options_from_case
 from csph.engine.state import ParticleState
 from csph.engine.system import System
+from csph.engine.viscous_solve import ViscousSolveFailed
 from csph.engine.wall_motion import WallMotions
-from csph.engine.guard import check_state, local_checks
+from csph.engine.guard import check_state, local_checks, viscous_solve_stop
 from csph.errors import CaseError
 from csph.parallel.serial import SerialCommunicator
 from csph.sph.kinds import FLUID
@@ -96,7 +97,10 @@ class Simulation:
             self.system.reserve_speed = self.inflow.largest_speed()
         if self.wall_motions is not None:
             self.wall_motions.before_step(self.state, self.time, dt)
-        self.integrator.step(dt)
+        try:
+            self.integrator.step(dt)
+        except ViscousSolveFailed as failed:
+            raise viscous_solve_stop(self, failed, dt) from None
         if self.inflow is not None and self.inflow.after_step(self.state, self.time + dt, dt):
             self.system.neighbours.reference_position = None  # new rows: rebuild (and, in parallel, re-halo)
         self.time += dt

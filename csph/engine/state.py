@@ -16,6 +16,11 @@ class ParticleState:
 
     CARRIED_RATES = frozenset({"acceleration", "density_rate", "polymer_stress_rate"})
 
+    # the implicit viscous solve's work rows (enable_viscous_solve): halo-exchanged like the state, never
+    # carried by a permutation and never part of a checkpoint
+    VISCOUS_SOLVE_ROWS = ("viscous_iterate", "viscous_ghost", "viscous_pressure", "viscous_gradient", "viscous_stress")
+    RECOMPUTED = RECOMPUTED | frozenset(VISCOUS_SOLVE_ROWS)
+
     def __init__(self, position, velocity, density, mass, kind, ids, pressure=None, real=np.float64):
         """`real`: the floating-point type of every per-particle field but the positions and the density
         (and their start-of-step copies), which stay float64 (scheme.precision: float32 is mixed
@@ -71,6 +76,8 @@ class ParticleState:
             names += ["acceleration_previous", "density_rate_previous"]
             if self.polymer_stress is not None:
                 names.append("polymer_stress_rate_previous")
+        if "viscous_solve" in self.enabled:
+            names += [name for name in self.VISCOUS_SOLVE_ROWS if getattr(self, name) is not None]
         if getattr(self, "inlet", None) is not None:
             names.append("inlet")
         if getattr(self, "wall_motion", None) is not None:
@@ -78,13 +85,16 @@ class ParticleState:
         return names
 
     def state_dict(self) -> dict[str, np.ndarray]:
-        """Every array of the state, as it is (a checkpoint of one process holds them all)."""
-        return {name: array for name, array in vars(self).items() if isinstance(array, np.ndarray)}
+        """Every array of the state, as it is (a checkpoint of one process holds them all), but the
+        implicit solve's work rows."""
+        return {name: array for name, array in vars(self).items()
+                if isinstance(array, np.ndarray) and name not in self.VISCOUS_SOLVE_ROWS}
 
     def owned_rows(self) -> dict[str, np.ndarray]:
-        """The owned rows of every per-particle array this run carries (a rank's share of a checkpoint)."""
+        """The owned rows of every per-particle array this run carries (a rank's share of a checkpoint), but
+        the implicit solve's work rows."""
         n = self.n_owned
-        return {name: getattr(self, name)[:n] for name in self.row_names()}
+        return {name: getattr(self, name)[:n] for name in self.row_names() if name not in self.VISCOUS_SOLVE_ROWS}
 
     def load_state(self, rows: dict[str, np.ndarray]) -> None:
         """Take the per-particle arrays of `rows` (owned rows, as a checkpoint holds them): those this run
@@ -187,6 +197,18 @@ class ParticleState:
     def enable_shifting(self):
         self.enabled.add("shift")
         self.shift = np.zeros((self.n, self.dim))
+
+    def enable_viscous_solve(self, stress_width: int):
+        """The implicit viscous solve's work rows: the vector its operator reads, that vector's ghost
+        velocities and wall pressures (a scratch the wall pass writes), and with the stress or split form
+        (stress_width > 0) the vector's velocity gradient and solvent stress."""
+        self.enabled.add("viscous_solve")
+        n, dim = self.n, self.dim
+        self.viscous_iterate = np.zeros((n, dim), dtype=self.real)
+        self.viscous_ghost = np.zeros((n, dim), dtype=self.real)
+        self.viscous_pressure = np.zeros(n, dtype=self.real)
+        self.viscous_gradient = np.zeros((n, dim * dim), dtype=self.real) if stress_width else None
+        self.viscous_stress = np.zeros((n, stress_width), dtype=self.real) if stress_width else None
 
     def enable_density_gradient(self):
         self.enabled.add("density_gradient")

@@ -6,6 +6,7 @@ import numpy as np
 
 from csph.engine.options import Options
 from csph.engine.state import ParticleState
+from csph.engine.viscous_solve import ViscousSolve
 from csph.parallel.serial import SerialCommunicator
 from csph.physics.eos import rest_pressure, update_pressure
 from csph.physics.rheology import stress_components
@@ -29,7 +30,10 @@ _NO_MODULI = np.zeros(0)
 def loop_options(options: Options, dim: int, periodic) -> LoopOptions:
     """The compile-time options of the run's pair loops (csph.sph.loop_options), from the engine's options and
     the periodic axes: the one key of every kernel factory the run calls."""
-    if options.viscous_form == "stress":
+    if options.implicit_viscosity:
+        # the solvent's term is solved for, not a rate (csph.engine.viscous_solve): the rates loop leaves it out
+        viscosity = VISCOSITY_NONE
+    elif options.viscous_form == "stress":
         # paper eq. (17): the solvent stress eta (L + L^T), from this evaluation's velocity gradient
         viscosity = VISCOSITY_STRESS
     elif options.dynamic_viscosity <= 0:
@@ -111,6 +115,8 @@ class System:
         self.reserve_speed = 0.0  # the speed inlet reserves move at in the coming step [m/s]
         # when the neighbour list is rebuilt, and (MPI) what the ranks agree on once a step (csph.parallel.step_plan)
         self.step_plan = self.comm.step_plan(self)
+        # time.viscosity: implicit: the solvent's viscous operator and its solver (the integrator drives it)
+        self.viscous_solver = ViscousSolve(self) if options.implicit_viscosity else None
 
     @property
     def active_rows(self) -> int:
@@ -192,8 +198,10 @@ class System:
             polymer.polymer_stress_from_log(s.log_conformation, o.mode_parameters, s.kind, n,
                                                      s.polymer_stress)
 
-    def evaluate(self):
-        """Rates (acceleration, density_rate) of the current state."""
+    def evaluate(self, stage=None):
+        """Rates (acceleration, density_rate) of the current state. `stage`, if given, runs once the
+        neighbours, pressures, wall values and correction are those of the present positions and before
+        the rates: the implicit viscous solve of the step's midpoint, which sets the velocity they read."""
         o = self.options
         s = self.state
         nl = self.refresh_neighbours()
@@ -223,6 +231,8 @@ class System:
                                      s.density_gradient)
         if o.diffusion_form == DIFFUSION_DELTA:
             self.comm.exchange_halo(s, ("density_gradient",), moving_only=True)  # zero on walls
+        if stage is not None:
+            stage()
         if o.viscoelastic:
             self._viscoelastic_rates()
         elif self.fused:
@@ -230,6 +240,20 @@ class System:
         else:
             self._separate_pass_rates()
         self.evaluations += 1
+
+    def refresh_wall_values(self):
+        """The walls' values (pressure, ghost velocity, polymer stress) for the present fluid velocity, after
+        the implicit solve has set it (the velocity's halo rows exchanged first)."""
+        o = self.options
+        s = self.state
+        nl = self.neighbours
+        self.comm.exchange_halo(s, ("velocity",), moving_only=True)
+        if self.has_walls:
+            self.wall_values(s.position, s.velocity, s.pressure, s.density,
+                             s.polymer_stress if o.viscoelastic else _NO_POLYMER, s.kind, nl.start, nl.index,
+                             self.active_rows, o.h, self.grid.period, self.grid.inverse_period, self.rest_pressure,
+                             self.body_force, o.hydrostatic_wall, s.no_slip_velocity)
+            self.comm.exchange_halo(s, ("pressure", "no_slip_velocity"))
 
     def _rate_arguments(self, extra_stress):
         """The argument groups of the rates loop (csph.sph.pair_rates) for the current state."""

@@ -134,6 +134,7 @@ class RatePass(NamedTuple):
     artificial_viscosity: bool
     morris_viscosity: bool
     transpose_viscosity: bool
+    pressure: bool = True  # the pressure traction (off in the viscous operator of csph.sph.viscous_operator)
 
 
 def fused_rates_kernel(options: LoopOptions):
@@ -181,6 +182,7 @@ def rate_pass_kernel(work: RatePass):
     with_av = with_momentum and bool(work.artificial_viscosity)
     with_viscosity = with_momentum and bool(work.morris_viscosity)
     with_transpose = with_momentum and bool(work.transpose_viscosity)
+    with_pressure = with_momentum and bool(work.pressure)
 
     @nb.njit(cache=True, parallel=True, fastmath=FASTMATH)
     def rate_pass(fields, neighbours, parameters, rates):
@@ -247,7 +249,7 @@ def rate_pass_kernel(work: RatePass):
                 vix, viy, viz = ghost_velocity(no_slip_velocity, i, three)
             rho_i = density[i]
             inv_rho2_i = 1.0 / (rho_i * rho_i)
-            p_i = pressure[i] * inv_rho2_i if with_momentum else 0.0
+            p_i = pressure[i] * inv_rho2_i if with_pressure else 0.0
             sxx_i = syy_i = szz_i = sxy_i = sxz_i = syz_i = 0.0
             if with_stress and three:
                 sxx_i = extra_stress[i, 0] * inv_rho2_i
@@ -321,18 +323,18 @@ def rate_pass_kernel(work: RatePass):
                         diffusion += density_diffusion_term(difference, fluid_j, volume_f)
                 if with_momentum:
                     inv_rho2_j = 1.0 / (rho_j * rho_j)
-                    pp = p_i + pressure[j] * inv_rho2_j
+                    pp = p_i + pressure[j] * inv_rho2_j if with_pressure else 0.0
                     # the terms along x_ij add up in `along` (times m_j F), the rest in t
                     along = 0.0
                     tx = ty = tz = 0.0
                     if with_stress:
                         tx, ty, tz = stress_traction(three, extra_stress, j, inv_rho2_j, pp, sxx_i, syy_i, szz_i,
                                                      sxy_i, sxz_i, syz_i, sx, sy, sz)
-                    elif kgc:
+                    elif kgc and with_pressure:
                         tx = pressure_traction(pp, sx)
                         ty = pressure_traction(pp, sy)
                         tz = pressure_traction(pp, sz)
-                    else:
+                    elif with_pressure:
                         along = pressure_traction(pp, 1.0)
                     if with_transpose:
                         # a wall neighbour adds no L_j^T: at a no-slip wall L^T . n = grad(u . n) is zero, and

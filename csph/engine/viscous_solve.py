@@ -1,0 +1,300 @@
+"""Implicit solvent viscosity (time.viscosity: implicit): the solve of (I - theta dt A) u = rhs for the fluid's
+velocity, A the solvent's viscous operator of csph.sph.viscous_operator at the state of the step's midpoint.
+
+A is affine in the fluid's velocity: walls enter with their ghost velocity 2 u_wall - (the fluid's Shepard
+average), inlet reserves with their own velocity. `prepare` splits it into its linear part L (the operator
+of a velocity field whose other rows are zero) and the constant b = A(the fluid at rest), once per state;
+the solves then invert I - theta dt L with the Krylov method the operator allows:
+- preconditioned conjugate gradients in the mass-weighted inner product sum_i m_i u_i . v_i, in which
+  Morris's operator is symmetric, where no wall takes part (periodic boxes, free jets);
+- preconditioned BiCGSTAB (van der Vorst 1992) otherwise: the ghost velocities, the stress form and the
+  corrected gradient make the operator non-symmetric.
+Both take the Jacobi preconditioner 1 + theta dt (minus Morris's diagonal) and stop when the residual's
+norm is below time.viscous_tolerance times the right-hand side's. Every application exchanges the halo of
+its vector (MPI) and every inner product is one reduction, so each rank iterates alike; the iterations are
+deterministic, so a restarted run continues bit for bit.
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+
+from csph.physics.rheology import stress_components
+from csph.sph import passes
+from csph.sph.kinds import WALL
+from csph.sph.loop_options import VISCOSITY_MORRIS, VISCOSITY_STRESS, VISCOUS_FORMS
+from csph.sph.pair_rates import NeighbourRows, PairFields, PairParameters, PairRates
+from csph.sph.viscous_operator import (
+    combine,
+    combine3,
+    fluid_dot,
+    fluid_part,
+    mass_dot,
+    morris_diagonal,
+    operator_passes,
+    precondition,
+)
+from csph.sph.wall_values import wall_values_kernel
+
+
+class ViscousSolveFailed(Exception):
+    """A solve that did not reach its tolerance within its iteration cap (or broke down)."""
+
+    def __init__(self, stage: str, iterations: int, residual: float, tolerance: float):
+        super().__init__(f"{stage}: residual {residual:.3g} after {iterations} iterations")
+        self.stage, self.iterations, self.residual, self.tolerance = stage, iterations, residual, tolerance
+
+
+class ViscousSolve:
+    """The operator and the solver of one run's System; the integrator calls prepare, apply and solve."""
+
+    def __init__(self, system):
+        self.system = system
+        o = system.options
+        s = system.state
+        self.form = VISCOUS_FORMS[o.viscous_form]
+        self.viscosity = float(o.dynamic_viscosity)
+        self.tolerance = float(o.viscous_tolerance)
+        self.max_iterations = int(o.viscous_max_iterations)
+        self.gradient_pass, self.momentum_pass = operator_passes(system.loops, self.form)
+        comm = system.comm
+        # a wall's ghost velocity couples the fluid rows around it unsymmetrically
+        self.has_walls = comm.any(bool(np.any(s.kind[: s.n_owned] == WALL)))
+        self.symmetric = self.form == VISCOSITY_MORRIS and not self.has_walls
+        self.method = "cg" if self.symmetric else "bicgstab"
+        if system.has_walls:
+            self.ghost_pass = wall_values_kernel(system.loops._replace(polymer=False))
+        s.enable_viscous_solve(stress_components(s.dim) if self.form != VISCOSITY_MORRIS else 0)
+        self._no_polymer = np.zeros((0, 0, 0), dtype=s.real)
+        self._no_pressure = np.zeros(0, dtype=s.real)
+        self._no_rows = np.zeros((0, s.dim), dtype=s.real)
+        self._no_stress = np.zeros((0, stress_components(s.dim)), dtype=s.real)
+        self._no_gradient = np.zeros((0, s.dim * s.dim), dtype=s.real)
+        self._zero_force = np.zeros(s.dim)
+        self._vectors: dict[str, np.ndarray] = {}
+        self.affine = None  # b, and the preconditioner's diagonal, of the prepared state
+        self.diagonal = None
+        # what the last step's solves took, and the run's totals (diagnostics.csv, csph bench)
+        self.step_iterations = 0
+        self.step_residual = 0.0
+        self.iterations = 0
+        self.solves = 0
+        self.rows_iterations = 0  # since the last diagnostics row
+        self.rows_solves = 0
+        self.rows_residual = 0.0
+
+    # ---------------------------------------------------------------- work vectors
+
+    def vector(self, name: str) -> np.ndarray:
+        """A work vector of the owned rows' shape (reallocated when the particles change)."""
+        s = self.system.state
+        v = self._vectors.get(name)
+        if v is None or v.shape[0] != s.n_owned:
+            v = np.zeros((s.n_owned, s.dim), dtype=s.real)
+            self._vectors[name] = v
+        return v
+
+    # ---------------------------------------------------------------- the operator
+
+    def _operator(self, out: np.ndarray) -> None:
+        """out = A of the field in state.viscous_iterate (its non-fluid rows as the caller set them)."""
+        sys = self.system
+        s = sys.state
+        comm = sys.comm
+        nl = sys.neighbours
+        grid = sys.grid
+        rows = sys.active_rows
+        comm.exchange_halo(s, ("viscous_iterate",), moving_only=True)
+        ghost = s.viscous_iterate
+        if sys.has_walls:
+            o = sys.options
+            self.ghost_pass(s.position, s.viscous_iterate, s.viscous_pressure, s.density, self._no_polymer, s.kind,
+                            nl.start, nl.index, rows, o.h, grid.period, grid.inverse_period, sys.rest_pressure,
+                            self._zero_force, False, s.viscous_ghost)
+            comm.exchange_halo(s, ("viscous_ghost",))
+            ghost = s.viscous_ghost
+        neighbours = NeighbourRows(nl.start, nl.index, rows)
+        parameters = PairParameters(float(sys.options.h), grid.period, grid.inverse_period, 0.0, 0.0, 0.0, 0.0, 0.0,
+                                    self.viscosity, self._zero_force)
+        gradient = self._no_gradient
+        stress = self._no_stress
+        if self.gradient_pass is not None:
+            self.gradient_pass(PairFields(s.position, s.viscous_iterate, ghost, s.density, self._no_pressure, s.mass,
+                                          s.kind, self._no_rows, self._no_stress, self._no_gradient, s.correction,
+                                          s.corrected),
+                               neighbours, parameters, PairRates(self._no_pressure, self._no_rows, s.viscous_gradient))
+            if self.form == VISCOSITY_STRESS:
+                passes.newtonian_stress(s.viscous_gradient, s.kind, rows, self.viscosity, s.viscous_stress)
+                comm.exchange_halo(s, ("viscous_stress",))
+                stress = s.viscous_stress
+            else:
+                comm.exchange_halo(s, ("viscous_gradient",))
+                gradient = s.viscous_gradient
+        self.momentum_pass(PairFields(s.position, s.viscous_iterate, ghost, s.density, self._no_pressure, s.mass, s.kind,
+                                      self._no_rows, stress, gradient, s.correction, s.corrected),
+                           neighbours, parameters, PairRates(self._no_pressure, out, self._no_gradient))
+
+    def apply(self, vector: np.ndarray, out: np.ndarray) -> None:
+        """out = L vector on the fluid rows: the linear part of the operator."""
+        s = self.system.state
+        fluid_part(s.viscous_iterate, vector, s.kind, s.n_owned, False)
+        self._operator(out)
+
+    def prepare(self) -> None:
+        """Take the present state (positions, densities, walls' and reserves' velocities, the neighbour list)
+        as the operator's: its constant part b and the preconditioner's diagonal."""
+        sys = self.system
+        s = sys.state
+        nl = sys.neighbours
+        o = sys.options
+        b = self.vector("affine")
+        fluid_part(s.viscous_iterate, s.velocity, s.kind, s.n_owned, True)
+        self._operator(b)
+        self.affine = b
+        diagonal = self._vectors.get("diagonal")
+        if diagonal is None or diagonal.shape[0] != s.n_owned:
+            diagonal = self._vectors["diagonal"] = np.zeros(s.n_owned)
+        morris_diagonal(s.position, s.density, s.mass, s.kind, nl.start, nl.index, sys.active_rows, o.h,
+                        sys.grid.period, sys.grid.inverse_period, s.dim == 3, bool(np.any(sys.periodic)),
+                        self.viscosity, diagonal)
+        self.diagonal = diagonal
+
+    # ---------------------------------------------------------------- the solve
+
+    def _shifted(self, theta_dt: float, vector: np.ndarray, out: np.ndarray) -> None:
+        """out = (I - theta dt L) vector."""
+        s = self.system.state
+        self.apply(vector, out)
+        combine(out, vector, -theta_dt, out, s.kind, s.n_owned)
+
+    def _dot(self, a, b) -> float:
+        s = self.system.state
+        if self.symmetric:
+            return mass_dot(a, b, s.mass, s.kind, s.n_owned)
+        return fluid_dot(a, b, s.kind, s.n_owned)
+
+    def _norm(self, a) -> float:
+        s = self.system.state
+        return math.sqrt(max(float(self.system.comm.sum(fluid_dot(a, a, s.kind, s.n_owned))), 0.0))
+
+    def solve(self, theta_dt: float, rhs: np.ndarray, x: np.ndarray, stage: str) -> int:
+        """x <- the solution of (I - theta dt L) x = rhs on the fluid rows, from the guess in x; the number of
+        iterations. ViscousSolveFailed when time.viscous_max_iterations do not reach the tolerance."""
+        rhs_norm = self._norm(rhs)
+        if self.symmetric:
+            iterations, residual = self._cg(theta_dt, rhs, x, rhs_norm)
+        else:
+            iterations, residual = self._bicgstab(theta_dt, rhs, x, rhs_norm)
+        relative = residual / rhs_norm if rhs_norm > 0 else 0.0
+        if not (relative <= self.tolerance):
+            raise ViscousSolveFailed(stage, iterations, relative, self.tolerance)
+        self.step_iterations += iterations
+        self.step_residual = max(self.step_residual, relative)
+        self.iterations += iterations
+        self.solves += 1
+        self.rows_iterations += iterations
+        self.rows_solves += 1
+        self.rows_residual = max(self.rows_residual, relative)
+        return iterations
+
+    def _cg(self, theta_dt, rhs, x, rhs_norm):
+        """Jacobi-preconditioned conjugate gradients in the mass-weighted inner product."""
+        s = self.system.state
+        comm = self.system.comm
+        kind, n = s.kind, s.n_owned
+        r, z, p, q = self.vector("r"), self.vector("z"), self.vector("p"), self.vector("q")
+        target = self.tolerance * rhs_norm
+        self._shifted(theta_dt, x, q)
+        combine(r, rhs, -1.0, q, kind, n)
+        residual = self._norm(r)
+        if residual <= target:
+            return 0, residual
+        precondition(z, r, self.diagonal, theta_dt, kind, n)
+        combine(p, z, 0.0, z, kind, n)
+        rz = float(comm.sum(self._dot(r, z)))
+        for k in range(1, self.max_iterations + 1):
+            self._shifted(theta_dt, p, q)
+            pq = float(comm.sum(self._dot(p, q)))
+            if not pq > 0.0:
+                return k, math.inf
+            alpha = rz / pq
+            combine(x, x, alpha, p, kind, n)
+            combine(r, r, -alpha, q, kind, n)
+            residual = self._norm(r)
+            if residual <= target:
+                return k, residual
+            precondition(z, r, self.diagonal, theta_dt, kind, n)
+            rz_next = float(comm.sum(self._dot(r, z)))
+            combine(p, z, rz_next / rz, p, kind, n)
+            rz = rz_next
+        return self.max_iterations, residual
+
+    def _bicgstab(self, theta_dt, rhs, x, rhs_norm):
+        """Jacobi-preconditioned (right) BiCGSTAB; two applications of the operator an iteration."""
+        s = self.system.state
+        comm = self.system.comm
+        kind, n = s.kind, s.n_owned
+        r, shadow, p, v = self.vector("r"), self.vector("shadow"), self.vector("p"), self.vector("v")
+        y, t = self.vector("y"), self.vector("t")
+        target = self.tolerance * rhs_norm
+        self._shifted(theta_dt, x, v)
+        combine(r, rhs, -1.0, v, kind, n)
+        residual = self._norm(r)
+        if residual <= target:
+            return 0, residual
+        combine(shadow, r, 0.0, r, kind, n)
+        p[:] = 0.0
+        v[:] = 0.0
+        rho = alpha = omega = 1.0
+        for k in range(1, self.max_iterations + 1):
+            rho_next = float(comm.sum(fluid_dot(shadow, r, kind, n)))
+            if rho_next == 0.0 or not math.isfinite(rho_next):
+                return k, math.inf
+            beta = (rho_next / rho) * (alpha / omega)
+            combine3(p, r, beta, p, -beta * omega, v, kind, n)
+            precondition(y, p, self.diagonal, theta_dt, kind, n)
+            self._shifted(theta_dt, y, v)
+            shadow_v = float(comm.sum(fluid_dot(shadow, v, kind, n)))
+            if shadow_v == 0.0 or not math.isfinite(shadow_v):
+                return k, math.inf
+            alpha = rho_next / shadow_v
+            combine(x, x, alpha, y, kind, n)
+            combine(r, r, -alpha, v, kind, n)
+            residual = self._norm(r)
+            if residual <= target:
+                return k, residual
+            precondition(y, r, self.diagonal, theta_dt, kind, n)
+            self._shifted(theta_dt, y, t)
+            tr, tt = (float(x_) for x_ in comm.sum(np.array([fluid_dot(t, r, kind, n), fluid_dot(t, t, kind, n)])))
+            if tt == 0.0 or not math.isfinite(tt):
+                return k, math.inf
+            omega = tr / tt
+            combine(x, x, omega, y, kind, n)
+            combine(r, r, -omega, t, kind, n)
+            residual = self._norm(r)
+            if residual <= target:
+                return k, residual
+            if omega == 0.0:
+                return k, residual
+            rho = rho_next
+        return self.max_iterations, residual
+
+    # ---------------------------------------------------------------- diagnostics
+
+    def start_step(self) -> None:
+        """A step begins: its solves' count and residual start afresh."""
+        self.step_iterations = 0
+        self.step_residual = 0.0
+
+    def take_row(self) -> dict:
+        """The diagnostics columns since the last row: mean iterations a solve, the largest relative residual."""
+        out = {"viscous_iterations": self.rows_iterations / self.rows_solves if self.rows_solves else 0.0,
+               "viscous_residual": self.rows_residual}
+        self.rows_iterations = self.rows_solves = 0
+        self.rows_residual = 0.0
+        return out
+
+
+DIAGNOSTICS_COLUMNS = [("viscous_iterations", "1"), ("viscous_residual", "1")]

@@ -1,0 +1,157 @@
+"""The solvent's viscous acceleration as an operator on the velocity, and the vector kernels of the Krylov
+solvers that invert I - theta dt of it (csph.engine.viscous_solve, time.viscosity: implicit).
+
+The operator is the rates loop of csph.sph.pair_rates with every term but the solvent's removed at compile
+time (no pressure, artificial viscosity, continuity or body force), so the implicit solve inverts exactly
+the viscous term an explicit run adds:
+- morris: one pass, Morris et al.'s Laplacian;
+- stress: the velocity gradient of fluid and wall rows, eta (L + L^T) (csph.sph.passes.newtonian_stress),
+  then its divergence (paper eq. 17);
+- split: the velocity gradient, then Morris's Laplacian plus div(eta L^T).
+Walls enter with their ghost velocity (csph.sph.wall_values), inlet reserves with their own.
+
+The vector kernels work on the fluid rows of the first n rows; the other rows are left as they are (the
+solver keeps them at zero in the vectors the operator reads, so that it is linear there).
+"""
+
+from __future__ import annotations
+
+import numba as nb
+
+from csph.physics.kernels import gradient_factor_of, gradient_scale, kernel_factor
+from csph.sph.compile import FASTMATH
+from csph.sph.kinds import FLUID
+from csph.sph.loop_options import DIFFUSION_NONE, VISCOSITY_MORRIS, VISCOSITY_SPLIT, VISCOSITY_STRESS, LoopOptions
+from csph.sph.pair_rates import RatePass, rate_pass_kernel
+from csph.sph.pair_terms import morris_viscosity_factor, pair_geometry
+
+
+def operator_passes(options: LoopOptions, viscous_form: int):
+    """(gradient pass or None, momentum pass) of the viscous operator for `viscous_form` (VISCOSITY_*),
+    compiled for the run's dimension, periodicity and gradient scheme."""
+    o = options.check()
+    if viscous_form == VISCOSITY_MORRIS:
+        # Morris's term takes the plain kernel gradient on every branch
+        return None, rate_pass_kernel(RatePass(o.dim, o.periodic, False, DIFFUSION_NONE, False, False, False, True,
+                                               False, False, True, False, False))
+    if viscous_form not in (VISCOSITY_STRESS, VISCOSITY_SPLIT):
+        raise ValueError(f"no viscous operator for the viscous form {viscous_form}")
+    gradient = rate_pass_kernel(RatePass(o.dim, o.periodic, o.corrected_gradient, DIFFUSION_NONE, False, True, True,
+                                         False, False, False, False, False, False))
+    split = viscous_form == VISCOSITY_SPLIT
+    momentum = rate_pass_kernel(RatePass(o.dim, o.periodic, o.corrected_gradient, DIFFUSION_NONE, False, False, False,
+                                         True, not split, False, split, split, False))
+    return gradient, momentum
+
+
+@nb.njit(cache=True, parallel=True, fastmath=FASTMATH)
+def morris_diagonal(position, density, mass, kind, start, index, n, h, period, inverse_period, three, with_period,
+                    dynamic_viscosity, diagonal):
+    """diagonal[i] = -sum_j 2 eta m_j F / (rho_i rho_j) over every neighbour j of fluid row i: minus the
+    diagonal of Morris's operator (a wall's ghost velocity taken as given), the Jacobi preconditioner's
+    scale for every viscous form."""
+    w0 = kernel_factor(3 if three else 2, h)
+    f_scale = gradient_scale(w0, h)
+    inv_h = 1.0 / h
+    two_eta = 2.0 * dynamic_viscosity
+    for i in nb.prange(n):
+        diagonal[i] = 0.0
+        if kind[i] != FLUID:
+            continue
+        rho_i = density[i]
+        total = 0.0
+        for s in range(start[i], start[i + 1]):
+            j = index[s]
+            _, _, _, _, _, t = pair_geometry(position, i, j, three, with_period, period, inverse_period, inv_h)
+            total -= morris_viscosity_factor(two_eta, mass[j] * gradient_factor_of(t, f_scale), rho_i, density[j])
+        diagonal[i] = total
+
+
+@nb.njit(cache=True, parallel=True)
+def fluid_dot(a, b, kind, n):
+    """sum over fluid rows i < n of a_i . b_i."""
+    total = 0.0
+    dim = a.shape[1]
+    for i in nb.prange(n):
+        if kind[i] == FLUID:
+            row = 0.0
+            for d in range(dim):
+                row += float(a[i, d]) * float(b[i, d])
+            total += row
+    return total
+
+
+@nb.njit(cache=True, parallel=True)
+def mass_dot(a, b, mass, kind, n):
+    """sum over fluid rows i < n of m_i a_i . b_i: the inner product in which Morris's operator without
+    walls is symmetric."""
+    total = 0.0
+    dim = a.shape[1]
+    for i in nb.prange(n):
+        if kind[i] == FLUID:
+            row = 0.0
+            for d in range(dim):
+                row += float(a[i, d]) * float(b[i, d])
+            total += float(mass[i]) * row
+    return total
+
+
+@nb.njit(cache=True, parallel=True)
+def combine(out, a, alpha, b, kind, n):
+    """out = a + alpha b on fluid rows (out may be a or b)."""
+    dim = a.shape[1]
+    for i in nb.prange(n):
+        if kind[i] == FLUID:
+            for d in range(dim):
+                out[i, d] = a[i, d] + alpha * b[i, d]
+
+
+@nb.njit(cache=True, parallel=True)
+def combine3(out, a, alpha, b, beta, c, kind, n):
+    """out = a + alpha b + beta c on fluid rows (out may be any of them)."""
+    dim = a.shape[1]
+    for i in nb.prange(n):
+        if kind[i] == FLUID:
+            for d in range(dim):
+                out[i, d] = a[i, d] + alpha * b[i, d] + beta * c[i, d]
+
+
+@nb.njit(cache=True, parallel=True)
+def precondition(out, a, diagonal, theta_dt, kind, n):
+    """out = a / (1 + theta dt diagonal) on fluid rows: Jacobi for I - theta dt (the operator)."""
+    dim = a.shape[1]
+    for i in nb.prange(n):
+        if kind[i] == FLUID:
+            scale = 1.0 / (1.0 + theta_dt * diagonal[i])
+            for d in range(dim):
+                out[i, d] = a[i, d] * scale
+
+
+@nb.njit(cache=True, parallel=True)
+def fluid_part(out, source, kind, n, keep_others):
+    """out = source on fluid rows; on the other rows zero, or with keep_others source too (the affine
+    part of the operator: walls' and reserves' own velocities, the fluid at rest)."""
+    dim = source.shape[1]
+    for i in nb.prange(n):
+        fluid = kind[i] == FLUID
+        for d in range(dim):
+            if keep_others:
+                out[i, d] = 0.0 if fluid else source[i, d]
+            else:
+                out[i, d] = source[i, d] if fluid else 0.0
+
+
+@nb.njit(cache=True, parallel=True)
+def largest_change(velocity, velocity_start, kind, n):
+    """max over fluid rows of |u_i - u0_i|^2."""
+    largest = 0.0
+    dim = velocity.shape[1]
+    for i in nb.prange(n):
+        if kind[i] == FLUID:
+            s = 0.0
+            for d in range(dim):
+                du = float(velocity[i, d]) - float(velocity_start[i, d])
+                s += du * du
+            largest = max(largest, s)
+    return largest
+
