@@ -23,9 +23,9 @@ def by_id(sim):
     return {name: getattr(s, name)[order] for name in ("position", "velocity", "density", "kind", "mass")}
 
 
-@pytest.mark.parametrize("which", ["slot_inlet", "slot_inlet_float32", "slot_inlet_extrapolated", "xpp_csph_channel",
-                                   "xpp_csph_channel_log_conformation", "xpp_csph_channel_extrapolated",
-                                   "moving_gate"])
+@pytest.mark.parametrize("which", ["slot_inlet", "slot_inlet_float32", "slot_inlet_extrapolated", "slot_inlet_implicit",
+                                   "xpp_csph_channel", "xpp_csph_channel_log_conformation",
+                                   "xpp_csph_channel_extrapolated", "xpp_csph_channel_implicit", "moving_gate"])
 def test_restored_run_is_bit_identical(tmp_path, which):
     if which.startswith("slot_inlet"):
         data = slot_case()  # inflow appends particles and turns reserves into fluid
@@ -33,6 +33,8 @@ def test_restored_run_is_bit_identical(tmp_path, which):
             data.setdefault("scheme", {})["precision"] = "float32"
         if which.endswith("extrapolated"):
             data["time"]["integrator"] = "extrapolated_midpoint"  # its rate history crosses the checkpoint
+        if which.endswith("implicit"):
+            data["time"]["viscosity"] = "implicit"  # the solves restart from the same guesses
         case = loaded(data).case
     elif which == "moving_gate":
         # the gate starts and stops after the checkpoint (60 steps are about 3 ms)
@@ -40,12 +42,14 @@ def test_restored_run_is_bit_identical(tmp_path, which):
                                                          "walls.1.motion={velocity: [0.0, 2.0], start: 0.0018, end: 0.0025}"]).case
     else:
         form = "log_conformation" if which.endswith("log_conformation") else "direct"
-        integrator = "extrapolated_midpoint" if which.endswith("extrapolated") else "predictor_corrector"
+        integrator = "extrapolated_midpoint" if which.endswith(("extrapolated", "implicit")) else "predictor_corrector"
+        # the implicit one: the stress form's operator, with the extrapolated midpoint
+        viscosity = ["time.viscosity=implicit", "scheme.viscous_form=stress"] if which.endswith("implicit") else []
         case = load_case(CASES / "poiseuille_xpp.yaml", ["particles.spacing=1e-4", "domain.max=[1.2e-3, 1.0e-3]",
                                                          "fluid_blocks.0.max=[1.2e-3, 1.0e-3]",
                                                          "scheme.particle_shifting.form=fickian",
                                                          f"scheme.polymer_stress_form={form}",
-                                                         f"time.integrator={integrator}"]).case
+                                                         f"time.integrator={integrator}", *viscosity]).case
     # 200 steps of the slot (3 ms) hold two layer releases with their top-ups, across the checkpoint
     steps = 200 if which.startswith("slot_inlet") else 60
     if which == "moving_gate":

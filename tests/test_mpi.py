@@ -106,7 +106,24 @@ CONTRACT = {
 }
 
 
-CONTRACT_STEPS = {"slot_inlet": 200, "slot_inlet_split": 200, "slot_inlet_extrapolated": 200}  # else 60
+# implicit viscosity (time.viscosity: implicit): the solver's inner products are reductions, so each rank count
+# sums them in its own order; the particles agree to the solver's tolerance, set tight here
+IMPLICIT = ["time.viscosity=implicit", "time.viscous_tolerance=1e-10"]
+CONTRACT.update({
+    # conjugate gradients: no walls
+    "taylor_green_implicit": (CASES / "taylor_green.yaml", ["particles.spacing=0.04", *IMPLICIT]),
+    # BiCGSTAB over walls' ghost velocities, reserves and released fluid
+    "slot_inlet_implicit": (None, IMPLICIT),
+    # the stress form's operator (two passes, its stress in the halo) with XPP, CSPH and the extrapolated midpoint
+    "xpp_csph_walls_implicit": (CASES / "poiseuille_xpp.yaml", ["particles.spacing=5e-5", "domain.max=[1.2e-3, 1.0e-3]",
+                                                                "fluid_blocks.0.max=[1.2e-3, 1.0e-3]",
+                                                                "scheme.viscous_form=stress",
+                                                                "time.integrator=extrapolated_midpoint", *IMPLICIT]),
+})
+IMPLICIT_TOLERANCE = 1e-8
+
+CONTRACT_STEPS = {"slot_inlet": 200, "slot_inlet_split": 200, "slot_inlet_extrapolated": 200,
+                  "slot_inlet_implicit": 200}  # else 60
 SHIPPED_STEPS = 64  # every coarse inlet case has released fluid by then (the STL mould's slow nozzle after 48)
 
 
@@ -155,12 +172,13 @@ def test_one_two_and_three_ranks_give_the_same_particles(contract_runs, name):
         if ranks > 1:
             log = (out / "run.log").read_text()
             assert f"{ranks} MPI ranks" in log
-            assert_one_reduction_per_step(log, out, inflow=inflow)
+            if not name.endswith("implicit"):  # the solver reduces its inner products
+                assert_one_reduction_per_step(log, out, inflow=inflow)
     assert runs[1]["step"] == steps
     if inflow:
         assert np.count_nonzero(runs[1]["kind"] == 0) > np.count_nonzero(runs[1]["kind"] == 2)  # fluid released
     for ranks in (2, 3):
-        assert_same_particles(runs[1], runs[ranks])
+        assert_same_particles(runs[1], runs[ranks], IMPLICIT_TOLERANCE if name.endswith("implicit") else TOLERANCE)
 
 
 @pytest.mark.parametrize("name", [p.stem for p in SHIPPED])
