@@ -57,6 +57,8 @@ COARSE: dict[str, list[str]] = {
                     "inlets.0.centre=[0.006, 0.006, 0.02]", "inlets.0.diameter=0.006"],
     "jet_coiling_xpp": ["particles.spacing=0.002", "walls.0.max=[0.012, 0.012, 0.02]",
                         "inlets.0.centre=[0.006, 0.006, 0.02]", "inlets.0.diameter=0.006"],
+    "jet_coiling_melt": ["particles.spacing=0.002", "walls.0.max=[0.012, 0.012, 0.02]",
+                         "inlets.0.centre=[0.006, 0.006, 0.02]", "inlets.0.diameter=0.006"],
     "two_inlet": ["particles.spacing=0.002", "walls.0.max=[0.024, 0.012, 0.02]", "inlets.0.centre=[0.006, 0.006, 0.02]",
                   "inlets.1.centre=[0.018, 0.006, 0.02]", "inlets.0.diameter=0.006", "inlets.1.diameter=0.006"],
     "two_inlet_newtonian": ["particles.spacing=0.002", "walls.0.max=[0.024, 0.012, 0.02]",
