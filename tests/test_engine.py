@@ -266,8 +266,9 @@ def test_the_walls_past_the_active_rows_change_nothing(monkeypatch):
 
 
 def test_wall_polymer_stress_is_the_shepard_average_of_eq_35():
+    from csph.sph.groups import KernelSupport, NeighbourRows
     from csph.sph.loop_options import LoopOptions
-    from csph.sph.wall_values import wall_values_kernel
+    from csph.sph.wall_values import WallFields, WallParameters, WallValues, wall_values_kernel
     from tests.helpers import particle_set
 
     s = particle_set(2, False)
@@ -277,9 +278,11 @@ def test_wall_polymer_stress_is_the_shepard_average_of_eq_35():
     fluid_tau = tau.copy()
     pressure = s["pressure"].copy()
     ghost = np.zeros_like(s["velocity"])
-    wall_values_kernel(LoopOptions(2, polymer=True))(s["position"], s["velocity"], pressure, s["density"], tau, s["kind"],
-                                       s["nl"].start, s["nl"].index, n, s["h"], np.zeros(2), np.zeros(2), 7.0,
-                                       np.zeros(2), False, ghost)
+    wall_values_kernel(LoopOptions(2, polymer=True))(
+        WallFields(s["position"], s["velocity"], s["density"], s["kind"]),
+        NeighbourRows(s["nl"].start, s["nl"].index, n), KernelSupport(s["h"], np.zeros(2), np.zeros(2)),
+        WallParameters(7.0, np.zeros(2), False),
+        WallValues(pressure, ghost, tau))
     r = np.linalg.norm(s["position"][:, None] - s["position"][None], axis=-1)
     w = np.where((r < 2 * s["h"]) & (s["kind"][None, :] == 0), 2 * s["h"] - r, 0.0)
     np.fill_diagonal(w, 0.0)

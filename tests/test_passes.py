@@ -228,7 +228,8 @@ FUSED_VARIANTS = [
 def test_fused_fluid_rates(dim, periodic, diffusion, av, laplacian):
     """The fused Newtonian loop gives the density rate and acceleration of the separate references."""
     from csph.sph.loop_options import VISCOSITY_MORRIS, VISCOSITY_NONE, LoopOptions
-    from csph.sph.pair_rates import NeighbourRows, PairFields, PairParameters, PairRates, fused_rates_kernel
+    from csph.sph.pair_rates import (KernelSupport, NeighbourRows, PairFields, PairParameters, PairRates,
+                                     fused_rates_kernel)
 
     s = particle_set(dim, periodic)
     n = len(s["kind"])
@@ -250,8 +251,8 @@ def test_fused_fluid_rates(dim, periodic, diffusion, av, laplacian):
                                             VISCOSITY_MORRIS if laplacian else VISCOSITY_NONE))
     kernel(PairFields(s["position"], s["velocity"], no_slip, s["density"], s["pressure"], s["mass"], s["kind"], dgrad,
                       np.zeros((0, 0)), np.zeros((0, dim * dim)), np.zeros((0, dim * dim)), np.zeros(0, bool)),
-           NeighbourRows(s["nl"].start, s["nl"].index, n),
-           PairParameters(s["h"], period, inverse, 0.1, 30.0, chi, 1.0, 0.5, eta, body),
+           NeighbourRows(s["nl"].start, s["nl"].index, n), KernelSupport(s["h"], period, inverse),
+           PairParameters(0.1, 30.0, chi, 1.0, 0.5, eta, body),
            PairRates(drho, acc, np.zeros((0, dim * dim))))
     _, drho_ref = ref.velocity_gradient_and_density_rate(
         s["position"], s["velocity"], ghost, s["density"], s["mass"], s["kind"], s["h"], s["box"], per,
@@ -295,8 +296,9 @@ def test_neighbour_list_holds_reserve_particles_but_not_their_outside_count(dim)
 def test_boundary_rows_may_list_only_their_fluid_neighbours(dim, periodic):
     """With boundary_fluid_only, wall and reserve rows hold exactly their fluid neighbours, fluid rows all of
     theirs, and the walls' pressure and ghost velocity (the only pass that reads wall rows) are unchanged."""
+    from csph.sph.groups import KernelSupport, NeighbourRows
     from csph.sph.loop_options import LoopOptions
-    from csph.sph.wall_values import wall_values_kernel
+    from csph.sph.wall_values import WallFields, WallParameters, WallValues, wall_values_kernel
 
     s = particle_set(dim, periodic)
     kind = s["kind"].copy()
@@ -318,8 +320,9 @@ def test_boundary_rows_may_list_only_their_fluid_neighbours(dim, periodic):
     for nl in (full, pruned):
         pressure = s["pressure"].copy()
         ghost = np.zeros_like(s["velocity"])
-        kernel(s["position"], s["velocity"], pressure, s["density"], np.zeros((0, 0, 0)), kind, nl.start, nl.index,
-               n, s["h"], full.grid.period, full.grid.inverse_period, 0.0, np.zeros(dim), True, ghost)
+        kernel(WallFields(s["position"], s["velocity"], s["density"], kind), NeighbourRows(nl.start, nl.index, n),
+               KernelSupport(s["h"], full.grid.period, full.grid.inverse_period),
+               WallParameters(0.0, np.zeros(dim), True), WallValues(pressure, ghost, np.zeros((0, 0, 0))))
         out.append((pressure, ghost))
     np.testing.assert_allclose(out[1][0], out[0][0], rtol=1e-13, atol=1e-12)
     np.testing.assert_allclose(out[1][1], out[0][1], rtol=1e-13, atol=1e-12)
@@ -331,7 +334,8 @@ def test_wall_rows_far_from_the_fluid_are_empty_and_near_walls_keep_their_gradie
     neighbour where some fluid lies within the search radius and nothing elsewhere, and the walls' velocity
     gradient, where fluid reads it, is that of the complete list."""
     from csph.sph.loop_options import VISCOSITY_STRESS, LoopOptions
-    from csph.sph.pair_rates import NeighbourRows, PairFields, PairParameters, PairRates, gradient_pass_kernel
+    from csph.sph.pair_rates import (KernelSupport, NeighbourRows, PairFields, PairParameters, PairRates,
+                                     gradient_pass_kernel)
 
     s = particle_set(dim, periodic)
     position = s["position"]
@@ -361,9 +365,8 @@ def test_wall_rows_far_from_the_fluid_are_empty_and_near_walls_keep_their_gradie
         kernel(PairFields(position, s["velocity"], s["velocity"], s["density"], np.zeros(0), s["mass"], kind,
                           np.zeros((0, dim)), np.zeros((0, 0)), gradient, np.zeros((0, dim * dim)),
                           np.zeros(0, dtype=np.bool_)),
-               NeighbourRows(start, index, n),
-               PairParameters(s["h"], nl.grid.period, nl.grid.inverse_period, 0.0, 30.0, 0.0, 0.0, 0.0, 0.0,
-                              np.zeros(dim)),
+               NeighbourRows(start, index, n), KernelSupport(s["h"], nl.grid.period, nl.grid.inverse_period),
+               PairParameters(0.0, 30.0, 0.0, 0.0, 0.0, 0.0, np.zeros(dim)),
                PairRates(np.zeros(n), np.zeros((0, dim)), gradient))
         out.append(gradient)
     read = np.zeros(n, dtype=bool)  # rows some fluid particle reads: fluid, and walls in a fluid's support
@@ -403,7 +406,8 @@ def test_spatial_order_sorts_by_cell_and_keeps_every_particle():
 
 @pytest.mark.parametrize("dim,periodic", nojit_2d(CASES))
 def test_shifting_displacement(dim, periodic):
-    from csph.sph.shifting import shifting_displacement
+    from csph.sph.groups import KernelSupport, NeighbourRows, Particles
+    from csph.sph.shifting import ShiftingParameters, shifting_displacement
 
     s = particle_set(dim, periodic)
     n = len(s["kind"])
@@ -415,9 +419,9 @@ def test_shifting_displacement(dim, periodic):
     # the particles the test leaves out at the set's edges are shifted too
     for max_shift, detect in ((1.0, True), (0.002, True), (1.0, False)):
         shift = np.zeros((n, dim))
-        shifting_displacement(s["position"], s["density"], s["mass"], s["kind"], s["nl"].start, s["nl"].index, n,
-                              s["h"], d0, period, inverse, 1e-3, 0.2, max_shift, dim - 0.5 if detect else -np.inf,
-                              shift)
+        shifting_displacement(Particles(s["position"], s["density"], s["mass"], s["kind"]),
+                              NeighbourRows(s["nl"].start, s["nl"].index, n), KernelSupport(s["h"], period, inverse),
+                              ShiftingParameters(d0, 1e-3, 0.2, max_shift, dim - 0.5 if detect else -np.inf), shift)
         want = ref.shifting_displacement(s["position"], s["density"], s["mass"], s["kind"], s["h"], d0, s["box"],
                                          s["per"], 1e-3, 0.2, max_shift, detect)
         unshifted = np.all(want == 0, axis=1) & (s["kind"] == 0)
@@ -430,7 +434,8 @@ def test_shift_correction_carries_linear_fields_to_the_new_positions(dim, period
     """Velocity, density and polymer stress that are linear in space take their values at the shifted
     positions (to round-off), next to the walls too, where the fluid-only support is cut; without the
     correction they are off by |delta_r| |grad phi|."""
-    from csph.sph.shifting import apply_field_increments, shifted_field_increments
+    from csph.sph.groups import KernelSupport, NeighbourRows, Particles
+    from csph.sph.shifting import CarriedFields, FieldIncrements, apply_field_increments, shifted_field_increments
 
     s = particle_set(dim, periodic)
     n = len(s["kind"])
@@ -458,8 +463,9 @@ def test_shift_correction_carries_linear_fields_to_the_new_positions(dim, period
     shift = rng.uniform(-0.01, 0.01, size=(n, dim)) * (fluid & inner)[:, None]
     shift[np.flatnonzero(fluid)[::5]] = 0.0  # unshifted particles keep their values
     du, drho, dtau = np.zeros_like(velocity), np.zeros(n), np.zeros_like(polymer)
-    shifted_field_increments(x, density, s["mass"], s["kind"], s["nl"].start, s["nl"].index, n, s["h"], period,
-                             inverse, shift, velocity, polymer, du, drho, dtau)
+    shifted_field_increments(Particles(x, density, s["mass"], s["kind"]),
+                             NeighbourRows(s["nl"].start, s["nl"].index, n), KernelSupport(s["h"], period, inverse),
+                             CarriedFields(shift, velocity, polymer), FieldIncrements(du, drho, dtau))
     before = velocity.copy()
     apply_field_increments(velocity, density, polymer, du, drho, dtau, n, np.zeros(0))
     moved = x + shift
@@ -497,7 +503,8 @@ def test_shift_correction_of_the_direct_stress_keeps_the_conformation_positive(d
 # --- kernel-gradient correction (paper eq. 24) and CSPH (28) -----------------------------------
 
 def corrections(s, mode, completeness=0.95, conditioning=0.0, walls_are_boundary=True):
-    from csph.sph.correction import correction_matrices
+    from csph.sph.correction import CorrectionParameters, correction_matrices
+    from csph.sph.groups import KernelSupport, NeighbourRows, Particles
 
     n, dim = s["position"].shape
     extent = np.full(dim, 0.9)
@@ -505,8 +512,10 @@ def corrections(s, mode, completeness=0.95, conditioning=0.0, walls_are_boundary
     inverse = np.where(s["per"], 1 / extent, 0.0)
     correction = np.zeros((n, dim * dim))
     corrected = np.zeros(n, bool)
-    correction_matrices(s["position"], s["density"], s["mass"], s["kind"], s["nl"].start, s["nl"].index, n, s["h"],
-                        period, inverse, mode, completeness, conditioning, walls_are_boundary, correction, corrected)
+    correction_matrices(Particles(s["position"], s["density"], s["mass"], s["kind"]),
+                        NeighbourRows(s["nl"].start, s["nl"].index, n), KernelSupport(s["h"], period, inverse),
+                        CorrectionParameters(mode, completeness, conditioning, walls_are_boundary), correction,
+                        corrected)
     return correction, corrected
 
 
@@ -533,7 +542,8 @@ def test_correction_matrices_and_the_csph_criterion(dim, periodic):
 def test_correction_loop_with_the_density_gradient_gives_both(dim, periodic):
     """The fused loop of a corrected run with delta-SPH: the same matrices and branch flags as the plain
     correction loop, and the density gradient of the separate pass (itself checked against the reference)."""
-    from csph.sph.correction import GRADIENT_CSPH, correction_kernel
+    from csph.sph.correction import GRADIENT_CSPH, CorrectionMatrices, CorrectionParameters, correction_kernel
+    from csph.sph.groups import KernelSupport, NeighbourRows, Particles
     from csph.sph.loop_options import DIFFUSION_DELTA, LoopOptions
 
     s = particle_set(dim, periodic)
@@ -550,8 +560,9 @@ def test_correction_loop_with_the_density_gradient_gives_both(dim, periodic):
     corrected = np.zeros(n, bool)
     gradient = np.full_like(s["position"], np.nan)
     fused = correction_kernel(LoopOptions(dim, bool(np.any(s["per"])), True, DIFFUSION_DELTA))
-    fused(s["position"], density, s["mass"], s["kind"], s["nl"].start, s["nl"].index, n, s["h"], period, inverse,
-          GRADIENT_CSPH, 0.95, 0.0, True, correction, corrected, gradient)
+    fused(Particles(s["position"], density, s["mass"], s["kind"]), NeighbourRows(s["nl"].start, s["nl"].index, n),
+          KernelSupport(s["h"], period, inverse), CorrectionParameters(GRADIENT_CSPH, 0.95, 0.0, True),
+          CorrectionMatrices(correction, corrected, gradient))
     assert np.array_equal(corrected, want_corrected)
     np.testing.assert_allclose(correction, want_correction, rtol=1e-12, atol=1e-12 * np.abs(want_correction).max())
     assert np.abs(want_gradient).max() > 0
@@ -663,7 +674,8 @@ def test_fused_stress_loop_matches_the_references(dim, periodic, corrected_gradi
     none), artificial and Morris viscosity, on fluid rows."""
     from csph.sph.correction import GRADIENT_CSPH
     from csph.sph.loop_options import DIFFUSION_DELTA, VISCOSITY_MORRIS, LoopOptions
-    from csph.sph.pair_rates import NeighbourRows, PairFields, PairParameters, PairRates, fused_rates_kernel
+    from csph.sph.pair_rates import (KernelSupport, NeighbourRows, PairFields, PairParameters, PairRates,
+                                     fused_rates_kernel)
 
     s = particle_set(dim, periodic)
     n = len(s["kind"])
@@ -694,8 +706,8 @@ def test_fused_stress_loop_matches_the_references(dim, periodic, corrected_gradi
                                             polymer=with_stress))
     kernel(PairFields(s["position"], s["velocity"], ghost, s["density"], s["pressure"], s["mass"], s["kind"],
                       density_gradient, stress, np.zeros((0, dim * dim)), correction, corrected),
-           NeighbourRows(s["nl"].start, s["nl"].index, n),
-           PairParameters(s["h"], period, inverse, 0.1, 30.0, 0.1, 1.0, 0.5, 0.02, body),
+           NeighbourRows(s["nl"].start, s["nl"].index, n), KernelSupport(s["h"], period, inverse),
+           PairParameters(0.1, 30.0, 0.1, 1.0, 0.5, 0.02, body),
            PairRates(drho, acc, L))
     L_ref, drho_ref = ref.velocity_gradient_and_density_rate(
         s["position"], s["velocity"], ghost, s["density"], s["mass"], s["kind"], s["h"], s["box"], s["per"],

@@ -10,16 +10,18 @@ from csph.parallel.serial import SerialCommunicator
 from csph.physics.eos import rest_pressure, update_pressure
 from csph.physics.rheology import stress_components
 from csph.sph import passes, polymer
-from csph.sph.correction import GRADIENT_TSPH, correction_kernel
+from csph.sph.correction import GRADIENT_TSPH, CorrectionMatrices, CorrectionParameters, correction_kernel
 from csph.sph.density_gradient import density_gradient_kernel
+from csph.sph.groups import KernelSupport, NeighbourRows, Particles
 from csph.sph.loop_options import (DIFFUSION_DELTA, VISCOSITY_MORRIS, VISCOSITY_NONE, VISCOSITY_SPLIT,
                                    VISCOSITY_STRESS, LoopOptions)
-from csph.sph.pair_rates import (NeighbourRows, PairFields, PairParameters, PairRates, fused_rates_kernel,
-                                 gradient_pass_kernel, momentum_pass_kernel)
-from csph.sph.wall_values import wall_values_kernel
+from csph.sph.pair_rates import (PairFields, PairParameters, PairRates, fused_rates_kernel, gradient_pass_kernel,
+                                 momentum_pass_kernel)
+from csph.sph.wall_values import WallFields, WallParameters, WallValues, wall_values_kernel
 from csph.sph.neighbours import NeighbourGrid, NeighbourList
 from csph.sph.kinds import FLUID, RESERVE, WALL
-from csph.sph.shifting import apply_field_increments, apply_shift, shifted_field_increments, shifting_displacement
+from csph.sph.shifting import (CarriedFields, FieldIncrements, ShiftingParameters, apply_field_increments,
+                               apply_shift, shifted_field_increments, shifting_displacement)
 
 
 _NO_POLYMER = np.zeros((0, 0, 0))
@@ -161,9 +163,10 @@ class System:
         nl = self.refresh_neighbours()
         self.comm.exchange_halo(s, ("position", "density"), moving_only=True)
         n = self.active_rows
-        shifting_displacement(s.position, s.density, s.mass, s.kind, nl.start, nl.index, n, o.h, o.spacing,
-                              self.grid.period, self.grid.inverse_period, o.shifting_coefficient * o.h * speed * dt,
-                              o.shifting_anticlumping, o.shifting_max, o.shifting_surface_divergence, s.shift)
+        shifting_displacement(self._particles(), NeighbourRows(nl.start, nl.index, n), self._support(),
+                              ShiftingParameters(o.spacing, o.shifting_coefficient * o.h * speed * dt,
+                                                 o.shifting_anticlumping, o.shifting_max,
+                                                 o.shifting_surface_divergence), s.shift)
         if o.shifting_corrects_fields:
             self._correct_shifted_fields(nl)
         apply_shift(s.position, s.shift, s.kind, n, self.grid.lower, self.grid.box_length, self.periodic)
@@ -184,9 +187,8 @@ class System:
                                       np.zeros((rows,) + polymer.shape[1:], dtype=polymer.dtype)
                                       if polymer.shape[0] else _NO_POLYMER)
         du, drho, dpolymer = self._shift_increments
-        shifted_field_increments(s.position, s.density, s.mass, s.kind, nl.start, nl.index, n, o.h,
-                                 self.grid.period, self.grid.inverse_period, s.shift, s.velocity, polymer,
-                                 du, drho, dpolymer)
+        shifted_field_increments(self._particles(), NeighbourRows(nl.start, nl.index, n), self._support(),
+                                 CarriedFields(s.shift, s.velocity, polymer), FieldIncrements(du, drho, dpolymer))
         apply_field_increments(s.velocity, s.density, polymer, du, drho, dpolymer, n, self._shift_moduli)
         if o.viscoelastic and o.log_conformation:
             polymer.polymer_stress_from_log(s.log_conformation, o.mode_parameters, s.kind, n,
@@ -207,20 +209,20 @@ class System:
         self.comm.exchange_halo(s, ("position", "velocity", "density", "pressure")
                                 + (("polymer_stress",) if o.viscoelastic and self.has_walls else ()),
                                 moving_only=True)
+        rows = NeighbourRows(nl.start, nl.index, n)
         if self.has_walls:
-            self.wall_values(s.position, s.velocity, s.pressure, s.density,
-                             s.polymer_stress if o.viscoelastic else _NO_POLYMER, s.kind, nl.start, nl.index, n, o.h,
-                             self.grid.period, self.grid.inverse_period, self.rest_pressure, self.body_force,
-                             o.hydrostatic_wall, s.no_slip_velocity)
+            self.wall_values(WallFields(s.position, s.velocity, s.density, s.kind), rows, self._support(),
+                             WallParameters(self.rest_pressure, self.body_force, o.hydrostatic_wall),
+                             WallValues(s.pressure, s.no_slip_velocity,
+                                        s.polymer_stress if o.viscoelastic else _NO_POLYMER))
             self.comm.exchange_halo(s, ("pressure", "no_slip_velocity"))
         if o.diffusion_form == DIFFUSION_DELTA and not self.corrected_gradient:
-            self.density_gradient(s.position, s.density, s.mass, s.kind, nl.start, nl.index, n, o.h,
-                                  self.grid.period, self.grid.inverse_period, s.density_gradient)
+            self.density_gradient(self._particles(), rows, self._support(), s.density_gradient)
         if self.corrected_gradient:
-            self.correction_matrices(s.position, s.density, s.mass, s.kind, nl.start, nl.index, n, o.h,
-                                     self.grid.period, self.grid.inverse_period, o.gradient_mode, o.csph_completeness,
-                                     o.csph_conditioning, o.csph_walls_are_boundary, s.correction, s.corrected,
-                                     s.density_gradient)
+            self.correction_matrices(self._particles(), rows, self._support(),
+                                     CorrectionParameters(o.gradient_mode, o.csph_completeness, o.csph_conditioning,
+                                                          o.csph_walls_are_boundary),
+                                     CorrectionMatrices(s.correction, s.corrected, s.density_gradient))
         if o.diffusion_form == DIFFUSION_DELTA:
             self.comm.exchange_halo(s, ("density_gradient",), moving_only=True)  # zero on walls
         if o.viscoelastic:
@@ -231,6 +233,15 @@ class System:
             self._separate_pass_rates()
         self.evaluations += 1
 
+    def _particles(self) -> Particles:
+        """Positions, kinds and volumes of the current state (csph.sph.groups), as the kernel sums read them."""
+        s = self.state
+        return Particles(s.position, s.density, s.mass, s.kind)
+
+    def _support(self) -> KernelSupport:
+        """The smoothing length and the minimum image's periods of every pair loop (csph.sph.groups)."""
+        return KernelSupport(float(self.options.h), self.grid.period, self.grid.inverse_period)
+
     def _rate_arguments(self, extra_stress):
         """The argument groups of the rates loop (csph.sph.pair_rates) for the current state."""
         o = self.options
@@ -240,11 +251,10 @@ class System:
                             s.pressure, s.mass, s.kind, s.density_gradient, extra_stress, s.velocity_gradient,
                             s.correction, s.corrected)
         # the stress form carries the solvent in the extra stress, so the momentum pass adds no viscous term
-        parameters = PairParameters(float(o.h), self.grid.period, self.grid.inverse_period,
-                                    float(o.diffusion_coefficient), float(o.sound_speed), float(o.av_coefficient),
+        parameters = PairParameters(float(o.diffusion_coefficient), float(o.sound_speed), float(o.av_coefficient),
                                     float(o.av_alpha), float(o.av_beta),
                                     0.0 if self.stress_viscosity else float(o.dynamic_viscosity), self.body_force)
-        return (fields, NeighbourRows(nl.start, nl.index, self.active_rows), parameters,
+        return (fields, NeighbourRows(nl.start, nl.index, self.active_rows), self._support(), parameters,
                 PairRates(s.density_rate, s.acceleration, s.velocity_gradient))
 
     def _gradient_pass(self):

@@ -12,11 +12,16 @@ it:
 
 Well conditioned: det(A_i) >= `conditioning` * prod(diag A_i) (a Hadamard ratio, 1 for a diagonal
 A, 0 for a singular one); an ill-conditioned or singular A_i falls back to plain SPH.
+
+The loop takes its arrays in named groups of csph.sph.groups, `Particles` (positions, kinds and volumes),
+`NeighbourRows` and `KernelSupport`, and of its own: `CorrectionParameters` (the branch choice) and
+`CorrectionMatrices` (what it writes).
 """
 
 from __future__ import annotations
 
 import functools
+from typing import NamedTuple
 
 import numba as nb
 import numpy as np
@@ -30,6 +35,7 @@ from csph.physics.kernels import (
 )
 from csph.sph.compile import FASTMATH
 from csph.sph.density_gradient import renormalised_solve
+from csph.sph.groups import KernelSupport, NeighbourRows, Particles
 from csph.sph.kinds import FLUID, WALL
 from csph.sph.loop_options import DIFFUSION_DELTA, LoopOptions
 from csph.sph.pair_terms import add_renormalisation, pair_geometry
@@ -40,12 +46,31 @@ GRADIENT_CSPH = 2
 GRADIENT_CODES = {"tsph": GRADIENT_TSPH, "kgc": GRADIENT_KGC, "csph": GRADIENT_CSPH}
 
 
+class CorrectionParameters(NamedTuple):
+    """Which particles use the corrected gradient (scheme.gradient and the CSPH criterion)."""
+
+    mode: int  # GRADIENT_KGC or GRADIENT_CSPH
+    completeness: float  # the least kernel completeness of a CSPH interior particle
+    conditioning: float  # the least Hadamard ratio det(A_i) / prod(diag A_i)
+    walls_are_boundary: bool  # CSPH: a wall particle within the support makes a particle a boundary one
+
+
+class CorrectionMatrices(NamedTuple):
+    """What the loop writes for its rows."""
+
+    correction: np.ndarray  # (n, dim^2) A_i^{-1}, row-major; zero where not corrected
+    corrected: np.ndarray  # (n,) bool: the particle uses it
+    density_gradient: np.ndarray  # (n, dim) delta-SPH's renormalised gradient; not touched without delta-SPH
+
+
 def correction_kernel(options: LoopOptions):
     """correction_matrices compiled for the run's dimension and periodicity (the loop then vectorises).
 
     With delta-SPH diffusion the same traversal of the pairs also gives delta-SPH's renormalised density
-    gradient (csph.sph.density_gradient, the same sums over fluid neighbours) into `gradient`, so a
-    corrected run with delta-SPH reads its neighbours once for both; else `gradient` is not touched."""
+    gradient (csph.sph.density_gradient, the same sums over fluid neighbours) into
+    `matrices.density_gradient`, so a corrected run with delta-SPH reads its neighbours once for both; else
+    that array is not touched. Called as kernel(particles: Particles, neighbours: NeighbourRows,
+    support: KernelSupport, parameters: CorrectionParameters, matrices: CorrectionMatrices)."""
     options.check()
     return _correction_kernel(options.dim, bool(options.periodic), options.diffusion_form == DIFFUSION_DELTA)
 
@@ -57,13 +82,28 @@ def _correction_kernel(dim: int, periodic: bool, density_gradient: bool):
     delta = density_gradient
 
     @nb.njit(cache=True, parallel=True, fastmath=FASTMATH)
-    def correction_loop(position, density, mass, kind, start, index, n_owned, h, period, inverse_period, mode,
-                        completeness, conditioning, walls_are_boundary, correction, corrected, gradient):
-        """Fill correction[i] = A_i^{-1} and corrected[i] for the first n_owned particles (and gradient[i])."""
+    def correction_loop(particles, neighbours, support, parameters, matrices):
+        """Fill correction[i] = A_i^{-1} and corrected[i] for the rows visited (and density_gradient[i])."""
+        position = particles.position
+        density = particles.density
+        mass = particles.mass
+        kind = particles.kind
+        start = neighbours.start
+        index = neighbours.index
+        h = support.h
+        period = support.period
+        inverse_period = support.inverse_period
+        mode = parameters.mode
+        completeness = parameters.completeness
+        conditioning = parameters.conditioning
+        walls_are_boundary = parameters.walls_are_boundary
+        correction = matrices.correction
+        corrected = matrices.corrected
+        gradient = matrices.density_gradient
         w0 = kernel_factor(dim, h)
         inv_h = 1.0 / h
         f_scale = gradient_scale(w0, h)
-        for i in nb.prange(n_owned):
+        for i in nb.prange(neighbours.rows):
             corrected[i] = False
             for c in range(dim * dim):
                 correction[i, c] = 0.0
@@ -143,12 +183,12 @@ def _correction_kernel(dim: int, periodic: bool, density_gradient: bool):
     return correction_loop
 
 
-def correction_matrices(position, density, mass, kind, start, index, n_owned, h, period, inverse_period, mode,
-                        completeness, conditioning, walls_are_boundary, correction, corrected):
-    """Fill correction[i] = A_i^{-1} and corrected[i] for the first n_owned particles."""
-    kernel = correction_kernel(LoopOptions(position.shape[1], bool(np.any(period > 0)), corrected_gradient=True))
-    kernel(position, density, mass, kind, start, index, n_owned, h, period, inverse_period, mode, completeness,
-           conditioning, walls_are_boundary, correction, corrected, _NO_GRADIENT)
+def correction_matrices(particles: Particles, neighbours: NeighbourRows, support: KernelSupport,
+                        parameters: CorrectionParameters, correction, corrected):
+    """Fill correction[i] = A_i^{-1} and corrected[i] for the rows visited (without the density gradient)."""
+    kernel = correction_kernel(LoopOptions(particles.position.shape[1], bool(np.any(support.period > 0)),
+                                           corrected_gradient=True))
+    kernel(particles, neighbours, support, parameters, CorrectionMatrices(correction, corrected, _NO_GRADIENT))
 
 
 _NO_GRADIENT = np.zeros((0, 3))

@@ -9,6 +9,9 @@ nozzle) gives a zero gradient, so the delta-SPH term falls back to Molteni & Col
 The loop body has no data-dependent branch (the kernel clamped with max(2 - q, 0), walls weighted by 0,
 the branch-free minimum image), so LLVM vectorises it; it replaced a generic loop that cost more than
 the whole fused momentum loop on the paper's Table 1 drop (docs/performance.md).
+
+The loop takes its arrays in the named groups of csph.sph.groups, `Particles` (positions, kinds and
+volumes), `NeighbourRows` and `KernelSupport`, and writes the gradient into an (n, dim) array.
 """
 
 from __future__ import annotations
@@ -49,8 +52,8 @@ def renormalised_solve(three, m00, m01, m02, m11, m12, m22, b0, b1, b2):
 
 
 def density_gradient_kernel(options: LoopOptions):
-    """The pass for the run's dimension and periodicity; signature
-    (position, density, mass, kind, start, index, n_owned, h, period, inverse_period, gradient)."""
+    """The pass for the run's dimension and periodicity; called as
+    kernel(particles: Particles, neighbours: NeighbourRows, support: KernelSupport, gradient)."""
     return _density_gradient_kernel(options.check().dim, bool(options.periodic))
 
 
@@ -60,12 +63,20 @@ def _density_gradient_kernel(dim: int, periodic: bool):
     with_period = periodic
 
     @nb.njit(cache=True, parallel=True, fastmath=FASTMATH)
-    def density_gradient(position, density, mass, kind, start, index, n_owned, h, period, inverse_period,
-                         gradient):
+    def density_gradient(particles, neighbours, support, gradient):
+        position = particles.position
+        density = particles.density
+        mass = particles.mass
+        kind = particles.kind
+        start = neighbours.start
+        index = neighbours.index
+        h = support.h
+        period = support.period
+        inverse_period = support.inverse_period
         w0 = kernel_factor(dim, h)
         f_scale = gradient_scale(w0, h)
         inv_h = 1.0 / h
-        for i in nb.prange(n_owned):
+        for i in nb.prange(neighbours.rows):
             for d in range(dim):
                 gradient[i, d] = 0.0
             if kind[i] != FLUID:

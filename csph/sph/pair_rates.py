@@ -24,8 +24,9 @@ On the corrected branch (KGC / CSPH), fluid particles use A_i^{-1} x_ji W_ij in 
 continuity and the stress term; diffusion, artificial and Morris viscosity keep the plain gradient.
 
 The loop takes its arrays in named groups: `PairFields` (the particle state it reads), `NeighbourRows`
-(the list and how many rows to visit), `PairParameters` (numbers of the case) and `PairRates` (what it
-writes). A field a pass does not read may be any array of its type (an empty one).
+(the list and how many rows to visit) and `KernelSupport` (h and the minimum image's periods), both of
+csph.sph.groups, `PairParameters` (the other numbers of the case) and `PairRates` (what it writes). A field
+a pass does not read may be any array of its type (an empty one).
 """
 
 from __future__ import annotations
@@ -43,6 +44,7 @@ from csph.physics.kernels import (
     kernel_value_of,
 )
 from csph.sph.compile import FASTMATH
+from csph.sph.groups import KernelSupport, NeighbourRows  # noqa: F401  (re-exported)
 from csph.sph.kinds import FLUID, WALL
 from csph.sph.loop_options import (
     DIFFUSION_DELTA,
@@ -87,20 +89,9 @@ class PairFields(NamedTuple):
     corrected: np.ndarray  # (n,) bool: the particle uses it
 
 
-class NeighbourRows(NamedTuple):
-    """The neighbour list (csph.sph.neighbours) and the rows the loop visits."""
-
-    start: np.ndarray
-    index: np.ndarray
-    rows: int
-
-
 class PairParameters(NamedTuple):
     """The case's numbers the pair terms use."""
 
-    h: float
-    period: np.ndarray  # box length on periodic axes, 0 on open ones
-    inverse_period: np.ndarray
     diffusion_coefficient: float
     sound_speed: float
     av_coefficient: float
@@ -164,7 +155,7 @@ def momentum_pass_kernel(options: LoopOptions):
 
 @functools.lru_cache(maxsize=None)
 def rate_pass_kernel(work: RatePass):
-    """The loop compiled for one pass; called as kernel(fields, neighbours, parameters, rates)."""
+    """The loop compiled for one pass; called as kernel(fields, neighbours, support, parameters, rates)."""
     if work.dim not in (2, 3):
         raise ValueError(f"dimension must be 2 or 3, not {work.dim}")
     dim = work.dim
@@ -183,7 +174,7 @@ def rate_pass_kernel(work: RatePass):
     with_transpose = with_momentum and bool(work.transpose_viscosity)
 
     @nb.njit(cache=True, parallel=True, fastmath=FASTMATH)
-    def rate_pass(fields, neighbours, parameters, rates):
+    def rate_pass(fields, neighbours, support, parameters, rates):
         position = fields.position
         velocity = fields.velocity
         no_slip_velocity = fields.no_slip_velocity
@@ -198,9 +189,9 @@ def rate_pass_kernel(work: RatePass):
         corrected = fields.corrected
         start = neighbours.start
         index = neighbours.index
-        h = parameters.h
-        period = parameters.period
-        inverse_period = parameters.inverse_period
+        h = support.h
+        period = support.period
+        inverse_period = support.inverse_period
         viscosity = parameters.viscosity
         body_force = parameters.body_force
         density_rate = rates.density_rate

@@ -15,6 +15,7 @@ import numba as nb
 import numpy as np
 
 from csph.sph.density_gradient import density_gradient_kernel
+from csph.sph.groups import KernelSupport, Particles
 from csph.sph.kinds import FLUID, RESERVE, WALL  # noqa: F401  (re-exported)
 from csph.sph.loop_options import (  # noqa: F401  (re-exported)
     DIFFUSION_CODES,
@@ -31,7 +32,7 @@ from csph.sph.pair_rates import (
     RatePass,
     rate_pass_kernel,
 )
-from csph.sph.wall_values import wall_values_kernel
+from csph.sph.wall_values import WallFields, WallParameters, WallValues, wall_values_kernel
 
 
 def period_arrays(box_length, periodic):
@@ -64,8 +65,10 @@ def wall_extrapolation(position, velocity, pressure, density, kind, start, index
     `no_slip_velocity` are the particle's own velocity."""
     period, inverse_period = period_arrays(box_length, periodic)
     kernel = wall_values_kernel(LoopOptions(position.shape[1], bool(np.any(periodic))))
-    kernel(position, velocity, pressure, density, _NO_POLYMER, kind, start, index, n_owned, h, period,
-           inverse_period, rest_pressure, np.asarray(gravity, dtype=np.float64), hydrostatic, no_slip_velocity)
+    kernel(WallFields(position, velocity, density, kind), NeighbourRows(start, index, n_owned),
+           KernelSupport(h, period, inverse_period),
+           WallParameters(rest_pressure, np.asarray(gravity, dtype=np.float64), hydrostatic),
+           WallValues(pressure, no_slip_velocity, _NO_POLYMER))
 
 
 _NO_POLYMER = np.zeros((0, 0, 0))
@@ -76,7 +79,8 @@ def density_gradient(position, density, mass, kind, start, index, n_owned, h, bo
     csph.sph.density_gradient, whose compiled kernel the engine calls directly)."""
     period, inverse_period = period_arrays(box_length, periodic)
     kernel = density_gradient_kernel(LoopOptions(position.shape[1], bool(np.any(periodic))))
-    kernel(position, density, mass, kind, start, index, n_owned, h, period, inverse_period, gradient)
+    kernel(Particles(position, density, mass, kind), NeighbourRows(start, index, n_owned),
+           KernelSupport(h, period, inverse_period), gradient)
 
 
 def _ghost_or_own(kind, ghost, velocity):
@@ -113,9 +117,8 @@ def velocity_gradient_and_density_rate(position, velocity, no_slip_velocity, den
                                        False))
     kernel(PairFields(position, velocity, no_slip_velocity, density, np.zeros(0), mass, kind, density_grad,
                       np.zeros((0, 0)), velocity_gradient, correction, corrected),
-           NeighbourRows(start, index, n_owned),
-           PairParameters(float(h), period, inverse_period, float(diffusion_coefficient), float(sound_speed), 0.0, 0.0,
-                          0.0, 0.0, np.zeros(dim)),
+           NeighbourRows(start, index, n_owned), KernelSupport(float(h), period, inverse_period),
+           PairParameters(float(diffusion_coefficient), float(sound_speed), 0.0, 0.0, 0.0, 0.0, np.zeros(dim)),
            PairRates(density_rate, np.zeros((0, dim)), velocity_gradient))
 
 
@@ -159,7 +162,7 @@ def momentum_rate(position, velocity, no_slip_velocity, density, pressure, extra
     unread_gradient = np.zeros((0, dim * dim))  # read only by viscous_form: split
     kernel(PairFields(position, velocity, no_slip_velocity, density, pressure, mass, kind, np.zeros((0, dim)),
                       extra_stress, unread_gradient, correction, corrected),
-           NeighbourRows(start, index, n_owned),
-           PairParameters(float(h), period, inverse_period, 0.0, float(sound_speed), float(av_coefficient),
-                          float(av_alpha), float(av_beta), float(laplacian_viscosity), np.asarray(body_force, float)),
+           NeighbourRows(start, index, n_owned), KernelSupport(float(h), period, inverse_period),
+           PairParameters(0.0, float(sound_speed), float(av_coefficient), float(av_alpha), float(av_beta),
+                          float(laplacian_viscosity), np.asarray(body_force, float)),
            PairRates(np.zeros(0), acceleration, unread_gradient))

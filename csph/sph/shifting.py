@@ -20,11 +20,17 @@ positions (the shifts are a small fraction of a spacing each step; Sun et al. 20
 the ALE terms). With `correct_fields` they are carried there by the first-order Taylor increment
 (shifted_field_increments; Lind et al. 2012, Xenakis et al. 2015): where particles stay long in a
 steep stress field, as in the strand behind a cylinder, the neglected increments add up.
+
+The two pair loops take their arrays in the named groups of csph.sph.groups, `Particles` (positions, kinds
+and volumes), `NeighbourRows` and `KernelSupport`, and in their own: `ShiftingParameters` and the shift
+array for shifting_displacement, `CarriedFields` (the shift and the fields it carries) and `FieldIncrements`
+(what it writes) for shifted_field_increments.
 """
 
 from __future__ import annotations
 
 import math
+from typing import NamedTuple
 
 import numba as nb
 import numpy as np
@@ -41,19 +47,59 @@ from csph.sph.kinds import FLUID
 from csph.sph.pair_terms import pair_geometry
 
 
+class ShiftingParameters(NamedTuple):
+    """The numbers of the shift delta_r_i = -D grad C_i."""
+
+    spacing: float  # d0, where the anti-clumping term's W_ij / W(d0) is 1
+    diffusivity: float  # D = A h U dt
+    anticlumping: float  # R
+    max_shift: float
+    surface_divergence: float  # a particle below this position divergence is at a free surface (-inf: none)
+
+
+class CarriedFields(NamedTuple):
+    """The shift and the fields carried to the shifted positions (rows: owned particles, then halo copies)."""
+
+    shift: np.ndarray  # (n, dim)
+    velocity: np.ndarray  # (n, dim)
+    polymer: np.ndarray  # (n, modes, components): tau, or psi under the log-conformation; empty in Newtonian runs
+
+
+class FieldIncrements(NamedTuple):
+    """What shifted_field_increments writes for its rows: delta_r_i . grad(phi)_i of each carried field."""
+
+    velocity: np.ndarray
+    density: np.ndarray
+    polymer: np.ndarray  # not touched where CarriedFields.polymer is empty
+
+
 @nb.njit(cache=True, parallel=True, fastmath=FASTMATH)
-def shifting_displacement(position, density, mass, kind, start, index, n_owned, h, spacing, period, inverse_period,
-                          diffusivity, anticlumping, max_shift, surface_divergence, shift):
+def shifting_displacement(particles, neighbours, support, parameters, shift):
     """shift_i = -diffusivity grad C_i for interior fluid particles (zero elsewhere), |shift| <= max_shift; a
     particle whose position divergence is below `surface_divergence` counts as at a free surface (dim - 0.5;
-    -inf where the case has none)."""
+    -inf where the case has none). Arguments: Particles, NeighbourRows, KernelSupport, ShiftingParameters and
+    the (n, dim) shift it writes."""
+    position = particles.position
+    density = particles.density
+    mass = particles.mass
+    kind = particles.kind
+    start = neighbours.start
+    index = neighbours.index
+    h = support.h
+    period = support.period
+    inverse_period = support.inverse_period
+    spacing = parameters.spacing
+    diffusivity = parameters.diffusivity
+    anticlumping = parameters.anticlumping
+    max_shift = parameters.max_shift
+    surface_divergence = parameters.surface_divergence
     dim = position.shape[1]
     three = dim == 3
     w0 = kernel_factor(dim, h)
     f_scale = gradient_scale(w0, h)
     inv_h = 1.0 / h
     inv_w_d0 = 1.0 / kernel_value(spacing, h, w0)
-    for i in nb.prange(n_owned):
+    for i in nb.prange(neighbours.rows):
         for d in range(dim):
             shift[i, d] = 0.0
         if kind[i] != FLUID:
@@ -115,10 +161,10 @@ def largest_norm(shift, kind, n_owned):
 
 
 @nb.njit(cache=True, parallel=True, fastmath=FASTMATH)
-def shifted_field_increments(position, density, mass, kind, start, index, n_owned, h, period, inverse_period, shift,
-                             velocity, polymer, velocity_increment, density_increment, polymer_increment):
+def shifted_field_increments(particles, neighbours, support, fields, increments):
     """The first-order Taylor increments delta_r_i . grad(phi)_i of velocity, density and the carried polymer
     field (tau, or psi under the log-conformation; an empty array in Newtonian runs) at each shifted particle.
+    Arguments: Particles, NeighbourRows, KernelSupport, CarriedFields and the FieldIncrements it writes.
 
     The gradient is the renormalised one over fluid neighbours only, grad phi_i = L_i^-T sum_j V_j
     (phi_j - phi_i) grad_i W_ij with L_i = sum_j V_j (x_j - x_i) (x) grad_i W_ij, so the increment
@@ -126,6 +172,21 @@ def shifted_field_increments(position, density, mass, kind, start, index, n_owne
     particles carry the wall's values, not the fluid's). It is written as e_i . sum_j V_j (phi_j -
     phi_i) grad_i W_ij with e_i = L_i^-1 delta_r_i, one weight per neighbour for all fields. Where
     L_i is near singular (det below 0.1; 1 for a full support) the particle keeps its values."""
+    position = particles.position
+    density = particles.density
+    mass = particles.mass
+    kind = particles.kind
+    start = neighbours.start
+    index = neighbours.index
+    h = support.h
+    period = support.period
+    inverse_period = support.inverse_period
+    shift = fields.shift
+    velocity = fields.velocity
+    polymer = fields.polymer
+    velocity_increment = increments.velocity
+    density_increment = increments.density
+    polymer_increment = increments.polymer
     dim = position.shape[1]
     three = dim == 3
     modes = polymer.shape[1]
@@ -134,7 +195,7 @@ def shifted_field_increments(position, density, mass, kind, start, index, n_owne
     w0 = kernel_factor(dim, h)
     f_scale = gradient_scale(w0, h)
     inv_h = 1.0 / h
-    for i in nb.prange(n_owned):
+    for i in nb.prange(neighbours.rows):
         for d in range(dim):
             velocity_increment[i, d] = 0.0
         density_increment[i] = 0.0

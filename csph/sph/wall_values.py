@@ -13,11 +13,16 @@ Inlet-reserve particles take their pressure the same way (the fluid just past th
 their `no_slip_velocity` is their own (the inlet velocity) and their polymer stress is zero (fresh
 melt). One loop does all three,
 so a viscoelastic run pays one pass over the wall particles' neighbours, not two.
+
+The loop takes its arrays in named groups: `WallFields` (the particle state it reads), `NeighbourRows`
+and `KernelSupport` (csph.sph.groups), `WallParameters` (the rest pressure and the hydrostatic term) and
+`WallValues` (what the walls take: read at fluid rows, written at wall and reserve rows).
 """
 
 from __future__ import annotations
 
 import functools
+from typing import NamedTuple
 
 import numba as nb
 import numpy as np
@@ -27,10 +32,35 @@ from csph.sph.loop_options import LoopOptions
 from csph.sph.pair_terms import pair_offset
 
 
+class WallFields(NamedTuple):
+    """The particle state the loop reads (rows: owned particles, then halo copies)."""
+
+    position: np.ndarray  # (n, dim)
+    velocity: np.ndarray  # (n, dim): a moving wall's own velocity, zero for a wall at rest
+    density: np.ndarray
+    kind: np.ndarray
+
+
+class WallParameters(NamedTuple):
+    """The pressure of a wall without fluid neighbours and the hydrostatic term of eq. (35)."""
+
+    rest_pressure: float
+    gravity: np.ndarray  # (dim,)
+    hydrostatic: bool  # add rho_f g.(x_w - x_f) to the fluid's pressure
+
+
+class WallValues(NamedTuple):
+    """What the walls take from the fluid: the fluid rows' values are read, the wall and reserve rows' written."""
+
+    pressure: np.ndarray
+    no_slip_velocity: np.ndarray  # (n, dim): walls' ghost velocity, the others' own velocity (written for all)
+    polymer_stress: np.ndarray  # (n, modes, components); not read without options.polymer (any 3D float array)
+
+
 def wall_values_kernel(options: LoopOptions):
-    """Signature: (position, velocity, pressure, density, polymer_stress, kind, start, index, n_owned, h,
-    period, inverse_period, rest_pressure, gravity, hydrostatic, no_slip_velocity). Without polymer stress
-    (options.polymer) the polymer_stress argument is not read (any 3D float array)."""
+    """The loop for the run's dimension, periodicity and polymer stress; called as
+    kernel(fields: WallFields, neighbours: NeighbourRows, support: KernelSupport, parameters: WallParameters,
+    values: WallValues)."""
     options.check()
     return _wall_values_kernel(options.dim, bool(options.periodic), bool(options.polymer))
 
@@ -42,12 +72,25 @@ def _wall_values_kernel(dim: int, periodic: bool, polymer: bool):
     with_polymer = polymer
 
     @nb.njit(cache=True, parallel=True)
-    def wall_values(position, velocity, pressure, density, polymer_stress, kind, start, index, n_owned, h, period,
-                    inverse_period, rest_pressure, gravity, hydrostatic, no_slip_velocity):
-        support = 2.0 * h
+    def wall_values(fields, neighbours, support, parameters, values):
+        position = fields.position
+        velocity = fields.velocity
+        density = fields.density
+        kind = fields.kind
+        start = neighbours.start
+        index = neighbours.index
+        period = support.period
+        inverse_period = support.inverse_period
+        rest_pressure = parameters.rest_pressure
+        gravity = parameters.gravity
+        hydrostatic = parameters.hydrostatic
+        pressure = values.pressure
+        no_slip_velocity = values.no_slip_velocity
+        polymer_stress = values.polymer_stress
+        radius = 2.0 * support.h
         modes = polymer_stress.shape[1]
         comps = polymer_stress.shape[2]
-        for i in nb.prange(n_owned):
+        for i in nb.prange(neighbours.rows):
             reserve = kind[i] == RESERVE
             if kind[i] != WALL and not reserve:
                 for d in range(dim):
@@ -68,9 +111,9 @@ def _wall_values_kernel(dim: int, periodic: bool, polymer: bool):
                     continue
                 dx, dy, dz = pair_offset(position, i, j, three, with_period, period, inverse_period)
                 r = np.sqrt(dx * dx + dy * dy + dz * dz)
-                if r >= support:
+                if r >= radius:
                     continue
-                w = support - r
+                w = radius - r
                 weight_sum += w
                 pj = pressure[j]
                 if hydrostatic:
