@@ -23,20 +23,26 @@ import numpy as np
 
 from csph.physics.rheology import stress_components
 from csph.sph import passes
+from csph.sph.groups import KernelSupport, NeighbourRows, Particles
 from csph.sph.kinds import WALL
 from csph.sph.loop_options import VISCOSITY_MORRIS, VISCOSITY_STRESS, VISCOUS_FORMS
-from csph.sph.pair_rates import NeighbourRows, PairFields, PairParameters, PairRates
+from csph.sph.pair_rates import PairFields, PairParameters, PairRates
 from csph.sph.viscous_operator import (
     combine,
     combine3,
     fluid_dot,
     fluid_part,
     mass_dot,
-    morris_diagonal,
+    morris_diagonal_kernel,
     operator_passes,
     precondition,
 )
-from csph.sph.wall_values import wall_values_kernel
+from csph.sph.wall_values import (
+    WallFields,
+    WallParameters,
+    WallValues,
+    wall_values_kernel,
+)
 
 
 class ViscousSolveFailed(Exception):
@@ -59,6 +65,7 @@ class ViscousSolve:
         self.tolerance = float(o.viscous_tolerance)
         self.max_iterations = int(o.viscous_max_iterations)
         self.gradient_pass, self.momentum_pass = operator_passes(system.loops, self.form)
+        self.morris_diagonal = morris_diagonal_kernel(system.loops)
         comm = system.comm
         # a wall's ghost velocity couples the fluid rows around it unsymmetrically
         self.has_walls = comm.any(bool(np.any(s.kind[: s.n_owned] == WALL)))
@@ -108,23 +115,24 @@ class ViscousSolve:
         rows = sys.active_rows
         comm.exchange_halo(s, ("viscous_iterate",), moving_only=True)
         ghost = s.viscous_iterate
+        neighbours = NeighbourRows(nl.start, nl.index, rows)
+        support = KernelSupport(float(sys.options.h), grid.period, grid.inverse_period)
         if sys.has_walls:
-            o = sys.options
-            self.ghost_pass(s.position, s.viscous_iterate, s.viscous_pressure, s.density, self._no_polymer, s.kind,
-                            nl.start, nl.index, rows, o.h, grid.period, grid.inverse_period, sys.rest_pressure,
-                            self._zero_force, False, s.viscous_ghost)
+            # the ghost velocities of the vector (its wall pressures go to a scratch row)
+            self.ghost_pass(WallFields(s.position, s.viscous_iterate, s.density, s.kind), neighbours, support,
+                            WallParameters(sys.rest_pressure, self._zero_force, False),
+                            WallValues(s.viscous_pressure, s.viscous_ghost, self._no_polymer))
             comm.exchange_halo(s, ("viscous_ghost",))
             ghost = s.viscous_ghost
-        neighbours = NeighbourRows(nl.start, nl.index, rows)
-        parameters = PairParameters(float(sys.options.h), grid.period, grid.inverse_period, 0.0, 0.0, 0.0, 0.0, 0.0,
-                                    self.viscosity, self._zero_force)
+        parameters = PairParameters(0.0, 0.0, 0.0, 0.0, 0.0, self.viscosity, self._zero_force)
         gradient = self._no_gradient
         stress = self._no_stress
         if self.gradient_pass is not None:
             self.gradient_pass(PairFields(s.position, s.viscous_iterate, ghost, s.density, self._no_pressure, s.mass,
                                           s.kind, self._no_rows, self._no_stress, self._no_gradient, s.correction,
                                           s.corrected),
-                               neighbours, parameters, PairRates(self._no_pressure, self._no_rows, s.viscous_gradient))
+                               neighbours, support, parameters,
+                               PairRates(self._no_pressure, self._no_rows, s.viscous_gradient))
             if self.form == VISCOSITY_STRESS:
                 passes.newtonian_stress(s.viscous_gradient, s.kind, rows, self.viscosity, s.viscous_stress)
                 comm.exchange_halo(s, ("viscous_stress",))
@@ -134,7 +142,7 @@ class ViscousSolve:
                 gradient = s.viscous_gradient
         self.momentum_pass(PairFields(s.position, s.viscous_iterate, ghost, s.density, self._no_pressure, s.mass, s.kind,
                                       self._no_rows, stress, gradient, s.correction, s.corrected),
-                           neighbours, parameters, PairRates(self._no_pressure, out, self._no_gradient))
+                           neighbours, support, parameters, PairRates(self._no_pressure, out, self._no_gradient))
 
     def apply(self, vector: np.ndarray, out: np.ndarray) -> None:
         """out = L vector on the fluid rows: the linear part of the operator."""
@@ -156,9 +164,9 @@ class ViscousSolve:
         diagonal = self._vectors.get("diagonal")
         if diagonal is None or diagonal.shape[0] != s.n_owned:
             diagonal = self._vectors["diagonal"] = np.zeros(s.n_owned)
-        morris_diagonal(s.position, s.density, s.mass, s.kind, nl.start, nl.index, sys.active_rows, o.h,
-                        sys.grid.period, sys.grid.inverse_period, s.dim == 3, bool(np.any(sys.periodic)),
-                        self.viscosity, diagonal)
+        self.morris_diagonal(Particles(s.position, s.density, s.mass, s.kind),
+                             NeighbourRows(nl.start, nl.index, sys.active_rows),
+                             KernelSupport(float(o.h), sys.grid.period, sys.grid.inverse_period), self.viscosity, diagonal)
         self.diagonal = diagonal
 
     # ---------------------------------------------------------------- the solve

@@ -16,12 +16,20 @@ solver keeps them at zero in the vectors the operator reads, so that it is linea
 
 from __future__ import annotations
 
+import functools
+
 import numba as nb
 
 from csph.physics.kernels import gradient_factor_of, gradient_scale, kernel_factor
 from csph.sph.compile import FASTMATH
 from csph.sph.kinds import FLUID
-from csph.sph.loop_options import DIFFUSION_NONE, VISCOSITY_MORRIS, VISCOSITY_SPLIT, VISCOSITY_STRESS, LoopOptions
+from csph.sph.loop_options import (
+    DIFFUSION_NONE,
+    VISCOSITY_MORRIS,
+    VISCOSITY_SPLIT,
+    VISCOSITY_STRESS,
+    LoopOptions,
+)
 from csph.sph.pair_rates import RatePass, rate_pass_kernel
 from csph.sph.pair_terms import morris_viscosity_factor, pair_geometry
 
@@ -44,27 +52,48 @@ def operator_passes(options: LoopOptions, viscous_form: int):
     return gradient, momentum
 
 
-@nb.njit(cache=True, parallel=True, fastmath=FASTMATH)
-def morris_diagonal(position, density, mass, kind, start, index, n, h, period, inverse_period, three, with_period,
-                    dynamic_viscosity, diagonal):
-    """diagonal[i] = -sum_j 2 eta m_j F / (rho_i rho_j) over every neighbour j of fluid row i: minus the
-    diagonal of Morris's operator (a wall's ghost velocity taken as given), the Jacobi preconditioner's
-    scale for every viscous form."""
-    w0 = kernel_factor(3 if three else 2, h)
-    f_scale = gradient_scale(w0, h)
-    inv_h = 1.0 / h
-    two_eta = 2.0 * dynamic_viscosity
-    for i in nb.prange(n):
-        diagonal[i] = 0.0
-        if kind[i] != FLUID:
-            continue
-        rho_i = density[i]
-        total = 0.0
-        for s in range(start[i], start[i + 1]):
-            j = index[s]
-            _, _, _, _, _, t = pair_geometry(position, i, j, three, with_period, period, inverse_period, inv_h)
-            total -= morris_viscosity_factor(two_eta, mass[j] * gradient_factor_of(t, f_scale), rho_i, density[j])
-        diagonal[i] = total
+def morris_diagonal_kernel(options: LoopOptions):
+    """morris_diagonal(particles, neighbours, support, dynamic_viscosity, diagonal), compiled for the run's
+    dimension and periodicity: diagonal[i] = -sum_j 2 eta m_j F / (rho_i rho_j) over every neighbour j of
+    fluid row i, minus the diagonal of Morris's operator (a wall's ghost velocity taken as given): the
+    Jacobi preconditioner's scale for every viscous form."""
+    o = options.check()
+    return _morris_diagonal_kernel(o.dim, bool(o.periodic))
+
+
+@functools.cache
+def _morris_diagonal_kernel(dim: int, periodic: bool):
+    three = dim == 3
+    with_period = periodic
+
+    @nb.njit(cache=True, parallel=True, fastmath=FASTMATH)
+    def morris_diagonal(particles, neighbours, support, dynamic_viscosity, diagonal):
+        position = particles.position
+        density = particles.density
+        mass = particles.mass
+        kind = particles.kind
+        start = neighbours.start
+        index = neighbours.index
+        h = support.h
+        w0 = kernel_factor(dim, h)
+        f_scale = gradient_scale(w0, h)
+        inv_h = 1.0 / h
+        two_eta = 2.0 * dynamic_viscosity
+        for i in nb.prange(neighbours.rows):
+            diagonal[i] = 0.0
+            if kind[i] != FLUID:
+                continue
+            rho_i = density[i]
+            total = 0.0
+            for s in range(start[i], start[i + 1]):
+                j = index[s]
+                _, _, _, _, _, t = pair_geometry(position, i, j, three, with_period, support.period,
+                                                 support.inverse_period, inv_h)
+                total -= morris_viscosity_factor(two_eta, mass[j] * gradient_factor_of(t, f_scale), rho_i,
+                                                 density[j])
+            diagonal[i] = total
+
+    return morris_diagonal
 
 
 @nb.njit(cache=True, parallel=True)
