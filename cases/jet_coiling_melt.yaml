@@ -3,9 +3,9 @@
 # (eta0 = 1100 Pa s): Re = U D / nu0 = 0.004. A jet this viscous buckles and coils on the floor as the
 # Newtonian one does (Cruickshank: Re below about 1.2 and L_z / D above about 7.2).
 #
-# The explicit viscous limit 0.125 h^2 / nu0 would be 9.4e-8 s at the default D / 6, 115 times below the
-# acoustic limit 1.08e-5 s, and it falls with h^2: the explicit run needs 4.8 million steps to t = 0.45 s
-# (csph validate --set time.viscosity=explicit --set time.integrator=predictor_corrector), against 43,614.
+# The explicit viscous limit 0.125 h^2 / nu0 would be 9.4e-8 s at the default D / 6, 38 times below the
+# acoustic limit 3.6e-6 s, and it falls with h^2: the explicit run needs 4.8 million steps to t = 0.45 s
+# (csph validate --set time.viscosity=explicit --set time.integrator=predictor_corrector), against 126,686.
 # Implicit solvent viscosity (time.viscosity: implicit) solves the viscous term each step, so the acoustic
 # limit sets the step, and with it the one-evaluation extrapolated midpoint costs about half of the
 # predictor-corrector a step (docs/method.md, implicit solvent viscosity; docs/performance.md).
@@ -17,7 +17,11 @@ description: Newtonian melt jet coiling, nu0 = 1 m^2/s, Re = 0.004, L_z/D = 17.5
 dimension: 3
 particles: {spacing: 6.667e-4, smoothing_ratio: 1.3}
 fluid: {model: newtonian, density: 1100.0, kinematic_viscosity: 1.0}
-equation_of_state: {form: linear, sound_speed: 20.0}
+# c = 60 m/s, not the Newtonian jet's 20: in a melt the viscous stresses, not the speed, compress the fluid.
+# The falling thread stretches at about g / U = 10 1/s, a Trouton stress 3 eta0 g / U = 3.3e4 Pa, which is
+# 7.5 % of rho0 c^2 at c = 20 m/s (measured at D / 4: the density error passed 10 % at t = 0.067 s) and
+# 0.8 % at c = 60 m/s (weak compressibility wants c^2 >= nu U / (L delta), Morris et al. 1997)
+equation_of_state: {form: linear, sound_speed: 60.0}
 scheme:
   viscous_form: stress  # paper eq. 17: a zero-traction free surface, so the jet can buckle
   gradient: csph
