@@ -3,11 +3,12 @@
     python benchmarks/side_by_side.py --base COMMIT [--rounds R] [--base-tree PATH] -- <csph arguments>
 
 checks COMMIT out with `git worktree add` into a temporary folder (or takes the checkout at --base-tree),
-then runs `python -P -m csph <csph arguments>` R times on each tree, the trees taking turns (base, new,
+then runs `python -m csph <csph arguments>` R times on each tree, the trees taking turns (base, new,
 base, new, ...) so that a shared machine's drift enters both alike. Each run has its own tree first on
-PYTHONPATH (`-P` keeps the working folder off the path, so the relative paths of the arguments still
-mean the same files for both). Each run must print a JSON line last, as `csph bench` does (the box, the
-suite or a case); the figures are matched by their labels (the entry's text fields and its threads),
+PYTHONPATH, and PYTHONSAFEPATH keeps the working folder off the path of it and of the processes it starts
+(the bench measures in child processes), so that both import their own tree while the relative paths of
+the arguments mean the same files for both. Each run must print a JSON line last, as `csph bench` does (the box, the
+suite or a case); the figures are matched by their labels (the entry's variant fields and threads),
 and for each the median over rounds of the base and the new value and the ratio new/base are printed:
 for a rate (`..._per_second`) above 1 is faster, for a time (`..._seconds...`) below 1 is faster.
 
@@ -22,6 +23,7 @@ from __future__ import annotations
 import argparse
 import json
 import os
+import signal
 import statistics
 import subprocess
 import sys
@@ -35,9 +37,13 @@ def git(*args: str, cwd: Path = REPO) -> str:
     return subprocess.run(["git", *args], cwd=cwd, check=True, capture_output=True, text=True).stdout.strip()
 
 
+# the fields that tell the entries of a bench's JSON apart (the suite's variants, a case's name)
+LABEL_FIELDS = ("case", "model", "gradient", "viscous_form", "precision", "polymer_stress_form", "integrator")
+
+
 def label_of(entry: dict, prefix: str) -> str:
-    """An entry's label: its text fields and its thread count, which tell the suite's variants apart."""
-    words = "/".join(str(v) for v in entry.values() if isinstance(v, str))
+    """An entry's label: its identifying text fields and its thread count."""
+    words = "/".join(str(entry[k]) for k in LABEL_FIELDS if isinstance(entry.get(k), str))
     threads = f"{entry['threads']} thread(s)" if "threads" in entry else ""
     return " ".join(w for w in (prefix, words, threads) if w) or "result"
 
@@ -73,7 +79,7 @@ def kind_of(figure: str) -> str:
 
 def run_once(tree: Path, args: list[str], env: dict) -> dict:
     env = dict(env, PYTHONPATH=os.pathsep.join([str(tree), *filter(None, [os.environ.get("PYTHONPATH")])]))
-    out = subprocess.run([sys.executable, "-P", "-m", "csph", *args], env=env, capture_output=True, text=True)
+    out = subprocess.run([sys.executable, "-m", "csph", *args], env=env, capture_output=True, text=True)
     if out.returncode != 0:
         tail = "\n".join((out.stderr or out.stdout).strip().splitlines()[-15:])
         raise SystemExit(f"side_by_side: `csph {' '.join(args)}` on {tree} exited {out.returncode}:\n{tail}")
@@ -86,9 +92,10 @@ def run_once(tree: Path, args: list[str], env: dict) -> dict:
 
 
 def check_tree(tree: Path, env: dict) -> None:
-    """That csph imports from `tree` with it first on PYTHONPATH (not from an installed copy)."""
+    """That csph imports from `tree` with it first on PYTHONPATH (not from an installed copy, nor from the
+    working folder), as the bench's child processes (`python -c`) import it."""
     env = dict(env, PYTHONPATH=str(tree))
-    where = subprocess.run([sys.executable, "-P", "-c", "import csph; print(csph.__file__)"], env=env,
+    where = subprocess.run([sys.executable, "-c", "import csph; print(csph.__file__)"], env=env,
                            capture_output=True, text=True)
     if where.returncode != 0 or not Path(where.stdout.strip()).resolve().is_relative_to(tree.resolve()):
         raise SystemExit(f"side_by_side: csph does not import from {tree} ({where.stdout.strip() or where.stderr})")
@@ -140,6 +147,9 @@ def main(argv: list[str] | None = None) -> int:
     if (opts.base is None) == (opts.base_tree is None):
         raise SystemExit("side_by_side: give one of --base COMMIT or --base-tree PATH")
     env = {k: v for k, v in os.environ.items() if k != "NUMBA_CACHE_DIR"}
+    env["PYTHONSAFEPATH"] = "1"
+    # a stop by SIGTERM runs the clean-up below (the base's worktree is removed)
+    signal.signal(signal.SIGTERM, lambda *_: sys.exit(143))
     with tempfile.TemporaryDirectory(prefix="csph-side-by-side-") as scratch:
         env["XDG_CACHE_HOME"] = str(Path(scratch) / "cache")
         worktree = None
