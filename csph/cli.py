@@ -595,6 +595,16 @@ def _parse_threads(text: str) -> list[int]:
     return values
 
 
+BOX_DEFAULTS = {"model": "newtonian", "gradient": "tsph", "precision": "float64", "viscous_form": "morris",
+                "integrator": "predictor_corrector"}
+
+
+def _positive_steps(steps: Optional[int]) -> None:
+    if steps is not None and steps < 1:
+        raise CsphError(f"--steps: expected a positive number of timed steps (got {steps}); give for example "
+                        f"--steps 50")
+
+
 @app.command()
 @_user_errors
 def bench(
@@ -602,21 +612,67 @@ def bench(
         Optional[int], typer.Option("--particles", "-n", min=1, help="Particles in the benchmark box.", show_default=False)
     ] = None,
     threads: Annotated[
-        Optional[str], typer.Option("--threads", metavar="LIST", help="Thread counts, e.g. 1,2.", show_default=False)
+        Optional[str], typer.Option("--threads", metavar="LIST", help="Thread counts, e.g. 1,2 (with --case or "
+                                    "--from: one count).", show_default=False)
     ] = None,
-    steps: Annotated[Optional[int], typer.Option("--steps", min=1, help="Timed steps.", show_default=False)] = None,
-    model: Annotated[str, typer.Option("--model", help="newtonian or xpp (one mode).")] = "newtonian",
-    gradient: Annotated[str, typer.Option("--gradient", help="tsph, kgc or csph.")] = "tsph",
-    precision: Annotated[str, typer.Option("--precision", help="float64 or float32 (scheme.precision).")] = "float64",
-    viscosity: Annotated[str, typer.Option("--viscosity", help="morris, stress or split (scheme.viscous_form).")] = "morris",
-    integrator: Annotated[str, typer.Option(
-        "--integrator", help="predictor_corrector or extrapolated_midpoint (time.integrator).")] = "predictor_corrector",
+    steps: Annotated[Optional[int], typer.Option("--steps", help="Timed steps [default: 20, the suite 10].",
+                                                 show_default=False)] = None,
+    model: Annotated[Optional[str], typer.Option("--model", help="newtonian or xpp (one mode) [default: newtonian].",
+                                                 show_default=False)] = None,
+    gradient: Annotated[Optional[str], typer.Option("--gradient", help="tsph, kgc or csph [default: tsph].",
+                                                    show_default=False)] = None,
+    precision: Annotated[Optional[str], typer.Option("--precision", help="float64 or float32 (scheme.precision) "
+                                                     "[default: float64].", show_default=False)] = None,
+    viscosity: Annotated[Optional[str], typer.Option("--viscosity", help="morris, stress or split "
+                                                     "(scheme.viscous_form) [default: morris].",
+                                                     show_default=False)] = None,
+    integrator: Annotated[Optional[str], typer.Option(
+        "--integrator", help="predictor_corrector or extrapolated_midpoint (time.integrator) "
+                             "[default: predictor_corrector].", show_default=False)] = None,
     run_suite: Annotated[
         bool, typer.Option("--suite", help="Newtonian TSPH and CSPH, XPP CSPH and the paper's Table 1 drop, "
                                            "side by side (takes several minutes).")
     ] = False,
+    case: Annotated[Optional[Path], typer.Option("--case", metavar="CASE", help="Time this case's own step loop "
+                                                 "instead of the bench box (with --set overrides).",
+                                                 show_default=False)] = None,
+    source: Annotated[Optional[Path], typer.Option("--from", metavar="RUN_OR_CHECKPOINT", help="Time the steps from "
+                                                   "a checkpoint (a run folder: its latest), restored as csph restart "
+                                                   "restores it.", show_default=False)] = None,
+    warmup: Annotated[int, typer.Option("--warmup", help="With --case or --from: untimed steps first "
+                                        "(compilation, the first neighbour-list build).")] = 3,
+    set_: SetOption = None,
 ) -> None:
-    """Time the step loop of a 3D box with walls (particle-steps per second)."""
+    """Time the step loop of a 3D box with walls (particle-steps per second), or with --case / --from that of
+    a case or a checkpoint, the time split into pair loops, neighbour search, viscous solver and the rest."""
+    _positive_steps(steps)
+    box_options = {"--particles": particles, "--model": model, "--gradient": gradient, "--precision": precision,
+                   "--viscosity": viscosity, "--integrator": integrator}
+    if case is not None or source is not None:
+        given = [name for name, value in box_options.items() if value is not None] + (["--suite"] if run_suite else [])
+        if given:
+            raise CsphError(f"{', '.join(given)}: an option of the bench box, not of --case or --from; set the case's "
+                            f"own fields with --set (e.g. --set time.integrator=extrapolated_midpoint)")
+        if warmup < 0:
+            raise CsphError(f"--warmup: expected a number of untimed steps, 0 or more (got {warmup}); give for "
+                            f"example --warmup 3")
+        count = None
+        if threads is not None:
+            counts = _parse_threads(threads)
+            import numba
+
+            if len(counts) != 1 or counts[0] > numba.config.NUMBA_NUM_THREADS:
+                raise CsphError(f"--threads: with --case or --from give one thread count, at most "
+                                f"{numba.config.NUMBA_NUM_THREADS} (NUMBA_NUM_THREADS) (got {threads!r}); time "
+                                f"other counts in separate commands")
+            count = counts[0]
+        from csph.case_bench import main as case_bench
+
+        case_bench(case, source, tuple(set_ or ()), steps if steps is not None else 20, warmup, count)
+        return
+    if set_:
+        raise CsphError("--set: changes a case given with --case or --from; the bench box takes --model, --gradient, "
+                        "--precision, --viscosity and --integrator")
     if run_suite:
         from csph.bench import suite
 
@@ -629,6 +685,10 @@ def bench(
             kwargs["particles"] = particles
         suite(**kwargs)
         return
+    model, gradient, precision, viscosity, integrator = (
+        value if value is not None else BOX_DEFAULTS[key] for key, value in
+        (("model", model), ("gradient", gradient), ("precision", precision), ("viscous_form", viscosity),
+         ("integrator", integrator)))
     if model not in ("newtonian", "xpp"):
         raise CsphError(f"--model: expected newtonian or xpp (got {model!r})")
     if gradient not in ("tsph", "kgc", "csph"):

@@ -14,8 +14,8 @@ from csph.errors import CaseError, CsphError, OutputError
 from csph.io.checkpoint import (checkpoint_positions, read_checkpoint, read_neighbour_reference, read_share,
                                 simulation_state)
 
-__all__ = ["ALLOWED_ON_RESTART", "latest_checkpoint", "read_restart", "restart_notes", "restore_simulation",
-           "truncate_after", "write_restart_case"]
+__all__ = ["ALLOWED_ON_RESTART", "latest_checkpoint", "read_restart", "refused_changes", "restart_notes",
+           "restore_simulation", "truncate_after", "write_restart_case"]
 
 
 # what a restart may change: when the run ends, what it writes, the guard's thresholds, the step's
@@ -100,8 +100,7 @@ def read_restart(run_or_checkpoint: Path, overrides, comm):
     data = read_checkpoint(checkpoint, load=False, verify=False)
     original = load_case_text(data["case_yaml"], out / "case.yaml", ()).case
     loaded = load_case_text(data["case_yaml"], out / "case.yaml", tuple(overrides))
-    differences = _case_differences(original.model_dump(mode="json"), loaded.case.model_dump(mode="json"))
-    refused = [d for d in differences if not _allowed_on_restart(d[0])]
+    refused = refused_changes(original, loaded.case)
     if refused:
         raise CaseError([f"--set {path}: a restart may change only {', '.join(ALLOWED_ON_RESTART)}; this changes "
                          f"{path} from {old!r} to {new!r}. Start a new run for another case." for path, old, new in refused])
@@ -109,6 +108,13 @@ def read_restart(run_or_checkpoint: Path, overrides, comm):
         raise CaseError([f"time.end: the checkpoint is at t = {float(data['time']):.6g} s, at or past the end time "
                          f"{loaded.case.time.end:.6g} s; give a later end with --set time.end=..."])
     return checkpoint, out, data, loaded
+
+
+def refused_changes(original, case) -> list[tuple[str, object, object]]:
+    """(dotted path, value in `original`, value in `case`) of each difference between two cases that a restart
+    may not make (ALLOWED_ON_RESTART)."""
+    differences = _case_differences(original.model_dump(mode="json"), case.model_dump(mode="json"))
+    return [d for d in differences if not _allowed_on_restart(d[0])]
 
 
 def restart_notes(data: dict, comm) -> list[str]:
