@@ -1,19 +1,22 @@
 """A csph command's figures on this tree beside another commit's, interleaved on the same machine.
 
-    python benchmarks/side_by_side.py --base COMMIT [--rounds R] [--base-tree PATH] -- <csph arguments>
+    python benchmarks/side_by_side.py --base COMMIT [--rounds R] -- <csph arguments>
+    python benchmarks/side_by_side.py --base-tree PATH [--new-tree PATH] [--rounds R] -- <csph arguments>
 
 checks COMMIT out with `git worktree add` into a temporary folder (or takes the checkout at --base-tree),
-then runs `python -m csph <csph arguments>` R times on each tree, the trees taking turns (base, new,
+and compares it with the checkout holding this script (or --new-tree); it
+runs `python -m csph <csph arguments>` R times on each tree, the trees taking turns (base, new,
 base, new, ...) so that a shared machine's drift enters both alike. Each run has its own tree first on
 PYTHONPATH, and PYTHONSAFEPATH keeps the working folder off the path of it and of the processes it starts
 (the bench measures in child processes), so that both import their own tree while the relative paths of
-the arguments mean the same files for both. Each run must print a JSON line last, as `csph bench` does (the box, the
-suite or a case); the figures are matched by their labels (the entry's variant fields and threads),
+the arguments mean the same files for both. Each run must print a JSON line last, as `csph bench` does
+(the box, the suite or a case); the figures are matched by their labels (the entry's variant fields and threads),
 and for each the median over rounds of the base and the new value and the ratio new/base are printed:
 for a rate (`..._per_second`) above 1 is faster, for a time (`..._seconds...`) below 1 is faster.
 
 Each tree keeps its numba cache in its own __pycache__ folders (NUMBA_CACHE_DIR is unset for the runs),
-so each compiles once, in its first round: figures that include compilation (start-up) are high there.
+so each compiles once, in its first round: figures that include compilation (start-up) are high there
+(the JSON line keeps every round's value, `base_rounds` and `new_rounds`, beside the medians).
 The runs record their bench figures into a temporary cache folder, not into the machine's
 ~/.cache/csph/bench.json that `csph validate` reads. The last line printed is the comparison as JSON.
 """
@@ -119,10 +122,11 @@ def compare(base: list[dict], new: list[dict]) -> list[dict]:
         for figure in base[0][label]:
             if figure not in new[0][label]:
                 continue
-            b = statistics.median(r[label][figure] for r in base if figure in r.get(label, {}))
-            n = statistics.median(r[label][figure] for r in new if figure in r.get(label, {}))
+            base_rounds = [r[label][figure] for r in base if figure in r.get(label, {})]
+            new_rounds = [r[label][figure] for r in new if figure in r.get(label, {})]
+            b, n = statistics.median(base_rounds), statistics.median(new_rounds)
             rows.append(dict(label=label, figure=figure, kind=kind_of(figure), base=b, new=n,
-                             ratio=n / b if b else None))
+                             ratio=n / b if b else None, base_rounds=base_rounds, new_rounds=new_rounds))
     return rows
 
 

@@ -198,6 +198,7 @@ def test_side_by_side_takes_medians_and_ratios(tmp_path):
     rate = rows[("box newtonian/tsph 1 thread(s)", "particle_steps_per_second")]
     # rounds give 1, 2, 3 times the rate: the median is the second
     assert rate["kind"] == "rate" and rate["base"] == 2e6 and rate["new"] == 4e6 and rate["ratio"] == 2.0
+    assert rate["base_rounds"] == [1e6, 2e6, 3e6] and rate["new_rounds"] == [2e6, 4e6, 6e6]
     step = rows[("table1 csph/pc 1 thread(s)", "seconds_per_step")]
     assert step["kind"] == "time" and step["ratio"] == 0.5
     assert (trees["base"] / "csph" / "count").read_text() == "3" == (trees["new"] / "csph" / "count").read_text()
