@@ -5,7 +5,7 @@ The simulation is built in this process, from the case or in the state of a chec
 restores it), takes `warmup` untimed steps (compilation, the first neighbour-list build), then `steps`
 timed ones. Nothing is written. The time of the timed steps is split into parts by wrapping attributes of
 this one System object (never the production step): the compiled pair loops, the neighbour refresh and,
-where the System has one, the implicit viscous solver's `solve`; the rest is what is left (the integrator's
+where the System has one, the implicit viscous solver (its `solve`, `prepare` and `apply`); the rest is what is left (the integrator's
 passes, the equation of state, inflow, the guard's checks).
 """
 
@@ -88,6 +88,12 @@ def instrument(system, timer: PartTimer):
             iterations = SolverIterations(solver)
             solver.solve = timer.wrap("viscous_solver", solver.solve, after=iterations)
             wrapped.append(before)
+            # the operator's set-up and its applications outside the solves (the stages' right-hand sides)
+            for name in ("prepare", "apply"):
+                func = getattr(solver, name, None)
+                if callable(func):
+                    wrapped.append((solver, name, name in vars(solver), func))
+                    setattr(solver, name, timer.wrap("viscous_solver", func))
         except (AttributeError, TypeError):  # a solver whose attributes cannot be set: left untimed
             iterations = None
 

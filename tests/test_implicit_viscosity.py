@@ -73,18 +73,21 @@ def test_the_operator_is_the_explicit_viscous_term(source, form, gradient):
     solver = implicit.system.viscous_solver
     solver.prepare()
     operator = solver.vector("test")
-    solver.apply(s.velocity, operator)
+    solver.apply_affine(s.velocity, operator)
     fluid = s.kind[: s.n_owned] == FLUID
     viscous = (explicit.state.acceleration - s.acceleration)[: s.n_owned][fluid]
-    got = (operator + solver.affine)[fluid]
+    got = operator[fluid]
     total = np.abs(explicit.state.acceleration[: s.n_owned][fluid]).max()
     assert np.abs(viscous).max() > 1e-6 * total
     # to round-off of the accelerations whose difference it is (pressure and gravity are the larger part)
     assert np.abs(got - viscous).max() <= 1e-13 * total
-    # the affine part is the walls' (and only the walls') velocity: zero with every wall at rest
+    # A = L + b, b from the walls' (and only the walls') velocity: zero with every wall at rest
+    linear = solver.vector("test_linear")
+    solver.apply(s.velocity, linear)
+    assert np.abs(linear[fluid] - got).max() > 1e-3 * np.abs(got).max()
     s.velocity[s.kind == WALL] = 0.0
-    solver.prepare()
-    assert np.abs(solver.affine[fluid]).max() == 0.0
+    solver.apply_affine(s.velocity, operator)
+    assert np.array_equal(operator[fluid], linear[fluid])
 
 
 @pytest.mark.parametrize("source", ["taylor_green", "couette_stress"])
@@ -109,12 +112,18 @@ def test_the_solve_inverts_the_shifted_operator(source):
     rhs[:] = s.velocity[: s.n_owned]
     x = solver.vector("test_x")
     x[:] = 0.0
-    iterations = solver.solve(theta_dt, rhs, x, "test")
+    guess_operator = solver.vector("test_guess")
+    solver.apply_affine(x, guess_operator)
+    iterations = solver.solve(theta_dt, rhs, x, guess_operator, "test")
     assert 1 <= iterations < 100
     check = solver.vector("test_check")
-    solver.apply(x, check)
+    solver.apply_affine(x, check)
     residual = x[fluid] - theta_dt * check[fluid] - rhs[fluid]
     assert np.linalg.norm(residual) <= 1e-10 * np.linalg.norm(rhs[fluid]) * 1.0001
+    # A x from the residual, without an application, to round-off
+    from_residual = solver.vector("test_from_residual")
+    solver.solution_operator(theta_dt, rhs, x, from_residual)
+    assert np.abs(from_residual[fluid] - check[fluid]).max() <= 1e-9 * np.abs(check[fluid]).max()
 
 
 def test_the_implicit_step_is_second_order_and_l_stable():

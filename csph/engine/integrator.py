@@ -374,48 +374,51 @@ class PredictorCorrector:
 
     def _implicit_midpoint(self, dt: float):
         """The implicit-explicit step's midpoint stage (time.viscosity: implicit), run by the midpoint's
-        evaluation once its neighbours and wall values are the midpoint's: with L and b the solvent operator's
-        linear and constant parts there (csph.engine.viscous_solve), the predicted velocity
-        u* = u^n + dt/2 a_E^n becomes U2, the solution of (I - dt/4 L) U2 = u* + dt/4 L u^n + dt/2 b."""
+        evaluation once its neighbours and wall values are the midpoint's: with A the solvent operator there
+        (csph.engine.viscous_solve), the predicted velocity u* = u^n + dt/2 a_E^n becomes U2, the solution of
+        U2 - dt/4 A U2 = u* + dt/4 A u^n (guess u^n)."""
         sys = self.system
         s = sys.state
         solver = sys.viscous_solver
         solver.prepare()
-        n = s.n_owned
         start_operator = solver.vector("start_operator")
-        solver.apply(s.velocity_start, start_operator)
+        solver.apply_affine(s.velocity_start, start_operator)
         rhs = solver.vector("rhs")
-        combine3(rhs, s.velocity, 0.25 * dt, start_operator, 0.5 * dt, solver.affine, s.kind, n)
+        combine(rhs, s.velocity, 0.25 * dt, start_operator, solver.rows)
         midpoint = solver.vector("midpoint")
-        combine(midpoint, s.velocity_start, 0.0, s.velocity_start, s.kind, n)  # the guess: u^n
-        solver.solve(0.25 * dt, rhs, midpoint, "the midpoint stage")
-        solver.apply(midpoint, solver.vector("midpoint_operator"))
-        combine(s.velocity, midpoint, 0.0, midpoint, s.kind, n)
+        combine(midpoint, s.velocity_start, 0.0, s.velocity_start, solver.rows)
+        solver.solve(0.25 * dt, rhs, midpoint, start_operator, "the midpoint stage")
+        solver.solution_operator(0.25 * dt, rhs, midpoint, solver.vector("midpoint_operator"))
+        combine(s.velocity, midpoint, 0.0, midpoint, solver.rows)
         sys.refresh_wall_values()
 
     def _implicit_end(self, dt: float):
         """The implicit-explicit step's last stage, at the midpoint's operator: U3 solves
-        (I - dt/3 L) U3 = u^n + dt a_E(midpoint) + dt/3 (L u^n + L U2) + dt b; left in the solver's "end"
-        vector (the guess 2 U2 - u^n)."""
+        U3 - dt/3 A U3 = u^n + dt a_E(midpoint) + dt/3 (A u^n + A U2), from the guess 2 U2 - u^n (whose A is
+        2 A U2 - A u^n); left in the solver's "end" vector."""
         sys = self.system
         s = sys.state
         solver = sys.viscous_solver
-        n = s.n_owned
+        start_operator = solver.vector("start_operator")
+        midpoint_operator = solver.vector("midpoint_operator")
         rhs = solver.vector("rhs")
-        combine3(rhs, s.velocity_start, dt, s.acceleration, dt / 3.0, solver.vector("start_operator"), s.kind, n)
-        combine3(rhs, rhs, dt / 3.0, solver.vector("midpoint_operator"), dt, solver.affine, s.kind, n)
+        combine3(rhs, s.velocity_start, dt, s.acceleration, dt / 3.0, start_operator, solver.rows)
+        combine(rhs, rhs, dt / 3.0, midpoint_operator, solver.rows)
         end = solver.vector("end")
         midpoint = solver.vector("midpoint")
-        combine3(end, midpoint, 1.0, midpoint, -1.0, s.velocity_start, s.kind, n)
-        solver.solve(dt / 3.0, rhs, end, "the end of the step")
+        combine3(end, midpoint, 1.0, midpoint, -1.0, s.velocity_start, solver.rows)
+        guess_operator = solver.vector("guess_operator")
+        combine3(guess_operator, midpoint_operator, 1.0, midpoint_operator, -1.0, start_operator, solver.rows)
+        solver.solve(dt / 3.0, rhs, end, guess_operator, "the end of the step")
         return end
 
     def _finish_implicit(self, dt: float, end):
         """The fluid's velocity becomes U3 (the advance has moved the particles with U2); the step's largest
         velocity change over dt is the acceleration the next step's limits see."""
         s = self.system.state
-        combine(s.velocity, end, 0.0, end, s.kind, s.n_owned)
-        self._implicit_acceleration = math.sqrt(largest_change(s.velocity, s.velocity_start, s.kind, s.n_owned)) / dt
+        rows = self.system.viscous_solver.rows
+        combine(s.velocity, end, 0.0, end, rows)
+        self._implicit_acceleration = math.sqrt(largest_change(s.velocity, s.velocity_start, rows)) / dt
 
     def _take_step(self, dt: float):
         """The midpoint step with two evaluations, and the shift before the second. With implicit viscosity

@@ -19,12 +19,13 @@ __all__ = ["ALLOWED_ON_RESTART", "latest_checkpoint", "read_restart", "refused_c
 
 
 # what a restart may change: when the run ends, what it writes, the guard's thresholds, the step's
-# safety factors and integrator (so that a run the guard stopped can go on from its last checkpoint with a
-# smaller step, or a run can change to the integrator its binding limit favours),
+# safety factors, integrator and viscous treatment (so that a run the guard stopped can go on from its last
+# checkpoint with a smaller step, or a run can change to the integrator or the implicit viscosity its binding
+# limit favours),
 # and an inlet's perturbation (it acts only on the layers released from then on, so a jet that stayed
 # symmetric can be seeded later). Each entry covers the fields below it; N stands for any list index.
 ALLOWED_ON_RESTART = ("time.end", "time.max_steps", "time.step", "time.integrator", "time.acoustic_factor",
-                      "time.viscous_factor",
+                      "time.viscous_factor", "time.viscosity", "time.viscous_tolerance", "time.viscous_max_iterations",
                       "time.force_factor", "output.every", "output.diagnostics_every", "output.checkpoint_every",
                       "output.checkpoint_wall_every", "output.checkpoints_kept", "guard.", "inlets.N.perturbation")
 

@@ -2,9 +2,10 @@
 velocity, A the solvent's viscous operator of csph.sph.viscous_operator at the state of the step's midpoint.
 
 A is affine in the fluid's velocity: walls enter with their ghost velocity 2 u_wall - (the fluid's Shepard
-average), inlet reserves with their own velocity. `prepare` splits it into its linear part L (the operator
-of a velocity field whose other rows are zero) and the constant b = A(the fluid at rest), once per state;
-the solves then invert I - theta dt L with the Krylov method the operator allows:
+average), inlet reserves with their own velocity, so A u = L u + b with L linear. The integrator applies A
+itself once a step (to u^n) and gets A of each stage's solution from that solve's residual; a solve starts
+from a guess whose A the caller knows, so its first residual costs nothing, and its iterations apply L alone
+to search directions (the other rows at rest); the solves invert I - theta dt L with the Krylov method the operator allows:
 - preconditioned conjugate gradients in the mass-weighted inner product sum_i m_i u_i . v_i, in which
   Morris's operator is symmetric, where no wall takes part (periodic boxes, free jets);
 - preconditioned BiCGSTAB (van der Vorst 1992) otherwise: the ghost velocities, the stress form and the
@@ -24,7 +25,7 @@ import numpy as np
 from csph.physics.rheology import stress_components
 from csph.sph import passes
 from csph.sph.groups import KernelSupport, NeighbourRows, Particles
-from csph.sph.kinds import WALL
+from csph.sph.kinds import FLUID, WALL
 from csph.sph.loop_options import VISCOSITY_MORRIS, VISCOSITY_STRESS, VISCOUS_FORMS
 from csph.sph.pair_rates import PairFields, PairParameters, PairRates
 from csph.sph.viscous_operator import (
@@ -81,12 +82,13 @@ class ViscousSolve:
         self._no_gradient = np.zeros((0, s.dim * s.dim), dtype=s.real)
         self._zero_force = np.zeros(s.dim)
         self._vectors: dict[str, np.ndarray] = {}
-        self.affine = None  # b, and the preconditioner's diagonal, of the prepared state
-        self.diagonal = None
+        self.diagonal = None  # the preconditioner's, of the prepared state
+        self.rows = np.zeros(0, dtype=np.int64)  # the fluid rows of the prepared state
         # what the last step's solves took, and the run's totals (diagnostics.csv, csph bench)
         self.step_iterations = 0
         self.step_residual = 0.0
-        self.iterations = 0
+        self.iterations = 0  # the last solve's
+        self.total_iterations = 0
         self.solves = 0
         self.rows_iterations = 0  # since the last diagnostics row
         self.rows_solves = 0
@@ -145,22 +147,26 @@ class ViscousSolve:
                            neighbours, support, parameters, PairRates(self._no_pressure, out, self._no_gradient))
 
     def apply(self, vector: np.ndarray, out: np.ndarray) -> None:
-        """out = L vector on the fluid rows: the linear part of the operator."""
+        """out = L vector on the fluid rows: the linear part of the operator (the other rows taken at rest)."""
         s = self.system.state
-        fluid_part(s.viscous_iterate, vector, s.kind, s.n_owned, False)
+        fluid_part(s.viscous_iterate, vector, s.kind, self.system.active_rows, False)
+        self._operator(out)
+
+    def apply_affine(self, vector: np.ndarray, out: np.ndarray) -> None:
+        """out = A vector = L vector + b on the fluid rows: the walls and inlet reserves at their own velocity."""
+        s = self.system.state
+        fluid_part(s.viscous_iterate, s.velocity, s.kind, self.system.active_rows, True)
+        combine(s.viscous_iterate, vector, 0.0, vector, self.rows)
         self._operator(out)
 
     def prepare(self) -> None:
-        """Take the present state (positions, densities, walls' and reserves' velocities, the neighbour list)
-        as the operator's: its constant part b and the preconditioner's diagonal."""
+        """Take the present state (positions, densities, the neighbour list) as the operator's: the fluid
+        rows the vectors live on, and the preconditioner's diagonal."""
         sys = self.system
         s = sys.state
         nl = sys.neighbours
         o = sys.options
-        b = self.vector("affine")
-        fluid_part(s.viscous_iterate, s.velocity, s.kind, s.n_owned, True)
-        self._operator(b)
-        self.affine = b
+        self.rows = np.flatnonzero(s.kind[: s.n_owned] == FLUID)
         diagonal = self._vectors.get("diagonal")
         if diagonal is None or diagonal.shape[0] != s.n_owned:
             diagonal = self._vectors["diagonal"] = np.zeros(s.n_owned)
@@ -169,58 +175,66 @@ class ViscousSolve:
                              KernelSupport(float(o.h), sys.grid.period, sys.grid.inverse_period), self.viscosity, diagonal)
         self.diagonal = diagonal
 
+    def solution_operator(self, theta_dt: float, rhs: np.ndarray, x: np.ndarray, out: np.ndarray) -> None:
+        """out = A x for the last solve's solution x, from its residual r = rhs - (x - theta dt A x) without
+        applying the operator: A x = (x - rhs + r) / (theta dt)."""
+        combine3(out, x, -1.0, rhs, 1.0, self._vectors["r"], self.rows)
+        combine(out, out, 1.0 / theta_dt - 1.0, out, self.rows)
+
     # ---------------------------------------------------------------- the solve
 
     def _shifted(self, theta_dt: float, vector: np.ndarray, out: np.ndarray) -> None:
         """out = (I - theta dt L) vector."""
-        s = self.system.state
         self.apply(vector, out)
-        combine(out, vector, -theta_dt, out, s.kind, s.n_owned)
+        combine(out, vector, -theta_dt, out, self.rows)
 
     def _dot(self, a, b) -> float:
         s = self.system.state
         if self.symmetric:
-            return mass_dot(a, b, s.mass, s.kind, s.n_owned)
-        return fluid_dot(a, b, s.kind, s.n_owned)
+            return mass_dot(a, b, s.mass, self.rows)
+        return fluid_dot(a, b, self.rows)
 
     def _norm(self, a) -> float:
-        s = self.system.state
-        return math.sqrt(max(float(self.system.comm.sum(fluid_dot(a, a, s.kind, s.n_owned))), 0.0))
+        return math.sqrt(max(float(self.system.comm.sum(fluid_dot(a, a, self.rows))), 0.0))
 
-    def solve(self, theta_dt: float, rhs: np.ndarray, x: np.ndarray, stage: str) -> int:
-        """x <- the solution of (I - theta dt L) x = rhs on the fluid rows, from the guess in x; the number of
-        iterations. ViscousSolveFailed when time.viscous_max_iterations do not reach the tolerance."""
+    def solve(self, theta_dt: float, rhs: np.ndarray, x: np.ndarray, guess_operator: np.ndarray, stage: str) -> int:
+        """x <- the solution of x - theta dt A x = rhs on the fluid rows, from the guess in x whose A x the caller
+        gives (guess_operator: known from earlier stages, so the first residual costs no application); the
+        number of iterations, the residual left in the "r" vector (solution_operator). The iterations apply
+        only L, to search directions. ViscousSolveFailed when time.viscous_max_iterations do not reach the
+        tolerance."""
+        r = self.vector("r")
+        combine3(r, rhs, -1.0, x, theta_dt, guess_operator, self.rows)
         rhs_norm = self._norm(rhs)
         if self.symmetric:
-            iterations, residual = self._cg(theta_dt, rhs, x, rhs_norm)
+            iterations, residual = self._cg(theta_dt, x, rhs_norm)
         else:
-            iterations, residual = self._bicgstab(theta_dt, rhs, x, rhs_norm)
+            iterations, residual = self._bicgstab(theta_dt, x, rhs_norm)
         relative = residual / rhs_norm if rhs_norm > 0 else 0.0
         if not (relative <= self.tolerance):
             raise ViscousSolveFailed(stage, iterations, relative, self.tolerance)
         self.step_iterations += iterations
         self.step_residual = max(self.step_residual, relative)
-        self.iterations += iterations
+        self.iterations = iterations
+        self.total_iterations += iterations
         self.solves += 1
         self.rows_iterations += iterations
         self.rows_solves += 1
         self.rows_residual = max(self.rows_residual, relative)
         return iterations
 
-    def _cg(self, theta_dt, rhs, x, rhs_norm):
-        """Jacobi-preconditioned conjugate gradients in the mass-weighted inner product."""
-        s = self.system.state
+    def _cg(self, theta_dt, x, rhs_norm):
+        """Jacobi-preconditioned conjugate gradients in the mass-weighted inner product, from the residual in
+        the "r" vector."""
         comm = self.system.comm
-        kind, n = s.kind, s.n_owned
+        rows = self.rows
         r, z, p, q = self.vector("r"), self.vector("z"), self.vector("p"), self.vector("q")
         target = self.tolerance * rhs_norm
-        self._shifted(theta_dt, x, q)
-        combine(r, rhs, -1.0, q, kind, n)
         residual = self._norm(r)
         if residual <= target:
             return 0, residual
-        precondition(z, r, self.diagonal, theta_dt, kind, n)
-        combine(p, z, 0.0, z, kind, n)
+        precondition(z, r, self.diagonal, theta_dt, rows)
+        combine(p, z, 0.0, z, rows)
         rz = float(comm.sum(self._dot(r, z)))
         for k in range(1, self.max_iterations + 1):
             self._shifted(theta_dt, p, q)
@@ -228,59 +242,57 @@ class ViscousSolve:
             if not pq > 0.0:
                 return k, math.inf
             alpha = rz / pq
-            combine(x, x, alpha, p, kind, n)
-            combine(r, r, -alpha, q, kind, n)
+            combine(x, x, alpha, p, rows)
+            combine(r, r, -alpha, q, rows)
             residual = self._norm(r)
             if residual <= target:
                 return k, residual
-            precondition(z, r, self.diagonal, theta_dt, kind, n)
+            precondition(z, r, self.diagonal, theta_dt, rows)
             rz_next = float(comm.sum(self._dot(r, z)))
-            combine(p, z, rz_next / rz, p, kind, n)
+            combine(p, z, rz_next / rz, p, rows)
             rz = rz_next
         return self.max_iterations, residual
 
-    def _bicgstab(self, theta_dt, rhs, x, rhs_norm):
-        """Jacobi-preconditioned (right) BiCGSTAB; two applications of the operator an iteration."""
-        s = self.system.state
+    def _bicgstab(self, theta_dt, x, rhs_norm):
+        """Jacobi-preconditioned (right) BiCGSTAB from the residual in the "r" vector; two applications of L an
+        iteration."""
         comm = self.system.comm
-        kind, n = s.kind, s.n_owned
+        rows = self.rows
         r, shadow, p, v = self.vector("r"), self.vector("shadow"), self.vector("p"), self.vector("v")
         y, t = self.vector("y"), self.vector("t")
         target = self.tolerance * rhs_norm
-        self._shifted(theta_dt, x, v)
-        combine(r, rhs, -1.0, v, kind, n)
         residual = self._norm(r)
         if residual <= target:
             return 0, residual
-        combine(shadow, r, 0.0, r, kind, n)
+        combine(shadow, r, 0.0, r, rows)
         p[:] = 0.0
         v[:] = 0.0
         rho = alpha = omega = 1.0
         for k in range(1, self.max_iterations + 1):
-            rho_next = float(comm.sum(fluid_dot(shadow, r, kind, n)))
+            rho_next = float(comm.sum(fluid_dot(shadow, r, rows)))
             if rho_next == 0.0 or not math.isfinite(rho_next):
                 return k, math.inf
             beta = (rho_next / rho) * (alpha / omega)
-            combine3(p, r, beta, p, -beta * omega, v, kind, n)
-            precondition(y, p, self.diagonal, theta_dt, kind, n)
+            combine3(p, r, beta, p, -beta * omega, v, rows)
+            precondition(y, p, self.diagonal, theta_dt, rows)
             self._shifted(theta_dt, y, v)
-            shadow_v = float(comm.sum(fluid_dot(shadow, v, kind, n)))
+            shadow_v = float(comm.sum(fluid_dot(shadow, v, rows)))
             if shadow_v == 0.0 or not math.isfinite(shadow_v):
                 return k, math.inf
             alpha = rho_next / shadow_v
-            combine(x, x, alpha, y, kind, n)
-            combine(r, r, -alpha, v, kind, n)
+            combine(x, x, alpha, y, rows)
+            combine(r, r, -alpha, v, rows)
             residual = self._norm(r)
             if residual <= target:
                 return k, residual
-            precondition(y, r, self.diagonal, theta_dt, kind, n)
+            precondition(y, r, self.diagonal, theta_dt, rows)
             self._shifted(theta_dt, y, t)
-            tr, tt = (float(x_) for x_ in comm.sum(np.array([fluid_dot(t, r, kind, n), fluid_dot(t, t, kind, n)])))
+            tr, tt = (float(x_) for x_ in comm.sum(np.array([fluid_dot(t, r, rows), fluid_dot(t, t, rows)])))
             if tt == 0.0 or not math.isfinite(tt):
                 return k, math.inf
             omega = tr / tt
-            combine(x, x, omega, y, kind, n)
-            combine(r, r, -omega, t, kind, n)
+            combine(x, x, omega, y, rows)
+            combine(r, r, -omega, t, rows)
             residual = self._norm(r)
             if residual <= target:
                 return k, residual

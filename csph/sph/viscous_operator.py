@@ -10,8 +10,8 @@ the viscous term an explicit run adds:
 - split: the velocity gradient, then Morris's Laplacian plus div(eta L^T).
 Walls enter with their ghost velocity (csph.sph.wall_values), inlet reserves with their own.
 
-The vector kernels work on the fluid rows of the first n rows; the other rows are left as they are (the
-solver keeps them at zero in the vectors the operator reads, so that it is linear there).
+The vector kernels work on a list of rows (the fluid's: a filling mould's walls are most of its rows) and
+leave the others as they are; fluid_part sets the rows the operator reads.
 """
 
 from __future__ import annotations
@@ -97,90 +97,89 @@ def _morris_diagonal_kernel(dim: int, periodic: bool):
 
 
 @nb.njit(cache=True, parallel=True)
-def fluid_dot(a, b, kind, n):
-    """sum over fluid rows i < n of a_i . b_i."""
+def fluid_dot(a, b, rows):
+    """sum over the rows listed (the fluid's) of a_i . b_i."""
     total = 0.0
     dim = a.shape[1]
-    for i in nb.prange(n):
-        if kind[i] == FLUID:
-            row = 0.0
-            for d in range(dim):
-                row += float(a[i, d]) * float(b[i, d])
-            total += row
+    for k in nb.prange(rows.shape[0]):
+        i = rows[k]
+        row = 0.0
+        for d in range(dim):
+            row += float(a[i, d]) * float(b[i, d])
+        total += row
     return total
 
 
 @nb.njit(cache=True, parallel=True)
-def mass_dot(a, b, mass, kind, n):
-    """sum over fluid rows i < n of m_i a_i . b_i: the inner product in which Morris's operator without
-    walls is symmetric."""
+def mass_dot(a, b, mass, rows):
+    """sum over the rows listed of m_i a_i . b_i: the inner product in which Morris's operator without walls is
+    symmetric."""
     total = 0.0
     dim = a.shape[1]
-    for i in nb.prange(n):
-        if kind[i] == FLUID:
-            row = 0.0
-            for d in range(dim):
-                row += float(a[i, d]) * float(b[i, d])
-            total += float(mass[i]) * row
+    for k in nb.prange(rows.shape[0]):
+        i = rows[k]
+        row = 0.0
+        for d in range(dim):
+            row += float(a[i, d]) * float(b[i, d])
+        total += float(mass[i]) * row
     return total
 
 
 @nb.njit(cache=True, parallel=True)
-def combine(out, a, alpha, b, kind, n):
-    """out = a + alpha b on fluid rows (out may be a or b)."""
+def combine(out, a, alpha, b, rows):
+    """out = a + alpha b on the rows listed (out may be a or b)."""
     dim = a.shape[1]
-    for i in nb.prange(n):
-        if kind[i] == FLUID:
-            for d in range(dim):
-                out[i, d] = a[i, d] + alpha * b[i, d]
+    for k in nb.prange(rows.shape[0]):
+        i = rows[k]
+        for d in range(dim):
+            out[i, d] = a[i, d] + alpha * b[i, d]
 
 
 @nb.njit(cache=True, parallel=True)
-def combine3(out, a, alpha, b, beta, c, kind, n):
-    """out = a + alpha b + beta c on fluid rows (out may be any of them)."""
+def combine3(out, a, alpha, b, beta, c, rows):
+    """out = a + alpha b + beta c on the rows listed (out may be any of them)."""
     dim = a.shape[1]
-    for i in nb.prange(n):
-        if kind[i] == FLUID:
-            for d in range(dim):
-                out[i, d] = a[i, d] + alpha * b[i, d] + beta * c[i, d]
+    for k in nb.prange(rows.shape[0]):
+        i = rows[k]
+        for d in range(dim):
+            out[i, d] = a[i, d] + alpha * b[i, d] + beta * c[i, d]
 
 
 @nb.njit(cache=True, parallel=True)
-def precondition(out, a, diagonal, theta_dt, kind, n):
-    """out = a / (1 + theta dt diagonal) on fluid rows: Jacobi for I - theta dt (the operator)."""
+def precondition(out, a, diagonal, theta_dt, rows):
+    """out = a / (1 + theta dt diagonal) on the rows listed: Jacobi for I - theta dt (the operator)."""
     dim = a.shape[1]
-    for i in nb.prange(n):
-        if kind[i] == FLUID:
-            scale = 1.0 / (1.0 + theta_dt * diagonal[i])
-            for d in range(dim):
-                out[i, d] = a[i, d] * scale
+    for k in nb.prange(rows.shape[0]):
+        i = rows[k]
+        scale = 1.0 / (1.0 + theta_dt * diagonal[i])
+        for d in range(dim):
+            out[i, d] = a[i, d] * scale
 
 
 @nb.njit(cache=True, parallel=True)
 def fluid_part(out, source, kind, n, keep_others):
-    """out = source on fluid rows; on the other rows zero, or with keep_others source too (the affine
-    part of the operator: walls' and reserves' own velocities, the fluid at rest)."""
+    """out = source on the fluid rows of the first n; on the other rows zero, or with keep_others source there
+    too (the walls' and reserves' own velocities, for the operator's affine part)."""
     dim = source.shape[1]
     for i in nb.prange(n):
         fluid = kind[i] == FLUID
         for d in range(dim):
-            if keep_others:
-                out[i, d] = 0.0 if fluid else source[i, d]
+            if fluid or keep_others:
+                out[i, d] = source[i, d]
             else:
-                out[i, d] = source[i, d] if fluid else 0.0
+                out[i, d] = 0.0
 
 
 @nb.njit(cache=True, parallel=True)
-def largest_change(velocity, velocity_start, kind, n):
-    """max over fluid rows of |u_i - u0_i|^2."""
+def largest_change(velocity, velocity_start, rows):
+    """max over the rows listed of |u_i - u0_i|^2."""
     largest = 0.0
     dim = velocity.shape[1]
-    for i in nb.prange(n):
-        if kind[i] == FLUID:
-            s = 0.0
-            for d in range(dim):
-                du = float(velocity[i, d]) - float(velocity_start[i, d])
-                s += du * du
-            largest = max(largest, s)
+    for k in nb.prange(rows.shape[0]):
+        i = rows[k]
+        s = 0.0
+        for d in range(dim):
+            du = float(velocity[i, d]) - float(velocity_start[i, d])
+            s += du * du
+        largest = max(largest, s)
     return largest
-
