@@ -14,7 +14,11 @@ description: Two Newtonian jets L_x/2 apart in a 5 x 4 x 7 cm box, Re = 0.4 (pap
 dimension: 3
 particles: {spacing: 5.0e-4, smoothing_ratio: 1.3}
 fluid: {model: newtonian, density: 1100.0, kinematic_viscosity: 0.01}
-equation_of_state: {form: linear, sound_speed: 8.0}   # the paper's c = 8 m/s
+# c = 20 m/s, not the paper's 8: the jets land on the floor at about 1.5 m/s (Mach 0.19 at c = 8), and at
+# the default D / 8 the impact then stopped the run at t = 0.0617 s (density error 10.3 %, measured with
+# either viscous treatment). At 20 m/s the impact peaks at 3.1 % and falls back to 0.3 % by t = 0.07 s.
+# The paper's value: --set equation_of_state.sound_speed=8
+equation_of_state: {form: linear, sound_speed: 20.0}
 scheme:
   viscous_form: stress  # paper eq. 17: a zero-traction free surface, so the jet can buckle; docs/scenes.md
   gradient: csph

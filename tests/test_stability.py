@@ -139,13 +139,14 @@ def test_the_derived_step_limit_of_a_viscoelastic_case_takes_the_solvent_viscosi
     from csph.case.derived import derive
     from csph.case.loader import load_case
 
-    case = load_case(CASES / "two_inlet.yaml", []).case
+    # at the paper's sound speed (8 m/s) the solvent's limit binds
+    case = load_case(CASES / "two_inlet.yaml", ["equation_of_state.sound_speed=8"]).case
     d = derive(case)
     nu0, beta0 = case.fluid.kinematic_viscosity, case.fluid.solvent_ratio
     assert d.dt_viscous == pytest.approx(0.125 * d.h**2 / (beta0 * nu0))
     assert set(d.limits) == {"acoustic", "viscous", "force", "relaxation", "elastic"}
     assert d.dt_binding == "viscous" and d.dt_elastic > 10 * d.dt_viscous
-    # 0.45 s in 25,563 steps; with the total viscosity nu0 it took 85,208
+    # 0.45 s in 25,563 steps; with the total viscosity nu0 it would take 85,208
     assert d.estimated_steps == 25563
     # the engine takes the same limits
     from csph.engine.options import options_from_case
