@@ -31,7 +31,11 @@ scheme:
   gradient: csph
   density_diffusion: {form: delta_sph, coefficient: 0.1}
   particle_shifting: {form: fickian}
-time: {end: 0.45}
+# the extrapolated midpoint, one evaluation a step: its viscous limit (a third of the predictor-corrector's,
+# 5.9e-6 s) sets a step 23 % shorter than the acoustic one, at half the cost; a simulated second costs half
+# the predictor-corrector's (measured at t = 0.05 s, docs/performance.md). Implicit viscosity would take the
+# acoustic step at about the predictor-corrector's cost: --set time.viscosity=implicit
+time: {end: 0.45, integrator: extrapolated_midpoint}
 body_force: [0.0, 0.0, -9.81]
 walls:
   - {type: box, min: [0.0, 0.0, 0.0], max: [0.05, 0.04, 0.07], open: [+z]}
