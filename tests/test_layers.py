@@ -16,7 +16,7 @@ Layers, lowest first (docs/method.md, "Package layout"):
 | 7 | `csph.analysis` | measures of a state or of a run's files, the `csph info` report |
 | 8 | `csph.engine` | the state, the integrator, the run loop and its output hooks |
 | 9 | `csph.estimate`, `csph.rheometry` | the run-time estimate; homogeneous-flow rheometry |
-| 10 | `csph.bench`, `csph.study` | measured runs |
+| 10 | `csph.bench`, `csph.case_bench`, `csph.study` | measured runs |
 | 11 | `csph.cli` | the command line |
 | 12 | `csph.__main__` | `python -m csph` |
 """
@@ -46,6 +46,7 @@ LAYERS = {
     "csph.estimate": 9,
     "csph.rheometry": 9,
     "csph.bench": 10,
+    "csph.case_bench": 10,
     "csph.study": 10,
     "csph.cli": 11,
     "csph.__main__": 12,
