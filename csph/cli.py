@@ -8,6 +8,7 @@ from __future__ import annotations
 
 import functools
 import json
+import math
 import os
 import sys
 import traceback
@@ -270,7 +271,7 @@ def validate(case: CaseArgument, set_: SetOption = None) -> None:
     limits = ", ".join(
         f"{name} {_s(value)} s" + (" (binding)" if name == d.dt_binding else "") for name, value in d.limits.items()
     )
-    if d.implicit_viscosity:
+    if d.implicit_viscosity and math.isfinite(d.dt_viscous):
         limits += f"; viscous {_s(d.dt_viscous)} s removed by the implicit solve (time.viscosity: implicit)"
     row("dt limits", limits)
     if d.dt_fixed:

@@ -267,3 +267,21 @@ def test_validate_shows_the_viscous_limit_removed_by_the_solve():
     assert done.returncode == 0, done.stderr
     text = " ".join(done.stdout.split())
     assert "removed by the implicit solve" in text
+
+
+def test_a_fluid_without_solvent_has_no_viscous_limit_and_nothing_to_solve():
+    """beta0 = 0 (an upper-convected Maxwell fluid): no viscous limit, explicit or implicit; asking for implicit
+    viscosity is a warning naming the field, and the run steps explicitly."""
+    from csph.case.checks import check_case
+
+    loaded = load_case(CASES / "poiseuille_oldroyd_b.yaml", ["fluid.solvent_ratio=0", "time.viscosity=implicit"])
+    errors, warnings = check_case(loaded)
+    assert not errors
+    assert any("time.viscosity" in w and "nothing to solve" in w for w in warnings), warnings
+    d = derive(loaded.case)
+    assert "viscous" not in d.limits and math.isinf(d.dt_viscous)
+    assert "viscous" not in derive(load_case(CASES / "poiseuille_oldroyd_b.yaml", ["fluid.solvent_ratio=0"]).case).limits
+    sim = Simulation(loaded.case)
+    assert sim.system.viscous_solver is None
+    sim.step()
+    assert np.isfinite(sim.state.velocity).all()

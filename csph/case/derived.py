@@ -103,7 +103,10 @@ def acoustic_limit(acoustic_factor: float, h: float, sound_speed: float, speed: 
 
 
 def viscous_limit(viscous_factor: float, h: float, kinematic_viscosity: float, integrator: str) -> float:
-    """viscous_factor h^2 / nu [s], scaled by damped_limit_scale(integrator)."""
+    """viscous_factor h^2 / nu [s], scaled by damped_limit_scale(integrator); no limit (infinity) without a
+    viscosity to diffuse the velocity (a viscoelastic fluid without solvent, beta0 = 0)."""
+    if kinematic_viscosity <= 0.0:
+        return math.inf
     return damped_limit_scale(integrator) * viscous_factor * h**2 / kinematic_viscosity
 
 
@@ -267,7 +270,7 @@ class Derived:
     def limits(self) -> dict[str, float]:
         """The time-step limits that apply, by name."""
         out = {"acoustic": self.dt_acoustic}
-        if not self.implicit_viscosity:
+        if not self.implicit_viscosity and math.isfinite(self.dt_viscous):
             out["viscous"] = self.dt_viscous
         if self.dt_force is not None:
             out["force"] = self.dt_force
@@ -442,7 +445,7 @@ def derive(case: Case) -> Derived:
     dt_v = viscous_limit(t.viscous_factor, h, solvent_kinematic_viscosity(case.fluid), t.integrator)
     dt_f = force_limit(t.force_factor, h, g) if g > 0 else None
     implicit = t.viscosity == "implicit"
-    limits = {"acoustic": dt_a} if implicit else {"acoustic": dt_a, "viscous": dt_v}
+    limits = {"acoustic": dt_a} if implicit or not math.isfinite(dt_v) else {"acoustic": dt_a, "viscous": dt_v}
     if dt_f is not None:
         limits["force"] = dt_f
     dt_r = relaxation_limit(case.fluid, t.integrator)
