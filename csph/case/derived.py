@@ -31,7 +31,7 @@ the coupled modal problem stable (csph.case.modal; docs/stability.md); at the sh
 solvent limit binds.
 
 With `time.viscosity: implicit` the solvent's viscous term is solved for the new velocity each step
-(csph.engine.viscous_solve), so dt_v no longer applies; it is still computed, to show what the solve
+(csph.engine.viscous_solve), so dt_v does not apply; it is still computed, to show what the solve
 removes. The elastic limit is then the modal problem's bound for the implicit-explicit step (the
 implicit solvent damps the elastic wave), found by bisection.
 

@@ -261,7 +261,7 @@ class Time(Section):
         description="explicit: the solvent's viscous term is a rate like the others, and its limit "
         "viscous_factor h^2 / nu bounds the step. implicit: each step solves it for the new velocity (a "
         "second-order, L-stable implicit-explicit step whose explicit part is the integrator's), matrix-free "
-        "with preconditioned conjugate gradients or BiCGSTAB, so the viscous limit no longer applies "
+        "with preconditioned conjugate gradients or BiCGSTAB, so the viscous limit does not apply "
         "(docs/method.md, implicit solvent viscosity).",
     )
     viscous_tolerance: Float = Field(
