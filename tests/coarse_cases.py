@@ -57,8 +57,11 @@ COARSE: dict[str, list[str]] = {
                     "inlets.0.centre=[0.006, 0.006, 0.02]", "inlets.0.diameter=0.006"],
     "jet_coiling_xpp": ["particles.spacing=0.002", "walls.0.max=[0.012, 0.012, 0.02]",
                         "inlets.0.centre=[0.006, 0.006, 0.02]", "inlets.0.diameter=0.006"],
+    # the melt at the Newtonian jet's sound speed, so that its first layers leave the nozzle within the
+    # coarse runs' steps (at 60 m/s a step is a third as long)
     "jet_coiling_melt": ["particles.spacing=0.002", "walls.0.max=[0.012, 0.012, 0.02]",
-                         "inlets.0.centre=[0.006, 0.006, 0.02]", "inlets.0.diameter=0.006"],
+                         "inlets.0.centre=[0.006, 0.006, 0.02]", "inlets.0.diameter=0.006",
+                         "equation_of_state.sound_speed=20"],
     "two_inlet": ["particles.spacing=0.002", "walls.0.max=[0.024, 0.012, 0.02]", "inlets.0.centre=[0.006, 0.006, 0.02]",
                   "inlets.1.centre=[0.018, 0.006, 0.02]", "inlets.0.diameter=0.006", "inlets.1.diameter=0.006"],
     "two_inlet_newtonian": ["particles.spacing=0.002", "walls.0.max=[0.024, 0.012, 0.02]",

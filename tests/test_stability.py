@@ -139,8 +139,9 @@ def test_the_derived_step_limit_of_a_viscoelastic_case_takes_the_solvent_viscosi
     from csph.case.derived import derive
     from csph.case.loader import load_case
 
-    # at the paper's sound speed (8 m/s) the solvent's limit binds
-    case = load_case(CASES / "two_inlet.yaml", ["equation_of_state.sound_speed=8"]).case
+    # at the paper's sound speed (8 m/s) the solvent's limit binds the predictor-corrector
+    case = load_case(CASES / "two_inlet.yaml", ["equation_of_state.sound_speed=8",
+                                                "time.integrator=predictor_corrector"]).case
     d = derive(case)
     nu0, beta0 = case.fluid.kinematic_viscosity, case.fluid.solvent_ratio
     assert d.dt_viscous == pytest.approx(0.125 * d.h**2 / (beta0 * nu0))
