@@ -62,6 +62,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from csph.case.modal import largest_stable_step
 from csph.case.schema import (
     Case,
     FluidBlock,
@@ -165,8 +166,6 @@ def elastic_limit(fluid, viscous_factor: float, h: float, integrator: str,
 
 @functools.lru_cache(maxsize=64)
 def _implicit_elastic_limit(k_max: float, nu_s: float, elastic: tuple, relaxation: tuple, integrator: str) -> float:
-    from csph.case.modal import largest_stable_step
-
     return largest_stable_step(k_max, nu_s, list(elastic), list(relaxation), integrator, samples=201,
                                iterations=36, implicit_solvent=True)
 

@@ -29,7 +29,7 @@ from csph.case.derived import acoustic_limit, force_limit
 from csph.parallel.step_plan import STALE_WITHIN_STEP
 from csph.sph.kinds import FLUID, RESERVE, WALL
 from csph.sph.polymer import polymer_stress_from_log
-from csph.sph.viscous_operator import combine, combine3, largest_change
+from csph.sph.viscous_operator import combine, combine3, copy_rows, largest_change
 
 
 @nb.njit(cache=True, parallel=True)
@@ -360,8 +360,6 @@ class PredictorCorrector:
         """One step of size dt from the state whose rates were evaluated last."""
         plan = self.system.step_plan
         plan.before_step(dt, self.umax, self._planned_acceleration())
-        if self.system.viscous_solver is not None:
-            self.system.viscous_solver.start_step()
         self._step_size = dt
         self._take_step(dt)
         self._measure()
@@ -386,10 +384,10 @@ class PredictorCorrector:
         rhs = solver.vector("rhs")
         combine(rhs, s.velocity, 0.25 * dt, start_operator, solver.rows)
         midpoint = solver.vector("midpoint")
-        combine(midpoint, s.velocity_start, 0.0, s.velocity_start, solver.rows)
+        copy_rows(midpoint, s.velocity_start, solver.rows)
         solver.solve(0.25 * dt, rhs, midpoint, start_operator, "the midpoint stage")
         solver.solution_operator(0.25 * dt, rhs, midpoint, solver.vector("midpoint_operator"))
-        combine(s.velocity, midpoint, 0.0, midpoint, solver.rows)
+        copy_rows(s.velocity, midpoint, solver.rows)
         sys.refresh_wall_values()
 
     def _implicit_end(self, dt: float):
@@ -417,7 +415,7 @@ class PredictorCorrector:
         velocity change over dt is the acceleration the next step's limits see."""
         s = self.system.state
         rows = self.system.viscous_solver.rows
-        combine(s.velocity, end, 0.0, end, rows)
+        copy_rows(s.velocity, end, rows)
         self._implicit_acceleration = math.sqrt(largest_change(s.velocity, s.velocity_start, rows)) / dt
 
     def _take_step(self, dt: float):

@@ -197,7 +197,7 @@ class System:
         nl = self.refresh_neighbours()
         self.comm.exchange_halo(s, ("position", "density"), moving_only=True)
         n = self.active_rows
-        shifting_displacement(self._particles(), NeighbourRows(nl.start, nl.index, n), self._support(),
+        shifting_displacement(self.particles(), NeighbourRows(nl.start, nl.index, n), self.kernel_support(),
                               ShiftingParameters(o.spacing, o.shifting_coefficient * o.h * speed * dt,
                                                  o.shifting_anticlumping, o.shifting_max,
                                                  o.shifting_surface_divergence), s.shift)
@@ -221,7 +221,7 @@ class System:
                                       np.zeros((rows,) + polymer.shape[1:], dtype=polymer.dtype)
                                       if polymer.shape[0] else _NO_POLYMER)
         du, drho, dpolymer = self._shift_increments
-        shifted_field_increments(self._particles(), NeighbourRows(nl.start, nl.index, n), self._support(),
+        shifted_field_increments(self.particles(), NeighbourRows(nl.start, nl.index, n), self.kernel_support(),
                                  CarriedFields(s.shift, s.velocity, polymer), FieldIncrements(du, drho, dpolymer))
         apply_field_increments(s.velocity, s.density, polymer, du, drho, dpolymer, n, self._shift_moduli)
         if o.viscoelastic and o.log_conformation:
@@ -249,9 +249,9 @@ class System:
         if self.has_walls:
             self._wall_pass(rows)
         if o.diffusion_form == DIFFUSION_DELTA and not self.corrected_gradient:
-            self.density_gradient(self._particles(), rows, self._support(), s.density_gradient)
+            self.density_gradient(self.particles(), rows, self.kernel_support(), s.density_gradient)
         if self.corrected_gradient:
-            self.correction_matrices(self._particles(), rows, self._support(),
+            self.correction_matrices(self.particles(), rows, self.kernel_support(),
                                      CorrectionParameters(o.gradient_mode, o.csph_completeness, o.csph_conditioning,
                                                           o.csph_walls_are_boundary),
                                      CorrectionMatrices(s.correction, s.corrected, s.density_gradient))
@@ -280,17 +280,17 @@ class System:
         and their halo rows."""
         o = self.options
         s = self.state
-        self.wall_values(WallFields(s.position, s.velocity, s.density, s.kind), rows, self._support(),
+        self.wall_values(WallFields(s.position, s.velocity, s.density, s.kind), rows, self.kernel_support(),
                          WallParameters(self.rest_pressure, self.body_force, o.hydrostatic_wall),
                          WallValues(s.pressure, s.no_slip_velocity, s.polymer_stress if o.viscoelastic else _NO_POLYMER))
         self.comm.exchange_halo(s, ("pressure", "no_slip_velocity"))
 
-    def _particles(self) -> Particles:
+    def particles(self) -> Particles:
         """Positions, kinds and volumes of the current state (csph.sph.groups), as the kernel sums read them."""
         s = self.state
         return Particles(s.position, s.density, s.mass, s.kind)
 
-    def _support(self) -> KernelSupport:
+    def kernel_support(self) -> KernelSupport:
         """The smoothing length and the minimum image's periods of every pair loop (csph.sph.groups)."""
         return KernelSupport(float(self.options.h), self.grid.period, self.grid.inverse_period)
 
@@ -306,7 +306,7 @@ class System:
         parameters = PairParameters(float(o.diffusion_coefficient), float(o.sound_speed), float(o.av_coefficient),
                                     float(o.av_alpha), float(o.av_beta),
                                     0.0 if self.stress_viscosity else float(o.dynamic_viscosity), self.body_force)
-        return (fields, NeighbourRows(nl.start, nl.index, self.active_rows), self._support(), parameters,
+        return (fields, NeighbourRows(nl.start, nl.index, self.active_rows), self.kernel_support(), parameters,
                 PairRates(s.density_rate, s.acceleration, s.velocity_gradient))
 
     def _gradient_pass(self):

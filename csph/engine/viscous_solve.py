@@ -24,19 +24,21 @@ import numpy as np
 
 from csph.physics.rheology import stress_components
 from csph.sph import passes
-from csph.sph.groups import KernelSupport, NeighbourRows, Particles
+from csph.sph.groups import NeighbourRows
 from csph.sph.kinds import FLUID, WALL
 from csph.sph.loop_options import VISCOSITY_MORRIS, VISCOSITY_STRESS, VISCOUS_FORMS
 from csph.sph.pair_rates import PairFields, PairParameters, PairRates
 from csph.sph.viscous_operator import (
     combine,
     combine3,
+    copy_rows,
     fluid_dot,
     fluid_part,
     mass_dot,
     morris_diagonal_kernel,
     operator_passes,
     precondition,
+    scale,
 )
 from csph.sph.wall_values import (
     WallFields,
@@ -67,10 +69,9 @@ class ViscousSolve:
         self.max_iterations = int(o.viscous_max_iterations)
         self.gradient_pass, self.momentum_pass = operator_passes(system.loops, self.form)
         self.morris_diagonal = morris_diagonal_kernel(system.loops)
-        comm = system.comm
         # a wall's ghost velocity couples the fluid rows around it unsymmetrically
-        self.has_walls = comm.any(bool(np.any(s.kind[: s.n_owned] == WALL)))
-        self.symmetric = self.form == VISCOSITY_MORRIS and not self.has_walls
+        walls = system.comm.any(bool(np.any(s.kind[: s.n_owned] == WALL)))
+        self.symmetric = self.form == VISCOSITY_MORRIS and not walls
         self.method = "cg" if self.symmetric else "bicgstab"
         if system.has_walls:
             self.ghost_pass = wall_values_kernel(system.loops._replace(polymer=False))
@@ -84,10 +85,9 @@ class ViscousSolve:
         self._vectors: dict[str, np.ndarray] = {}
         self.diagonal = None  # the preconditioner's, of the prepared state
         self.rows = np.zeros(0, dtype=np.int64)  # the fluid rows of the prepared state
-        # what the last step's solves took, and the run's totals (diagnostics.csv, csph bench)
-        self.step_iterations = 0
-        self.step_residual = 0.0
-        self.iterations = 0  # the last solve's
+        self._rows_of = None  # (neighbour-list build, owned rows) the fluid rows were listed at
+        # what the last solve took, and the run's totals (diagnostics.csv, csph bench, studies)
+        self.iterations = 0
         self.total_iterations = 0
         self.solves = 0
         self.rows_iterations = 0  # since the last diagnostics row
@@ -113,12 +113,11 @@ class ViscousSolve:
         s = sys.state
         comm = sys.comm
         nl = sys.neighbours
-        grid = sys.grid
         rows = sys.active_rows
         comm.exchange_halo(s, ("viscous_iterate",), moving_only=True)
         ghost = s.viscous_iterate
         neighbours = NeighbourRows(nl.start, nl.index, rows)
-        support = KernelSupport(float(sys.options.h), grid.period, grid.inverse_period)
+        support = sys.kernel_support()
         if sys.has_walls:
             # the ghost velocities of the vector (its wall pressures go to a scratch row)
             self.ghost_pass(WallFields(s.position, s.viscous_iterate, s.density, s.kind), neighbours, support,
@@ -156,30 +155,32 @@ class ViscousSolve:
         """out = A vector = L vector + b on the fluid rows: the walls and inlet reserves at their own velocity."""
         s = self.system.state
         fluid_part(s.viscous_iterate, s.velocity, s.kind, self.system.active_rows, True)
-        combine(s.viscous_iterate, vector, 0.0, vector, self.rows)
+        copy_rows(s.viscous_iterate, vector, self.rows)
         self._operator(out)
 
     def prepare(self) -> None:
         """Take the present state (positions, densities, the neighbour list) as the operator's: the fluid
-        rows the vectors live on, and the preconditioner's diagonal."""
+        rows the vectors live on (listed anew after each neighbour-list build, the only time particles
+        change rows or kinds), and the preconditioner's diagonal."""
         sys = self.system
         s = sys.state
         nl = sys.neighbours
-        o = sys.options
-        self.rows = np.flatnonzero(s.kind[: s.n_owned] == FLUID)
+        listed_at = (nl.builds, s.n_owned)
+        if self._rows_of != listed_at:
+            self.rows = np.flatnonzero(s.kind[: s.n_owned] == FLUID)
+            self._rows_of = listed_at
         diagonal = self._vectors.get("diagonal")
         if diagonal is None or diagonal.shape[0] != s.n_owned:
             diagonal = self._vectors["diagonal"] = np.zeros(s.n_owned)
-        self.morris_diagonal(Particles(s.position, s.density, s.mass, s.kind),
-                             NeighbourRows(nl.start, nl.index, sys.active_rows),
-                             KernelSupport(float(o.h), sys.grid.period, sys.grid.inverse_period), self.viscosity, diagonal)
+        self.morris_diagonal(sys.particles(), NeighbourRows(nl.start, nl.index, sys.active_rows), sys.kernel_support(),
+                             self.viscosity, diagonal)
         self.diagonal = diagonal
 
     def solution_operator(self, theta_dt: float, rhs: np.ndarray, x: np.ndarray, out: np.ndarray) -> None:
         """out = A x for the last solve's solution x, from its residual r = rhs - (x - theta dt A x) without
         applying the operator: A x = (x - rhs + r) / (theta dt)."""
         combine3(out, x, -1.0, rhs, 1.0, self._vectors["r"], self.rows)
-        combine(out, out, 1.0 / theta_dt - 1.0, out, self.rows)
+        scale(out, 1.0 / theta_dt, self.rows)
 
     # ---------------------------------------------------------------- the solve
 
@@ -213,8 +214,6 @@ class ViscousSolve:
         relative = residual / rhs_norm if rhs_norm > 0 else 0.0
         if not (relative <= self.tolerance):
             raise ViscousSolveFailed(stage, iterations, relative, self.tolerance)
-        self.step_iterations += iterations
-        self.step_residual = max(self.step_residual, relative)
         self.iterations = iterations
         self.total_iterations += iterations
         self.solves += 1
@@ -234,7 +233,7 @@ class ViscousSolve:
         if residual <= target:
             return 0, residual
         precondition(z, r, self.diagonal, theta_dt, rows)
-        combine(p, z, 0.0, z, rows)
+        copy_rows(p, z, rows)
         rz = float(comm.sum(self._dot(r, z)))
         for k in range(1, self.max_iterations + 1):
             self._shifted(theta_dt, p, q)
@@ -264,7 +263,7 @@ class ViscousSolve:
         residual = self._norm(r)
         if residual <= target:
             return 0, residual
-        combine(shadow, r, 0.0, r, rows)
+        copy_rows(shadow, r, rows)
         p[:] = 0.0
         v[:] = 0.0
         rho = alpha = omega = 1.0
@@ -302,11 +301,6 @@ class ViscousSolve:
         return self.max_iterations, residual
 
     # ---------------------------------------------------------------- diagnostics
-
-    def start_step(self) -> None:
-        """A step begins: its solves' count and residual start afresh."""
-        self.step_iterations = 0
-        self.step_residual = 0.0
 
     def take_row(self) -> dict:
         """The diagnostics columns since the last row: mean iterations a solve, the largest relative residual."""

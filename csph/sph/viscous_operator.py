@@ -136,6 +136,26 @@ def combine(out, a, alpha, b, rows):
 
 
 @nb.njit(cache=True, parallel=True)
+def copy_rows(out, a, rows):
+    """out = a on the rows listed."""
+    dim = a.shape[1]
+    for k in nb.prange(rows.shape[0]):
+        i = rows[k]
+        for d in range(dim):
+            out[i, d] = a[i, d]
+
+
+@nb.njit(cache=True, parallel=True)
+def scale(out, factor, rows):
+    """out = factor out on the rows listed."""
+    dim = out.shape[1]
+    for k in nb.prange(rows.shape[0]):
+        i = rows[k]
+        for d in range(dim):
+            out[i, d] *= factor
+
+
+@nb.njit(cache=True, parallel=True)
 def combine3(out, a, alpha, b, beta, c, rows):
     """out = a + alpha b + beta c on the rows listed (out may be any of them)."""
     dim = a.shape[1]
