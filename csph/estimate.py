@@ -29,9 +29,11 @@ WARM_START_SECONDS = (1, 2)
 # cost per particle-step relative to Newtonian TSPH with the predictor-corrector, float64, from the
 # side-by-side runs of docs/performance.md: CSPH 63 % of TSPH's throughput, XPP CSPH 48 % (a polymer
 # mode costs 0.63 / 0.48 = 1.3 times), the log-conformation update 72 %, one evaluation a step instead
-# of two (extrapolated midpoint) 2.0 times the throughput
+# of two (extrapolated midpoint) 2.0 times the throughput; an implicit solvent viscosity costs 2.5 (the
+# two-inlet fill) to 4.3 (the melt jet, stress form with walls) times a step of the same integrator with
+# explicit viscosity (csph bench --from on the scenes' checkpoints, docs/performance.md), 3 taken here
 RELATIVE_COST = {"corrected_gradient": 1.6, "polymer_mode": 0.3, "log_conformation": 1.4,
-                 "extrapolated_midpoint": 0.5}
+                 "extrapolated_midpoint": 0.5, "implicit_viscosity": 3.0}
 
 
 def record_path() -> Path:
@@ -40,21 +42,26 @@ def record_path() -> Path:
 
 
 def scheme_of(model: str, gradient: str, integrator: str, modes: int = 1,
-              polymer_stress_form: str = "direct", precision: str = "float64", viscous_form: str = "morris") -> dict:
+              polymer_stress_form: str = "direct", precision: str = "float64", viscous_form: str = "morris",
+              viscosity: str = "explicit") -> dict:
     """What the cost per particle-step depends on, as the bench record stores it (the precision and the
     viscous form only tell records apart: docs/performance.md has no ratio for the viscous form, and
-    float32 costs what float64 does)."""
+    float32 costs what float64 does). An implicit viscosity adds its own key, so that the records of
+    explicit runs keep the shape they have always had."""
     viscoelastic = model != "newtonian"
-    return {"viscoelastic": viscoelastic, "modes": modes if viscoelastic else 0, "gradient": gradient,
-            "integrator": integrator,
-            "log_conformation": viscoelastic and polymer_stress_form == "log_conformation",
-            "precision": precision, "viscous_form": viscous_form}
+    scheme = {"viscoelastic": viscoelastic, "modes": modes if viscoelastic else 0, "gradient": gradient,
+              "integrator": integrator,
+              "log_conformation": viscoelastic and polymer_stress_form == "log_conformation",
+              "precision": precision, "viscous_form": viscous_form}
+    if viscosity == "implicit":
+        scheme["implicit_viscosity"] = True
+    return scheme
 
 
 def case_scheme(case) -> dict:
     return scheme_of(case.fluid.model, case.scheme.gradient, case.time.integrator,
                      len(case.fluid.modes or []), case.scheme.polymer_stress_form, case.scheme.precision,
-                     case.scheme.viscous_form)
+                     case.scheme.viscous_form, case.time.viscosity)
 
 
 def relative_cost(scheme: dict) -> float:
@@ -66,6 +73,8 @@ def relative_cost(scheme: dict) -> float:
             cost *= RELATIVE_COST["log_conformation"]
     if scheme["integrator"] == "extrapolated_midpoint":
         cost *= RELATIVE_COST["extrapolated_midpoint"]
+    if scheme.get("implicit_viscosity"):
+        cost *= RELATIVE_COST["implicit_viscosity"]
     return cost
 
 
@@ -75,6 +84,8 @@ def describe(scheme: dict) -> str:
         text += " (log-conformation)"
     if scheme["integrator"] == "extrapolated_midpoint":
         text += ", extrapolated midpoint"
+    if scheme.get("implicit_viscosity"):
+        text += ", implicit viscosity"
     if scheme.get("viscous_form", "morris") != "morris":
         text += f", {scheme['viscous_form']} viscosity"
     if scheme.get("precision", "float64") != "float64":

@@ -616,6 +616,25 @@ def test_bench_records_of_another_machine_or_another_scheme_are_told_apart(tmp_p
     assert not estimate.measured and estimate.rate == 5.0e5
 
 
+def test_the_run_time_estimate_counts_the_implicit_viscous_solve(tmp_path):
+    from csph.case.loader import load_case_text
+    from csph.estimate import RELATIVE_COST, estimate_run_time, record_bench, scheme_of
+
+    path = tmp_path / "bench.json"
+    explicit = load_case_text(VALID_TEXT).case
+    implicit = load_case_text(VALID_TEXT, overrides=["time.viscosity=implicit"]).case
+    record_bench([{"threads": 1, "particles": 1000, "particle_steps_per_second": 4.0e6}],
+                 scheme_of("newtonian", "tsph", "predictor_corrector"), path)
+    slower = estimate_run_time(implicit, 100, 1000, threads=1, path=path)
+    assert estimate_run_time(explicit, 100, 1000, threads=1, path=path).rate == pytest.approx(4.0e6)
+    assert slower.rate == pytest.approx(4.0e6 / RELATIVE_COST["implicit_viscosity"])
+    assert "implicit viscosity" in slower.basis
+    # a bench of the implicit scheme itself is taken as it is
+    record_bench([{"threads": 1, "particles": 1000, "particle_steps_per_second": 1.0e6}],
+                 scheme_of("newtonian", "tsph", "predictor_corrector", viscosity="implicit"), path)
+    assert estimate_run_time(implicit, 100, 1000, threads=1, path=path).rate == pytest.approx(1.0e6)
+
+
 # ---------------------------------------------------------------------------------------------
 # pictures
 

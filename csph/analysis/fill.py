@@ -145,6 +145,17 @@ def excursion_amplitude(excursions) -> float:
     return float(np.percentile(values, 90)) if len(values) else 0.0
 
 
+def contact_after_landing(jet_length, excursion, time):
+    """(landing time, excursions from then on) of one inlet's jet from its diagnostics.csv columns: it has
+    landed at the first output whose front lies within 2 % of its longest reach. None if it never left
+    the exit."""
+    jet_length, excursion = np.asarray(jet_length, dtype=float), np.asarray(excursion, dtype=float)
+    if not len(jet_length) or jet_length.max() <= 0.0:
+        return None
+    landed = int(np.flatnonzero(jet_length >= 0.98 * jet_length.max())[0])
+    return float(time[landed]), excursion[landed:]
+
+
 class FillMeasures:
     """The fill measures of a run: what is fixed per run (the cavity, the inlets' sections) is found once."""
 

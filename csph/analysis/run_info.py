@@ -53,23 +53,25 @@ def _run_status(log: Path) -> str | None:
 def _jet_lines(diag: dict, case) -> list[str]:
     """Per inlet, the jet's landing and its contact point's excursion from then on (diagnostics.csv's
     inlet{k}_* columns; csph.analysis.fill), in mm and in inlet widths: a buckling or coiling measure."""
-    from csph.analysis.fill import excursion_amplitude
+    from csph.analysis.fill import contact_after_landing, excursion_amplitude
     from csph.case.derived import inlet_widths
 
     lines = []
     for k, inlet in enumerate(case.inlets):
         length, excursion = diag.get(f"inlet{k}_jet_length"), diag.get(f"inlet{k}_excursion")
-        if length is None or excursion is None or not len(length) or length.max() <= 0.0:
+        if length is None or excursion is None:
+            continue
+        landing = contact_after_landing(length, excursion, diag["time"])
+        if landing is None:
             continue
         width = inlet_widths(inlet)[0]
-        landed = np.flatnonzero(length >= 0.98 * length.max())[0]
-        after = excursion[landed:]
+        landed_at, after = landing
         if len(after) < 2:
             lines.append(f"  inlet {k}: the front reached {length.max():.4g} m from the exit; too few outputs since "
                          f"to measure the contact point")
             continue
         median, amplitude, largest = np.median(after), excursion_amplitude(after), after.max()
-        lines.append(f"  inlet {k}: the front reached {length.max():.4g} m from the exit at t = {diag['time'][landed]:.4g} s; "
+        lines.append(f"  inlet {k}: the front reached {length.max():.4g} m from the exit at t = {landed_at:.4g} s; "
                      f"from then on ({len(after)} outputs) the contact point lay off the axis by a median "
                      f"{median * 1e3:.3g} mm ({median / width:.2f} widths), an amplitude (90th percentile) of "
                      f"{amplitude * 1e3:.3g} mm ({amplitude / width:.2f}) and at most {largest * 1e3:.3g} mm "
