@@ -217,3 +217,22 @@ def test_csph_info_reports_the_contact_point_from_the_landing_on():
     # a run without inlets, or whose jet has not left the nozzle, has no such line
     assert _jet_lines({"time": time}, SimpleNamespace(inlets=[])) == []
     assert _jet_lines({"time": time, "inlet0_jet_length": 0 * time, "inlet0_excursion": 0 * time}, case) == []
+
+
+def test_the_contact_window_starts_where_the_jet_has_landed():
+    """csph info's coil figures are taken from the first output whose front is within 2 % of its reach."""
+    from types import SimpleNamespace
+
+    from csph.analysis.fill import contact_after_landing
+    from csph.analysis.run_info import _jet_lines
+
+    time = np.arange(6) * 0.01
+    length = np.array([0.0, 0.02, 0.05, 0.069, 0.07, 0.07])
+    excursion = np.array([0.0, 0.0, 0.0, 0.001, 0.004, 0.002])
+    landed, after = contact_after_landing(length, excursion, time)
+    assert landed == pytest.approx(0.03) and list(after) == [0.001, 0.004, 0.002]
+    assert contact_after_landing(np.zeros(4), np.zeros(4), time[:4]) is None
+    inlet = SimpleNamespace(shape="circle", diameter=0.004)
+    diag = {"time": time, "inlet0_jet_length": length, "inlet0_excursion": excursion}
+    (line,) = _jet_lines(diag, SimpleNamespace(inlets=[inlet]))
+    assert "at t = 0.03 s" in line and "median 2 mm (0.50 widths)" in line and "at most 4 mm (1.00)" in line
