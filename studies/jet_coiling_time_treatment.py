@@ -71,7 +71,7 @@ def main():
                            "--no-progress", "--set", f"particles.spacing={args.spacing!r}",
                            "--set", f"time.end={args.end!r}", "--set", f"inlets.0.perturbation.seed={seed}",
                            "--set", f"time.viscosity={viscosity}", "--set", f"time.integrator={integrator}"]
-                if subprocess.run(command).returncode != 0:
+                if subprocess.run(command, check=False).returncode != 0:
                     raise SystemExit(f"the run into {run} failed")
                 seconds = time.perf_counter() - start
             rows.append((viscosity, integrator, seed, *coil(run), seconds))

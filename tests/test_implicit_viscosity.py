@@ -51,7 +51,7 @@ def random_state(sims, seed=3):
 
 @pytest.mark.parametrize("source, form, gradient", [
     ("couette", "morris", "tsph"), ("couette", "stress", "csph"), ("couette", "split", "kgc"),
-    ("box3d", "morris", "tsph"), ("box3d", "stress", "csph")])
+    ("box3d", "morris", "tsph"), ("box3d", "stress", "csph"), ("box3d_mirror", "stress", "csph")])
 def test_the_operator_is_the_explicit_viscous_term(source, form, gradient):
     """A(u) = L u + b of the solver equals the explicit rates' acceleration with the solvent's term less the
     acceleration without it, at the same state (random velocities, walls moving too)."""
@@ -64,6 +64,8 @@ def test_the_operator_is_the_explicit_viscous_term(source, form, gradient):
             data = bench_case(3000, gradient=gradient, viscous_form=form).model_dump(exclude_unset=True)
             data["time"]["viscosity"] = v
             data["fluid"]["kinematic_viscosity"] = 1e-2
+            if source == "box3d_mirror":  # the walls' ghost velocities at their mirror points
+                data["wall_particles"] = {"treatment": "mirror"}
             cases.append(type(bench_case(10)).model_validate(data))
     explicit, implicit = (Simulation(c) for c in cases)
     random_state([explicit, implicit])

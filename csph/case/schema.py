@@ -742,6 +742,18 @@ class WallParticles(Section):
     hydrostatic_correction: bool = Field(
         False, description="Add rho_f g.(x_w - x_f) to the extrapolated wall pressure (Adami et al. 2012)."
     )
+    treatment: Literal["paper", "mirror"] = Field(
+        "paper",
+        description=(
+            "How a wall particle takes its values from the fluid. 'paper' (default): eq. (35), the Shepard "
+            "average of the fluid within its support, with the ghost velocity 2 u_wall minus that average. "
+            "'mirror': the fluid's values at the particle's mirror point across the wall surface, interpolated "
+            "with linear consistency (moving least squares), the ghost velocity 2 u_wall - u(mirror), the "
+            "pressure p(mirror) + rho g.(x_w - x_mirror); a mirror point with too few fluid particles around it "
+            "keeps eq. (35), counted in diagnostics.csv (mirror_fallback_share). Served by plane, box, cylinder "
+            "and sphere walls on one process; docs/method.md, 'Mirror walls'."
+        ),
+    )
 
     @field_validator("layers")
     @classmethod

@@ -46,6 +46,7 @@ class Options:
     av_beta: float
     body_force: tuple
     hydrostatic_wall: bool
+    mirror_walls: bool  # wall_particles.treatment: mirror (csph.sph.mirror_walls)
     fixed_step: float | None
     acoustic_factor: float
     viscous_factor: float
@@ -116,6 +117,7 @@ def options_from_case(case: Case) -> Options:
         av_beta=sch.artificial_viscosity.beta,
         body_force=tuple(float(x) for x in body),
         hydrostatic_wall=case.wall_particles.hydrostatic_correction,
+        mirror_walls=case.wall_particles.treatment == "mirror",
         fixed_step=case.time.step,
         acoustic_factor=case.time.acoustic_factor,
         viscous_factor=case.time.viscous_factor,

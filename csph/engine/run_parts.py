@@ -11,6 +11,7 @@ from pathlib import Path
 
 from csph.engine.guard import outside_rows as guard_outside
 from csph.engine.restore import truncate_after
+from csph.engine.system import MIRROR_COLUMNS
 from csph.engine.viscous_solve import DIAGNOSTICS_COLUMNS as VISCOUS_SOLVE_COLUMNS
 from csph.io.diagnostics import DiagnosticsWriter, inflow_measures, measure
 from csph.io.progress import Progress
@@ -84,6 +85,9 @@ class Outputs:
         self.solver = sim.system.viscous_solver
         if self.solver is not None:
             extra += VISCOUS_SOLVE_COLUMNS
+        self.mirror_walls = sim.system.mirror_walls
+        if self.mirror_walls:
+            extra += MIRROR_COLUMNS
 
         def open_diagnostics():
             if resume is None:
@@ -107,6 +111,8 @@ class Outputs:
             row.update(self.measures.measure(view, outside, sim.time))
             if self.solver is not None:
                 row.update(self.solver.take_row())
+            if self.mirror_walls:
+                row.update(sim.system.take_mirror_row())
             self.diagnostics.write(row)
             if snapshot:
                 name = snapshot_name(self.snapshot_index)

@@ -26,6 +26,10 @@ class Simulation:
         self.case = case
         self.options = options_from_case(case)
         comm = comm if comm is not None else SerialCommunicator()
+        if self.options.mirror_walls and comm.size > 1:
+            raise CaseError([f"wall_particles.treatment: mirror runs on one process: a wall particle's mirror "
+                             f"point may have its fluid neighbours beyond this rank's halo; run without mpiexec "
+                             f"(or with -n 1), or set wall_particles.treatment: paper (got {comm.size} ranks)"])
         # each rank builds its own share of the scene; a scene given whole is cut by rank 0
         self.scene = comm.build_share(case) if scene is None else comm.distribute_scene(lambda: scene)
         sc = self.scene
@@ -37,6 +41,8 @@ class Simulation:
             self.state.enable_inlets(sc.inlet)
             self.inflow = Inflow(case, sc.inlet_geometries, comm=comm)
             self.inflow.next_id = total  # ids are global: the next after the whole scene's
+        if sc.mirror_position is not None:
+            self.state.enable_mirror_walls(sc.mirror_position)
         self.wall_motions = None
         if sc.wall_motion is not None:
             self.state.enable_wall_motion(sc.wall_motion)

@@ -11,7 +11,7 @@ class ParticleState:
     """Every per-particle array of a run. Rates and work arrays live beside the state."""
 
     # work arrays that every evaluation writes before it reads them: a permutation need not carry them
-    RECOMPUTED = frozenset({"no_slip_velocity", "velocity_gradient", "extra_stress", "density_rate",
+    RECOMPUTED = frozenset({"mirror_fell_back", "no_slip_velocity", "velocity_gradient", "extra_stress", "density_rate",
                             "acceleration", "density_gradient", "shift", "polymer_stress_rate", "correction", "corrected"})
 
     CARRIED_RATES = frozenset({"acceleration", "density_rate", "polymer_stress_rate"})
@@ -82,6 +82,8 @@ class ParticleState:
             names.append("inlet")
         if getattr(self, "wall_motion", None) is not None:
             names.append("wall_motion")
+        if getattr(self, "mirror_position", None) is not None:
+            names += ["mirror_position", "mirror_fell_back"]
         return names
 
     def state_dict(self) -> dict[str, np.ndarray]:
@@ -143,6 +145,12 @@ class ParticleState:
     def enable_wall_motion(self, wall_motion):
         """The moving wall each wall particle belongs to (-1 for the rest), travelling with the particles."""
         self.wall_motion = np.ascontiguousarray(wall_motion, dtype=np.int16)
+
+    def enable_mirror_walls(self, mirror_position):
+        """Each wall particle's mirror point across the wall surface (wall_particles.treatment: mirror),
+        travelling with the particles; fluid and reserve rows hold their start position, never read."""
+        self.mirror_position = np.ascontiguousarray(mirror_position, dtype=np.float64)
+        self.mirror_fell_back = np.zeros(self.n, dtype=np.int8)
 
     def append(self, position, velocity, density, mass, kind, ids, inlet=None):
         """Add particles at the end of the owned rows; every per-particle array grows, the new rows of

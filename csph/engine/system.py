@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import numba as nb
 import numpy as np
 
 from csph.engine.options import Options
@@ -27,6 +28,15 @@ from csph.sph.loop_options import (
     VISCOSITY_SPLIT,
     VISCOSITY_STRESS,
     LoopOptions,
+)
+from csph.sph.mirror_walls import (
+    FluidCells,
+    MirrorFields,
+    MirrorGrid,
+    MirrorParameters,
+    MirrorValues,
+    bin_fluid,
+    mirror_values_kernel,
 )
 from csph.sph.neighbours import NeighbourGrid, NeighbourList
 from csph.sph.pair_rates import (
@@ -78,6 +88,11 @@ def loop_options(options: Options, dim: int, periodic) -> LoopOptions:
                        viscosity=viscosity, polymer=bool(options.viscoelastic)).check()
 
 
+# diagnostics.csv's columns of mirror walls (System.take_mirror_row): the shares of the visited wall rows whose
+# mirror point was fitted only linearly, and not at all (eq. (35)'s values kept)
+MIRROR_COLUMNS = [("mirror_linear_share", "1"), ("mirror_fallback_share", "1")]
+
+
 class System:
     """The particles of a run and the compiled passes that give their rates."""
 
@@ -119,6 +134,14 @@ class System:
         if self.has_walls:
             # walls take pressure, ghost velocity and (viscoelastic runs) polymer stress from the fluid, eq. (35)
             self.wall_values = wall_values_kernel(loops)
+        # wall_particles.treatment: mirror: the walls' values at their mirror points, over eq. (35)'s where
+        # the mirror point is well supported (csph.sph.mirror_walls)
+        self.mirror_walls = options.mirror_walls and self.has_walls
+        if self.mirror_walls:
+            self.mirror_values = mirror_values_kernel(loops)
+            self.mirror_grid = MirrorGrid(lower, upper, options.h, self.periodic)
+            # wall rows the mirror pass fitted quadratically, linearly and not at all since the last row
+            self.mirror_fits = np.zeros(3, dtype=np.int64)
         if self.corrected_gradient:
             # with delta-SPH the correction loop also gives the density gradient (one traversal for both)
             self.correction_matrices = correction_kernel(loops)
@@ -276,14 +299,43 @@ class System:
             self._wall_pass(NeighbourRows(nl.start, nl.index, self.active_rows))
 
     def _wall_pass(self, rows):
-        """Pressure, ghost velocity and (viscoelastic runs) polymer stress of the walls from the fluid, eq. (35),
-        and their halo rows."""
+        """Pressure, ghost velocity and (viscoelastic runs) polymer stress of the walls from the fluid, eq. (35)
+        or (mirror walls) at their mirror points, and their halo rows."""
         o = self.options
         s = self.state
+        polymer = s.polymer_stress if o.viscoelastic else _NO_POLYMER
         self.wall_values(WallFields(s.position, s.velocity, s.density, s.kind), rows, self.kernel_support(),
                          WallParameters(self.rest_pressure, self.body_force, o.hydrostatic_wall),
-                         WallValues(s.pressure, s.no_slip_velocity, s.polymer_stress if o.viscoelastic else _NO_POLYMER))
+                         WallValues(s.pressure, s.no_slip_velocity, polymer))
+        if self.mirror_walls:
+            self.mirror_pass(self.mirror_values, s.velocity, s.pressure, s.pressure, s.no_slip_velocity, polymer,
+                             self.body_force, rows.rows, count=True)
         self.comm.exchange_halo(s, ("pressure", "no_slip_velocity"))
+
+    def mirror_pass(self, kernel, velocity, fluid_pressure, pressure, ghost, polymer, gravity, rows, count=False):
+        """The mirror walls' values from the fluid's `velocity` and `fluid_pressure` (csph.sph.mirror_walls),
+        written into the wall rows of `pressure`, `ghost` and `polymer` that have a well supported mirror
+        point; `count`: add the visited and fallen-back wall rows to the diagnostics' counts."""
+        s = self.state
+        g = self.mirror_grid
+        cell_start, order = bin_fluid(s.position, s.kind, s.n, g.lower, g.cell_size, g.n_cells, g.periodic)
+        most = int(np.max(np.diff(cell_start))) if len(order) else 0
+        kernel(MirrorFields(s.position, velocity, s.density, s.mass, fluid_pressure, s.kind, s.mirror_position,
+                            self.neighbours.start),
+               FluidCells(g.lower, g.cell_size, g.n_cells, g.periodic, cell_start, order, 5 ** s.dim * most,
+                          16 * nb.get_num_threads()), rows, self.kernel_support(),
+               MirrorParameters(gravity), MirrorValues(pressure, ghost, polymer, s.mirror_fell_back))
+        if count:
+            fits = np.bincount(s.mirror_fell_back[:rows][s.kind[:rows] == WALL], minlength=4)
+            self.mirror_fits += fits[:3]  # the rows no fluid reads are not counted
+
+    def take_mirror_row(self) -> dict:
+        """diagnostics.csv's mirror columns since the last row: of the wall rows the mirror pass visited,
+        the shares interpolated only linearly and not at all (those kept eq. (35)'s values)."""
+        visited = int(self.mirror_fits.sum())
+        shares = self.mirror_fits / visited if visited else np.zeros(3)
+        self.mirror_fits[:] = 0
+        return {"mirror_linear_share": float(shares[1]), "mirror_fallback_share": float(shares[2])}
 
     def particles(self) -> Particles:
         """Positions, kinds and volumes of the current state (csph.sph.groups), as the kernel sums read them."""

@@ -27,6 +27,7 @@ from csph.sph import passes
 from csph.sph.groups import NeighbourRows
 from csph.sph.kinds import FLUID, WALL
 from csph.sph.loop_options import VISCOSITY_MORRIS, VISCOSITY_STRESS, VISCOUS_FORMS
+from csph.sph.mirror_walls import mirror_values_kernel
 from csph.sph.pair_rates import PairFields, PairParameters, PairRates
 from csph.sph.viscous_operator import (
     combine,
@@ -75,6 +76,9 @@ class ViscousSolve:
         self.method = "cg" if self.symmetric else "bicgstab"
         if system.has_walls:
             self.ghost_pass = wall_values_kernel(system.loops._replace(polymer=False))
+        # mirror walls: the vector's ghost velocities at the mirror points too, as the explicit step takes them
+        self.mirror_ghost_pass = (mirror_values_kernel(system.loops._replace(polymer=False))
+                                  if system.mirror_walls else None)
         s.enable_viscous_solve(stress_components(s.dim) if self.form != VISCOSITY_MORRIS else 0)
         self._no_polymer = np.zeros((0, 0, 0), dtype=s.real)
         self._no_pressure = np.zeros(0, dtype=s.real)
@@ -123,6 +127,9 @@ class ViscousSolve:
             self.ghost_pass(WallFields(s.position, s.viscous_iterate, s.density, s.kind), neighbours, support,
                             WallParameters(sys.rest_pressure, self._zero_force, False),
                             WallValues(s.viscous_pressure, s.viscous_ghost, self._no_polymer))
+            if self.mirror_ghost_pass is not None:
+                sys.mirror_pass(self.mirror_ghost_pass, s.viscous_iterate, s.viscous_pressure, s.viscous_pressure,
+                                s.viscous_ghost, self._no_polymer, self._zero_force, rows)
             comm.exchange_halo(s, ("viscous_ghost",))
             ghost = s.viscous_ghost
         parameters = PairParameters(0.0, 0.0, 0.0, 0.0, 0.0, self.viscosity, self._zero_force)

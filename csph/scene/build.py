@@ -16,6 +16,7 @@ from csph.case.schema import (
 )
 from csph.scene.stl import stl_surfaces
 from csph.scene.inlets import cut_wall_holes, inlet_geometry, reservoir_particles
+from csph.scene.mirror import mirror_points
 from csph.scene.curved import annulus_rings
 from csph.scene.region import describe_cavity, describe_wall, enclosed, in_cavity, solid_side
 from csph.scene.walls import Region, wall_geometries
@@ -47,6 +48,8 @@ class Scene:
     # None when no wall moves
     wall_motion: np.ndarray | None = None
     motions: list | None = None  # the WallMotion of each moving wall, in the order wall_motion numbers them
+    # (n, dim): each wall particle's mirror point (wall_particles.treatment: mirror), None otherwise
+    mirror_position: np.ndarray | None = None
 
     def __post_init__(self):
         self.counts = counts_by_kind(self.kind)
@@ -54,7 +57,7 @@ class Scene:
     def release_particles(self) -> None:
         """Drop the per-particle arrays once the run's state and measures are set up: the state holds
         them (its own share under MPI), and a second copy would double the memory of set-up."""
-        for name in ("position", "velocity", "density", "mass", "kind", "inlet", "wall_motion"):
+        for name in ("position", "velocity", "density", "mass", "kind", "inlet", "wall_motion", "mirror_position"):
             setattr(self, name, None)
 
 
@@ -398,10 +401,11 @@ def build_scene(case: Case, share=None) -> Scene:
     del fluid_rows
 
     # plane walls span the domain along their tangential axes (periodic or not)
-    wall_pos_list, wall_mass_list, wall_motion_list = [], [], []
+    wall_pos_list, wall_mass_list, wall_motion_list, wall_owner_list = [], [], [], []
     motions = []
-    for g in walls:
+    for k, g in enumerate(walls):
         wp, vol = g.particles(layers, region)
+        wall_owner_list.append(np.full(len(wp), k, dtype=np.int32))
         wall_pos_list.append(wp)
         wall_mass_list.append(case.fluid.density * np.broadcast_to(vol, (len(wp),)))
         moving = -1
@@ -412,6 +416,7 @@ def build_scene(case: Case, share=None) -> Scene:
     wall_pos = np.concatenate(wall_pos_list) if wall_pos_list else np.zeros((0, dim))
     wall_mass = np.concatenate(wall_mass_list) if wall_mass_list else np.zeros(0)
     wall_motion = np.concatenate(wall_motion_list) if wall_motion_list else np.zeros(0, dtype=np.int16)
+    wall_owner = np.concatenate(wall_owner_list) if wall_owner_list else np.zeros(0, dtype=np.int32)
     if len(wall_pos):
         # walls meeting at an edge may place particles at one spot; keep one of each (a static wall's
         # before a moving one's: sort the moving ones last)
@@ -420,14 +425,14 @@ def build_scene(case: Case, share=None) -> Scene:
         _, first = np.unique(key[by_motion], axis=0, return_index=True)
         keep = np.sort(by_motion[first])
         if len(keep) < len(wall_pos):
-            wall_pos, wall_mass, wall_motion = wall_pos[keep], wall_mass[keep], wall_motion[keep]
+            wall_pos, wall_mass, wall_motion, wall_owner = wall_pos[keep], wall_mass[keep], wall_motion[keep], wall_owner[keep]
 
     geometries = [inlet_geometry(case, inlet) for inlet in case.inlets]
     if geometries and len(wall_pos):
         keep = cut_wall_holes(wall_pos, geometries, d0, layers * case.wall_particles.spacing_across * d0)
         if not keep.all():
             notes.append(f"inlets cut {int((~keep).sum())} wall particles out of the walls they sit in")
-            wall_pos, wall_mass, wall_motion = wall_pos[keep], wall_mass[keep], wall_motion[keep]
+            wall_pos, wall_mass, wall_motion, wall_owner = wall_pos[keep], wall_mass[keep], wall_motion[keep], wall_owner[keep]
     problems = []
     for k, g in enumerate(geometries):
         # the opening must not face a wall: no wall particle in front of the exit within 2 d0
@@ -459,9 +464,13 @@ def build_scene(case: Case, share=None) -> Scene:
             swept_extent += [swept.min(axis=0)[None, :] + shift, swept.max(axis=0)[None, :] + shift]
     wall_ids = n_fluid + np.arange(len(wall_pos), dtype=np.int64)
     reserve_ids = n_fluid + len(wall_pos) + np.arange(len(reserve_pos), dtype=np.int64)
+    wall_mirror = (mirror_points(walls, wall_owner, wall_pos, region, d0)
+                   if case.wall_particles.treatment == "mirror" else None)
     if share is not None:
         mine = share(wall_pos, np.full(len(wall_pos), WALL, np.int8), wall_ids)
         wall_pos, wall_mass, wall_motion, wall_ids = wall_pos[mine], wall_mass[mine], wall_motion[mine], wall_ids[mine]
+        if wall_mirror is not None:
+            wall_mirror = wall_mirror[mine]
         mine = share(reserve_pos, np.full(len(reserve_pos), RESERVE, np.int8), reserve_ids)
         reserve_pos, reserve_vel, reserve_mass, reserve_inlet, reserve_ids = (
             reserve_pos[mine], reserve_vel[mine], reserve_mass[mine], reserve_inlet[mine], reserve_ids[mine])
@@ -512,6 +521,9 @@ def build_scene(case: Case, share=None) -> Scene:
     scene = Scene(position, velocity, density, mass, kind, lower, upper, periodic, notes, inlet,
                   geometries or None, surfaces, motion_rows, motions or None)
     scene.ids = np.concatenate([fluid_ids, wall_ids, reserve_ids])
+    if wall_mirror is not None:
+        # fluid and reserve rows have no mirror point: their own position stands in
+        scene.mirror_position = np.concatenate([fluid_pos, wall_mirror, reserve_pos])
     scene.counts = counts
     scene.global_count = n_fluid + counts["wall"] + counts["inlet_reserve"]
     return scene

@@ -96,6 +96,13 @@ class WallGeometry:
         `region`: the simulation region (planes span it; periodic walls are wrapped into it)."""
         raise NotImplementedError
 
+    def reflect(self, points: np.ndarray, region: Region) -> np.ndarray | None:
+        """The points mirrored across every part of the wall's surface whose solid side holds them, along
+        its normal (through an edge or a corner of the surface, so, a point reflection there): the mirror
+        points of wall_particles.treatment: mirror (csph.scene.mirror). None where the type does not serve
+        mirror walls."""
+        return None
+
     @property
     def motion(self):
         """The wall's prescribed motion (csph.case.schema.WallMotion), or None when it stays."""

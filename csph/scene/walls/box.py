@@ -54,6 +54,19 @@ class BoxGeometry(WallGeometry):
         pos = np.concatenate(blocks) if blocks else np.zeros((0, dim))
         return pos, across * d0 ** (dim - 1)
 
+    def reflect(self, points, region):
+        """Across each closed face the point lies beyond (a corner's particle through the corner)."""
+        w = self.spec
+        mirrored = np.array(points, dtype=float)
+        for a in range(self.dim):
+            if f"-{AXES[a]}" not in w.open:
+                below = mirrored[:, a] < w.min[a]
+                mirrored[below, a] = 2.0 * w.min[a] - mirrored[below, a]
+            if f"+{AXES[a]}" not in w.open:
+                above = mirrored[:, a] > w.max[a]
+                mirrored[above, a] = 2.0 * w.max[a] - mirrored[above, a]
+        return mirrored
+
     def solid_side(self, points, tol, region, time=0.0):
         """Beyond a closed face, within the face's span; open faces bound nothing."""
         w, x = self.spec, points

@@ -9,7 +9,7 @@ import math
 import numpy as np
 
 from csph.case.geometry import cylinder_bounds
-from csph.scene.curved import axial_radial, clear_of_cylinder, cylinder_wall_particles
+from csph.scene.curved import axial_radial, axis_frame, clear_of_cylinder, cylinder_wall_particles
 from csph.scene.walls.base import WallGeometry, fmt
 
 
@@ -39,6 +39,31 @@ class CylinderGeometry(WallGeometry):
 
     def clear(self, points, region):
         return clear_of_cylinder(points, self.spec, self.dim, self.d0, region.lower, region.upper, region.periodic)
+
+    def reflect(self, points, region):
+        """Radially across the curved surface (r -> 2 R - r) where the point lies on its solid side, and
+        across each closed end it lies beyond (a container's)."""
+        w, dim = self.spec, self.dim
+        centre = np.asarray(w.centre, dtype=float)
+        rel = region.nearest(np.array(points, dtype=float) - centre)
+        if dim == 2:
+            axis = np.zeros(dim)
+            z = np.zeros(len(rel))
+        else:
+            axis, _, _ = axis_frame(w.axis if w.axis is not None else [0.0, 0.0, 1.0])
+            z = rel @ axis
+        radial = rel - z[:, None] * axis
+        r = np.sqrt((radial**2).sum(axis=1))
+        across = (r > w.radius) if w.fluid == "inside" else (r < w.radius) & (r > 0.0)
+        scale = np.ones(len(r))
+        scale[across] = (2.0 * w.radius - r[across]) / r[across]
+        if w.fluid == "inside" and dim == 3:
+            below, above = z < 0.0, z > w.height
+            if "base" not in w.open:
+                z = np.where(below, -z, z)
+            if "top" not in w.open:
+                z = np.where(above, 2.0 * w.height - z, z)
+        return centre + z[:, None] * axis + radial * scale[:, None]
 
     def solid_side(self, points, tol, region, time=0.0):
         """Inside an obstacle (within its span); outside a container within its span, or beyond a closed

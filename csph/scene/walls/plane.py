@@ -36,6 +36,12 @@ class PlaneGeometry(WallGeometry):
                        for b in range(self.dim)]
         return grid(axes_points), across * self.d0 ** (self.dim - 1)
 
+    def reflect(self, points, region):
+        a = self._axis
+        mirrored = np.array(points, dtype=float)
+        mirrored[:, a] = 2.0 * self.spec.point[a] - mirrored[:, a]
+        return mirrored
+
     def solid_side(self, points, tol, region, time=0.0):
         a = self._axis
         return np.sign(self.spec.normal[a]) * (points[:, a] - self.spec.point[a]) < -tol

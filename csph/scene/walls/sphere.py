@@ -80,6 +80,15 @@ class SphereGeometry(WallGeometry):
     def solid_side(self, points, tol, region, time=0.0):
         return self._distance(points, region) < self.spec.radius - tol
 
+    def reflect(self, points, region):
+        """Radially across the surface, r -> 2 R - r (the centre itself stays)."""
+        rel = region.nearest(np.array(points, dtype=float) - self._centre)
+        r = np.sqrt((rel**2).sum(axis=1))
+        scale = np.ones(len(r))
+        inside = (r < self.spec.radius) & (r > 0.0)
+        scale[inside] = (2.0 * self.spec.radius - r[inside]) / r[inside]
+        return self._centre + rel * scale[:, None]
+
     def solid_volume(self):
         return 4.0 / 3.0 * math.pi * self.spec.radius**3
 

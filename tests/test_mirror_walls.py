@@ -1,0 +1,248 @@
+"""Mirror walls (wall_particles.treatment: mirror): the mirror points of each wall type, the interpolation's
+exactness for quadratic fields, the viscous force next to a plane wall, start-up Poiseuille's convergence, the
+diagnostics, restarts and the cases it refuses."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+from csph.bench import bench_case
+from csph.case.loader import load_case
+from csph.engine.simulation import Simulation
+from csph.errors import CaseError
+from csph.scene.walls import Region, wall_geometries
+from csph.sph.kinds import FLUID, WALL
+from tests.helpers import CASES, poiseuille_error, sim_of
+
+
+def region_of(dim, lo=-1.0, hi=2.0, periodic=None):
+    return Region(np.full(dim, lo), np.full(dim, hi), np.zeros(dim, bool) if periodic is None else np.asarray(periodic))
+
+
+def box3d_case(particles=3000, *, viscous_form="morris", treatment="mirror", **changes):
+    data = bench_case(particles, viscous_form=viscous_form).model_dump(exclude_unset=True)
+    data["wall_particles"] = {"treatment": treatment}
+    data.update(changes)
+    return type(bench_case(10)).model_validate(data)
+
+
+# ------------------------------------------------------------------------------------------------------------
+# the mirror points
+
+
+def test_a_box_mirrors_its_faces_and_reflects_its_corners_through_the_corner_point():
+    case = box3d_case(500)
+    (box,) = wall_geometries(case)
+    points = np.array([[0.5, 0.5, -0.05], [-0.02, 0.5, 0.5], [-0.02, -0.03, 0.5], [1.04, -0.01, 1.02]])
+    mirrored = box.reflect(points, region_of(3))
+    assert np.allclose(mirrored, [[0.5, 0.5, 0.05], [0.02, 0.5, 0.5], [0.02, 0.03, 0.5], [0.96, 0.01, 0.98]])
+
+
+def test_every_mirror_point_of_a_closed_box_lies_in_the_fluid_at_twice_its_depth():
+    sim = Simulation(box3d_case(500))
+    s = sim.state
+    walls = s.kind == WALL
+    x, m = s.position[walls], s.mirror_position[walls]
+    assert np.all((m > 0.0) & (m < 1.0)), "a mirror point outside the box"
+    # per axis: the reflection across each face the particle lies beyond, the identity along the others
+    expected = np.where(x < 0.0, -x, np.where(x > 1.0, 2.0 - x, x))
+    assert np.allclose(m, expected, atol=1e-12)
+    # fluid and reserve rows carry their own position, never read
+    assert np.array_equal(s.mirror_position[~walls], s.position[~walls])
+
+
+def test_curved_walls_mirror_along_their_radius_and_across_closed_ends():
+    container = load_case(CASES / "ring_fill.yaml").case
+    geometries = {g.spec.fluid if g.type == "cylinder" else g.type: g for g in wall_geometries(container)}
+    region = region_of(container.dimension, -10.0, 10.0)
+    for fluid, g in geometries.items():
+        if g.type != "cylinder":
+            continue
+        centre = np.asarray(g.spec.centre, float)
+        radius = g.spec.radius
+        depth = 0.3 * container.particles.spacing
+        outward = np.zeros(container.dimension)
+        outward[0] = 1.0
+        behind = radius + depth if fluid == "inside" else radius - depth
+        mirrored = g.reflect((centre + behind * outward)[None, :], region)[0]
+        front = radius - depth if fluid == "inside" else radius + depth
+        assert np.allclose(mirrored, centre + front * outward, atol=1e-12), (fluid, mirrored)
+
+
+def test_a_sphere_mirrors_radially():
+    case = box3d_case(500, walls=[{"type": "box", "min": [0, 0, 0], "max": [1.0, 1.0, 1.0]},
+                                  {"type": "sphere", "centre": [0.5, 0.5, 0.5], "radius": 0.2}])
+    sphere = wall_geometries(case)[1]
+    direction = np.array([1.0, 2.0, 2.0]) / 3.0
+    mirrored = sphere.reflect((0.5 + 0.15 * direction)[None, :], region_of(3))[0]
+    assert np.allclose(mirrored, 0.5 + 0.25 * direction)
+
+
+def test_a_point_behind_two_walls_is_reflected_across_both():
+    """A plane's own reflection leaves a particle behind a second wall on that wall's solid side (two planes at
+    an edge); the sweep over the walls reflects it across that one too, so through the edge."""
+    from csph.scene.mirror import mirror_points
+
+    case = load_case(CASES / "poiseuille_newtonian.yaml",
+                     ["domain.periodic=[false, false]", "walls.1={type: plane, point: [0.0, 0.0], normal: [1.0, 0.0]}",
+                      "wall_particles.treatment=mirror"]).case
+    walls = wall_geometries(case)
+    points = np.array([[-2e-5, -3e-5], [1e-4, -3e-5], [-2e-5, 1e-4]])
+    owner = np.array([0, 0, 1])
+    mirrored = mirror_points(walls, owner, points, region_of(2, -1.0, 1.0), case.particles.spacing)
+    assert np.allclose(mirrored, [[2e-5, 3e-5], [1e-4, 3e-5], [2e-5, 1e-4]], atol=1e-15)
+
+
+# ------------------------------------------------------------------------------------------------------------
+# the interpolation
+
+
+def test_ghost_velocity_and_pressure_are_exact_for_quadratic_velocity_and_hydrostatic_pressure():
+    """A quadratic velocity field and a linear (hydrostatic) pressure in the 3D box: where the fit is quadratic
+    the wall takes 4 u_wall - 3 u(x_m) + (x_m - x_w) . grad u(x_m) and p(x_m) + rho g . (x_w - x_m) exactly
+    (to round-off), from the fluid particles alone."""
+    sim = Simulation(box3d_case(3000))
+    s = sim.state
+    fluid = s.kind == FLUID
+    x = s.position
+
+    def velocity(y):
+        return np.stack([0.3 + y[:, 1] ** 2 - 0.5 * y[:, 0] * y[:, 2], 0.2 * y[:, 2] ** 2 + y[:, 0],
+                         -0.1 + 0.7 * y[:, 1] * y[:, 2]], axis=1)
+
+    def gradient(y):
+        g = np.zeros((len(y), 3, 3))  # g[:, component, axis]
+        g[:, 0, 0], g[:, 0, 1], g[:, 0, 2] = -0.5 * y[:, 2], 2 * y[:, 1], -0.5 * y[:, 0]
+        g[:, 1, 0], g[:, 1, 2] = 1.0, 0.4 * y[:, 2]
+        g[:, 2, 1], g[:, 2, 2] = 0.7 * y[:, 2], 0.7 * y[:, 1]
+        return g
+
+    s.velocity[fluid] = velocity(x[fluid])
+    s.velocity[~fluid] = 0.0
+    s.density[fluid] = 1000.0
+    sim.system.evaluate()
+    # the hydrostatic pressure of the fluid rows (the equation of state's would follow the density)
+    g = 9.81
+    s.pressure[fluid] = 1000.0 * g * (0.8 - x[fluid, 2])
+    sim.system.refresh_wall_values()
+    rows = sim.system.active_rows
+    fitted = np.flatnonzero((s.kind[:rows] == WALL) & (s.mirror_fell_back[:rows] == 0))
+    assert len(fitted) > 500
+    xw, xm = x[fitted], s.mirror_position[fitted]
+    slope = np.einsum("nca,na->nc", gradient(xm), xm - xw)
+    ghost = -3.0 * velocity(xm) + slope
+    scale = np.abs(s.velocity[fluid]).max()
+    assert np.abs(s.no_slip_velocity[fitted] - ghost).max() < 1e-9 * scale
+    assert np.abs(s.pressure[fitted] - 1000.0 * g * (0.8 - xw[:, 2])).max() < 1e-9 * 1000.0 * g
+
+
+def poiseuille(n_across, treatment, *overrides):
+    L = 1e-3
+    d0 = L / n_across
+    return sim_of("poiseuille_newtonian.yaml", f"particles.spacing={d0}", f"domain.max=[{12 * d0!r}, {L!r}]",
+                  f"fluid_blocks.0.max=[{12 * d0!r}, {L!r}]", f"wall_particles.treatment={treatment}", *overrides)
+
+
+def test_the_viscous_force_next_to_a_plane_wall_is_that_of_the_interior():
+    """The steady parabola u = F y (L - y) / (2 nu) on the lattice: the viscous force balances F to the same
+    fraction (the Morris sum's lattice error at h = 1.5 d0, 0.26 %) in the first fluid row as in the middle
+    with mirror walls; eq. (35)'s walls are off by 0.81 F in the first row at 20 across and 2.1 F at 40 (measured),
+    an error that grows as 1 / h."""
+    L, nu, F = 1e-3, 1e-6, 2e-4
+    residual = {}
+    for treatment in ("paper", "mirror"):
+        for n in (20, 40):
+            sim = poiseuille(n, treatment)
+            s = sim.state
+            fluid = s.kind == FLUID
+            y = s.position[fluid, 1]
+            s.velocity[fluid, 0] = F / (2 * nu) * y * (L - y)
+            sim.system.evaluate()
+            a = s.acceleration[fluid, 0] / F
+            row = np.round(y * n / L - 0.5).astype(int)
+            residual[treatment, n] = (a[row == 0].mean(), a[row == n // 2].mean())
+    for n in (20, 40):
+        first, middle = residual["mirror", n]
+        assert abs(middle) < 0.005 and abs(first - middle) < 1e-3, residual
+    assert residual["paper", 40][0] < -1.5 and residual["paper", 20][0] < -0.5, residual
+
+
+def test_startup_poiseuille_converges_at_second_order_with_mirror_walls():
+    """Start-up Poiseuille at t = 0.0225 s, where the wall sets the error: 0.287, 0.072, 0.013 % of u_max at 10,
+    20, 40 across (orders 2.0 and 2.5; eq. (35): 0.95, 0.034, 0.14 %, no order). The whole run's worst error
+    (t = 0.0225, 0.1125 and 1 s) is 0.875 % at 20 across (eq. (35): 1.20 %), and stays near 0.9 % finer: at 1 s
+    the error is the interior's, the Morris sum's lattice error at h = 1.5 d0 (0.26 %, the same without walls)
+    and the drift of the quadratic equation of state's background pressure c^2 rho0 / 2 over sheared layers
+    (0.6 %: 0.26 % in all with the linear equation of state)."""
+    from csph.analysis.references import poiseuille_startup
+
+    L, nu, F = 1e-3, 1e-6, 2e-4
+    umax = F * L**2 / (8 * nu)
+    errors = []
+    for n in (10, 20, 40):
+        sim = poiseuille(n, "mirror")
+        sim.advance_to(0.0225)
+        s = sim.state
+        fluid = s.kind == FLUID
+        y = s.position[fluid, 1]
+        errors.append(np.abs(s.velocity[fluid, 0] - poiseuille_startup(y, 0.0225, L, nu, F)).max() / umax)
+    orders = np.log2(np.array(errors[:-1]) / np.array(errors[1:]))
+    assert np.all(orders > 1.5), (errors, orders)
+    assert poiseuille_error(20, "wall_particles.treatment=mirror") < 0.0095
+
+
+# ------------------------------------------------------------------------------------------------------------
+# runs, restarts and refusals
+
+
+def test_a_run_records_how_often_the_fit_falls_back(tmp_path):
+    import subprocess
+    import sys
+
+    from csph.io.diagnostics import read_diagnostics
+
+    out = tmp_path / "run"
+    done = subprocess.run([sys.executable, "-m", "csph", "run", str(CASES / "dam_break.yaml"), "--output", str(out),
+                           "--set", "particles.spacing=0.01", "--set", "time.end=0.05",
+                           "--set", "wall_particles.treatment=mirror", "--no-progress"],
+                          capture_output=True, text=True, timeout=600)
+    assert done.returncode == 0, done.stderr
+    diag = read_diagnostics(out / "diagnostics.csv")
+    linear, fallback = diag["mirror_linear_share"], diag["mirror_fallback_share"]
+    assert np.all((linear >= 0) & (linear <= 1) & (fallback >= 0) & (fallback <= 1))
+    # the column's thin front and corners fit linearly or not at all, the rest quadratically
+    assert 0.0 < fallback.max() < 0.5 and linear.max() > 0.0
+
+
+def test_a_restart_with_mirror_walls_continues_bit_for_bit(tmp_path):
+    from csph.engine.restore import restore_simulation
+    from csph.io.checkpoint import read_checkpoint, write_checkpoint
+
+    case = load_case(CASES / "dam_break.yaml", ["particles.spacing=0.01", "wall_particles.treatment=mirror"]).case
+    straight = Simulation(case)
+    straight.advance_to(0.02)
+    path = tmp_path / "checkpoint.h5"
+    write_checkpoint(path, straight, "name: x\n")
+    straight.advance_to(0.03)
+    restarted = restore_simulation(read_checkpoint(path), case)
+    restarted.advance_to(0.03)
+    assert np.array_equal(restarted.state.position, straight.state.position)
+    assert np.array_equal(restarted.state.velocity, straight.state.velocity)
+
+
+def test_a_wall_type_without_mirror_points_is_a_case_error():
+    case = load_case(CASES / "couette_moving_wall.yaml", ["wall_particles.treatment=mirror"]).case
+    with pytest.raises(CaseError) as error:
+        Simulation(case)
+    text = str(error.value)
+    assert "walls.1 (block" in text and "wall_particles.treatment: paper" in text
+
+
+def test_mirror_walls_refuse_to_run_on_several_ranks():
+    class TwoRanks:
+        size = 2
+
+    case = load_case(CASES / "dam_break.yaml", ["particles.spacing=0.01", "wall_particles.treatment=mirror"]).case
+    with pytest.raises(CaseError, match="runs on one process"):
+        Simulation(case, comm=TwoRanks())
