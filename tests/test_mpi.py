@@ -103,6 +103,12 @@ CONTRACT = {
     "moving_plate": (CASES / "couette_moving_wall.yaml", ["particles.spacing=5e-5", "domain.max=[2e-3, 1.2e-3]",
                                                           "walls.1.max=[2e-3, 1.2e-3]",
                                                           "fluid_blocks.0.max=[2e-3, 1.0e-3]"]),
+    # mirror walls: each wall particle's fit reads the fluid around its mirror point, in the widened halo, with
+    # the polymer stress and the stress form's ghost velocities (the walls' velocity gradient)
+    "xpp_csph_mirror_walls": (CASES / "poiseuille_xpp.yaml", ["particles.spacing=5e-5", "domain.max=[1.2e-3, 1.0e-3]",
+                                                              "fluid_blocks.0.max=[1.2e-3, 1.0e-3]",
+                                                              "scheme.viscous_form=stress",
+                                                              "wall_particles.treatment=mirror"]),
 }
 
 
@@ -121,6 +127,9 @@ CONTRACT.update({
                                                                 "time.integrator=extrapolated_midpoint", *IMPLICIT]),
 })
 IMPLICIT_TOLERANCE = 1e-8
+# the mirror walls' fits sum the fluid around each mirror point in each rank's row order, and this channel's
+# pressure (3e-6 Pa from densities of 1000 kg/m^3) keeps the densities' round-off: 1.5e-10 of it on 3 ranks
+MIRROR_TOLERANCE = 1e-9
 
 CONTRACT_STEPS = {"slot_inlet": 200, "slot_inlet_split": 200, "slot_inlet_extrapolated": 200,
                   "slot_inlet_implicit": 200}  # else 60
@@ -178,7 +187,9 @@ def test_one_two_and_three_ranks_give_the_same_particles(contract_runs, name):
     if inflow:
         assert np.count_nonzero(runs[1]["kind"] == 0) > np.count_nonzero(runs[1]["kind"] == 2)  # fluid released
     for ranks in (2, 3):
-        assert_same_particles(runs[1], runs[ranks], IMPLICIT_TOLERANCE if name.endswith("implicit") else TOLERANCE)
+        tolerance = (IMPLICIT_TOLERANCE if name.endswith("implicit") else MIRROR_TOLERANCE if "mirror" in name
+                     else TOLERANCE)
+        assert_same_particles(runs[1], runs[ranks], tolerance)
 
 
 @pytest.mark.parametrize("name", [p.stem for p in SHIPPED])

@@ -26,10 +26,6 @@ class Simulation:
         self.case = case
         self.options = options_from_case(case)
         comm = comm if comm is not None else SerialCommunicator()
-        if self.options.mirror_walls and comm.size > 1:
-            raise CaseError([f"wall_particles.treatment: mirror runs on one process: a wall particle's mirror "
-                             f"point may have its fluid neighbours beyond this rank's halo; run without mpiexec "
-                             f"(or with -n 1), or set wall_particles.treatment: paper (got {comm.size} ranks)"])
         # each rank builds its own share of the scene; a scene given whole is cut by rank 0
         self.scene = comm.build_share(case) if scene is None else comm.distribute_scene(lambda: scene)
         sc = self.scene

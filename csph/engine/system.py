@@ -33,7 +33,6 @@ from csph.sph.mirror_walls import (
     FluidCells,
     MirrorFields,
     MirrorGrid,
-    MirrorParameters,
     MirrorValues,
     bin_fluid,
     mirror_values_kernel,
@@ -140,6 +139,13 @@ class System:
         if self.mirror_walls:
             self.mirror_values = mirror_values_kernel(loops)
             self.mirror_grid = MirrorGrid(lower, upper, options.h, self.periodic)
+        # (MPI) a mirror point's support reaches past the wall particle's own by up to twice the wall's depth:
+        # the halo covers that much more, so that every rank holds the fluid its walls' mirror points read
+        self.halo_reach = 0.0
+        if self.mirror_walls:
+            walls = state.kind[: state.n_owned] == WALL
+            offset = state.mirror_position[: state.n_owned][walls] - state.position[: state.n_owned][walls]
+            self.halo_reach = float(self.comm.max(float(np.sqrt((offset**2).sum(axis=1)).max(initial=0.0))))
             # wall rows the mirror pass fitted quadratically, linearly and not at all since the last row
             self.mirror_fits = np.zeros(3, dtype=np.int64)
         if self.corrected_gradient:
@@ -207,7 +213,7 @@ class System:
         if self.step_plan.rebuild_now(nl, s.position, s.n_owned):
             # (MPI: migrate, rebalance and take the halo rows of the new list) sort the particles by cell, so
             # that neighbours sit close in memory
-            self.comm.rebuild(s, nl.support + nl.skin, self.grid.period,
+            self.comm.rebuild(s, nl.support + nl.skin + self.halo_reach, self.grid.period,
                               lambda st: nl.spatial_order(st.position, st.kind, st.n_owned))
             nl.build(s.position, s.kind, s.n_owned)
             self._rest_dormant_walls()
@@ -309,10 +315,10 @@ class System:
                          WallValues(s.pressure, s.no_slip_velocity, polymer))
         if self.mirror_walls:
             self.mirror_pass(self.mirror_values, s.velocity, s.pressure, s.pressure, s.no_slip_velocity, polymer,
-                             self.body_force, rows.rows, count=True)
+                             rows.rows, count=True)
         self.comm.exchange_halo(s, ("pressure", "no_slip_velocity"))
 
-    def mirror_pass(self, kernel, velocity, fluid_pressure, pressure, ghost, polymer, gravity, rows, count=False):
+    def mirror_pass(self, kernel, velocity, fluid_pressure, pressure, ghost, polymer, rows, count=False):
         """The mirror walls' values from the fluid's `velocity` and `fluid_pressure` (csph.sph.mirror_walls),
         written into the wall rows of `pressure`, `ghost` and `polymer` that have a well supported mirror
         point; `count`: add the visited and fallen-back wall rows to the diagnostics' counts."""
@@ -324,7 +330,7 @@ class System:
                             self.neighbours.start),
                FluidCells(g.lower, g.cell_size, g.n_cells, g.periodic, cell_start, order, 5 ** s.dim * most,
                           16 * nb.get_num_threads()), rows, self.kernel_support(),
-               MirrorParameters(gravity), MirrorValues(pressure, ghost, polymer, s.mirror_fell_back))
+               MirrorValues(pressure, ghost, polymer, s.mirror_fell_back))
         if count:
             fits = np.bincount(s.mirror_fell_back[:rows][s.kind[:rows] == WALL], minlength=4)
             self.mirror_fits += fits[:3]  # the rows no fluid reads are not counted

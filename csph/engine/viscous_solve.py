@@ -129,7 +129,7 @@ class ViscousSolve:
                             WallValues(s.viscous_pressure, s.viscous_ghost, self._no_polymer))
             if self.mirror_ghost_pass is not None:
                 sys.mirror_pass(self.mirror_ghost_pass, s.viscous_iterate, s.viscous_pressure, s.viscous_pressure,
-                                s.viscous_ghost, self._no_polymer, self._zero_force, rows)
+                                s.viscous_ghost, self._no_polymer, rows)
             comm.exchange_halo(s, ("viscous_ghost",))
             ghost = s.viscous_ghost
         parameters = PairParameters(0.0, 0.0, 0.0, 0.0, 0.0, self.viscosity, self._zero_force)

@@ -19,8 +19,12 @@ constants; rows 1 to dim of M^-1 give the gradient at x_m the same way. The wall
   next to the wall sees a continuous second derivative; the odd mirror 2 u_wall - u(x_m) flips its sign there,
   which leaves an error of order one in the first fluid row's viscous force (measured: 0.35 F on plane
   Poiseuille at any resolution, against 0.81 F at 20 across and 2.1 F at 40 with eq. (35));
-- the pressure p(x_m) + rho(x_m) g . (x_w - x_m) (the hydrostatic term of Adami et al. 2012; the wall's own
-  acceleration is zero, since the walls this serves do not move);
+- the pressure p(x_m) + (x_w - x_m) . grad p(x_m), the fluid's pressure continued linearly into the wall (as
+  the modified dynamic boundary condition of English et al. 2022 continues the density): at rest that is the
+  hydrostatic pressure of Adami et al. 2012, with the body force inside the gradient, and where the fluid
+  decelerates against the wall (a jet's impact) its pressure rising towards the wall rises on into it, so the
+  wall pushes back; the mirror point's own pressure would leave the wall below the fluid next to it there
+  (measured: the D / 4 round jet went through the floor at its landing);
 - each polymer mode's stress tau(x_m): zero normal gradient across the wall.
 
 Where the mirror point's support is too thin for the quadratic fit (a corner of three walls, a film: see
@@ -29,8 +33,8 @@ first contact) the wall particle keeps the values of eq. (35) that csph.sph.wall
 records which (0, 1, 2; 3 for a wall row with no fluid near, which no fluid reads).
 
 The fluid is binned once per call into cells at least h wide (MirrorGrid: the 5^dim cells around the mirror
-point's hold its support, about half the candidates of the neighbour grid's 3^dim); the binning sees halo rows, but the mirror point's support
-may reach past a rank's halo, so the engine runs mirror walls on one process only.
+point's hold its support, about half the candidates of the neighbour grid's 3^dim), halo rows included: under
+MPI the halo reaches twice the walls' depth further than the neighbour list's radius (csph.engine.system).
 """
 
 from __future__ import annotations
@@ -74,10 +78,6 @@ class FluidCells(NamedTuple):
     chunks: int  # the wall rows are fitted in this many chunks (16 per thread), each with its work buffers
 
 
-class MirrorParameters(NamedTuple):
-    gravity: np.ndarray  # (dim,) the body force
-
-
 class MirrorValues(NamedTuple):
     """What the walls take: written at the wall rows whose mirror point is well supported."""
 
@@ -93,6 +93,15 @@ class MirrorValues(NamedTuple):
 # and 1e-16 over a film two particles thick; the linear fit 0.54 to 1 wherever the support holds two layers
 QUADRATIC_CONDITIONING = 1e-4
 LINEAR_CONDITIONING = 0.05
+# and the least sum_j V_j W_j (the kernel's fill at the mirror point: 1 in the fluid's bulk, about 0.5 on a flat
+# free surface, 0.8 to 1 at the mirror points of a plane wall's layers): a few particles in a well shaped cluster
+# (a jet's first contact with the floor) pass the conditioning, but their fit extrapolates wildly (measured: the
+# D / 4 round jet stopped at its landing); they keep eq. (35)'s values
+QUADRATIC_FILL = 0.6
+LINEAR_FILL = 0.4
+# fluid at the mirror point moving onto the wall faster than this fraction of its speed relative to the wall
+# keeps eq. (35)'s values (a wall-bounded flow's normal velocity is a small fraction: spin-down's 0.3 %)
+APPROACH = 0.2
 
 
 class MirrorGrid:
@@ -158,8 +167,7 @@ def bin_fluid(position, kind, rows, lower, cell_size, n_cells, periodic):
 
 def mirror_values_kernel(options: LoopOptions):
     """The loop for the run's dimension, periodicity and polymer stress; called as
-    kernel(fields: MirrorFields, cells: FluidCells, rows: int, support: KernelSupport,
-    parameters: MirrorParameters, values: MirrorValues)."""
+    kernel(fields: MirrorFields, cells: FluidCells, rows: int, support: KernelSupport, values: MirrorValues)."""
     options.check()
     return _mirror_values_kernel(options.dim, bool(options.periodic), bool(options.polymer))
 
@@ -173,7 +181,7 @@ def _mirror_values_kernel(dim: int, periodic: bool, polymer: bool):
     quadratic_size = (dim + 1) * (dim + 2) // 2
 
     @nb.njit(cache=True, parallel=True)
-    def mirror_values(fields, cells, rows, support, parameters, values):
+    def mirror_values(fields, cells, rows, support, values):
         position = fields.position
         velocity = fields.velocity
         density = fields.density
@@ -185,7 +193,6 @@ def _mirror_values_kernel(dim: int, periodic: bool, polymer: bool):
         period = support.period
         inverse_period = support.inverse_period
         w0 = kernel_factor(dim, h)
-        gravity = parameters.gravity
         cell_start = cells.cell_start
         order = cells.order
         n_cells = cells.n_cells
@@ -213,6 +220,9 @@ def _mirror_values_kernel(dim: int, periodic: bool, polymer: bool):
             slope_row = np.zeros(quadratic_size)
             u_m = np.zeros(3)
             slope_m = np.zeros(3)
+            u_low = np.zeros(3)
+            u_high = np.zeros(3)
+            polymer_m = np.zeros((modes, comps))
             for i in range(chunk * per_chunk, min(rows, (chunk + 1) * per_chunk)):
                 fell_back[i] = 0
                 if kind[i] != WALL:
@@ -256,8 +266,10 @@ def _mirror_values_kernel(dim: int, periodic: bool, polymer: bool):
                 for attempt in range(2):
                     trial = quadratic_size if attempt == 0 else linear_size
                     moments[:trial, :trial] = saved[:trial, :trial]
-                    limit = QUADRATIC_CONDITIONING if trial > linear_size else LINEAR_CONDITIONING
-                    if count >= trial and _inverse(moments, trial, limit, inverse):
+                    quadratic = trial > linear_size
+                    limit = QUADRATIC_CONDITIONING if quadratic else LINEAR_CONDITIONING
+                    fill = QUADRATIC_FILL if quadratic else LINEAR_FILL
+                    if count >= trial and saved[0, 0] >= fill and _inverse(moments, trial, limit, inverse):
                         size = trial
                         break
                     fell_back[i] += 1
@@ -271,15 +283,23 @@ def _mirror_values_kernel(dim: int, periodic: bool, polymer: bool):
                     slope_row[b] = along * inv_h
                 # the weights of the value (row 0 of the inverse) and of (x_m - x_w) . grad (rows 1 to dim)
                 p_m = 0.0
-                rho_m = 0.0
+                p_slope = 0.0
                 u_m[:] = 0.0
                 slope_m[:] = 0.0
                 if with_polymer:
-                    for m in range(modes):
-                        for k in range(comps):
-                            polymer_stress[i, m, k] = 0.0
+                    polymer_m[:, :] = 0.0
+                p_low = np.inf
+                p_high = -np.inf
+                for d in range(dim):
+                    u_low[d] = np.inf
+                    u_high[d] = -np.inf
                 for k in range(count):
                     j = near[k]
+                    p_low = min(p_low, pressure_in[j])
+                    p_high = max(p_high, pressure_in[j])
+                    for d in range(dim):
+                        u_low[d] = min(u_low[d], velocity[j, d])
+                        u_high[d] = max(u_high[d], velocity[j, d])
                     psi = 0.0
                     slope = 0.0
                     for b in range(size):
@@ -288,24 +308,57 @@ def _mirror_values_kernel(dim: int, periodic: bool, polymer: bool):
                     psi *= weight[k]
                     slope *= weight[k]
                     p_m += psi * pressure_in[j]
-                    rho_m += psi * density[j]
+                    p_slope += slope * pressure_in[j]
                     for d in range(dim):
                         u_m[d] += psi * velocity[j, d]
                         slope_m[d] += slope * velocity[j, d]
                     if with_polymer:
                         for m in range(modes):
                             for c in range(comps):
-                                polymer_stress[i, m, c] += psi * polymer_stress[j, m, c]
-                gdotx = gravity[0] * (position[i, 0] - xm[0]) + gravity[1] * (position[i, 1] - xm[1])
-                if three:
-                    gdotx += gravity[2] * (position[i, 2] - xm[2])
-                pressure[i] = p_m + rho_m * gdotx
+                                polymer_m[m, c] += psi * polymer_stress[j, m, c]
+                distance = 0.0
+                for d in range(dim):
+                    distance += (xm[d] - position[i, d]) ** 2
+                distance = np.sqrt(distance)
+                # fluid that moves onto the wall (a jet's landing, a front hitting a wall) keeps eq. (35)'s values:
+                # the fits extrapolate across the steep gradients there, and even limited they let it through the
+                # wall (measured: the D / 4 round jet stopped at its landing)
+                approach = 0.0
+                relative = 0.0
+                for d in range(dim):
+                    approach += (u_m[d] - velocity[i, d]) * (xm[d] - position[i, d]) / distance
+                    relative += (u_m[d] - velocity[i, d]) ** 2
+                if approach < -APPROACH * np.sqrt(relative):
+                    fell_back[i] = 2
+                    continue
+                if with_polymer:
+                    for m in range(modes):
+                        for c in range(comps):
+                            polymer_stress[i, m, c] = polymer_m[m, c]
+                # the fluid's pressure continued linearly to the wall particle: hydrostatic at rest (the body force
+                # is in the gradient), and higher in the wall where fluid decelerates against it (an impact)
+                # limited to the fluid's pressures around the mirror point widened by their spread (which holds the
+                # hydrostatic wall pressure), so a fit across a sharp front (an impact) cannot pull the wall below them
+                spread = p_high - p_low
+                pressure[i] = min(max(p_m - p_slope, p_low - spread), p_high + spread)
                 # the quadratic along the normal through the wall's velocity at the surface and the fluid's value
                 # and normal derivative at the mirror point, taken at the wall particle: 4 u_wall - 3 u_m +
                 # (x_m - x_w) . grad u_m, exact for a quadratic profile, so that the viscous term of the fluid next
                 # to the wall sees a continuous second derivative (the odd mirror 2 u_wall - u_m flips its sign)
+                # the normal component: the odd mirror 2 u_wall - u_m (no penetration, as the fluid meets the wall)
+                excess = 0.0  # (quadratic - odd) . n
                 for d in range(dim):
-                    no_slip_velocity[i, d] = 4.0 * velocity[i, d] - 3.0 * u_m[d] + slope_m[d]
+                    normal = (xm[d] - position[i, d]) / distance
+                    excess += (2.0 * velocity[i, d] - 2.0 * u_m[d] + slope_m[d]) * normal
+                for d in range(dim):
+                    normal = (xm[d] - position[i, d]) / distance
+                    ghost = 4.0 * velocity[i, d] - 3.0 * u_m[d] + slope_m[d] - excess * normal
+                    # within the range of the fluid's velocities mirrored, 2 u_wall - u_j, widened by half its spread
+                    # (a smooth profile's continuation is; a fit across an impact's spreading front need not be)
+                    margin = 0.5 * (u_high[d] - u_low[d])
+                    ghost = min(max(ghost, 2.0 * velocity[i, d] - u_high[d] - margin),
+                                2.0 * velocity[i, d] - u_low[d] + margin)
+                    no_slip_velocity[i, d] = ghost
 
     return mirror_values
 
