@@ -8,6 +8,8 @@ wall sets, each with its wall-clock time (docs/accuracy-vs-cost.md, "Walls").
   t = 0.0225 s (where the wall sets it) and the worst of t = 0.0225, 0.1125 and 1 s, in % of u_max;
 - start-up Oldroyd-B Poiseuille (Waters & King 1970; beta0 0.1, E 0.5, the overshoot case, CSPH) at the
   --across up to 40: the worst error over 20 times of the transient, every fluid row included;
+- start-up Couette under the sliding block (cases/couette_moving_wall.yaml) at the --across up to 40: the worst
+  error over the fluid at t = 0.05, 0.2 and 1 s against the exact series, in % of U;
 - the periodic cylinder array (Sangani & Acrivos 1982) at 20 and 40 across the cell: Darcy velocity at t = 30 s;
 - spin-down in a round container (Bessel series), rings at 10 and 20: the worst |u_theta - series| / (Omega R);
 - the dam break (Martin & Moyce 1952) at a / 20: the front's largest error at T < 3, with the experiment's time
@@ -78,6 +80,28 @@ def oldroyd_b(treatment, across, beta0=0.1, elasticity=0.5):
     return f"{100 * worst:.2f} %", sim
 
 
+def couette(treatment, across):
+    """Start-up Couette under the block sliding at U (cases/couette_moving_wall.yaml): the worst error over the
+    fluid at t = 0.05, 0.2 and 1 s against the exact series, in % of U."""
+    d0 = L / across
+    top = L + 4 * d0
+    sim = simulation("couette_moving_wall.yaml", treatment, f"particles.spacing={d0!r}",
+                     f"domain.max=[{12 * d0!r}, {top!r}]", f"walls.1.max=[{12 * d0!r}, {top!r}]",
+                     f"fluid_blocks.0.max=[{12 * d0!r}, {L!r}]")
+    speed = sim.case.walls[1].motion.velocity[0]
+    n = np.arange(1, 201)[:, None]
+    worst = 0.0
+    for t in (0.05, 0.2, 1.0):
+        sim.advance_to(t)
+        s = sim.state
+        fluid = s.kind == FLUID
+        y = s.position[fluid, 1]
+        exact = speed * y / L + (2 * speed * (-1.0) ** n / (n * np.pi) * np.sin(n * np.pi * y / L)
+                                 * np.exp(-(n * np.pi) ** 2 * NU * t / L**2)).sum(axis=0)
+        worst = max(worst, np.abs(s.velocity[fluid, 0] - exact).max() / speed)
+    return f"{100 * worst:.2f} %", sim
+
+
 def cylinder_array(treatment, across):
     sim = simulation("cylinder_array.yaml", treatment, f"particles.spacing={0.1 / across!r}")
     sim.advance_to(30.0)
@@ -122,13 +146,13 @@ def dam_break(treatment, across):
 
 def main():
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    parser.add_argument("--only", default="poiseuille,oldroyd_b,cylinder_array,spin_down,dam_break")
+    parser.add_argument("--only", default="poiseuille,oldroyd_b,couette,cylinder_array,spin_down,dam_break")
     parser.add_argument("--across", default="10,20,40,80")
     parser.add_argument("--treatments", default="paper,mirror")
     args = parser.parse_args()
     across = [int(a) for a in args.across.split(",")]
     runs = {"poiseuille": (poiseuille, across), "oldroyd_b": (oldroyd_b, [a for a in across if a <= 40]),
-            "cylinder_array": (cylinder_array, [20, 40]), "spin_down": (spin_down, [10, 20]),
+            "couette": (couette, [a for a in across if a <= 40]), "cylinder_array": (cylinder_array, [20, 40]), "spin_down": (spin_down, [10, 20]),
             "dam_break": (dam_break, [20])}
     print("| reference | resolution | treatment | error | steps | seconds | ms per step |")
     print("| --- | --- | --- | --- | --- | --- | --- |")

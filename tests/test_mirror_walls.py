@@ -43,13 +43,14 @@ def test_every_mirror_point_of_a_closed_box_lies_in_the_fluid_at_twice_its_depth
     sim = Simulation(box3d_case(500))
     s = sim.state
     walls = s.kind == WALL
-    x, m = s.position[walls], s.mirror_position[walls]
+    x = s.position[walls]
+    m = x + s.mirror_offset[walls]
     assert np.all((m > 0.0) & (m < 1.0)), "a mirror point outside the box"
     # per axis: the reflection across each face the particle lies beyond, the identity along the others
     expected = np.where(x < 0.0, -x, np.where(x > 1.0, 2.0 - x, x))
     assert np.allclose(m, expected, atol=1e-12)
-    # fluid and reserve rows carry their own position, never read
-    assert np.array_equal(s.mirror_position[~walls], s.position[~walls])
+    # fluid and reserve rows carry a zero offset, never read
+    assert not s.mirror_offset[~walls].any()
 
 
 def test_curved_walls_mirror_along_their_radius_and_across_closed_ends():
@@ -82,7 +83,7 @@ def test_a_sphere_mirrors_radially():
 def test_a_point_behind_two_walls_is_reflected_across_both():
     """A plane's own reflection leaves a particle behind a second wall on that wall's solid side (two planes at
     an edge); the sweep over the walls reflects it across that one too, so through the edge."""
-    from csph.scene.mirror import mirror_points
+    from csph.scene.mirror import mirror_offsets
 
     case = load_case(CASES / "poiseuille_newtonian.yaml",
                      ["domain.periodic=[false, false]", "walls.1={type: plane, point: [0.0, 0.0], normal: [1.0, 0.0]}",
@@ -90,7 +91,7 @@ def test_a_point_behind_two_walls_is_reflected_across_both():
     walls = wall_geometries(case)
     points = np.array([[-2e-5, -3e-5], [1e-4, -3e-5], [-2e-5, 1e-4]])
     owner = np.array([0, 0, 1])
-    mirrored = mirror_points(walls, owner, points, region_of(2, -1.0, 1.0), case.particles.spacing)
+    mirrored = points + mirror_offsets(walls, owner, points, region_of(2, -1.0, 1.0), case.particles.spacing)
     assert np.allclose(mirrored, [[2e-5, 3e-5], [1e-4, 3e-5], [2e-5, 1e-4]], atol=1e-15)
 
 
@@ -226,8 +227,44 @@ def test_a_restart_with_mirror_walls_continues_bit_for_bit(tmp_path):
 
 
 def test_a_wall_type_without_mirror_points_is_a_case_error():
-    case = load_case(CASES / "couette_moving_wall.yaml", ["wall_particles.treatment=mirror"]).case
+    case = load_case(CASES / "stl_mould.yaml", ["wall_particles.treatment=mirror"]).case
     with pytest.raises(CaseError) as error:
         Simulation(case)
     text = str(error.value)
-    assert "walls.1 (block" in text and "wall_particles.treatment: paper" in text
+    assert "walls.0 (stl" in text and "wall_particles.treatment: paper" in text
+
+def test_startup_couette_under_the_sliding_block_with_mirror_walls():
+    """The block wall sliding at U carries its particles' mirror offsets along: worst error over the fluid at
+    t = 0.05, 0.2 and 1 s, 0.50 % of U at 10 across and 0.19 % at 20 (measured; eq. (35): 1.65 and 1.04 %)."""
+    L, nu = 1e-3, 1e-6
+    n = np.arange(1, 201)[:, None]
+    worst = {}
+    for across in (10, 20):
+        d0 = L / across
+        top = L + 4 * d0
+        sim = sim_of("couette_moving_wall.yaml", f"particles.spacing={d0!r}", f"domain.max=[{12 * d0!r}, {top!r}]",
+                     f"walls.1.max=[{12 * d0!r}, {top!r}]", f"fluid_blocks.0.max=[{12 * d0!r}, {L!r}]",
+                     "wall_particles.treatment=mirror")
+        speed = sim.case.walls[1].motion.velocity[0]
+        worst[across] = 0.0
+        for t in (0.05, 0.2, 1.0):
+            sim.advance_to(t)
+            s = sim.state
+            fluid = s.kind == FLUID
+            y = s.position[fluid, 1]
+            exact = speed * y / L + (2 * speed * (-1.0) ** n / (n * np.pi) * np.sin(n * np.pi * y / L)
+                                     * np.exp(-(n * np.pi) ** 2 * nu * t / L**2)).sum(axis=0)
+            worst[across] = max(worst[across], np.abs(s.velocity[fluid, 0] - exact).max() / speed)
+    assert worst[10] < 0.006 and worst[20] < 0.0025, worst
+
+
+def test_a_block_mirrors_across_its_nearest_face_but_not_along_a_periodic_axis_it_spans():
+    case = load_case(CASES / "couette_moving_wall.yaml").case
+    block = wall_geometries(case)[1]
+    lo, hi = np.asarray(block.spec.min), np.asarray(block.spec.max)
+    region = Region(np.asarray(case.domain.min, float), np.asarray(case.domain.max, float),
+                    np.asarray(case.domain.periodic))
+    # the plate spans the periodic x axis: a particle by its x end still mirrors across the face below
+    point = np.array([[lo[0] + 1e-6, lo[1] + 3e-5]])
+    assert np.allclose(block.reflect(point, region), [[lo[0] + 1e-6, lo[1] - 3e-5]])
+    assert hi[1] > lo[1]

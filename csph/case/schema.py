@@ -749,9 +749,9 @@ class WallParticles(Section):
             "average of the fluid within its support, with the ghost velocity 2 u_wall minus that average. "
             "'mirror': the fluid's values at the particle's mirror point across the wall surface, interpolated "
             "with linear consistency (moving least squares), the ghost velocity 2 u_wall - u(mirror), the "
-            "pressure p(mirror) + rho g.(x_w - x_mirror); a mirror point with too few fluid particles around it "
-            "keeps eq. (35), counted in diagnostics.csv (mirror_fallback_share). Served by plane, box, cylinder "
-            "and sphere walls on one process; docs/method.md, 'Mirror walls'."
+            "pressure continued linearly from the mirror point (hydrostatic at rest); a mirror point with too few fluid particles around it "
+            "keeps eq. (35), counted in diagnostics.csv (mirror_fallback_share). Served by plane, box, cylinder, "
+            "sphere and block walls (moving blocks too), not by STL walls; docs/method.md, 'Mirror walls'."
         ),
     )
 

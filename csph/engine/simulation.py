@@ -37,8 +37,8 @@ class Simulation:
             self.state.enable_inlets(sc.inlet)
             self.inflow = Inflow(case, sc.inlet_geometries, comm=comm)
             self.inflow.next_id = total  # ids are global: the next after the whole scene's
-        if sc.mirror_position is not None:
-            self.state.enable_mirror_walls(sc.mirror_position)
+        if sc.mirror_offset is not None:
+            self.state.enable_mirror_walls(sc.mirror_offset)
         self.wall_motions = None
         if sc.wall_motion is not None:
             self.state.enable_wall_motion(sc.wall_motion)

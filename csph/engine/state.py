@@ -82,8 +82,8 @@ class ParticleState:
             names.append("inlet")
         if getattr(self, "wall_motion", None) is not None:
             names.append("wall_motion")
-        if getattr(self, "mirror_position", None) is not None:
-            names += ["mirror_position", "mirror_fell_back"]
+        if getattr(self, "mirror_offset", None) is not None:
+            names += ["mirror_offset", "mirror_fell_back"]
         return names
 
     def state_dict(self) -> dict[str, np.ndarray]:
@@ -146,10 +146,10 @@ class ParticleState:
         """The moving wall each wall particle belongs to (-1 for the rest), travelling with the particles."""
         self.wall_motion = np.ascontiguousarray(wall_motion, dtype=np.int16)
 
-    def enable_mirror_walls(self, mirror_position):
-        """Each wall particle's mirror point across the wall surface (wall_particles.treatment: mirror),
-        travelling with the particles; fluid and reserve rows hold their start position, never read."""
-        self.mirror_position = np.ascontiguousarray(mirror_position, dtype=np.float64)
+    def enable_mirror_walls(self, mirror_offset):
+        """Each wall particle's offset to its mirror point across the wall surface (wall_particles.treatment:
+        mirror), travelling with the particles; zero at fluid and reserve rows, never read."""
+        self.mirror_offset = np.ascontiguousarray(mirror_offset, dtype=np.float64)
         self.mirror_fell_back = np.zeros(self.n, dtype=np.int8)
 
     def append(self, position, velocity, density, mass, kind, ids, inlet=None):

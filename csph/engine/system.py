@@ -141,11 +141,14 @@ class System:
             self.mirror_grid = MirrorGrid(lower, upper, options.h, self.periodic)
         # (MPI) a mirror point's support reaches past the wall particle's own by up to twice the wall's depth:
         # the halo covers that much more, so that every rank holds the fluid its walls' mirror points read
+        # (a wall particle further than the list's radius behind the surface never has fluid near: a thick
+        # block's core does not widen the halo)
         self.halo_reach = 0.0
         if self.mirror_walls:
             walls = state.kind[: state.n_owned] == WALL
-            offset = state.mirror_position[: state.n_owned][walls] - state.position[: state.n_owned][walls]
-            self.halo_reach = float(self.comm.max(float(np.sqrt((offset**2).sum(axis=1)).max(initial=0.0))))
+            reach = np.sqrt((state.mirror_offset[: state.n_owned][walls] ** 2).sum(axis=1))
+            reach = reach[reach <= 2.0 * (options.support + options.skin)]
+            self.halo_reach = float(self.comm.max(float(reach.max(initial=0.0))))
             # wall rows the mirror pass fitted quadratically, linearly and not at all since the last row
             self.mirror_fits = np.zeros(3, dtype=np.int64)
         if self.corrected_gradient:
@@ -326,7 +329,7 @@ class System:
         g = self.mirror_grid
         cell_start, order = bin_fluid(s.position, s.kind, s.n, g.lower, g.cell_size, g.n_cells, g.periodic)
         most = int(np.max(np.diff(cell_start))) if len(order) else 0
-        kernel(MirrorFields(s.position, velocity, s.density, s.mass, fluid_pressure, s.kind, s.mirror_position,
+        kernel(MirrorFields(s.position, velocity, s.density, s.mass, fluid_pressure, s.kind, s.mirror_offset,
                             self.neighbours.start),
                FluidCells(g.lower, g.cell_size, g.n_cells, g.periodic, cell_start, order, 5 ** s.dim * most,
                           16 * nb.get_num_threads()), rows, self.kernel_support(),

@@ -16,7 +16,7 @@ from csph.case.schema import (
 )
 from csph.scene.stl import stl_surfaces
 from csph.scene.inlets import cut_wall_holes, inlet_geometry, reservoir_particles
-from csph.scene.mirror import mirror_points
+from csph.scene.mirror import mirror_offsets
 from csph.scene.curved import annulus_rings
 from csph.scene.region import describe_cavity, describe_wall, enclosed, in_cavity, solid_side
 from csph.scene.walls import Region, wall_geometries
@@ -48,8 +48,8 @@ class Scene:
     # None when no wall moves
     wall_motion: np.ndarray | None = None
     motions: list | None = None  # the WallMotion of each moving wall, in the order wall_motion numbers them
-    # (n, dim): each wall particle's mirror point (wall_particles.treatment: mirror), None otherwise
-    mirror_position: np.ndarray | None = None
+    # (n, dim): each wall particle's offset to its mirror point (wall_particles.treatment: mirror), else None
+    mirror_offset: np.ndarray | None = None
 
     def __post_init__(self):
         self.counts = counts_by_kind(self.kind)
@@ -57,7 +57,7 @@ class Scene:
     def release_particles(self) -> None:
         """Drop the per-particle arrays once the run's state and measures are set up: the state holds
         them (its own share under MPI), and a second copy would double the memory of set-up."""
-        for name in ("position", "velocity", "density", "mass", "kind", "inlet", "wall_motion", "mirror_position"):
+        for name in ("position", "velocity", "density", "mass", "kind", "inlet", "wall_motion", "mirror_offset"):
             setattr(self, name, None)
 
 
@@ -464,7 +464,7 @@ def build_scene(case: Case, share=None) -> Scene:
             swept_extent += [swept.min(axis=0)[None, :] + shift, swept.max(axis=0)[None, :] + shift]
     wall_ids = n_fluid + np.arange(len(wall_pos), dtype=np.int64)
     reserve_ids = n_fluid + len(wall_pos) + np.arange(len(reserve_pos), dtype=np.int64)
-    wall_mirror = (mirror_points(walls, wall_owner, wall_pos, region, d0)
+    wall_mirror = (mirror_offsets(walls, wall_owner, wall_pos, region, d0)
                    if case.wall_particles.treatment == "mirror" else None)
     if share is not None:
         mine = share(wall_pos, np.full(len(wall_pos), WALL, np.int8), wall_ids)
@@ -522,8 +522,8 @@ def build_scene(case: Case, share=None) -> Scene:
                   geometries or None, surfaces, motion_rows, motions or None)
     scene.ids = np.concatenate([fluid_ids, wall_ids, reserve_ids])
     if wall_mirror is not None:
-        # fluid and reserve rows have no mirror point: their own position stands in
-        scene.mirror_position = np.concatenate([fluid_pos, wall_mirror, reserve_pos])
+        # fluid and reserve rows have no mirror point: a zero offset stands in
+        scene.mirror_offset = np.concatenate([np.zeros_like(fluid_pos), wall_mirror, np.zeros_like(reserve_pos)])
     scene.counts = counts
     scene.global_count = n_fluid + counts["wall"] + counts["inlet_reserve"]
     return scene

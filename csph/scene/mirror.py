@@ -4,7 +4,8 @@ Each wall particle is first reflected across its own wall (a box's corner partic
 round container's rim particle across both its side and its end), then, while it lies on the solid side of
 any wall (two plane walls meeting at an edge), across that one too: so the mirror point of a particle in a
 corner of several walls is its point reflection through the corner, and every mirror point lies in the
-fluid's space. Periodic axes wrap the points into the region.
+fluid's space. The particles keep the offset to their mirror point, which a moving wall carries along and
+the pair loops' minimum image takes across periodic axes.
 """
 
 from __future__ import annotations
@@ -17,9 +18,10 @@ from csph.errors import CaseError
 SWEEPS = 3
 
 
-def mirror_points(walls, owner: np.ndarray, wall_pos: np.ndarray, region, d0: float) -> np.ndarray:
-    """(n, dim) mirror points of the wall particles `wall_pos`, the k-th of wall walls[owner[k]]; a CaseError
-    naming each wall whose type has no reflection."""
+def mirror_offsets(walls, owner: np.ndarray, wall_pos: np.ndarray, region, d0: float) -> np.ndarray:
+    """(n, dim) offsets x_m - x_w from the wall particles `wall_pos` (the k-th of wall walls[owner[k]]) to their
+    mirror points, which move with the particles (a moving block's with the block); a CaseError naming each
+    wall whose type has no reflection."""
     mirrored = np.array(wall_pos, dtype=float)
     problems = []
     for k, g in enumerate(walls):
@@ -45,4 +47,4 @@ def mirror_points(walls, owner: np.ndarray, wall_pos: np.ndarray, region, d0: fl
                 moved = True
         if not moved:
             break
-    return region.wrap(mirrored)
+    return mirrored - wall_pos

@@ -59,7 +59,7 @@ class MirrorFields(NamedTuple):
     mass: np.ndarray
     pressure: np.ndarray  # read at fluid rows, written at wall rows
     kind: np.ndarray
-    mirror_position: np.ndarray  # (n, dim): a wall row's mirror point; not read at other rows
+    mirror_offset: np.ndarray  # (n, dim): x_m - x_w of a wall row (it moves with a moving wall); not read at others
     # the neighbour list's row starts: a wall row with an empty row has no fluid within the search radius, no
     # fluid reads it before the next build, and it is skipped (fell_back 3)
     listed: np.ndarray
@@ -187,7 +187,7 @@ def _mirror_values_kernel(dim: int, periodic: bool, polymer: bool):
         density = fields.density
         mass = fields.mass
         kind = fields.kind
-        mirror = fields.mirror_position
+        offset_of = fields.mirror_offset
         h = support.h
         inv_h = 1.0 / h
         period = support.period
@@ -220,6 +220,7 @@ def _mirror_values_kernel(dim: int, periodic: bool, polymer: bool):
             slope_row = np.zeros(quadratic_size)
             u_m = np.zeros(3)
             slope_m = np.zeros(3)
+            xm = np.zeros(3)
             u_low = np.zeros(3)
             u_high = np.zeros(3)
             polymer_m = np.zeros((modes, comps))
@@ -230,7 +231,8 @@ def _mirror_values_kernel(dim: int, periodic: bool, polymer: bool):
                 if fields.listed[i + 1] == fields.listed[i]:
                     fell_back[i] = 3
                     continue
-                xm = mirror[i]
+                for d in range(dim):
+                    xm[d] = position[i, d] + offset_of[i, d]
                 home = _cell_of(xm, cells.lower, cells.cell_size, n_cells, grid_periodic, dim)
                 # the fluid within the support of the mirror point: row, weight V_j W and (x_j - x_m) / h
                 count = 0
@@ -279,7 +281,7 @@ def _mirror_values_kernel(dim: int, periodic: bool, polymer: bool):
                 for b in range(size):
                     along = 0.0
                     for a in range(dim):
-                        along += (xm[a] - position[i, a]) * inverse[a + 1, b]
+                        along += offset_of[i, a] * inverse[a + 1, b]
                     slope_row[b] = along * inv_h
                 # the weights of the value (row 0 of the inverse) and of (x_m - x_w) . grad (rows 1 to dim)
                 p_m = 0.0
@@ -318,7 +320,7 @@ def _mirror_values_kernel(dim: int, periodic: bool, polymer: bool):
                                 polymer_m[m, c] += psi * polymer_stress[j, m, c]
                 distance = 0.0
                 for d in range(dim):
-                    distance += (xm[d] - position[i, d]) ** 2
+                    distance += offset_of[i, d] ** 2
                 distance = np.sqrt(distance)
                 # fluid that moves onto the wall (a jet's landing, a front hitting a wall) keeps eq. (35)'s values:
                 # the fits extrapolate across the steep gradients there, and even limited they let it through the
@@ -326,7 +328,7 @@ def _mirror_values_kernel(dim: int, periodic: bool, polymer: bool):
                 approach = 0.0
                 relative = 0.0
                 for d in range(dim):
-                    approach += (u_m[d] - velocity[i, d]) * (xm[d] - position[i, d]) / distance
+                    approach += (u_m[d] - velocity[i, d]) * offset_of[i, d] / distance
                     relative += (u_m[d] - velocity[i, d]) ** 2
                 if approach < -APPROACH * np.sqrt(relative):
                     fell_back[i] = 2
@@ -348,10 +350,10 @@ def _mirror_values_kernel(dim: int, periodic: bool, polymer: bool):
                 # the normal component: the odd mirror 2 u_wall - u_m (no penetration, as the fluid meets the wall)
                 excess = 0.0  # (quadratic - odd) . n
                 for d in range(dim):
-                    normal = (xm[d] - position[i, d]) / distance
+                    normal = offset_of[i, d] / distance
                     excess += (2.0 * velocity[i, d] - 2.0 * u_m[d] + slope_m[d]) * normal
                 for d in range(dim):
-                    normal = (xm[d] - position[i, d]) / distance
+                    normal = offset_of[i, d] / distance
                     ghost = 4.0 * velocity[i, d] - 3.0 * u_m[d] + slope_m[d] - excess * normal
                     # within the range of the fluid's velocities mirrored, 2 u_wall - u_j, widened by half its spread
                     # (a smooth profile's continuation is; a fit across an impact's spreading front need not be)

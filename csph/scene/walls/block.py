@@ -53,6 +53,27 @@ class BlockGeometry(WallGeometry):
                 f"they cannot be, so the fluid would not be the block given; let the fluid block end at the solid's "
                 f"surface (touching it is fine){hint} or split it into blocks around the solid")
 
+    def reflect(self, points, region):
+        """Across the block's nearest face (where it starts; its particles carry the offset as it moves); a
+        block spanning a periodic axis has no faces along it."""
+        w = self.spec
+        mirrored = np.array(points, dtype=float)
+        best = np.full(len(mirrored), np.inf)
+        axis = np.full(len(mirrored), -1)
+        target = np.zeros(len(mirrored))
+        for a in range(self.dim):
+            lo, hi = w.min[a], w.max[a]
+            if region.periodic[a] and hi - lo >= (region.upper[a] - region.lower[a]) * (1 - 1e-9):
+                continue
+            for face in (lo, hi):
+                gap = np.abs(mirrored[:, a] - face)
+                nearer = gap < best
+                best[nearer], axis[nearer], target[nearer] = gap[nearer], a, face
+        for a in range(self.dim):
+            rows = axis == a
+            mirrored[rows, a] = 2.0 * target[rows] - mirrored[rows, a]
+        return mirrored
+
     def solid_side(self, points, tol, region, time=0.0):
         """Inside the block where it is at `time`, across a periodic boundary too."""
         w, x = self.spec, points
