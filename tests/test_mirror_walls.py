@@ -226,12 +226,43 @@ def test_a_restart_with_mirror_walls_continues_bit_for_bit(tmp_path):
     assert np.array_equal(restarted.state.velocity, straight.state.velocity)
 
 
+def test_an_stl_mould_mirrors_through_the_nearest_point_of_its_surface():
+    """Every wall particle of the L-shaped mould has its mirror point on the fluid side, as far from the surface
+    as the particle is (the nearest point of a facet, an edge or a vertex is the midpoint)."""
+    from csph.scene.stl_columns import closest_surface_points
+
+    case = load_case(CASES / "stl_mould.yaml", ["wall_particles.treatment=mirror", "particles.spacing=2e-3"]).case
+    sim = Simulation(case)
+    s = sim.state
+    walls = s.kind == WALL
+    x = s.position[walls]
+    m = x + s.mirror_offset[walls]
+    (mould,) = wall_geometries(case)
+    region = Region(sim.scene.lower, sim.scene.upper, sim.scene.periodic)
+    assert not mould.solid_side(m, 1e-9, region).any()
+    surface = mould.surface
+    midpoint = 0.5 * (x + m)
+    again = closest_surface_points(midpoint, surface.vertices, surface.faces, 0.02)
+    assert np.abs(again - midpoint).max() < 1e-12  # the midpoint lies on the surface
+    assert np.linalg.norm(m - x, axis=1).min() > 0.4 * case.particles.spacing
+
+
 def test_a_wall_type_without_mirror_points_is_a_case_error():
-    case = load_case(CASES / "stl_mould.yaml", ["wall_particles.treatment=mirror"]).case
+    from csph.scene.mirror import mirror_offsets
+
+    class Unmirrored:
+        type = "disc"
+
+        def reflect(self, points, region):
+            return None
+
+        def describe(self):
+            return "walls.0 (disc)"
+
     with pytest.raises(CaseError) as error:
-        Simulation(case)
-    text = str(error.value)
-    assert "walls.0 (stl" in text and "wall_particles.treatment: paper" in text
+        mirror_offsets([Unmirrored()], np.zeros(2, dtype=int), np.zeros((2, 2)), region_of(2), 0.01)
+    assert "walls.0 (disc)" in str(error.value) and "wall_particles.treatment: paper" in str(error.value)
+
 
 def test_startup_couette_under_the_sliding_block_with_mirror_walls():
     """The block wall sliding at U carries its particles' mirror offsets along: worst error over the fluid at

@@ -750,8 +750,8 @@ class WallParticles(Section):
             "'mirror': the fluid's values at the particle's mirror point across the wall surface, interpolated "
             "with linear consistency (moving least squares), the ghost velocity 2 u_wall - u(mirror), the "
             "pressure continued linearly from the mirror point (hydrostatic at rest); a mirror point with too few fluid particles around it "
-            "keeps eq. (35), counted in diagnostics.csv (mirror_fallback_share). Served by plane, box, cylinder, "
-            "sphere and block walls (moving blocks too), not by STL walls; docs/method.md, 'Mirror walls'."
+            "keeps eq. (35), counted in diagnostics.csv (mirror_fallback_share). Served by every wall type (moving "
+            "blocks too); docs/method.md, 'Mirror walls'."
         ),
     )
 

@@ -147,3 +147,104 @@ def _inside(points, vertices, faces, origin, size, shape, start, triangles, slab
         else:
             out[p] = gap[g + c] > 0
     return out
+
+
+@nb.njit(cache=True, inline="always")
+def _closest_on_triangle(px, py, pz, a, b, c):
+    """The point of triangle (a, b, c) nearest to p (Ericson, Real-Time Collision Detection, 5.1.5)."""
+    abx, aby, abz = b[0] - a[0], b[1] - a[1], b[2] - a[2]
+    acx, acy, acz = c[0] - a[0], c[1] - a[1], c[2] - a[2]
+    apx, apy, apz = px - a[0], py - a[1], pz - a[2]
+    d1 = abx * apx + aby * apy + abz * apz
+    d2 = acx * apx + acy * apy + acz * apz
+    if d1 <= 0.0 and d2 <= 0.0:
+        return a[0], a[1], a[2]
+    bpx, bpy, bpz = px - b[0], py - b[1], pz - b[2]
+    d3 = abx * bpx + aby * bpy + abz * bpz
+    d4 = acx * bpx + acy * bpy + acz * bpz
+    if d3 >= 0.0 and d4 <= d3:
+        return b[0], b[1], b[2]
+    vc = d1 * d4 - d3 * d2
+    if vc <= 0.0 and d1 >= 0.0 and d3 <= 0.0:
+        t = d1 / (d1 - d3)
+        return a[0] + t * abx, a[1] + t * aby, a[2] + t * abz
+    cpx, cpy, cpz = px - c[0], py - c[1], pz - c[2]
+    d5 = abx * cpx + aby * cpy + abz * cpz
+    d6 = acx * cpx + acy * cpy + acz * cpz
+    if d6 >= 0.0 and d5 <= d6:
+        return c[0], c[1], c[2]
+    vb = d5 * d2 - d1 * d6
+    if vb <= 0.0 and d2 >= 0.0 and d6 <= 0.0:
+        t = d2 / (d2 - d6)
+        return a[0] + t * acx, a[1] + t * acy, a[2] + t * acz
+    va = d3 * d6 - d5 * d4
+    if va <= 0.0 and (d4 - d3) >= 0.0 and (d5 - d6) >= 0.0:
+        t = (d4 - d3) / ((d4 - d3) + (d5 - d6))
+        return b[0] + t * (c[0] - b[0]), b[1] + t * (c[1] - b[1]), b[2] + t * (c[2] - b[2])
+    denominator = 1.0 / (va + vb + vc)
+    v = vb * denominator
+    w = vc * denominator
+    return a[0] + abx * v + acx * w, a[1] + aby * v + acy * w, a[2] + abz * v + acz * w
+
+
+@nb.njit(cache=True)
+def closest_surface_points(points, vertices, faces, reach):
+    """The point of the surface nearest to each point within `reach` of it (the point itself where none is):
+    the triangles binned, by their boxes widened by `reach`, into cells `reach` wide, so each point tests only
+    its own cell's."""
+    lo = np.empty(3)
+    hi = np.empty(3)
+    for a in range(3):
+        lo[a] = vertices[:, a].min() - reach
+        hi[a] = vertices[:, a].max() + reach
+    n_cells = np.empty(3, dtype=np.int64)
+    for a in range(3):
+        n_cells[a] = max(1, int(np.ceil((hi[a] - lo[a]) / reach)))
+    total = n_cells[0] * n_cells[1] * n_cells[2]
+    counts = np.zeros(total + 1, dtype=np.int64)
+    for pass_ in range(2):
+        fill = counts[:total].copy() if pass_ == 1 else counts[:total]
+        if pass_ == 1:
+            entries = np.empty(counts[total], dtype=np.int64)
+        for t in range(faces.shape[0]):
+            first = np.empty(3, dtype=np.int64)
+            last = np.empty(3, dtype=np.int64)
+            for a in range(3):
+                low = min(vertices[faces[t, 0], a], vertices[faces[t, 1], a], vertices[faces[t, 2], a]) - reach
+                high = max(vertices[faces[t, 0], a], vertices[faces[t, 1], a], vertices[faces[t, 2], a]) + reach
+                first[a] = min(n_cells[a] - 1, max(0, int((low - lo[a]) / reach)))
+                last[a] = min(n_cells[a] - 1, max(0, int((high - lo[a]) / reach)))
+            for i in range(first[0], last[0] + 1):
+                for j in range(first[1], last[1] + 1):
+                    for k in range(first[2], last[2] + 1):
+                        cell = i + n_cells[0] * (j + n_cells[1] * k)
+                        if pass_ == 0:
+                            counts[cell + 1] += 1
+                        else:
+                            entries[fill[cell]] = t
+                            fill[cell] += 1
+        if pass_ == 0:
+            for cell in range(total):
+                counts[cell + 1] += counts[cell]
+    out = points.copy()
+    for p in range(points.shape[0]):
+        cell_index = np.empty(3, dtype=np.int64)
+        outside = False
+        for a in range(3):
+            c = int(np.floor((points[p, a] - lo[a]) / reach))
+            if c < 0 or c >= n_cells[a]:
+                outside = True
+            cell_index[a] = c
+        if outside:
+            continue
+        cell = cell_index[0] + n_cells[0] * (cell_index[1] + n_cells[1] * cell_index[2])
+        best = reach * reach
+        for s in range(counts[cell], counts[cell + 1]):
+            t = entries[s]
+            qx, qy, qz = _closest_on_triangle(points[p, 0], points[p, 1], points[p, 2], vertices[faces[t, 0]],
+                                              vertices[faces[t, 1]], vertices[faces[t, 2]])
+            gap = (qx - points[p, 0]) ** 2 + (qy - points[p, 1]) ** 2 + (qz - points[p, 2]) ** 2
+            if gap < best:
+                best = gap
+                out[p, 0], out[p, 1], out[p, 2] = qx, qy, qz
+    return out

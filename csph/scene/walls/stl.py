@@ -5,6 +5,7 @@ from __future__ import annotations
 
 import numpy as np
 
+from csph.case.derived import wall_layer_count
 from csph.scene.stl import read_surface, stl_fluid_side, stl_wall_particles
 from csph.scene.walls.base import WallGeometry
 
@@ -52,6 +53,16 @@ class StlGeometry(WallGeometry):
 
     def solid_side(self, points, tol, region, time=0.0):
         return self._side(points, tol, want_solid=True)
+
+    def reflect(self, points, region):
+        """Through the nearest point of the surface (a facet's, an edge's or a vertex's): 2 q - x."""
+        from csph.scene.stl_columns import closest_surface_points
+
+        # every wall particle lies within `layers` lattice steps of the fluid side (stl_wall_particles)
+        reach = 2.0 * (wall_layer_count(self.case) + 1) * self.d0
+        nearest = closest_surface_points(np.ascontiguousarray(points, dtype=np.float64), self.surface.vertices,
+                                         self.surface.faces, float(reach))
+        return 2.0 * nearest - points
 
     def encloses(self, points, tol, region, solid=None):
         """The mould's inside: the complement of its solid side (`solid`, where given)."""
