@@ -161,7 +161,7 @@ def test_union_tags_are_not_in_paths():
                    f"cylinder, stl, block, sphere (got 'torus')")
     text = edit(VALID_TEXT, "    open: [+y]", "    open: [+y]\n    height: 2")
     (msg,) = errors_of(text)
-    assert "walls.0.height: unknown key; expected one of: type, min, max, open (got 2)" in msg
+    assert "walls.0.height: unknown key; expected one of: slip, type, min, max, open (got 2)" in msg
     text = edit(VALID_TEXT, "    max: [1.0, 0.5]", "    max: [1.0, 0.5]\n    velocity: {type: uniform, value: [1, x]}")
     (msg,) = errors_of(text)
     assert ": fluid_blocks.0.velocity.value.1: must be a valid number" in msg
@@ -371,7 +371,7 @@ def test_override_errors():
     (msg,) = errors_of(VALID_TEXT, ["walls.3.min=[0, 0]"])
     assert msg == "--set walls.3.min: walls has 1 entries, so index 3 does not exist (valid: 0..0)"
     (msg,) = errors_of(VALID_TEXT, ["walls.0.radius=1"])
-    assert msg == "--set walls.0.radius: no key 'radius' in walls.0; expected one of: type, min, max, open"
+    assert msg == "--set walls.0.radius: no key 'radius' in walls.0; expected one of: slip, type, min, max, open"
     (msg,) = errors_of(VALID_TEXT, ["time.end.x=1"])
     assert msg == "--set time.end.x: time.end is a single value; it has no key 'x'"
     (msg,) = errors_of(VALID_TEXT, ["time.end"])

@@ -299,3 +299,30 @@ def test_a_block_mirrors_across_its_nearest_face_but_not_along_a_periodic_axis_i
     point = np.array([[lo[0] + 1e-6, lo[1] + 3e-5]])
     assert np.allclose(block.reflect(point, region), [[lo[0] + 1e-6, lo[1] - 3e-5]])
     assert hi[1] > lo[1]
+
+
+def test_a_free_slip_wall_holds_no_shear():
+    """No slip at y = 0, free slip at y = L: the steady profile u = F y (2 L - y) / (2 nu), whose slope vanishes
+    at the free-slip wall, is balanced in every row, the last one under the free-slip wall included, to the
+    interior's lattice error (0.26 % of F); its velocity there is the fluid's own, not zero."""
+    L, nu, F = 1e-3, 1e-6, 2e-4
+    sim = poiseuille(20, "mirror", "walls.1.slip=free_slip")
+    s = sim.state
+    fluid = s.kind == FLUID
+    y = s.position[fluid, 1]
+    s.velocity[fluid, 0] = F / (2 * nu) * y * (2 * L - y)
+    sim.system.evaluate()
+    a = s.acceleration[fluid, 0] / F
+    row = np.round(y * 20 / L - 0.5).astype(int)
+    by_row = np.array([a[row == r].mean() for r in range(20)])
+    assert np.abs(by_row - by_row[10]).max() < 1e-3 and abs(by_row[10]) < 0.005, by_row
+
+
+def test_free_slip_needs_mirror_walls():
+    import yaml
+
+    from tests.helpers import case_errors
+
+    data = yaml.safe_load((CASES / "poiseuille_newtonian.yaml").read_text())
+    errors = case_errors(data, ["walls.1.slip=free_slip"])
+    assert any("walls.1.slip" in e and "wall_particles.treatment: mirror" in e for e in errors), errors

@@ -363,6 +363,13 @@ def _block_errors(loaded: LoadedCase) -> list[str]:
     for i, w in enumerate(case.walls):
         errors += [loaded.problem(("walls", i) + key, *rest)
                    for key, *rest in w.layer_problems(i, case.dimension, layers, thickness, d0)]
+    for i, w in enumerate(case.walls):
+        if w.slip == "free_slip" and case.wall_particles.treatment != "mirror":
+            errors.append(loaded.problem(
+                ("walls", i, "slip"),
+                "a free-slip wall takes the fluid's tangential velocity at each wall particle's mirror point, "
+                "which only mirror walls have; set wall_particles.treatment: mirror, or slip: no_slip",
+                w.slip))
     for i, w, speed in _moving_blocks(case):
         if speed >= c:
             errors.append(loaded.problem(

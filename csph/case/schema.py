@@ -311,6 +311,15 @@ class WallEntry(Section):
     (key path inside the entry, message) or (key path, message, value), the message as csph validate
     prints it after the path."""
 
+    slip: Literal["no_slip", "free_slip"] = Field(
+        "no_slip",
+        description=(
+            "The wall's tangential condition: no_slip (default), or free_slip, no shear stress (a symmetry "
+            "plane, a lubricated wall): the ghost velocity keeps the fluid's tangential velocity at the mirror "
+            "point and mirrors its normal one. free_slip needs wall_particles.treatment: mirror."
+        ),
+    )
+
     def vectors(self) -> list[tuple[tuple, list]]:
         """(key path, vector) of each field that needs one entry per axis (checked before anything else)."""
         return []

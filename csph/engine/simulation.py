@@ -38,7 +38,7 @@ class Simulation:
             self.inflow = Inflow(case, sc.inlet_geometries, comm=comm)
             self.inflow.next_id = total  # ids are global: the next after the whole scene's
         if sc.mirror_offset is not None:
-            self.state.enable_mirror_walls(sc.mirror_offset)
+            self.state.enable_mirror_walls(sc.mirror_offset, sc.free_slip)
         self.wall_motions = None
         if sc.wall_motion is not None:
             self.state.enable_wall_motion(sc.wall_motion)

@@ -83,7 +83,7 @@ class ParticleState:
         if getattr(self, "wall_motion", None) is not None:
             names.append("wall_motion")
         if getattr(self, "mirror_offset", None) is not None:
-            names += ["mirror_offset", "mirror_fell_back"]
+            names += ["mirror_offset", "free_slip", "mirror_fell_back"]
         return names
 
     def state_dict(self) -> dict[str, np.ndarray]:
@@ -146,10 +146,12 @@ class ParticleState:
         """The moving wall each wall particle belongs to (-1 for the rest), travelling with the particles."""
         self.wall_motion = np.ascontiguousarray(wall_motion, dtype=np.int16)
 
-    def enable_mirror_walls(self, mirror_offset):
+    def enable_mirror_walls(self, mirror_offset, free_slip):
         """Each wall particle's offset to its mirror point across the wall surface (wall_particles.treatment:
-        mirror), travelling with the particles; zero at fluid and reserve rows, never read."""
+        mirror) and whether its wall is free-slip, travelling with the particles; zero at fluid and reserve
+        rows, never read."""
         self.mirror_offset = np.ascontiguousarray(mirror_offset, dtype=np.float64)
+        self.free_slip = np.ascontiguousarray(free_slip, dtype=np.int8)
         self.mirror_fell_back = np.zeros(self.n, dtype=np.int8)
 
     def append(self, position, velocity, density, mass, kind, ids, inlet=None):

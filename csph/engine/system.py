@@ -330,7 +330,7 @@ class System:
         cell_start, order = bin_fluid(s.position, s.kind, s.n, g.lower, g.cell_size, g.n_cells, g.periodic)
         most = int(np.max(np.diff(cell_start))) if len(order) else 0
         kernel(MirrorFields(s.position, velocity, s.density, s.mass, fluid_pressure, s.kind, s.mirror_offset,
-                            self.neighbours.start),
+                            s.free_slip, self.neighbours.start),
                FluidCells(g.lower, g.cell_size, g.n_cells, g.periodic, cell_start, order, 5 ** s.dim * most,
                           16 * nb.get_num_threads()), rows, self.kernel_support(),
                MirrorValues(pressure, ghost, polymer, s.mirror_fell_back))

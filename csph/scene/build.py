@@ -50,6 +50,7 @@ class Scene:
     motions: list | None = None  # the WallMotion of each moving wall, in the order wall_motion numbers them
     # (n, dim): each wall particle's offset to its mirror point (wall_particles.treatment: mirror), else None
     mirror_offset: np.ndarray | None = None
+    free_slip: np.ndarray | None = None  # (n,) int8: 1 for a free-slip wall's particles (mirror walls)
 
     def __post_init__(self):
         self.counts = counts_by_kind(self.kind)
@@ -57,7 +58,7 @@ class Scene:
     def release_particles(self) -> None:
         """Drop the per-particle arrays once the run's state and measures are set up: the state holds
         them (its own share under MPI), and a second copy would double the memory of set-up."""
-        for name in ("position", "velocity", "density", "mass", "kind", "inlet", "wall_motion", "mirror_offset"):
+        for name in ("position", "velocity", "density", "mass", "kind", "inlet", "wall_motion", "mirror_offset", "free_slip"):
             setattr(self, name, None)
 
 
@@ -466,11 +467,14 @@ def build_scene(case: Case, share=None) -> Scene:
     reserve_ids = n_fluid + len(wall_pos) + np.arange(len(reserve_pos), dtype=np.int64)
     wall_mirror = (mirror_offsets(walls, wall_owner, wall_pos, region, d0)
                    if case.wall_particles.treatment == "mirror" else None)
+    # walls.N.slip: free_slip, per particle (mirror walls only; csph.case.checks)
+    free_slip = np.array([w.slip == "free_slip" for w in case.walls] + [False], dtype=np.int8)
+    wall_free_slip = free_slip[wall_owner]
     if share is not None:
         mine = share(wall_pos, np.full(len(wall_pos), WALL, np.int8), wall_ids)
         wall_pos, wall_mass, wall_motion, wall_ids = wall_pos[mine], wall_mass[mine], wall_motion[mine], wall_ids[mine]
         if wall_mirror is not None:
-            wall_mirror = wall_mirror[mine]
+            wall_mirror, wall_free_slip = wall_mirror[mine], wall_free_slip[mine]
         mine = share(reserve_pos, np.full(len(reserve_pos), RESERVE, np.int8), reserve_ids)
         reserve_pos, reserve_vel, reserve_mass, reserve_inlet, reserve_ids = (
             reserve_pos[mine], reserve_vel[mine], reserve_mass[mine], reserve_inlet[mine], reserve_ids[mine])
@@ -524,6 +528,8 @@ def build_scene(case: Case, share=None) -> Scene:
     if wall_mirror is not None:
         # fluid and reserve rows have no mirror point: a zero offset stands in
         scene.mirror_offset = np.concatenate([np.zeros_like(fluid_pos), wall_mirror, np.zeros_like(reserve_pos)])
+        scene.free_slip = np.concatenate([np.zeros(len(fluid_pos), np.int8), wall_free_slip,
+                                          np.zeros(len(reserve_pos), np.int8)])
     scene.counts = counts
     scene.global_count = n_fluid + counts["wall"] + counts["inlet_reserve"]
     return scene

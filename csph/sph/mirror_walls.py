@@ -60,6 +60,7 @@ class MirrorFields(NamedTuple):
     pressure: np.ndarray  # read at fluid rows, written at wall rows
     kind: np.ndarray
     mirror_offset: np.ndarray  # (n, dim): x_m - x_w of a wall row (it moves with a moving wall); not read at others
+    free_slip: np.ndarray  # (n,) int8: 1 at a free-slip wall's rows
     # the neighbour list's row starts: a wall row with an empty row has no fluid within the search radius, no
     # fluid reads it before the next build, and it is skipped (fell_back 3)
     listed: np.ndarray
@@ -347,6 +348,15 @@ def _mirror_values_kernel(dim: int, periodic: bool, polymer: bool):
                 # and normal derivative at the mirror point, taken at the wall particle: 4 u_wall - 3 u_m +
                 # (x_m - x_w) . grad u_m, exact for a quadratic profile, so that the viscous term of the fluid next
                 # to the wall sees a continuous second derivative (the odd mirror 2 u_wall - u_m flips its sign)
+                if fields.free_slip[i]:
+                    # no shear: the fluid's tangential velocity at the mirror point, its normal one mirrored about
+                    # the wall's, u_m + 2 ((u_wall - u_m) . n) n
+                    normal_gap = 0.0
+                    for d in range(dim):
+                        normal_gap += (velocity[i, d] - u_m[d]) * offset_of[i, d] / distance
+                    for d in range(dim):
+                        no_slip_velocity[i, d] = u_m[d] + 2.0 * normal_gap * offset_of[i, d] / distance
+                    continue
                 # the normal component: the odd mirror 2 u_wall - u_m (no penetration, as the fluid meets the wall)
                 excess = 0.0  # (quadratic - odd) . n
                 for d in range(dim):
