@@ -26,7 +26,12 @@ from pathlib import Path
 
 import numpy as np
 
-from csph.analysis.references import oldroyd_b_poiseuille_startup, poiseuille_startup, taylor_green_decay_rate
+from csph.analysis.references import (
+    couette_startup,
+    oldroyd_b_poiseuille_startup,
+    poiseuille_startup,
+    taylor_green_decay_rate,
+)
 from csph.case.derived import derive
 from csph.case.loader import load_case
 from csph.engine.simulation import Simulation
@@ -49,10 +54,8 @@ def couette_sets(across, extra):
             f"fluid_blocks.0.max=[{12 * d0!r}, {L!r}]", *extra]
 
 
-def couette_exact(y, t, speed, terms=200):
-    n = np.arange(1, terms + 1)[:, None]
-    return speed * y / L + (2 * speed * (-1.0) ** n / (n * np.pi) * np.sin(n * np.pi * y / L)
-                            * np.exp(-(n * np.pi) ** 2 * NU * t / L**2)).sum(axis=0)
+def couette_exact(y, t, speed):
+    return couette_startup(y, t, L, NU, speed)
 
 
 def worst_error(case_file, sets, times, exact, scale):

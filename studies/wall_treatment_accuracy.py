@@ -28,7 +28,9 @@ from pathlib import Path
 import numpy as np
 
 from csph.analysis.references import (
+    couette_startup,
     cylinder_array_darcy_velocity,
+    fitted_time_origin,
     oldroyd_b_poiseuille_startup,
     poiseuille_startup,
     spin_down_velocity,
@@ -89,15 +91,13 @@ def couette(treatment, across):
                      f"domain.max=[{12 * d0!r}, {top!r}]", f"walls.1.max=[{12 * d0!r}, {top!r}]",
                      f"fluid_blocks.0.max=[{12 * d0!r}, {L!r}]")
     speed = sim.case.walls[1].motion.velocity[0]
-    n = np.arange(1, 201)[:, None]
     worst = 0.0
     for t in (0.05, 0.2, 1.0):
         sim.advance_to(t)
         s = sim.state
         fluid = s.kind == FLUID
         y = s.position[fluid, 1]
-        exact = speed * y / L + (2 * speed * (-1.0) ** n / (n * np.pi) * np.sin(n * np.pi * y / L)
-                                 * np.exp(-(n * np.pi) ** 2 * NU * t / L**2)).sum(axis=0)
+        exact = couette_startup(y, t, L, NU, speed)
         worst = max(worst, np.abs(s.velocity[fluid, 0] - exact).max() / speed)
     return f"{100 * worst:.2f} %", sim
 
@@ -135,12 +135,7 @@ def dam_break(treatment, across):
         curve.append((T, surge_front(sim.state.position, sim.state.kind, a / across) / a))
     curve = np.asarray(curve)
     data = surge_front_data()["MM_a2.25in"]
-    data = data[data[:, 0] < 3]
-    fits = []
-    for shift in np.arange(0.0, 0.4001, 0.005):
-        errors = (np.interp(data[:, 0] - shift, curve[:, 0], curve[:, 1]) - data[:, 1]) / data[:, 1]
-        fits.append((np.abs(errors).max(), shift))
-    worst, shift = min(fits)
+    worst, shift, _ = fitted_time_origin(curve, data[data[:, 0] < 3], np.arange(0.0, 0.4001, 0.005))
     return f"{100 * worst:.2f} % (time origin +{shift:.3f})", sim
 
 

@@ -199,7 +199,7 @@ def test_a_run_records_how_often_the_fit_falls_back(tmp_path):
     done = subprocess.run([sys.executable, "-m", "csph", "run", str(CASES / "dam_break.yaml"), "--output", str(out),
                            "--set", "particles.spacing=0.01", "--set", "time.end=0.05",
                            "--set", "wall_particles.treatment=mirror", "--no-progress"],
-                          capture_output=True, text=True, timeout=600)
+                          capture_output=True, text=True, timeout=600, check=False)
     assert done.returncode == 0, done.stderr
     diag = read_diagnostics(out / "diagnostics.csv")
     linear, fallback = diag["mirror_linear_share"], diag["mirror_fallback_share"]
@@ -267,8 +267,9 @@ def test_a_wall_type_without_mirror_points_is_a_case_error():
 def test_startup_couette_under_the_sliding_block_with_mirror_walls():
     """The block wall sliding at U carries its particles' mirror offsets along: worst error over the fluid at
     t = 0.05, 0.2 and 1 s, 0.50 % of U at 10 across and 0.19 % at 20 (measured; eq. (35): 1.65 and 1.04 %)."""
+    from csph.analysis.references import couette_startup
+
     L, nu = 1e-3, 1e-6
-    n = np.arange(1, 201)[:, None]
     worst = {}
     for across in (10, 20):
         d0 = L / across
@@ -283,8 +284,7 @@ def test_startup_couette_under_the_sliding_block_with_mirror_walls():
             s = sim.state
             fluid = s.kind == FLUID
             y = s.position[fluid, 1]
-            exact = speed * y / L + (2 * speed * (-1.0) ** n / (n * np.pi) * np.sin(n * np.pi * y / L)
-                                     * np.exp(-(n * np.pi) ** 2 * nu * t / L**2)).sum(axis=0)
+            exact = couette_startup(y, t, L, nu, speed)
             worst[across] = max(worst[across], np.abs(s.velocity[fluid, 0] - exact).max() / speed)
     assert worst[10] < 0.006 and worst[20] < 0.0025, worst
 

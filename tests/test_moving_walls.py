@@ -11,6 +11,7 @@ import numpy as np
 import pytest
 from scipy.spatial import cKDTree
 
+from csph.analysis import references
 from csph.analysis.fill import lost_mask
 from csph.case.loader import load_case
 from csph.engine.simulation import Simulation
@@ -21,12 +22,9 @@ CASES = Path(__file__).resolve().parents[1] / "cases"
 U, L, NU = 2.5e-5, 1e-3, 1e-6  # cases/couette_moving_wall.yaml: plate speed, gap, viscosity
 
 
-def couette_startup(y, t, terms=400):
+def couette_startup(y, t):
     """Fluid between a resting plate (y = 0) and one that starts at U (y = L) at t = 0, from rest."""
-    u = U * y / L
-    for n in range(1, terms):
-        u = u + 2 * U * (-1) ** n / (n * np.pi) * np.sin(n * np.pi * y / L) * np.exp(-(n * np.pi) ** 2 * NU * t / L**2)
-    return u
+    return references.couette_startup(y, t, L, NU, U)
 
 
 def couette_errors(n_across, times):

@@ -11,6 +11,7 @@ import pytest
 
 from csph.analysis.references import (
     cylinder_array_darcy_velocity,
+    fitted_time_origin,
     spin_down_velocity,
     surge_front,
     surge_front_data,
@@ -159,12 +160,7 @@ def dam_break_time_origin_fit(n_across):
         curve.append((T, surge_front(sim.state.position, sim.state.kind, a / n_across) / a))
     curve = np.asarray(curve)
     data = surge_front_data()["MM_a2.25in"]
-    data = data[data[:, 0] < 3]
-    fits = []
-    for shift in np.arange(0.0, 0.4001, 0.005):
-        errors = (np.interp(data[:, 0] - shift, curve[:, 0], curve[:, 1]) - data[:, 1]) / data[:, 1]
-        fits.append((np.abs(errors).max(), shift, errors))
-    worst, shift, errors = min(fits, key=lambda f: f[0])
+    _, shift, errors = fitted_time_origin(curve, data[data[:, 0] < 3], np.arange(0.0, 0.4001, 0.005))
     return shift, errors
 
 

@@ -21,6 +21,27 @@ def poiseuille_startup(y, t, L, nu, F, terms=200):
     return u
 
 
+def couette_startup(y, t, L, nu, U, terms=400):
+    """Start-up plane Couette flow: fluid at rest between a resting plate (y = 0) and one that starts at U
+    (y = L) at t = 0 (the Fourier series of the diffusing linear profile)."""
+    y = np.asarray(y, dtype=float)
+    u = U * y / L
+    for n in range(1, terms):
+        u = u + 2 * U * (-1) ** n / (n * np.pi) * np.sin(n * np.pi * y / L) * np.exp(-(n * np.pi) ** 2 * nu * t / L**2)
+    return u
+
+
+def fitted_time_origin(curve, data, shifts):
+    """(largest relative error, shift) of the shift dT of an experiment's time origin, among `shifts`, that
+    brings a simulated curve (T, Z) closest to the measured points (T, Z): Z_sim(T - dT) against Z(T)."""
+    fits = []
+    for shift in shifts:
+        errors = (np.interp(data[:, 0] - shift, curve[:, 0], curve[:, 1]) - data[:, 1]) / data[:, 1]
+        fits.append((float(np.abs(errors).max()), float(shift), errors))
+    worst, shift, errors = min(fits, key=lambda f: f[0])
+    return worst, shift, errors
+
+
 def taylor_green_decay_rate(nu, L):
     """Velocity amplitude of the 2D Taylor-Green vortex decays as exp(-rate t)."""
     return 8 * np.pi**2 * nu / L**2
