@@ -137,7 +137,7 @@ class System:
         # the mirror point is well supported (csph.sph.mirror_walls)
         self.mirror_walls = options.mirror_walls and self.has_walls
         if self.mirror_walls:
-            self.mirror_values = mirror_values_kernel(loops)
+            self.mirror_values = mirror_values_kernel(loops, options.viscous_form == "stress")
             self.mirror_grid = MirrorGrid(lower, upper, options.h, self.periodic)
         # (MPI) a mirror point's support reaches past the wall particle's own by up to twice the wall's depth:
         # the halo covers that much more, so that every rank holds the fluid its walls' mirror points read

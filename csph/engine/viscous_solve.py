@@ -77,8 +77,9 @@ class ViscousSolve:
         if system.has_walls:
             self.ghost_pass = wall_values_kernel(system.loops._replace(polymer=False))
         # mirror walls: the vector's ghost velocities at the mirror points too, as the explicit step takes them
-        self.mirror_ghost_pass = (mirror_values_kernel(system.loops._replace(polymer=False))
-                                  if system.mirror_walls else None)
+        self.mirror_ghost_pass = (
+            mirror_values_kernel(system.loops._replace(polymer=False), o.viscous_form == "stress")
+            if system.mirror_walls else None)
         s.enable_viscous_solve(stress_components(s.dim) if self.form != VISCOSITY_MORRIS else 0)
         self._no_polymer = np.zeros((0, 0, 0), dtype=s.real)
         self._no_pressure = np.zeros(0, dtype=s.real)

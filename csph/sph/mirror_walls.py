@@ -13,12 +13,17 @@ reproduce polynomials up to the second degree exactly (Liu & Liu 2006; the fixed
 et al. 2011 use the linear basis), where the Shepard weights w_j / sum w_j of eq. (35) reproduce only
 constants; rows 1 to dim of M^-1 give the gradient at x_m the same way. The wall particle takes
 
-- the ghost velocity 4 u_wall - 3 u(x_m) + (x_m - x_w) . grad u(x_m): the value at the wall particle of the
+- with Morris's and the split viscous form, the ghost velocity 4 u_wall - 3 u(x_m) + (x_m - x_w) . grad u(x_m)
+  tangentially (the odd mirror 2 u_wall - u(x_m) normally): the value at the wall particle of the
   quadratic along the normal that has the wall's velocity on the surface and the fluid's value and normal
   derivative at the mirror point. A parabolic profile is continued exactly, so the viscous term of the fluid
   next to the wall sees a continuous second derivative; the odd mirror 2 u_wall - u(x_m) flips its sign there,
   which leaves an error of order one in the first fluid row's viscous force (measured: 0.35 F on plane
   Poiseuille at any resolution, against 0.81 F at 20 across and 2.1 F at 40 with eq. (35));
+- with the stress form, whose wall rows take a velocity gradient of their own from the ghost velocities of
+  their neighbours, the odd mirror 2 u_wall - u(x_m) in every component: the continued profile's deeper
+  layers (up to three times the fluid's velocity) made the stress form unstable (measured: start-up
+  Poiseuille at 20 across stopped at t = 0.34 s, the D / 4 round jet at its coiling);
 - the pressure p(x_m) + (x_w - x_m) . grad p(x_m), the fluid's pressure continued linearly into the wall (as
   the modified dynamic boundary condition of English et al. 2022 continues the density): at rest that is the
   hydrostatic pressure of Adami et al. 2012, with the body force inside the gradient, and where the fluid
@@ -166,18 +171,20 @@ def bin_fluid(position, kind, rows, lower, cell_size, n_cells, periodic):
     return cell_start, order
 
 
-def mirror_values_kernel(options: LoopOptions):
-    """The loop for the run's dimension, periodicity and polymer stress; called as
+def mirror_values_kernel(options: LoopOptions, stress_form: bool):
+    """The loop for the run's dimension, periodicity, polymer stress and whether the solvent's viscous form is the
+    stress form (scheme.viscous_form, which the implicit solve removes from the rates loop's options); called as
     kernel(fields: MirrorFields, cells: FluidCells, rows: int, support: KernelSupport, values: MirrorValues)."""
     options.check()
-    return _mirror_values_kernel(options.dim, bool(options.periodic), bool(options.polymer))
+    return _mirror_values_kernel(options.dim, bool(options.periodic), bool(options.polymer), not stress_form)
 
 
 @functools.lru_cache(maxsize=None)
-def _mirror_values_kernel(dim: int, periodic: bool, polymer: bool):
+def _mirror_values_kernel(dim: int, periodic: bool, polymer: bool, quadratic_ghost: bool):
     three = dim == 3
     with_period = periodic
     with_polymer = polymer
+    continued = quadratic_ghost
     linear_size = dim + 1
     quadratic_size = (dim + 1) * (dim + 2) // 2
 
@@ -364,7 +371,10 @@ def _mirror_values_kernel(dim: int, periodic: bool, polymer: bool):
                     excess += (2.0 * velocity[i, d] - 2.0 * u_m[d] + slope_m[d]) * normal
                 for d in range(dim):
                     normal = offset_of[i, d] / distance
-                    ghost = 4.0 * velocity[i, d] - 3.0 * u_m[d] + slope_m[d] - excess * normal
+                    if continued:
+                        ghost = 4.0 * velocity[i, d] - 3.0 * u_m[d] + slope_m[d] - excess * normal
+                    else:
+                        ghost = 2.0 * velocity[i, d] - u_m[d]
                     # within the range of the fluid's velocities mirrored, 2 u_wall - u_j, widened by half its spread
                     # (a smooth profile's continuation is; a fit across an impact's spreading front need not be)
                     margin = 0.5 * (u_high[d] - u_low[d])
