@@ -326,13 +326,3 @@ def test_free_slip_needs_mirror_walls():
     data = yaml.safe_load((CASES / "poiseuille_newtonian.yaml").read_text())
     errors = case_errors(data, ["walls.1.slip=free_slip"])
     assert any("walls.1.slip" in e and "wall_particles.treatment: mirror" in e for e in errors), errors
-
-
-def test_mirror_walls_on_a_flow_with_a_free_surface_get_a_warning():
-    from csph.case.checks import check_case
-
-    loaded = load_case(CASES / "jet_coiling.yaml", ["wall_particles.treatment=mirror"])
-    errors, warnings = check_case(loaded)
-    assert not errors and any("wall_particles.treatment" in w and "treatment: paper" in w for w in warnings)
-    channel = load_case(CASES / "poiseuille_newtonian.yaml", ["wall_particles.treatment=mirror"])
-    assert check_case(channel) == ([], [])

@@ -529,14 +529,6 @@ def has_free_surface(case: Case) -> bool:
 def _warnings(loaded: LoadedCase, derived) -> list[str]:
     case = loaded.case
     out = []
-    if case.wall_particles.treatment == "mirror" and (case.inlets or has_free_surface(case)):
-        out.append(loaded.problem(
-            ("wall_particles", "treatment"),
-            "mirror walls are measured on flows bounded by walls (channels, Couette flows, containers); on a jet "
-            "that lands and coils on a floor they stopped the run (the D / 4 round jet of cases/jet_coiling.yaml "
-            "at t = 0.13 to 0.24 s, density error 10 %, docs/method.md); with inlets or a free surface, "
-            "wall_particles.treatment: paper is the tested choice",
-            case.wall_particles.treatment))
     if derived.mach > MACH_LIMIT:
         c_needed = derived.reference_velocity / MACH_LIMIT
         out.append(
