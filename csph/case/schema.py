@@ -756,10 +756,11 @@ class WallParticles(Section):
         description=(
             "How a wall particle takes its values from the fluid. 'paper' (default): eq. (35), the Shepard "
             "average of the fluid within its support, with the ghost velocity 2 u_wall minus that average. "
-            "'mirror': the fluid's values at the particle's mirror point across the wall surface, interpolated "
-            "with linear consistency (moving least squares), the ghost velocity 2 u_wall - u(mirror), the "
-            "pressure continued linearly from the mirror point (hydrostatic at rest); a mirror point with too few fluid particles around it "
-            "keeps eq. (35), counted in diagnostics.csv (mirror_fallback_share). Served by every wall type (moving "
+            "'mirror': the fluid's values at the particle's mirror point across the wall surface, fitted by "
+            "moving least squares with quadratic consistency: the ghost velocity continues the fluid's profile "
+            "into the wall (the odd mirror 2 u_wall - u(mirror) with the stress form), the pressure continues "
+            "linearly (hydrostatic at rest); a thin support, or fluid moving onto the wall, keeps eq. (35), "
+            "counted in diagnostics.csv (mirror_linear_share, mirror_fallback_share). Served by every wall type (moving "
             "blocks too); docs/method.md, 'Mirror walls'."
         ),
     )

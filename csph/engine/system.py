@@ -327,16 +327,15 @@ class System:
         point; `count`: add the visited and fallen-back wall rows to the diagnostics' counts."""
         s = self.state
         g = self.mirror_grid
-        cell_start, order = bin_fluid(s.position, s.kind, s.n, g.lower, g.cell_size, g.n_cells, g.periodic)
-        most = int(np.max(np.diff(cell_start))) if len(order) else 0
+        cell_start, order, most = bin_fluid(s.position, s.kind, s.n, g.lower, g.cell_size, g.n_cells, g.periodic)
         kernel(MirrorFields(s.position, velocity, s.density, s.mass, fluid_pressure, s.kind, s.mirror_offset,
                             s.free_slip, self.neighbours.start),
                FluidCells(g.lower, g.cell_size, g.n_cells, g.periodic, cell_start, order, 5 ** s.dim * most,
                           16 * nb.get_num_threads()), rows, self.kernel_support(),
                MirrorValues(pressure, ghost, polymer, s.mirror_fell_back))
         if count:
-            fits = np.bincount(s.mirror_fell_back[:rows][s.kind[:rows] == WALL], minlength=4)
-            self.mirror_fits += fits[:3]  # the rows no fluid reads are not counted
+            # (fell_back 3: rows that are no wall or that no fluid reads, not counted)
+            self.mirror_fits += np.bincount(s.mirror_fell_back[:rows], minlength=4)[:3]
 
     def take_mirror_row(self) -> dict:
         """diagnostics.csv's mirror columns since the last row: of the wall rows the mirror pass visited,

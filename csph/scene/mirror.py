@@ -31,8 +31,8 @@ def mirror_offsets(walls, owner: np.ndarray, wall_pos: np.ndarray, region, d0: f
         reflected = g.reflect(mirrored[mine], region)
         if reflected is None:
             problems.append(f"{g.describe()}: wall_particles.treatment: mirror needs the mirror point of each wall "
-                            f"particle, which a {g.type} wall does not give (plane, box, cylinder and sphere walls "
-                            f"do); set wall_particles.treatment: paper")
+                            f"particle, which a {g.type} wall does not give (its geometry has no reflect); set "
+                            f"wall_particles.treatment: paper")
             continue
         mirrored[mine] = reflected
     if problems:

@@ -35,7 +35,7 @@ constants; rows 1 to dim of M^-1 give the gradient at x_m the same way. The wall
 Where the mirror point's support is too thin for the quadratic fit (a corner of three walls, a film: see
 QUADRATIC_CONDITIONING) the fit is linear, and where it is too thin for that (a film one particle thick, a jet's
 first contact) the wall particle keeps the values of eq. (35) that csph.sph.wall_values gave it; `fell_back`
-records which (0, 1, 2; 3 for a wall row with no fluid near, which no fluid reads).
+records which (0, 1, 2; 3 for a row that is no wall, or a wall row with no fluid near, which no fluid reads).
 
 The fluid is binned once per call into cells at least h wide (MirrorGrid: the 5^dim cells around the mirror
 point's hold its support, about half the candidates of the neighbour grid's 3^dim), halo rows included: under
@@ -90,7 +90,7 @@ class MirrorValues(NamedTuple):
     pressure: np.ndarray
     no_slip_velocity: np.ndarray  # (n, dim)
     polymer_stress: np.ndarray  # (n, modes, components); not read without polymer stress
-    fell_back: np.ndarray  # (n,) int8: 0 quadratic fit, 1 linear, 2 none (eq. (35)'s values kept), 3 not read
+    fell_back: np.ndarray  # (n,) int8: 0 quadratic fit, 1 linear, 2 none (eq. (35)'s values kept), 3 no wall or not read
 
 
 # the least det(M) / prod(diag M) (1 for an orthogonal basis, 0 for a singular one) a fit is taken at. On the
@@ -140,7 +140,8 @@ def _cell_of(x, lower, cell_size, n_cells, periodic, dim):
 
 @nb.njit(cache=True)
 def bin_fluid(position, kind, rows, lower, cell_size, n_cells, periodic):
-    """(cell_start, order) of the fluid among the first `rows` rows (owned and halo), by linear cell (x fastest)."""
+    """(cell_start, order, most rows in one cell) of the fluid among the first `rows` rows (owned and halo), by
+    linear cell (x fastest)."""
     dim = position.shape[1]
     total = 1
     for d in range(dim):
@@ -158,7 +159,9 @@ def bin_fluid(position, kind, rows, lower, cell_size, n_cells, periodic):
             stride *= n_cells[d]
         linear[i] = c
         counts[c + 1] += 1
+    most = 0
     for c in range(total):
+        most = max(most, counts[c + 1])
         counts[c + 1] += counts[c]
     cell_start = counts.copy()
     order = np.empty(cell_start[total], dtype=np.int64)
@@ -168,7 +171,7 @@ def bin_fluid(position, kind, rows, lower, cell_size, n_cells, periodic):
         if c >= 0:
             order[fill[c]] = i
             fill[c] += 1
-    return cell_start, order
+    return cell_start, order, most
 
 
 def mirror_values_kernel(options: LoopOptions, stress_form: bool):
@@ -235,6 +238,7 @@ def _mirror_values_kernel(dim: int, periodic: bool, polymer: bool, quadratic_gho
             for i in range(chunk * per_chunk, min(rows, (chunk + 1) * per_chunk)):
                 fell_back[i] = 0
                 if kind[i] != WALL:
+                    fell_back[i] = 3  # not a wall: nothing to fit, not counted
                     continue
                 if fields.listed[i + 1] == fields.listed[i]:
                     fell_back[i] = 3
