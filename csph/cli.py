@@ -11,6 +11,7 @@ import json
 import math
 import os
 import sys
+import time
 import traceback
 from pathlib import Path
 from typing import Annotated, Optional
@@ -20,6 +21,8 @@ import typer
 
 from csph import __version__
 from csph.errors import CaseError, CsphError, InternalError
+
+ABORT_GRACE_SECONDS = 1.0  # [s] a failing rank waits before it aborts the job, so that its message is forwarded
 
 app = typer.Typer(
     name="csph",
@@ -131,6 +134,9 @@ def _parallel_exit(error: CsphError, rank: int) -> None:
             _err(str(error))
         raise typer.Exit(error.exit_code)
     _err(f"rank {rank}: {error}")
+    # the launcher forwards a rank's output through a pipe and drops what it has not read yet when the job
+    # is aborted: a moment's wait lets the message reach the user's terminal
+    time.sleep(ABORT_GRACE_SECONDS)
     from csph.parallel.launch import abort_job
 
     abort_job(error.exit_code)
