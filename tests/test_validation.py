@@ -219,14 +219,26 @@ def test_oldroyd_b_poiseuille_coarse(beta0, elasticity, gradient):
 
 @pytest.mark.slow
 @pytest.mark.parametrize("beta0,elasticity,gradient", [
-    # measured at 40 across: CSPH 0.36 %, 0.70 %, 0.69 %; TSPH 0.84 %, 1.02 %, 2.51 %
+    # measured at 40 across: CSPH 0.36 %, 0.70 %, 0.69 %; TSPH 0.84 %, 1.02 % (TSPH at beta0 0.1, E 0.5: the
+    # next test)
     (0.3, 0.1, "csph"), (0.1, 0.02, "csph"), (0.1, 0.5, "csph"),
     (0.3, 0.1, "tsph"), (0.1, 0.02, "tsph"),
-    pytest.param(0.1, 0.5, "tsph", marks=pytest.mark.xfail(strict=True, reason="TSPH: measured 2.51 % at 40 across; "
-                                                                            "CSPH meets it (0.69 %)")),
 ])
 def test_oldroyd_b_poiseuille_within_2_percent(beta0, elasticity, gradient):
     assert oldroyd_b_poiseuille_error(40, beta0, elasticity, gradient) < 0.02
+
+
+@pytest.mark.slow
+def test_oldroyd_b_poiseuille_tsph_at_high_elasticity_within_3_percent():
+    """TSPH at beta0 0.1, E 0.5 (the centre velocity overshoots to 2.2 u_max), 40 across: measured 2.51 % of
+    u_max, so plain SPH misses the 2 % target on this flow at this resolution, which CSPH meets (0.69 %, the
+    test above). It asserts 3 %, a bound the measured level meets with margin, so that a change that makes
+    TSPH worse here fails it. Measured (8 s on one thread once compiled; -s prints the figure) by
+      NUMBA_NUM_THREADS=1 pytest -m slow -n 0 -s -k tsph_at_high_elasticity tests/test_validation.py
+    """
+    error = oldroyd_b_poiseuille_error(40, 0.1, 0.5, "tsph")
+    print(f"Oldroyd-B start-up Poiseuille, TSPH, beta0 0.1, E 0.5, 40 across: {error:.2%} of u_max")
+    assert error < 0.03, error
 
 
 # --- elliptical drop (VALIDATION 5) ----------------------------------------------------------
