@@ -191,8 +191,9 @@ def main(particles: int = 100_000, threads: list[int] | None = None, steps: int 
 
 def table1_case(gradient: str, integrator: str = "predictor_corrector") -> Case:
     """The paper's Table 1 case: the 3D stretching drop (radius 0.5 m, d0 = 0.0167 m, about 113,000 particles)
-    with the divergence-free field of PAPER-NOTES, fixed steps of 1e-5 s. c = 540 m/s makes that step
-    stable (0.25 h / c >= 1e-5); Fickian shifting keeps CSPH stable in 3D (docs/validation.md)."""
+    with a divergence-free linear field (u = -100 x, v = -100 y, w = 200 z; the paper's printed field is not
+    divergence-free), fixed steps of 1e-5 s. c = 540 m/s makes that step stable (0.25 h / c >= 1e-5); Fickian
+    shifting keeps CSPH stable in 3D (docs/validation.md)."""
     return Case.model_validate(dict(
         name="table1_drop", dimension=3,
         particles=dict(spacing=0.0167, smoothing_ratio=1.3),
@@ -226,9 +227,9 @@ def _measure_table1(gradient: str, steps: int, integrator: str = "predictor_corr
 
 
 PAPER_TABLE1_SECONDS = 2430.0  # CSPH, 1,000 steps, 5 CPUs (the paper's Table 1)
-# the suite's Newtonian TSPH figures (predictor-corrector) recorded when the engine issue ended, stop 15,
-# idle machine [particle-steps/s by thread count]: issue 7's speed target is twice these
-ENGINE_ISSUE_TSPH = {1: 9.74e5, 2: 1.79e6}
+# a recorded reference speed of the suite's Newtonian TSPH on the bench box (predictor-corrector, Morris
+# viscosity) on the 2-core development machine, idle [particle-steps/s by thread count]
+REFERENCE_TSPH_SPEED = {1: 9.74e5, 2: 1.79e6}
 INTEGRATOR_LABELS = {"predictor_corrector": "PC", "extrapolated_midpoint": "EM"}
 
 
@@ -286,9 +287,9 @@ def suite(threads: list[int] | None = None, steps: int = 10, particles: int = 10
         t1.add_row(gradient, INTEGRATOR_LABELS[integrator], str(nt), str(r["particles"]), f"{r['seconds_per_step']:.3f}",
                    f"{1000 * r['seconds_per_step']:.0f}", f"{PAPER_TABLE1_SECONDS:.0f}")
     Console().print(t1)
-    print("Newtonian TSPH when the engine issue ended (stop 15, idle machine): "
-          + ", ".join(f"{v:.3g} on {nt} thread(s)" for nt, v in ENGINE_ISSUE_TSPH.items())
-          + "; issue 7 asks for twice that")
+    print("reference: Newtonian TSPH (predictor-corrector) on the bench box, recorded on the 2-core development "
+          "machine, idle: "
+          + ", ".join(f"{v:.3g} particle-steps/s on {nt} thread(s)" for nt, v in REFERENCE_TSPH_SPEED.items()))
     from csph.estimate import record_bench, scheme_of
 
     try:
