@@ -1,4 +1,4 @@
-"""Jet buckling (VALIDATION.md 11) in its plane form: a viscous jet compressed by the floor folds at low
+"""Jet buckling (docs/scenes.md) in its plane form: a viscous jet compressed by the floor folds at low
 Reynolds number and large fall height, and stays straight at high Reynolds number.
 
 cases/jet_2d.yaml at D / 4: a slot jet of D = 4 mm falling 7 cm (L_z / D = 17.5) at U = 1 m/s. At
@@ -10,14 +10,16 @@ down to where it lands on the pile, and the offset where it lands (the contact p
 four walks with shifted section boundaries. The contact point swings through the axis with each fold,
 so a window of it is summarised by its amplitude (90th percentile, excursion_amplitude).
 
-Measured at D / 4 in the test's 4 cm box (stop 23), over t = 0.15 to 0.3 s, inlet kicks with seeds 1, 2, 3:
+Measured at D / 4 in the test's 4 cm box, over t = 0.15 to 0.3 s, inlet kicks with seeds 1 (the case's),
+2 and 3 (`--set inlets.0.perturbation.seed=2`):
 - Re 0.4: bend median 1.10, 1.09 and 1.30 D; contact point amplitude 1.60, 2.31 and 1.49 D;
 - Re 40: bend median 0.05, 0.05 and 0.06 D; amplitude 0.06, 0.07 and 0.10 D.
-Stop 22's single walk gave bend medians 1.17, 1.13, 1.26 D and 0.05 to 0.07 D; the slices across the
-axis before it, which average the two limbs of a fold, 0.49 to 0.60 D at Re 0.4 (docs/scenes.md). With the Laplacian (morris) viscosity the Re 0.4 jet stays straight
-(stop 15, 0.1 D with the slice measure): Morris's condition at the free surface (zero normal velocity
-gradient, not zero traction) stiffens the column against bending, which is why the case uses split and
-csph warns about morris for free surfaces at low Reynolds number.
+A slice across the axis would average the two limbs of a fold and put the jet near the axis, so the
+measures walk the rope instead (test_the_contact_point_follows_the_rope_through_a_fold_and_leaves_out_the_pile).
+With the Laplacian (morris) viscosity the Re 0.4 jet stays straight (docs/method.md, "Viscosity at a free
+surface"): Morris's condition at the free surface (zero normal velocity gradient, not zero traction)
+stiffens the column against bending, which is why the case uses split and csph warns about morris for
+free surfaces at low Reynolds number.
 """
 
 from __future__ import annotations
@@ -65,7 +67,7 @@ def test_a_plane_jet_at_low_reynolds_number_folds_and_at_high_does_not():
 
     folding, folding_contact = plane_jet([], TIMES)
     straight, straight_contact = plane_jet(["fluid.kinematic_viscosity=1e-4"], TIMES)
-    # the issue's bounds: Re = 40 stays within D / 4 of the axis (measured: bend 0.05 D, contact point's
+    # the bounds: Re = 40 stays within D / 4 of the axis (measured: bend 0.05 D, contact point's
     # amplitude 0.06 D), Re = 0.4 folds wider than D (bend 1.10 D, amplitude 1.60 D; with the kicks' seeds 2
     # and 3 bend 1.09 and 1.30 D, amplitude 2.31 and 1.49 D)
     assert np.median(straight) < D / 4, straight
@@ -179,15 +181,15 @@ def contact_points(overrides, times):
 @pytest.mark.slow
 @pytest.mark.timeout(3 * 3600)
 def test_a_round_jet_at_low_reynolds_number_buckles_and_at_high_does_not():
-    """The 3D analogue of the plane test and the issue's bounds, in the 3 x 3 x 7 cm box at D / 4 with the
+    """The 3D analogue of the plane test, with its bounds, in the 3 x 3 x 7 cm box at D / 4 with the
     case's stress viscosity and CSPH, over t = 0.15 to 0.45 s (the paper's end time; 509 s a run at Re 0.4
-    and 713 s at Re 40 on one thread, stop 23). The excursion is the contact point's amplitude, the 90th
+    and 713 s at Re 40 on one thread). The excursion is the contact point's amplitude, the 90th
     percentile of its distances from the axis (csph.analysis.fill.excursion_amplitude): the Re 0.4 jet lays
     its rope in loops and folds whose contact point passes near the axis between swings, so its median is
-    lower. Measured (stop 23, `csph run` with the same overrides): amplitude at Re 0.4 1.24 D (kicks' seed 1;
+    lower. Measured (`csph run` with the same overrides): amplitude at Re 0.4 1.24 D (kicks' seed 1;
     1.14 and 1.02 D with seeds 2 and 3), median 0.85 D; at Re 40 0.16 D, median 0.11 D. At D / 6 and D / 8
-    the Re 0.4 amplitude is 1.15 and 1.04 D (docs/scenes.md). The slow test passed in 1,730 s on one thread
-    beside two other runs (stop 23)."""
+    the Re 0.4 amplitude is 1.15 and 1.04 D (docs/scenes.md). The slow test takes about 1,730 s on one
+    thread beside two other runs."""
     from csph.analysis.fill import excursion_amplitude
 
     buckling = contact_points([], TIMES_3D)

@@ -608,7 +608,7 @@ def test_corrected_passes_match_the_references(dim, periodic):
 
 @pytest.mark.parametrize("dim", nojit_2d([2, 3]))
 def test_kgc_gradient_of_a_linear_field_is_exact_where_tsph_is_not(dim):
-    """VALIDATION 1: on a jittered set with a free surface, KGC reproduces grad u of a linear u to round-off;
+    """On a jittered set with a free surface, KGC reproduces grad u of a linear u to round-off;
     TSPH does not (its error is printed and must be large)."""
     from csph.sph.correction import GRADIENT_KGC
 
@@ -638,7 +638,8 @@ def test_kgc_gradient_of_a_linear_field_is_exact_where_tsph_is_not(dim):
 
 @pytest.mark.nojit
 def test_momentum_is_conserved_by_tsph_and_not_by_the_corrected_gradient():
-    """PAPER-NOTES: the corrected momentum equation is not antisymmetric in i, j."""
+    """The corrected momentum equation is not antisymmetric in i, j, so KGC does not conserve momentum to
+    round-off; TSPH does (docs/method.md, "The corrected schemes")."""
     from csph.sph.correction import GRADIENT_KGC
 
     s = particle_set(2, True)

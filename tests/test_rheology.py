@@ -1,4 +1,4 @@
-"""Constitutive models in homogeneous flows (VALIDATION.md 4): closed forms and an independent stiff solve."""
+"""Constitutive models in homogeneous flows (docs/validation.md): closed forms and an independent stiff solve."""
 
 import numpy as np
 import pytest
@@ -69,7 +69,8 @@ XPP_MODES = np.array([
 
 
 def xpp_reference(L, modes, times):
-    """Total XPP stress (3x3) at `times` by scipy's Radau on full tensors (PAPER-NOTES form)."""
+    """Total XPP stress (3x3) at `times` by scipy's Radau on full tensors, with eq. 19's factor 3 not squared
+    (csph.physics.models.xpp)."""
     total = np.zeros((len(times), 3, 3))
     eye = np.eye(3)
     D = 0.5 * (L + L.T)

@@ -1,4 +1,4 @@
-"""Physics validation against analytic and experimental references (VALIDATION.md).
+"""Physics validation against analytic and experimental references (docs/validation.md).
 
 Coarse versions run in CI; full resolutions are marked slow (`pytest -m slow`).
 """
@@ -21,7 +21,7 @@ from csph.case.loader import load_case
 from csph.io.diagnostics import measure
 from tests.helpers import CASES, poiseuille_error, sim_of
 
-# --- hydrostatic tank (VALIDATION 8) ---------------------------------------------------------
+# --- hydrostatic tank ------------------------------------------------------------------------
 
 @pytest.mark.parametrize("spacing,tolerance", [
     # coarse CI run (12 particles deep): pressure error measured 3.94 %, max speed 3.4e-4 m/s, so it asserts 4.5 %;
@@ -43,7 +43,7 @@ def test_hydrostatic_tank_stays_at_rest(spacing, tolerance):
     assert np.abs(s.pressure[fluid] - p_exact).max() < tolerance * 1000.0 * g * H0
 
 
-# --- start-up Poiseuille (VALIDATION 2) ------------------------------------------------------
+# --- start-up Poiseuille (Morris, Fox & Zhu 1997) --------------------------------------------
 
 def test_poiseuille_40_across_within_1_percent():
     # measured (h = 1.5 d0): 1.21 % at 10 across, 1.20 % at 20, 0.745 % at 40, 0.443 % at 80
@@ -55,7 +55,7 @@ def test_poiseuille_with_the_split_viscosity_is_as_accurate_as_morris():
     """viscous_form: split adds the stress form of div(eta L^T) to Morris's Laplacian. In a channel flow
     u(y) that term vanishes (L^T's divergence is the gradient of div u), so split keeps Morris's 1.2 %
     where the stress form, whose nested first derivatives let the layers' velocities alternate, is 58 %
-    off at 10 across and 27 % at 20 (measured, stop 15)."""
+    off at 10 across and 27 % at 20 (measured by poiseuille_error(n, "scheme.viscous_form=stress"))."""
     assert poiseuille_error(10, "scheme.viscous_form=split") < 0.013
 
 
@@ -68,7 +68,7 @@ def test_poiseuille_converges_under_refinement():
     assert np.all(orders > 0.5), (errors, orders)
 
 
-# --- Taylor-Green vortex (VALIDATION 6) ------------------------------------------------------
+# --- Taylor-Green vortex ---------------------------------------------------------------------
 
 @functools.lru_cache(maxsize=None)  # the coarse rate is shared by two tests
 def taylor_green_rate(spacing, *overrides):
@@ -104,7 +104,7 @@ def test_taylor_green_with_the_shifted_fields_corrected_decays_at_the_same_rate(
     assert rate != taylor_green_rate(0.0125)
 
 
-# --- dam break (VALIDATION 9) ----------------------------------------------------------------
+# --- dam break (Martin & Moyce 1952) ---------------------------------------------------------
 
 def dam_break_errors(n_across, *overrides, sims=None):
     """The front's relative error at Martin & Moyce's points T < 3; the run is appended to `sims` if given."""
@@ -185,7 +185,7 @@ def test_dam_break_front_at_a_40_is_the_experiment_with_a_later_time_origin():
     assert 0.2 < shift < 0.3, shift
 
 
-# --- Oldroyd-B start-up Poiseuille (VALIDATION 3) ----------------------------------------------
+# --- Oldroyd-B start-up Poiseuille (Waters & King 1970) ----------------------------------------
 
 def oldroyd_b_poiseuille_error(n_across, beta0, elasticity, gradient="tsph"):
     """Worst |u - u_exact| / u_max over 20 times spanning the transient (first overshoot included)."""
@@ -241,7 +241,7 @@ def test_oldroyd_b_poiseuille_tsph_at_high_elasticity_within_3_percent():
     assert error < 0.03, error
 
 
-# --- elliptical drop (VALIDATION 5) ----------------------------------------------------------
+# --- elliptical drop (Monaghan 1994) ---------------------------------------------------------
 
 def drop_errors(case_file, spacing, gradient, *overrides):
     """(relative errors of the semi-axes against the ellipsoid ODE at the case's end time, surface roughness)."""
@@ -362,7 +362,7 @@ def test_giesekus_channel_startup_at_40_across():
     assert worst < 0.01, worst
 
 
-# --- spin-down in a circular container (VALIDATION 7) ----------------------------------------
+# --- spin-down in a circular container (a Bessel series) -------------------------------------
 
 def spin_down_error(*overrides):
     """Largest |u_theta - series| / (Omega R) over t = 0.1 to 0.8 s, and the largest radial speed."""
@@ -396,7 +396,7 @@ def test_spin_down_rings_converge_and_beat_the_square_lattice():
     assert square > 5 * rings[1], (square, rings)
 
 
-# --- flow through a periodic array of cylinders (VALIDATION 10) -------------------------------
+# --- flow through a periodic array of cylinders (Sangani & Acrivos 1982) ----------------------
 
 def cylinder_array_darcy_error(spacing, t=30.0):
     sim = sim_of("cylinder_array.yaml", f"particles.spacing={spacing}")
@@ -408,12 +408,12 @@ def cylinder_array_darcy_error(spacing, t=30.0):
 
 
 def test_cylinder_array_darcy_velocity_against_sangani_acrivos():
-    # measured at t = 30 s: +8.4 % at 20 across, +3.9 % at 40 (stop 20), +3.5 % at 80 (earlier)
+    # measured at t = 30 s: +8.4 % at 20 across, +3.9 % at 40
     coarse, medium = cylinder_array_darcy_error(0.005), cylinder_array_darcy_error(0.0025)
     assert abs(medium) < 0.05 and abs(medium) < abs(coarse), (coarse, medium)
 
 
-# --- Oldroyd-B flow past cylinders in a channel (VALIDATION 10) --------------------------------
+# --- Oldroyd-B flow past cylinders in a channel (paper Fig. 5-7) -------------------------------
 
 def cylinder_channel_mean_velocity(spacing, t, *overrides):
     sim = sim_of("cylinder_channel_oldroyd_b.yaml", f"particles.spacing={spacing}", *overrides)
@@ -464,9 +464,9 @@ def test_cylinder_channel_newtonian_flow_rate_against_finite_differences():
 @pytest.mark.parametrize("spacing,t,tolerance", [
     # At We = 0.06 the Oldroyd-B flow rate is the Newtonian one to O(We^2): measured +12.3 % at 32 across
     # the channel (+11.4 % with Molteni-Colagrossi density diffusion; the polymer stress in the 8-particle
-    # gaps beside the cylinder is under-resolved). At the paper's 71 across, t = 30 s: +1.7 % (stop 17; mean
-    # velocity 1.217e-4 m/s, the published U); +0.3 % at a tenth of the force (We 0.006, stop 15). Without
-    # the polymer stress the flow would be 5 times faster.
+    # gaps beside the cylinder is under-resolved). At the paper's 71 across, t = 30 s: +1.7 % (mean velocity
+    # 1.217e-4 m/s, the published U); +0.3 % at a tenth of the force (We 0.006, with Molteni-Colagrossi
+    # diffusion). Without the polymer stress the flow would be 5 times faster.
     pytest.param(0.0025, 60.0, 0.13, id="coarse"),
     pytest.param(0.0011267606, 30.0, 0.02, id="paper", marks=pytest.mark.slow),
 ])
