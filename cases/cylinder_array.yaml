@@ -1,5 +1,5 @@
 # Newtonian flow through a periodic square array of cylinders (Morris, Fox & Zhu 1997; paper 4.1.1 (I);
-# VALIDATION.md 10). One cylinder of radius 0.02 m in a periodic 0.1 m x 0.1 m cell, the fluid driven by
+# docs/validation.md). One cylinder of radius 0.02 m in a periodic 0.1 m x 0.1 m cell, the fluid driven by
 # a body force F = 5e-5 m/s^2; Re about 0.03 as published. At steady state the mean (Darcy) velocity over
 # the cell is compared with the Stokes drag of a square array (Sangani & Acrivos 1982):
 #   U_darcy = F L^2 / (nu K(phi)),  K = 4 pi / (-ln(phi)/2 - 0.738 + phi - 0.887 phi^2 + 2.038 phi^3),

@@ -1,5 +1,5 @@
 # Oldroyd-B flow past a periodic array of cylinders confined in a channel (paper 4.1.1 (II), Fig. 5-7;
-# Liu et al. 1998, Quesada & Ellero 2012; VALIDATION.md 10). Cylinders of radius r_c = 0.02 m on the
+# Liu et al. 1998, Quesada & Ellero 2012; docs/validation.md). Cylinders of radius r_c = 0.02 m on the
 # centreline of a channel of half height L_H = 0.04 m (blockage 0.5), L_c = Lr r_c apart along the
 # periodic x axis, the fluid driven by a body force F. eta0 = 0.1 Pa s, beta0 = 0.2.
 # We = lambda U / r_c and Re = U r_c / nu0 with U the mean velocity (flow rate over channel height). The paper

@@ -1,4 +1,4 @@
-# Collapse of a water column a x 2a (Martin & Moyce 1952, a = 2.25 in; VALIDATION.md 9).
+# Collapse of a water column a x 2a (Martin & Moyce 1952, a = 2.25 in; docs/validation.md).
 # Compare the surge front Z = x/a with T = t sqrt(2 g / a): csph plot or tests/test_validation.py.
 name: dam_break
 dimension: 2

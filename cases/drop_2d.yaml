@@ -1,4 +1,4 @@
-# Monaghan's (1994) elliptical drop, 2D (VALIDATION.md 5): a free inviscid disc of radius 1 m with the
+# Monaghan's (1994) elliptical drop, 2D (docs/validation.md): a free inviscid disc of radius 1 m with the
 # linear velocity u = -A0 x, v = A0 y, A0 = 100 1/s, stretches into an ellipse whose semi-major axis is
 # 1.9445 m at t = 0.0076 s (the ODE in csph.analysis.references.ellipsoid_drop). The start carries the
 # pressure that keeps the field exact (drop_pressure), zero on the surface.

@@ -1,7 +1,7 @@
-# The paper's 3D stretching drop (section 4.2, example 1), made divergence-free as PAPER-NOTES says:
-# a sphere of radius 0.5 m (the paper's 113,081 particles at d0 = 0.0167 m fill this radius) with
-# u = -100 x, v = -100 y, w = 200 z. Its semi-axes follow the ellipsoid ODE
-# (csph.analysis.references.ellipsoid_drop): 0.301, 0.301, 1.379 m at t = 0.0076 s.
+# The paper's 3D stretching drop (section 4.2, example 1): a sphere of radius 0.5 m (the paper's 113,081
+# particles at d0 = 0.0167 m fill this radius) with the divergence-free u = -100 x, v = -100 y, w = 200 z
+# (the field the paper prints, u = -100 x, v = 100 y, w = -100 z, is not divergence-free). Its semi-axes
+# follow the ellipsoid ODE (csph.analysis.references.ellipsoid_drop): 0.301, 0.301, 1.379 m at t = 0.0076 s.
 # With scheme.gradient: csph, turn on particle shifting ({form: fickian}): without it the 3D CSPH
 # drop becomes unstable near t = 0.005 s (docs/validation.md).
 name: drop_stretch

@@ -1,4 +1,4 @@
-# Hydrostatic tank (VALIDATION.md 8): a water column at rest must stay at rest,
+# Hydrostatic tank (docs/validation.md): a water column at rest must stay at rest,
 # with pressure rho0 g (H - z). 2D, 1 m wide, 0.5 m deep.
 name: hydrostatic
 description: Water at rest in an open tank; pressure follows rho0 g (H - z).
@@ -7,7 +7,7 @@ particles: {spacing: 0.02, smoothing_ratio: 1.5}
 fluid: {density: 1000.0, kinematic_viscosity: 1.0e-2}
 equation_of_state: {form: linear, sound_speed: 20.0}
 scheme:
-  # delta-SPH: the Molteni-Colagrossi term drifts under hydrostatic load (PAPER-NOTES)
+  # delta-SPH: the Molteni-Colagrossi term drifts under hydrostatic load (docs/method.md)
   density_diffusion: {form: delta_sph, coefficient: 0.1}
   artificial_viscosity: {coefficient: 0.1, alpha: 1.0}
 time: {end: 10.0}

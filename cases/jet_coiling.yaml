@@ -1,7 +1,8 @@
-# Single-inlet jet coiling (paper 4.2, example 2, Fig. 10; PAPER-NOTES): a round jet of D = 4 mm enters a
+# Single-inlet jet coiling (paper 4.2, example 2, Fig. 10): a round jet of D = 4 mm enters a
 # 5 x 5 x 7 cm box through the centre of its open top at U = 1 m/s and falls L_z = 7 cm onto the floor.
-# Re = U D / nu0 = 0.4, L_z / D = 17.5: a viscous jet this slow and this long buckles and coils on the floor
-# (Cruickshank: Re below about 1.2 and H / D above about 7.2; the paper's guide Re < 0.5, L_z / D > 10).
+# Re = U D / nu0 = 0.4 (the paper's printed Re lacks the velocity), L_z / D = 17.5: a viscous jet this slow
+# and this long buckles and coils on the floor (Cruickshank: Re below about 1.2 and H / D above about 7.2;
+# the paper's guide Re < 0.5, L_z / D > 10).
 # Newtonian here; the XPP melt (We = lambda0b U / D = 2.5) is cases/jet_coiling_xpp.yaml.
 #
 # Resolution: the default D / 8 (0.5 mm) puts 52 particles in the nozzle's exit; the paper's run
@@ -30,7 +31,8 @@ walls:
   - {type: box, min: [0.0, 0.0, 0.0], max: [0.05, 0.05, 0.07], open: [+z]}
 # The lateral kicks (5 % of U per released layer, docs/scenes.md) seed the buckling, as in cases/jet_2d.yaml:
 # without them the D / 4 Newtonian jet in this box lays its contact point 0.53 D off the axis at most
-# (amplitude over t = 0.15 to 0.45 s), with them 1.08 D (stop 23). No seed: --set inlets.0.perturbation=null
+# (amplitude over t = 0.15 to 0.45 s), with them 1.08 D (--set particles.spacing=1e-3, then csph info).
+# No seed: --set inlets.0.perturbation=null
 inlets:
   - {shape: circle, centre: [0.025, 0.025, 0.07], direction: [0, 0, -1], diameter: 0.004, velocity: 1.0,
      perturbation: {amplitude: 0.05, seed: 1}}

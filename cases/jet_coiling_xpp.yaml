@@ -1,7 +1,8 @@
-# Single-inlet jet coiling (paper 4.2, example 2, Fig. 10; PAPER-NOTES): a round jet of D = 4 mm enters a
+# Single-inlet jet coiling (paper 4.2, example 2, Fig. 10): a round jet of D = 4 mm enters a
 # 5 x 5 x 7 cm box through the centre of its open top at U = 1 m/s and falls L_z = 7 cm onto the floor.
-# Re = U D / nu0 = 0.4, L_z / D = 17.5: a viscous jet this slow and this long buckles and coils on the floor
-# (Cruickshank: Re below about 1.2 and H / D above about 7.2; the paper's guide Re < 0.5, L_z / D > 10).
+# Re = U D / nu0 = 0.4 (the paper's printed Re lacks the velocity), L_z / D = 17.5: a viscous jet this slow
+# and this long buckles and coils on the floor (Cruickshank: Re below about 1.2 and H / D above about 7.2;
+# the paper's guide Re < 0.5, L_z / D > 10).
 # The XPP melt of the paper (lambda0b = 0.01 s, r = 0.8, beta0 = 0.3, alpha = 0.1; We = 2.5); the Newtonian
 # jet at the same eta0 is cases/jet_coiling.yaml. The paper (5.1) finds the XPP jet reaches the floor sooner.
 #
@@ -37,8 +38,9 @@ body_force: [0.0, 0.0, -9.81]
 walls:
   - {type: box, min: [0.0, 0.0, 0.0], max: [0.05, 0.05, 0.07], open: [+z]}
 # The lateral kicks (5 % of U per released layer, docs/scenes.md) seed the buckling, as in cases/jet_2d.yaml:
-# without them the D / 4 Newtonian jet (cases/jet_coiling.yaml) in this box lays its contact point 0.53 D off the axis at most
-# (amplitude over t = 0.15 to 0.45 s), with them 1.08 D (stop 23). No seed: --set inlets.0.perturbation=null
+# without them the D / 4 Newtonian jet (cases/jet_coiling.yaml) in this box lays its contact point 0.53 D
+# off the axis at most (amplitude over t = 0.15 to 0.45 s), with them 1.08 D (csph run cases/jet_coiling.yaml
+# --set particles.spacing=1e-3, then csph info). No seed: --set inlets.0.perturbation=null
 inlets:
   - {shape: circle, centre: [0.025, 0.025, 0.07], direction: [0, 0, -1], diameter: 0.004, velocity: 1.0,
      perturbation: {amplitude: 0.05, seed: 1}}

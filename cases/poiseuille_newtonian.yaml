@@ -1,4 +1,4 @@
-# Start-up Poiseuille flow between plates (Morris, Fox & Zhu 1997; VALIDATION.md 2).
+# Start-up Poiseuille flow between plates (Morris, Fox & Zhu 1997; docs/validation.md).
 # Periodic along x, plates at y = 0 and y = L, driven by a body force F.
 # u_max = F L^2 / (8 nu) = 2.5e-5 m/s; 40 particles across.
 name: poiseuille_newtonian

@@ -1,4 +1,4 @@
-# Start-up Poiseuille flow of an Oldroyd-B fluid between plates (Waters & King 1970; VALIDATION.md 3).
+# Start-up Poiseuille flow of an Oldroyd-B fluid between plates (Waters & King 1970; docs/validation.md).
 # Periodic along x, plates at y = 0 and y = L, driven from rest by a body force F.
 # Elasticity number E = lambda nu0 / L^2 = 0.1, beta0 = 0.3: the centre velocity overshoots its
 # steady value u_max = F L^2 / (8 nu0) = 2.5e-5 m/s before it settles. 40 particles across.

@@ -1,5 +1,5 @@
 # Spin-down of rigid rotation in a circular container whose wall stops at t = 0 (paper 4.1, example 2;
-# VALIDATION.md 7). The fluid starts in rigid rotation u = Omega r with its centrifugal pressure; the wall
+# docs/validation.md). The fluid starts in rigid rotation u = Omega r with its centrifugal pressure; the wall
 # is at rest, and the flow decays as the Bessel series of csph.analysis.references.spin_down_velocity, the
 # slowest mode at j_11^2 nu / R^2 = 14.68 nu / R^2 (0.68 s here).
 #

@@ -1,4 +1,4 @@
-# 2D Taylor-Green vortex in a periodic unit square (VALIDATION.md 6): the velocity
+# 2D Taylor-Green vortex in a periodic unit square (docs/validation.md): the velocity
 # decays as exp(-8 pi^2 nu t / L^2). Re = U L / nu = 100.
 name: taylor_green
 dimension: 2
