@@ -1,5 +1,5 @@
-"""csph on DualSPHysics 5.4's 3D CaseDambreak, beside the figure DualSPHysics's CPU solver recorded on this
-machine (../shared/research/peer-benchmarks.md; DualSPHysics itself cannot be installed here).
+"""csph on DualSPHysics 5.4's 3D CaseDambreak, beside the figures DualSPHysics's CPU solver recorded on the
+2-core development machine (DUALSPHYSICS below; DualSPHysics itself is not installed beside csph).
 
 DualSPHysics's case: a tank 1.6 x 0.67 x 0.4 m, a water column 0.4 x 0.67 x 0.3 m at dp = 0.0085 m (128,310
 fluid particles, 171,496 with its single layer of boundary particles and a small obstacle), Wendland kernel,
@@ -25,7 +25,7 @@ from compare_pysph import run_worker, time_csph
 
 G = 9.81
 DP = 0.0085
-DUALSPHYSICS = {  # threads: (particles, fluid particles, steps, seconds), peer-benchmarks.md
+DUALSPHYSICS = {  # threads: (particles, fluid particles, steps, seconds), DualSPHysics on the development machine
     1: (171_496, 128_310, 77, 27.2),
     2: (171_496, 128_310, 154, 32.9),
 }

@@ -46,8 +46,8 @@ def scheme_of(model: str, gradient: str, integrator: str, modes: int = 1,
               viscosity: str = "explicit") -> dict:
     """What the cost per particle-step depends on, as the bench record stores it (the precision and the
     viscous form only tell records apart: docs/performance.md has no ratio for the viscous form, and
-    float32 costs what float64 does). An implicit viscosity adds its own key, so that the records of
-    explicit runs keep the shape they have always had."""
+    float32 costs what float64 does). An implicit viscosity adds its own key; the record of an explicit run
+    has none."""
     viscoelastic = model != "newtonian"
     scheme = {"viscoelastic": viscoelastic, "modes": modes if viscoelastic else 0, "gradient": gradient,
               "integrator": integrator,

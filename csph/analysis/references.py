@@ -1,4 +1,4 @@
-"""Analytic and experimental references the validation compares with (VALIDATION.md)."""
+"""Analytic and experimental references the validation compares with (docs/validation.md)."""
 
 from __future__ import annotations
 
@@ -12,7 +12,8 @@ from csph.sph.kinds import FLUID
 
 def poiseuille_startup(y, t, L, nu, F, terms=200):
     """Start-up plane Poiseuille flow between plates at y = 0 and y = L (Morris et al. 1997,
-    with the series' sign corrected as in VALIDATION.md 2)."""
+    whose printed series has its sign reversed; here the series is subtracted from the steady profile, so that
+    u = 0 at t = 0)."""
     y = np.asarray(y, dtype=float)
     u = F / (2 * nu) * y * (L - y)
     for n in range(terms):
@@ -98,7 +99,7 @@ def oldroyd_b_poiseuille_startup(y, t, L, nu0, beta0, lam, F, density=1000.0, te
 
 def ellipsoid_drop(semi_axes, rates, t, steps=20000):
     """Semi-axes a_i(t) of a free inviscid drop with the linear velocity u_i = A_i x_i (Monaghan 1994;
-    VALIDATION.md 5): dA_i/dt = -A_i^2 + Lam / a_i^2, da_i/dt = A_i a_i, Lam = sum A_j^2 / sum a_j^-2
+    docs/validation.md): dA_i/dt = -A_i^2 + Lam / a_i^2, da_i/dt = A_i a_i, Lam = sum A_j^2 / sum a_j^-2
     (sum A_i = 0 and the volume are kept). Classical RK4 with `steps` steps."""
     a = np.asarray(semi_axes, dtype=float).copy()
     A = np.asarray(rates, dtype=float).copy()

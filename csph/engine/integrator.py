@@ -1,5 +1,5 @@
-"""Time integration (PAPER-NOTES, time integration); the paper's printed pair (32)-(33) is only first
-order and is not used.
+"""Time integration. The paper's printed pair (32)-(33), a half-step predictor followed by
+X^n + dt/2 (Gamma^n + Gamma~), is only first order and is not used.
 
 `predictor_corrector` (the default): the second-order midpoint predictor-corrector of Monaghan (1989),
 X^{n+1/2} = X^n + dt/2 Gamma(X^n);  X^{n+1} = X^n + dt Gamma(X^{n+1/2}),

@@ -1,4 +1,5 @@
-"""Point-wise stress rates of the polymer constitutive models (paper eqs. 18-20, PAPER-NOTES).
+"""Point-wise stress rates of the polymer constitutive models (paper eqs. 18-20, with eq. 19's factor 3
+as the XPP model has it, not squared as printed: csph.physics.models.xpp).
 
 One function, `mode_stress_rate`, gives d(tau)/dt of one polymer mode from the velocity gradient
 L[a, b] = du_a/dx_b and the mode's stress; the SPH engine calls it per particle and per mode,

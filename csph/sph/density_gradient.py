@@ -7,7 +7,7 @@ of the product of its diagonal: the fluid neighbours nearly in a plane, as in th
 nozzle) gives a zero gradient, so the delta-SPH term falls back to Molteni & Colagrossi's there.
 
 The loop body has no data-dependent branch (the kernel clamped with max(2 - q, 0), walls weighted by 0,
-the branch-free minimum image), so LLVM vectorises it; it replaced a generic loop that cost more than
+the branch-free minimum image), so LLVM vectorises it; a generic loop with those branches costs more than
 the whole fused momentum loop on the paper's Table 1 drop (docs/performance.md).
 
 The loop takes its arrays in the named groups of csph.sph.groups, `Particles` (positions, kinds and
