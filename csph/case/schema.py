@@ -843,8 +843,8 @@ class FluidBlock(Section):
         description=(
             "ellipsoid with a linear velocity u_i = A_i (x_i - c_i) (diagonal gradient, trace 0, origin at the "
             "centre c): start with the pressure that keeps that field an exact solution of the free drop, "
-            "p = rho0 Lam / 2 (1 - sum_i (x_i - c_i)^2 / a_i^2), Lam = sum A_i^2 / sum a_i^-2 (Monaghan 1994; "
-            "PAPER-NOTES), which vanishes on the surface."
+            "p = rho0 Lam / 2 (1 - sum_i (x_i - c_i)^2 / a_i^2), Lam = sum A_i^2 / sum a_i^-2 (Monaghan 1994), "
+            "which vanishes on the surface."
         ),
     )
     hydrostatic: bool = Field(
