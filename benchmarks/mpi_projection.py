@@ -31,7 +31,7 @@ EXCHANGES = {"newtonian_csph": 6, "xpp_csph": 8}  # halo exchanges per step (two
 REDUCTIONS = 1  # allreduces per step: step, guard, stop and rebuild-plan measures in one (rebuild steps add none)
 LAYERS = 3.0  # halo thickness in spacings: (2h + skin) / d0 with h = 1.3 d0
 WALL_WEIGHT = 0.05  # a wall particle's cost relative to a fluid one (csph.parallel.mpi.KIND_WEIGHT)
-CSPH_FACTOR = {"newtonian_csph": 1.56, "xpp_csph": 2.5}  # cost over Newtonian TSPH (docs/performance.md)
+CSPH_FACTOR = {"newtonian_csph": 1.67, "xpp_csph": 2.32}  # cost over Newtonian TSPH, 1 thread (docs/performance.md, run A)
 
 CASES = {
     # name: (fluid particles, wall particles, model)

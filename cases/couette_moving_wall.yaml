@@ -18,7 +18,11 @@ walls:
     min: [0.0, 1.0e-3]
     max: [3.0e-4, 1.1e-3]
     motion: {velocity: [2.5e-5, 0.0]}
-wall_particles: {layers: auto, spacing_across: 1.0}
+# Mirror walls: the moving plate's no-slip condition is what sets this flow's error. Worst error over the
+# fluid at t = 0.05 to 1 s, 10 / 20 / 40 across: 0.50 / 0.19 / 0.10 % of U, against 1.65 / 1.04 / 0.59 % with
+# the paper's eq. (35) walls, at 1.1 to 2 times their time (docs/accuracy-vs-cost.md, "Walls").
+# The paper's walls: --set wall_particles.treatment=paper
+wall_particles: {layers: auto, spacing_across: 1.0, treatment: mirror}
 fluid_blocks:
   - {min: [0.0, 0.0], max: [3.0e-4, 1.0e-3]}
 output: {every: 0.05, diagnostics_every: 0.01}

@@ -487,7 +487,8 @@ def study(
                       "studies/<case name>].", show_default=False)] = None,
 ) -> None:
     """Run the variants of a case and measure each one's error against the case's reference (start-up
-    Poiseuille, Oldroyd-B Poiseuille, Taylor-Green, the elliptical drops, the dam break) and its cost;
+    Poiseuille, Oldroyd-B Poiseuille, Taylor-Green, the elliptical drops, the dam break, spin-down, the cylinder
+    array, the Oldroyd-B cylinder channel) and its cost;
     write study.csv, study.md and study.png with the Pareto front. A finished variant is not run again."""
     from csph.study import parse_vary, run_study
 

@@ -27,8 +27,8 @@ COLD_START_SECONDS = (15, 45)
 WARM_START_SECONDS = (1, 2)
 
 # cost per particle-step relative to Newtonian TSPH with the predictor-corrector, float64, from the
-# side-by-side runs of docs/performance.md: CSPH 63 % of TSPH's throughput, XPP CSPH 48 % (a polymer
-# mode costs 0.63 / 0.48 = 1.3 times), the log-conformation update 72 %, one evaluation a step instead
+# side-by-side runs of docs/performance.md: CSPH 53 to 60 % of TSPH's throughput, XPP CSPH 43 to 45 % (a
+# polymer mode costs about 1.3 times), the log-conformation update 72 %, one evaluation a step instead
 # of two (extrapolated midpoint) 2.0 times the throughput; an implicit solvent viscosity costs 2.5 (the
 # two-inlet fill) to 4.3 (the melt jet, stress form with walls) times a step of the same integrator with
 # explicit viscosity (csph bench --from on the scenes' checkpoints, docs/performance.md), 3 taken here

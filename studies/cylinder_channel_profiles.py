@@ -1,4 +1,5 @@
-"""Convergence of the Oldroyd-B cylinder-channel profiles under refinement (paper Fig. 7; docs/validation.md, case 10).
+"""Convergence of the Oldroyd-B cylinder-channel profiles under refinement (paper Fig. 7; docs/validation.md,
+"Oldroyd-B cylinders, profiles").
 
 Runs cases/cylinder_channel_oldroyd_b.yaml at Lr = 6 (L_c = 0.12 m) at several resolutions and We,
 samples u, tau_xy and N1 = tau_xx - tau_yy (Shepard interpolation) along the paper's paths: the vertical

@@ -1,5 +1,5 @@
 """The eddy between neighbouring cylinders of the Oldroyd-B cylinder channel, and how it changes with We
-(paper 4.1.1 (II), Fig. 6; docs/validation.md, case 10: the vortex grows with We).
+(paper 4.1.1 (II), Fig. 6; docs/validation.md, "Oldroyd-B cylinders in a channel": the vortex grows with We).
 
 Runs cases/cylinder_channel_oldroyd_b.yaml (Lr = 2.5: cylinders of radius 0.02 m, 0.05 m apart, in a
 channel 0.08 m high) and a Newtonian twin of equal viscosity, then measures the recirculation in the

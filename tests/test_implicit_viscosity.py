@@ -83,13 +83,22 @@ def test_the_operator_is_the_explicit_viscous_term(source, form, gradient):
     assert np.abs(viscous).max() > 1e-6 * total
     # to round-off of the accelerations whose difference it is (pressure and gravity are the larger part)
     assert np.abs(got - viscous).max() <= 1e-13 * total
-    # A = L + b, b from the walls' (and only the walls') velocity: zero with every wall at rest
+    # A = L + b, b from the walls' velocity and, with mirror walls, from the limits on their ghost velocities at
+    # the prepared state (frozen there, so that A stays affine): zero with every wall at rest and nothing limited
     linear = solver.vector("test_linear")
     solver.apply(s.velocity, linear)
     assert np.abs(linear[fluid] - got).max() > 1e-3 * np.abs(got).max()
     s.velocity[s.kind == WALL] = 0.0
+    solver.prepare()
+    solver.apply(s.velocity, linear)
     solver.apply_affine(s.velocity, operator)
-    assert np.array_equal(operator[fluid], linear[fluid])
+    constant = solver.vector("test_constant")
+    solver.apply_affine(np.zeros_like(s.velocity), constant)
+    if solver.mirror_limited:  # random velocities: the fits overshoot their neighbours' range
+        assert np.abs(constant[fluid]).max() > 0.0
+        assert np.abs(operator[fluid] - constant[fluid] - linear[fluid]).max() <= 1e-12 * np.abs(linear[fluid]).max()
+    else:
+        assert np.array_equal(operator[fluid], linear[fluid]) and not constant[fluid].any()
 
 
 @pytest.mark.parametrize("source", ["taylor_green", "couette_stress"])

@@ -265,12 +265,14 @@ def test_a_wall_type_without_mirror_points_is_a_case_error():
 
 
 def test_startup_couette_under_the_sliding_block_with_mirror_walls():
-    """The block wall sliding at U carries its particles' mirror offsets along: worst error over the fluid at
-    t = 0.05, 0.2 and 1 s, 0.50 % of U at 10 across and 0.19 % at 20 (measured; eq. (35): 1.65 and 1.04 %)."""
+    """The block wall sliding at U carries its particles' mirror offsets along (the case's default walls): worst
+    error over the fluid at t = 0.05, 0.2 and 1 s, 0.50 % of U at 10 across and 0.19 % at 20 (measured; eq. (35):
+    1.65 and 1.04 %). The error at t = 0.05 s, where the wall sets it, falls at order 1.4 (0.502, 0.187 %); the
+    steady error (0.048, 0.051 % at t = 1 s) is the interior's, as in the resting channel."""
     from csph.analysis.references import couette_startup
 
     L, nu = 1e-3, 1e-6
-    worst = {}
+    worst, early = {}, {}
     for across in (10, 20):
         d0 = L / across
         top = L + 4 * d0
@@ -286,7 +288,9 @@ def test_startup_couette_under_the_sliding_block_with_mirror_walls():
             y = s.position[fluid, 1]
             exact = couette_startup(y, t, L, nu, speed)
             worst[across] = max(worst[across], np.abs(s.velocity[fluid, 0] - exact).max() / speed)
+            early.setdefault(across, worst[across])
     assert worst[10] < 0.006 and worst[20] < 0.0025, worst
+    assert np.log2(early[10] / early[20]) > 1.2, early
 
 
 def test_a_block_mirrors_across_its_nearest_face_but_not_along_a_periodic_axis_it_spans():

@@ -28,11 +28,13 @@ def couette_startup(y, t):
 
 
 def couette_errors(n_across, times):
-    """Worst |u - u_exact| / U over the fluid at each time."""
+    """Worst |u - u_exact| / U over the fluid at each time, with the paper's eq. (35) walls (the case's mirror
+    walls: tests/test_mirror_walls.py)."""
     d0 = L / n_across
     sim = Simulation(load_case(CASES / "couette_moving_wall.yaml", [
         f"particles.spacing={d0!r}", f"domain.max=[{12 * d0!r}, {L + 4 * d0!r}]",
-        f"walls.1.max=[{12 * d0!r}, {L + 4 * d0!r}]", f"fluid_blocks.0.max=[{12 * d0!r}, {L!r}]"]).case)
+        f"walls.1.max=[{12 * d0!r}, {L + 4 * d0!r}]", f"fluid_blocks.0.max=[{12 * d0!r}, {L!r}]",
+        "wall_particles.treatment=paper"]).case)
     errors = []
     for t in times:
         sim.advance_to(t)

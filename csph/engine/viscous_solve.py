@@ -30,11 +30,13 @@ from csph.sph.loop_options import VISCOSITY_MORRIS, VISCOSITY_STRESS, VISCOUS_FO
 from csph.sph.mirror_walls import mirror_values_kernel
 from csph.sph.pair_rates import PairFields, PairParameters, PairRates
 from csph.sph.viscous_operator import (
+    add_rows,
     combine,
     combine3,
     copy_rows,
     fluid_dot,
     fluid_part,
+    frozen_difference,
     mass_dot,
     morris_diagonal_kernel,
     operator_passes,
@@ -76,10 +78,15 @@ class ViscousSolve:
         self.method = "cg" if self.symmetric else "bicgstab"
         if system.has_walls:
             self.ghost_pass = wall_values_kernel(system.loops._replace(polymer=False))
-        # mirror walls: the vector's ghost velocities at the mirror points too, as the explicit step takes them
-        self.mirror_ghost_pass = (
-            mirror_values_kernel(system.loops._replace(polymer=False), o.viscous_form == "stress")
-            if system.mirror_walls else None)
+        # mirror walls: the vector's ghost velocities at the mirror points too, as the explicit step takes them,
+        # with each row's fit and the limits' effect frozen at the prepared state, so that the operator stays
+        # linear in its vector (the limits and the approach rule depend on the velocity)
+        self.mirror_ghost_pass = self.mirror_choice_pass = None
+        if system.mirror_walls:
+            loops = system.loops._replace(polymer=False)
+            self.mirror_ghost_pass = mirror_values_kernel(loops, o.viscous_form == "stress", frozen=True)
+            self.mirror_choice_pass = mirror_values_kernel(loops, o.viscous_form == "stress")
+        self.mirror_limited = False  # whether the limits changed a ghost velocity at the prepared state
         s.enable_viscous_solve(stress_components(s.dim) if self.form != VISCOSITY_MORRIS else 0)
         self._no_polymer = np.zeros((0, 0, 0), dtype=s.real)
         self._no_pressure = np.zeros(0, dtype=s.real)
@@ -112,8 +119,9 @@ class ViscousSolve:
 
     # ---------------------------------------------------------------- the operator
 
-    def _operator(self, out: np.ndarray) -> None:
-        """out = A of the field in state.viscous_iterate (its non-fluid rows as the caller set them)."""
+    def _operator(self, out: np.ndarray, affine: bool) -> None:
+        """out = A of the field in state.viscous_iterate (its non-fluid rows as the caller set them); affine: the
+        constant part of the mirror walls' frozen limits too."""
         sys = self.system
         s = sys.state
         comm = sys.comm
@@ -131,6 +139,8 @@ class ViscousSolve:
             if self.mirror_ghost_pass is not None:
                 sys.mirror_pass(self.mirror_ghost_pass, s.viscous_iterate, s.viscous_pressure, s.viscous_pressure,
                                 s.viscous_ghost, self._no_polymer, rows)
+                if affine and self.mirror_limited:
+                    add_rows(s.viscous_ghost, self._vectors["mirror_limits"], rows)
             comm.exchange_halo(s, ("viscous_ghost",))
             ghost = s.viscous_ghost
         parameters = PairParameters(0.0, 0.0, 0.0, 0.0, 0.0, self.viscosity, self._zero_force)
@@ -157,14 +167,14 @@ class ViscousSolve:
         """out = L vector on the fluid rows: the linear part of the operator (the other rows taken at rest)."""
         s = self.system.state
         fluid_part(s.viscous_iterate, vector, s.kind, self.system.active_rows, False)
-        self._operator(out)
+        self._operator(out, False)
 
     def apply_affine(self, vector: np.ndarray, out: np.ndarray) -> None:
         """out = A vector = L vector + b on the fluid rows: the walls and inlet reserves at their own velocity."""
         s = self.system.state
         fluid_part(s.viscous_iterate, s.velocity, s.kind, self.system.active_rows, True)
         copy_rows(s.viscous_iterate, vector, self.rows)
-        self._operator(out)
+        self._operator(out, True)
 
     def prepare(self) -> None:
         """Take the present state (positions, densities, the neighbour list) as the operator's: the fluid
@@ -183,6 +193,23 @@ class ViscousSolve:
         self.morris_diagonal(sys.particles(), NeighbourRows(nl.start, nl.index, sys.active_rows), sys.kernel_support(),
                              self.viscosity, diagonal)
         self.diagonal = diagonal
+        if self.mirror_choice_pass is not None:
+            self._freeze_mirror_limits()
+
+    def _freeze_mirror_limits(self) -> None:
+        """Each mirror wall row's fit chosen at the present velocity, and what the velocity-dependent limits add
+        to its ghost velocity there (the limited pass less the frozen one): a constant of the affine operator,
+        so that A u at the present state is the explicit step's term."""
+        sys = self.system
+        s = sys.state
+        rows = sys.active_rows
+        limited, frozen = self.vector("mirror_limited"), self.vector("mirror_frozen")
+        sys.mirror_pass(self.mirror_choice_pass, s.velocity, s.pressure, s.viscous_pressure, limited,
+                        self._no_polymer, rows)
+        sys.mirror_pass(self.mirror_ghost_pass, s.velocity, s.pressure, s.viscous_pressure, frozen,
+                        self._no_polymer, rows)
+        limits = self.vector("mirror_limits")
+        self.mirror_limited = frozen_difference(limits, limited, frozen, s.mirror_fell_back, rows)
 
     def solution_operator(self, theta_dt: float, rhs: np.ndarray, x: np.ndarray, out: np.ndarray) -> None:
         """out = A x for the last solve's solution x, from its residual r = rhs - (x - theta dt A x) without

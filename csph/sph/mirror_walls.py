@@ -174,20 +174,28 @@ def bin_fluid(position, kind, rows, lower, cell_size, n_cells, periodic):
     return cell_start, order, most
 
 
-def mirror_values_kernel(options: LoopOptions, stress_form: bool):
+def mirror_values_kernel(options: LoopOptions, stress_form: bool, frozen: bool = False):
     """The loop for the run's dimension, periodicity, polymer stress and whether the solvent's viscous form is the
     stress form (scheme.viscous_form, which the implicit solve removes from the rates loop's options); called as
-    kernel(fields: MirrorFields, cells: FluidCells, rows: int, support: KernelSupport, values: MirrorValues)."""
+    kernel(fields: MirrorFields, cells: FluidCells, rows: int, support: KernelSupport, values: MirrorValues).
+
+    frozen: the implicit solve's variant, linear in the velocity. It reads each row's fit (values.fell_back, as
+    the last pass that was not frozen chose it) instead of choosing, and neither keeps eq. (35)'s values for fluid
+    that approaches the wall nor limits the ghost velocity: both depend on the velocity, and a Krylov solver
+    needs an operator that is linear in its vector (the solve adds the limits' effect at the step's state as a
+    constant, csph.engine.viscous_solve)."""
     options.check()
-    return _mirror_values_kernel(options.dim, bool(options.periodic), bool(options.polymer), not stress_form)
+    return _mirror_values_kernel(options.dim, bool(options.periodic), bool(options.polymer), not stress_form,
+                                 bool(frozen))
 
 
 @functools.lru_cache(maxsize=None)
-def _mirror_values_kernel(dim: int, periodic: bool, polymer: bool, quadratic_ghost: bool):
+def _mirror_values_kernel(dim: int, periodic: bool, polymer: bool, quadratic_ghost: bool, frozen: bool):
     three = dim == 3
     with_period = periodic
     with_polymer = polymer
     continued = quadratic_ghost
+    chosen = frozen
     linear_size = dim + 1
     quadratic_size = (dim + 1) * (dim + 2) // 2
 
@@ -236,13 +244,19 @@ def _mirror_values_kernel(dim: int, periodic: bool, polymer: bool, quadratic_gho
             u_high = np.zeros(3)
             polymer_m = np.zeros((modes, comps))
             for i in range(chunk * per_chunk, min(rows, (chunk + 1) * per_chunk)):
-                fell_back[i] = 0
-                if kind[i] != WALL:
-                    fell_back[i] = 3  # not a wall: nothing to fit, not counted
-                    continue
-                if fields.listed[i + 1] == fields.listed[i]:
-                    fell_back[i] = 3
-                    continue
+                decided = 0
+                if chosen:
+                    decided = fell_back[i]
+                    if decided >= 2:  # eq. (35)'s values, or no wall
+                        continue
+                else:
+                    fell_back[i] = 0
+                    if kind[i] != WALL:
+                        fell_back[i] = 3  # not a wall: nothing to fit, not counted
+                        continue
+                    if fields.listed[i + 1] == fields.listed[i]:
+                        fell_back[i] = 3
+                        continue
                 for d in range(dim):
                     xm[d] = position[i, d] + offset_of[i, d]
                 home = _cell_of(xm, cells.lower, cells.cell_size, n_cells, grid_periodic, dim)
@@ -278,6 +292,8 @@ def _mirror_values_kernel(dim: int, periodic: bool, polymer: bool, quadratic_gho
                 # quadratic consistency where the support allows it, else linear, else eq. (35)'s values stay
                 size = 0
                 for attempt in range(2):
+                    if chosen and attempt != decided:
+                        continue
                     trial = quadratic_size if attempt == 0 else linear_size
                     moments[:trial, :trial] = saved[:trial, :trial]
                     quadratic = trial > linear_size
@@ -286,7 +302,8 @@ def _mirror_values_kernel(dim: int, periodic: bool, polymer: bool, quadratic_gho
                     if count >= trial and saved[0, 0] >= fill and _inverse(moments, trial, limit, inverse):
                         size = trial
                         break
-                    fell_back[i] += 1
+                    if not chosen:
+                        fell_back[i] += 1
                 if size == 0:
                     continue
                 # (x_m - x_w) . grad as weights on the basis: rows 1 to dim of the inverse along x_m - x_w
@@ -342,7 +359,7 @@ def _mirror_values_kernel(dim: int, periodic: bool, polymer: bool, quadratic_gho
                 for d in range(dim):
                     approach += (u_m[d] - velocity[i, d]) * offset_of[i, d] / distance
                     relative += (u_m[d] - velocity[i, d]) ** 2
-                if approach < -APPROACH * np.sqrt(relative):
+                if not chosen and approach < -APPROACH * np.sqrt(relative):
                     fell_back[i] = 2
                     continue
                 if with_polymer:
@@ -381,9 +398,10 @@ def _mirror_values_kernel(dim: int, periodic: bool, polymer: bool, quadratic_gho
                         ghost = 2.0 * velocity[i, d] - u_m[d]
                     # within the range of the fluid's velocities mirrored, 2 u_wall - u_j, widened by half its spread
                     # (a smooth profile's continuation is; a fit across an impact's spreading front need not be)
-                    margin = 0.5 * (u_high[d] - u_low[d])
-                    ghost = min(max(ghost, 2.0 * velocity[i, d] - u_high[d] - margin),
-                                2.0 * velocity[i, d] - u_low[d] + margin)
+                    if not chosen:
+                        margin = 0.5 * (u_high[d] - u_low[d])
+                        ghost = min(max(ghost, 2.0 * velocity[i, d] - u_high[d] - margin),
+                                    2.0 * velocity[i, d] - u_low[d] + margin)
                     no_slip_velocity[i, d] = ghost
 
     return mirror_values

@@ -203,3 +203,26 @@ def largest_change(velocity, velocity_start, rows):
             s += du * du
         largest = max(largest, s)
     return largest
+
+
+@nb.njit(cache=True)
+def frozen_difference(out, limited, frozen, fell_back, rows):
+    """out = limited - frozen on the first `rows` rows whose mirror fit stood (fell_back 0 or 1), zero on the
+    others; whether any row differs."""
+    differs = False
+    for i in range(rows):
+        for d in range(out.shape[1]):
+            value = limited[i, d] - frozen[i, d] if fell_back[i] < 2 else 0.0
+            out[i, d] = value
+            if value != 0.0:
+                differs = True
+    return differs
+
+
+@nb.njit(cache=True, parallel=True)
+def add_rows(out, a, rows):
+    """out += a on the first `rows` rows."""
+    dim = a.shape[1]
+    for i in nb.prange(rows):
+        for d in range(dim):
+            out[i, d] += a[i, d]
