@@ -92,7 +92,7 @@ def test_the_contact_point_follows_the_rope_through_a_fold_and_leaves_out_the_pi
     def layers(depths, offset):
         return [[a + offset(z), 0.1 - z] for z in depths for a in across]
 
-    def measure(rope, rest, rope_speed=0.5, phases=1):
+    def measure(rope, rest, rope_speed=0.5, phases=1, trace=None):
         """rope: positions newest first, falling at rope_speed; rest: older fluid at rest. One walk (phases=1),
         whose sections end where the synthetic rope's limbs do: the walk's rules, exactly."""
         x = np.array(rope + rest)
@@ -100,7 +100,7 @@ def test_the_contact_point_follows_the_rope_through_a_fold_and_leaves_out_the_pi
         u = np.zeros_like(x)
         u[: len(rope), 1] = -rope_speed
         return jet_rope(x, u, ids, (x - g.centre) @ g.normal, g, D, section, 1.0, phases=phases,
-                        layer=len(across))
+                        layer=len(across), trace=trace)
 
     column = np.arange(0.0, 96 * d0, d0) + d0 / 2  # 12 sections down the axis, to 4.8 cm
     down_the_axis = layers(column, lambda z: 0.0)
@@ -110,6 +110,12 @@ def test_the_contact_point_follows_the_rope_through_a_fold_and_leaves_out_the_pi
     pile = [[a, y] for y in np.arange(0.0, 0.1 - 0.065, d0) for a in np.arange(-5 * D, 5 * D, d0)]
     contact, bend = measure(down_the_axis + right + left, pile)
     assert abs(contact - 3e-3) < 1e-12 and abs(bend - 3e-3) < 1e-12
+    # the trace: the walk's sections down to the one that ends it (the pile at rest: landed); the contact
+    # point is the last before
+    trace = []
+    assert measure(down_the_axis + right + left, pile, trace=trace) == (contact, bend)
+    assert [end for *_, end in trace] == [""] * (len(trace) - 1) + ["slow"] and len(trace) == 17
+    assert abs(trace[-2][1] - contact) < 1e-12 and trace[-2][2] == 0.5
     # a slice through the fold holds both limbs: its centroid is on the axis
     limbs = np.array(right + left)
     in_slice = np.abs(limbs[:, 1] - limbs[0, 1]) < d0 / 2

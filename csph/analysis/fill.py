@@ -75,7 +75,7 @@ def lost_mask(case: Case, position: np.ndarray, kind: np.ndarray, lower, upper, 
 
 
 def jet_rope(x: np.ndarray, u: np.ndarray, ids: np.ndarray, s: np.ndarray, g, width: float, section: int,
-             speed: float, phases: int = 4, layer: int = 1):
+             speed: float, phases: int = 4, layer: int = 1, trace: list | None = None):
     """(contact, bend): the lateral offsets from the inlet's axis of the centroid of the jet's last
     section still falling free (the contact point, where it meets the floor, the pile or a pool) and
     the largest over its sections from the exit down to there.
@@ -96,7 +96,10 @@ def jet_rope(x: np.ndarray, u: np.ndarray, ids: np.ndarray, s: np.ndarray, g, wi
     the median output and up to 0.34 (the D / 8 round jet, t = 0.15 to 0.3 s, four boundaries). So the
     walk is made `phases` times, its boundaries shifted by about 1 / phases of a section each time, in
     whole released layers of `layer` particles (the newest, at the exit, are left out of the shifted
-    walks), and the offsets returned are the means over the walks."""
+    walks), and the offsets returned are the means over the walks.
+
+    trace: a list that gets, for each section of the first walk, (mean s, lateral offset, mean downstream
+    speed, what ends the walk there: "" to go on, "slow" or "wide"), for studies of where the contact lies."""
     keep = s >= 0.0
     if not keep.any():
         return 0.0, 0.0
@@ -121,11 +124,16 @@ def jet_rope(x: np.ndarray, u: np.ndarray, ids: np.ndarray, s: np.ndarray, g, wi
         contact = bend = 0.0
         for first in range(((phase * layers) // phases) * layer, len(order), section):
             part = order[first:first + section]
-            if len(part) < 3 or down[part].mean() < 0.1 * speed:
+            if len(part) < 3:
                 break
             offset = lateral[part].mean(axis=0)
+            slow = down[part].mean() < 0.1 * speed
             k = int(np.floor(s[part].mean() / width))
-            if k >= slabs or wide[k]:
+            spread = k >= slabs or wide[k]
+            if trace is not None and phase == 0:
+                trace.append((float(s[part].mean()), float(np.sqrt(offset @ offset)), float(down[part].mean()),
+                              "slow" if slow else "wide" if spread else ""))
+            if slow or spread:
                 break
             contact = float(np.sqrt(offset @ offset))
             bend = max(bend, contact)
@@ -180,7 +188,8 @@ class FillMeasures:
                      (f"inlet{k}_front", "m")]
         return cols
 
-    def measure(self, state, outside: int, time: float = 0.0) -> dict:
+    def measure(self, state, outside: int, time: float = 0.0, traces: dict | None = None) -> dict:
+        """The row's fill measures; traces: inlet index -> a list for jet_rope's trace of that inlet's jet."""
         n = state.n_owned
         x = state.position[:n]
         kind = state.kind[:n]
@@ -218,7 +227,8 @@ class FillMeasures:
                 front = float(np.sqrt(((xf - g.centre) ** 2).sum(axis=1)).max())
                 mine = owner == k if owner is not None else np.ones(len(xf), dtype=bool)
                 excursion, bend = jet_rope(xf[mine], uf[mine], idf[mine], s[mine], g, 2.0 * g.half_widths[0],
-                                           self.sections[k], self.speeds[k], layer=len(g.offsets))
+                                           self.sections[k], self.speeds[k], layer=len(g.offsets),
+                                           trace=traces.get(k) if traces is not None else None)
             row[f"inlet{k}_jet_length"] = length
             row[f"inlet{k}_excursion"] = excursion
             row[f"inlet{k}_bend"] = bend
@@ -226,11 +236,12 @@ class FillMeasures:
         return row
 
 
-def snapshot_fill_measures(run_dir: Path) -> tuple[list[str], list[dict]]:
+def snapshot_fill_measures(run_dir: Path, with_traces: bool = False) -> tuple[list[str], list[dict]]:
     """The fill measures of a run folder's snapshots, as diagnostics.csv's fill columns are taken: (the
     measure names, one row per snapshot in time order with "time" and "n_fluid" besides). Particles that
     left the search region count as lost only where the snapshot still holds them behind a wall: a
-    snapshot does not record how many the run found outside."""
+    snapshot does not record how many the run found outside. with_traces: each row's "traces" too, per inlet
+    the sections jet_rope walked (its trace)."""
     from csph.case.loader import load_case
     from csph.errors import CsphError
     from csph.io.snapshots import read_snapshot
@@ -249,6 +260,9 @@ def snapshot_fill_measures(run_dir: Path) -> tuple[list[str], list[dict]]:
                                 mass=snap["mass"], velocity=snap["velocity"], id=snap["id"])
         time = float(snap["time"])
         row = {"time": time, "n_fluid": int(np.count_nonzero(snap["kind"] == FLUID))}
-        row.update(fill.measure(state, 0, time))
+        traces = {k: [] for k in range(len(case.inlets))} if with_traces else None
+        row.update(fill.measure(state, 0, time, traces))
+        if with_traces:
+            row["traces"] = traces
         rows.append(row)
     return names, rows
