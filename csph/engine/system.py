@@ -35,6 +35,7 @@ from csph.sph.mirror_walls import (
     MirrorGrid,
     MirrorValues,
     bin_fluid,
+    fluid_window,
     mirror_values_kernel,
 )
 from csph.sph.neighbours import NeighbourGrid, NeighbourList
@@ -327,10 +328,13 @@ class System:
         point; `count`: add the visited and fallen-back wall rows to the diagnostics' counts."""
         s = self.state
         g = self.mirror_grid
-        cell_start, order, most = bin_fluid(s.position, s.kind, s.n, g.lower, g.cell_size, g.n_cells, g.periodic)
+        first, window = fluid_window(s.position, s.kind, s.n, g.lower, g.cell_size, g.n_cells, g.periodic)
+        cell_start, order, most = bin_fluid(s.position, s.kind, s.n, g.lower, g.cell_size, g.n_cells, first, window,
+                                            g.periodic)
         kernel(MirrorFields(s.position, velocity, s.density, s.mass, fluid_pressure, s.kind, s.mirror_offset,
                             s.free_slip, self.neighbours.start),
-               FluidCells(g.lower, g.cell_size, g.n_cells, g.periodic, cell_start, order, 5 ** s.dim * most,
+               FluidCells(g.lower, g.cell_size, g.n_cells, first, window, g.periodic, cell_start, order,
+                          5 ** s.dim * most,
                           16 * nb.get_num_threads()), rows, self.kernel_support(),
                MirrorValues(pressure, ghost, polymer, s.mirror_fell_back))
         if count:

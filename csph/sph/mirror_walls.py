@@ -72,11 +72,14 @@ class MirrorFields(NamedTuple):
 
 
 class FluidCells(NamedTuple):
-    """The fluid rows binned into cells at least h wide (bin_fluid, MirrorGrid)."""
+    """The fluid rows binned into the window of a grid's cells (at least h wide) that holds them (bin_fluid,
+    fluid_window, MirrorGrid)."""
 
     lower: np.ndarray  # (dim,) the grid's lower corner
     cell_size: np.ndarray  # (dim,) at least h
-    n_cells: np.ndarray  # (dim,) int64
+    grid_cells: np.ndarray  # (dim,) int64, the grid's cells
+    first: np.ndarray  # (dim,) int64, the window's first cell in the grid
+    n_cells: np.ndarray  # (dim,) int64, the window's cells
     periodic: np.ndarray  # (dim,) bool
     cell_start: np.ndarray  # (total cells + 1,)
     order: np.ndarray  # fluid rows by cell
@@ -123,25 +126,63 @@ class MirrorGrid:
 
 
 @nb.njit(cache=True)
-def _cell_of(x, lower, cell_size, n_cells, periodic, dim):
-    """Per-axis cell of point x, clamped into the grid (wrapped on periodic axes)."""
+def _grid_cell(x, lower, cell_size, grid_cells, periodic, d):
+    """The grid's cell of x along axis d, clamped into the grid (wrapped on a periodic axis)."""
+    c = int(np.floor((x[d] - lower[d]) / cell_size[d]))
+    if periodic[d]:
+        c %= grid_cells[d]
+    elif c < 0:
+        c = 0
+    elif c >= grid_cells[d]:
+        c = grid_cells[d] - 1
+    return c
+
+
+@nb.njit(cache=True)
+def _cell_of(x, lower, cell_size, grid_cells, first, n_cells, periodic, dim):
+    """Per-axis cell of point x in the window of n_cells cells from the grid's cell `first`, clamped into the
+    window (wrapped on periodic axes, whose window is the whole grid)."""
     cell = np.empty(dim, dtype=np.int64)
     for d in range(dim):
-        c = int(np.floor((x[d] - lower[d]) / cell_size[d]))
-        if periodic[d]:
-            c %= n_cells[d]
-        elif c < 0:
-            c = 0
-        elif c >= n_cells[d]:
-            c = n_cells[d] - 1
-        cell[d] = c
+        c = _grid_cell(x, lower, cell_size, grid_cells, periodic, d) - first[d]
+        cell[d] = min(max(c, 0), n_cells[d] - 1)
     return cell
 
 
 @nb.njit(cache=True)
-def bin_fluid(position, kind, rows, lower, cell_size, n_cells, periodic):
+def fluid_window(position, kind, rows, lower, cell_size, grid_cells, periodic):
+    """(first, n_cells): the window of the grid's cells that holds the fluid among the first `rows` rows, widened
+    by three cells on each side (the whole grid along periodic axes). A mirror point outside it has no fluid
+    within two cells, where its support lies, and its stencil around the window's edge cell finds none either;
+    binning the window instead of the whole grid makes a pass cost nothing where the fluid fills a small part
+    of the region (a jet entering a mould)."""
+    dim = position.shape[1]
+    low = np.full(dim, np.iinfo(np.int64).max, dtype=np.int64)
+    high = np.full(dim, -1, dtype=np.int64)
+    for i in range(rows):
+        if kind[i] != FLUID:
+            continue
+        for d in range(dim):
+            c = _grid_cell(position[i], lower, cell_size, grid_cells, periodic, d)
+            low[d] = min(low[d], c)
+            high[d] = max(high[d], c)
+    first = np.zeros(dim, dtype=np.int64)
+    n_cells = np.ones(dim, dtype=np.int64)
+    if high[0] < 0:
+        return first, n_cells  # no fluid: one empty cell
+    for d in range(dim):
+        if periodic[d]:
+            n_cells[d] = grid_cells[d]
+        else:
+            first[d] = max(low[d] - 3, 0)
+            n_cells[d] = min(high[d] + 3, grid_cells[d] - 1) - first[d] + 1
+    return first, n_cells
+
+
+@nb.njit(cache=True)
+def bin_fluid(position, kind, rows, lower, cell_size, grid_cells, first, n_cells, periodic):
     """(cell_start, order, most rows in one cell) of the fluid among the first `rows` rows (owned and halo), by
-    linear cell (x fastest)."""
+    linear cell of the window (x fastest)."""
     dim = position.shape[1]
     total = 1
     for d in range(dim):
@@ -151,7 +192,7 @@ def bin_fluid(position, kind, rows, lower, cell_size, n_cells, periodic):
     for i in range(rows):
         if kind[i] != FLUID:
             continue
-        cell = _cell_of(position[i], lower, cell_size, n_cells, periodic, dim)
+        cell = _cell_of(position[i], lower, cell_size, grid_cells, first, n_cells, periodic, dim)
         c = 0
         stride = 1
         for d in range(dim):
@@ -259,7 +300,8 @@ def _mirror_values_kernel(dim: int, periodic: bool, polymer: bool, quadratic_gho
                         continue
                 for d in range(dim):
                     xm[d] = position[i, d] + offset_of[i, d]
-                home = _cell_of(xm, cells.lower, cells.cell_size, n_cells, grid_periodic, dim)
+                home = _cell_of(xm, cells.lower, cells.cell_size, cells.grid_cells, cells.first, n_cells,
+                                grid_periodic, dim)
                 # the fluid within the support of the mirror point: row, weight V_j W and (x_j - x_m) / h
                 count = 0
                 for oz in range(span):
