@@ -744,7 +744,7 @@ class WallParticles(Section):
         le=1,
         description=(
             "Spacing between layers, in units of d0 [-]. The paper's 0.5 breaks the lattice symmetry of the "
-            "kernel sums at the wall, which pushes fluid through the wall under load (docs/method.md); 1.0 "
+            "kernel sums at the wall, which pushes fluid through the wall under load (docs/walls.md); 1.0 "
             "continues the fluid lattice into the wall."
         ),
     )
@@ -761,7 +761,7 @@ class WallParticles(Section):
             "into the wall (the odd mirror 2 u_wall - u(mirror) with the stress form), the pressure continues "
             "linearly (hydrostatic at rest); a thin support, or fluid moving onto the wall, keeps eq. (35), "
             "counted in diagnostics.csv (mirror_linear_share, mirror_fallback_share). Served by every wall type (moving "
-            "blocks too); docs/method.md, 'Mirror walls'."
+            "blocks too); docs/walls.md, 'Mirror walls'."
         ),
     )
 
