@@ -1,5 +1,5 @@
 """Every repository file that the documentation, the studies, the benchmarks, the cases and the code point
-to exists."""
+to exists, and so does every Markdown heading they (and CHANGELOG.md) link to."""
 
 from __future__ import annotations
 
@@ -30,4 +30,53 @@ def test_every_repository_path_mentioned_exists():
             for path in PATH.findall(line):
                 if path not in NOT_IN_THE_REPOSITORY and not (ROOT / path).exists():
                     missing.append(f"{source.relative_to(ROOT)}:{line_no}: {path}")
+    assert not missing, "\n".join(missing)
+
+
+# a pointer to a heading of a Markdown file: docs/method.md#solvent-viscosity, [...](walls.md#stl-moulds), [...](#x)
+ANCHOR = re.compile(r"\]\(((?:[\w.-]+/)*[\w.-]+\.md)?#([\w-]+)\)|(?<![\w./-])((?:[\w.-]+/)*[\w.-]+\.md)#([\w-]+)")
+FENCE = re.compile(r"^\s*(```|~~~)")
+HEADING = re.compile(r"^(#{1,6})\s+(.*?)\s*#*\s*$")
+
+
+def github_anchors(markdown: str) -> set[str]:
+    """The anchors GitHub gives a file's headings: lowercase, punctuation dropped but '-' and '_', spaces
+    to '-', a repeated one numbered -1, -2, ...; lines in fenced code are not headings."""
+    anchors: set[str] = set()
+    seen: dict[str, int] = {}
+    fenced = False
+    for line in markdown.splitlines():
+        if FENCE.match(line):
+            fenced = not fenced
+            continue
+        match = None if fenced else HEADING.match(line)
+        if match:
+            slug = re.sub(r"[^\w\- ]", "", match.group(2).lower()).replace(" ", "-")
+            count = seen.get(slug, 0)
+            seen[slug] = count + 1
+            anchors.add(slug if count == 0 else f"{slug}-{count}")
+    return anchors
+
+
+def test_every_heading_pointed_to_exists():
+    anchors: dict[Path, set[str]] = {}
+    missing = []
+    for source in [*_sources(), ROOT / "CHANGELOG.md"]:
+        for line_no, line in enumerate(source.read_text(encoding="utf-8").splitlines(), 1):
+            for link_file, link_anchor, bare_file, bare_anchor in ANCHOR.findall(line):
+                name, anchor = (link_file, link_anchor) if link_anchor else (bare_file, bare_anchor)
+                if not name:
+                    target = source
+                else:
+                    candidates = [source.parent / name, ROOT / name]
+                    target = next((c for c in candidates if c.is_file()), None)
+                where = f"{source.relative_to(ROOT)}:{line_no}: {name}#{anchor}"
+                if target is None:
+                    missing.append(f"{where} (no such file)")
+                    continue
+                target = target.resolve()
+                if target not in anchors:
+                    anchors[target] = github_anchors(target.read_text(encoding="utf-8"))
+                if anchor not in anchors[target]:
+                    missing.append(f"{where} (no such heading)")
     assert not missing, "\n".join(missing)
