@@ -130,6 +130,13 @@ def measure(sim, steps: int, warmup: int) -> dict:
         sim.step()
     warmup_seconds = time.perf_counter() - t0
     system = sim.system
+    # the neighbour list's relative-motion test first runs once a particle has moved half the skin, which is
+    # often within the timed steps: run (and compile) it here, untimed; it changes nothing
+    nl = system.neighbours
+    s = sim.state
+    if (nl.relative and s.n_owned == s.position.shape[0] and nl.reference_position is not None
+            and nl.reference_position.shape == s.position.shape):
+        nl.relative_motion_within(s.position)
     timer = PartTimer()
     iterations, undo = instrument(system, timer)
     evaluations, builds = system.evaluations, system.neighbours.builds
