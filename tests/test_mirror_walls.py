@@ -137,6 +137,43 @@ def poiseuille(n_across, treatment, *overrides):
                   f"fluid_blocks.0.max=[{12 * d0!r}, {L!r}]", f"wall_particles.treatment={treatment}", *overrides)
 
 
+def test_binning_only_the_window_that_holds_the_fluid_gives_the_whole_grid_s_values():
+    """The fluid of a half-filled 3D box is binned in the window of cells that holds it (widened by three cells):
+    the wall values equal, bit for bit, those of binning the whole grid, and the window leaves out most cells."""
+    from csph.sph.mirror_walls import FluidCells, MirrorFields, MirrorValues, bin_fluid, fluid_window
+
+    data = box3d_case(3000).model_dump(exclude_unset=True)
+    data["fluid_blocks"][0]["max"][2] = 0.4
+    sim = Simulation(type(box3d_case(10)).model_validate(data))
+    system = sim.system
+    s = system.state
+    rng = np.random.default_rng(5)
+    s.velocity[s.kind == FLUID] = rng.normal(size=(int((s.kind == FLUID).sum()), 3))
+    system.evaluate()
+    g = system.mirror_grid
+    rows = system.active_rows
+    values = []
+    for whole in (True, False):
+        if whole:
+            first, window = np.zeros(3, dtype=np.int64), g.n_cells.copy()
+        else:
+            first, window = fluid_window(s.position, s.kind, s.n, g.lower, g.cell_size, g.n_cells, g.periodic)
+            assert np.prod(window) < 0.75 * np.prod(g.n_cells)
+        cell_start, order, most = bin_fluid(s.position, s.kind, s.n, g.lower, g.cell_size, g.n_cells, first, window,
+                                            g.periodic)
+        pressure, ghost = s.pressure.copy(), s.no_slip_velocity.copy()
+        fell_back = s.mirror_fell_back.copy()
+        system.mirror_values(MirrorFields(s.position, s.velocity, s.density, s.mass, s.pressure, s.kind,
+                                          s.mirror_offset, s.free_slip, system.neighbours.start),
+                             FluidCells(g.lower, g.cell_size, g.n_cells, first, window, g.periodic, cell_start, order,
+                                        5 ** 3 * most, 16), rows, system.kernel_support(),
+                             MirrorValues(pressure, ghost, np.zeros((0, 0, 0)), fell_back))
+        values.append((pressure, ghost, fell_back))
+    assert (values[0][2][:rows] < 2).sum() > 500
+    for whole, window in zip(values[0], values[1]):
+        assert np.array_equal(whole, window)
+
+
 def test_the_viscous_force_next_to_a_plane_wall_is_that_of_the_interior():
     """The steady parabola u = F y (L - y) / (2 nu) on the lattice: the viscous force balances F to the same
     fraction (the Morris sum's lattice error at h = 1.5 d0, 0.26 %) in the first fluid row as in the middle
