@@ -69,7 +69,7 @@ def documented_datasets() -> dict[str, tuple[str, str, str]]:
 
 def documented_header() -> list[str]:
     text = OUTPUT_DOC.read_text()
-    match = re.search(r"The header line is\s*```\n(.*?)\n```", text, re.S)
+    match = re.search(r"The header line[^`]*? is\s*```\n(.*?)\n```", text, re.S)
     assert match, "docs/output-format.md lost the diagnostics header block"
     return match.group(1).strip().split(",")
 
