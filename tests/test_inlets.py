@@ -104,6 +104,26 @@ def test_an_inlet_in_a_wall_cuts_its_hole():
     assert any("cut" in n for n in scene.notes)
 
 
+def test_the_wall_beside_an_inlet_s_hole_closes_up_to_its_reservoir():
+    """A nozzle in a closed top (d0 = 1 mm, a 4 mm slot at x = 5 mm): the wall particles d0/2 outside the opening
+    stay, a spacing from the reservoir's outer particles, so no gap of 2 d0 opens beside it for a filled mould
+    to leak through."""
+    data = slot_case(centre=[0.005, 0.01], diameter=0.004)
+    data["particles"]["spacing"] = 1e-3
+    data["walls"] = [{"type": "box", "min": [0.0, 0.0], "max": [0.01, 0.01]}]
+    scene = build_scene(loaded(data).case)
+    g = scene.inlet_geometries[0]
+    reservoir = scene.position[scene.kind == 2]
+    wall = scene.position[scene.kind == 1]
+    top = wall[wall[:, 1] > 0.01]  # the top wall's layers
+    assert len(top) and len(reservoir)
+    for x in (reservoir[:, 0].min(), reservoir[:, 0].max()):
+        beside = top[np.abs(top[:, 1] - 0.01 - 0.5e-3) < 1e-9]  # the first layer above the exit
+        gap = np.abs(beside[:, 0] - x).min()
+        assert gap <= 1.0001e-3, gap
+    assert g.in_footprint(reservoir, 0.0).all()
+
+
 def test_inlet_errors():
     assert any("narrower than 3 particles" in m for m in errors(slot_case(diameter=0.002)))
     assert any("2D inlet is a slot" in m for m in errors(slot_case(shape="rectangle", size=[0.004, 0.004],

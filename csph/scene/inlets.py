@@ -122,12 +122,14 @@ def reservoir_particles(case: Case, geometries: list[InletGeometry]):
 
 
 def cut_wall_holes(wall_pos: np.ndarray, geometries: list[InletGeometry], d0: float, wall_thickness: float):
-    """Mask of the wall particles to keep: those in an inlet's opening (its footprint widened by d0/2)
-    between the exit plane and the back of its reservoir are removed, so the reservoir feeds through
-    the wall it sits in."""
+    """Mask of the wall particles to keep: those in an inlet's opening (its footprint widened by just under
+    d0/2) between the exit plane and the back of its reservoir are removed, so the reservoir feeds through
+    the wall it sits in. A wall particle d0/2 outside the footprint stands d0 from the reservoir's outer
+    particles (half a spacing inside it) and stays: removing it too would open a gap of 2 d0 beside the
+    reservoir, through which a filled mould leaks."""
     keep = np.ones(len(wall_pos), dtype=bool)
     for g in geometries:
         s = g.signed_distance(wall_pos)
         behind = (s <= 0.5 * d0) & (s >= -(g.layers + 1) * d0 - wall_thickness)
-        keep &= ~(behind & g.in_footprint(wall_pos, 0.5 * d0))
+        keep &= ~(behind & g.in_footprint(wall_pos, 0.49 * d0))
     return keep
