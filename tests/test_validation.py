@@ -23,24 +23,36 @@ from tests.helpers import CASES, poiseuille_error, sim_of
 
 # --- hydrostatic tank ------------------------------------------------------------------------
 
-@pytest.mark.parametrize("spacing,tolerance", [
-    # coarse CI run (12 particles deep): pressure error measured 3.94 %, max speed 3.4e-4 m/s, so it asserts 4.5 %;
-    # the 2 % target is the fine run: 1.07 %, max speed 8.1e-4 m/s at 10 s (peaks of 3.8e-3 m/s at 4 s from a
-    # residual sloshing mode)
-    pytest.param(0.04, 0.045, id="coarse"),
-    pytest.param(0.02, 0.02, id="fine", marks=pytest.mark.slow),
+def hydrostatic_pressure(depth, g, rho0, c):
+    """The weakly compressible column's pressure at `depth` under a free surface, for the linear equation of
+    state p = c^2 (rho - rho0): dp/d(depth) = rho g gives rho = rho0 exp(g depth / c^2). It exceeds the
+    incompressible rho0 g depth by the fraction g depth / (2 c^2), 0.6 % at the bottom of the 0.5 m tank
+    at c = 20 m/s: the model's compressibility, which a faster sound speed shrinks, not a discretisation error."""
+    return rho0 * c * c * np.expm1(g * depth / (c * c))
+
+
+@pytest.mark.parametrize("spacing,everywhere,below_surface_layer", [
+    # measured at 10 s with the paper's walls, as fractions of rho0 g H: 12 rows of 0.04 m, 1.14 % (the top
+    # row; SPH's first-order error where the kernel is cut by the free surface, which halves with d0) and
+    # 0.26 % more than 2h below the surface; 25 rows of 0.02 m, 0.61 % and 0.47 %
+    pytest.param(0.04, 0.013, 0.0035, id="coarse"),
+    pytest.param(0.02, 0.007, 0.0055, id="fine", marks=pytest.mark.slow),
 ])
-def test_hydrostatic_tank_stays_at_rest(spacing, tolerance):
+def test_hydrostatic_tank_stays_at_rest(spacing, everywhere, below_surface_layer):
     sim = sim_of("hydrostatic.yaml", f"particles.spacing={spacing}")
+    fluid = sim.state.kind == 0
+    # the column's depth is that of the lattice's rows (12 rows of 0.04 m fill 0.48 m of the 0.5 m block)
+    H0 = sim.state.position[fluid, 1].max() + 0.5 * spacing
     sim.advance_to(10.0)
     s = sim.state
-    fluid = s.kind == 0
-    g, H0 = 9.81, 0.5
+    g, rho0, c, h = 9.81, 1000.0, 20.0, 1.5 * spacing
     assert np.abs(s.velocity[fluid]).max() < 1e-3 * np.sqrt(g * H0)
     # the column keeps its mass; its free surface stays within a spacing of where it started
     assert abs(s.position[fluid, 1].max() + 0.5 * spacing - H0) < spacing
-    p_exact = 1000.0 * g * (H0 - s.position[fluid, 1])
-    assert np.abs(s.pressure[fluid] - p_exact).max() < tolerance * 1000.0 * g * H0
+    height = s.position[fluid, 1]
+    error = np.abs(s.pressure[fluid] - hydrostatic_pressure(H0 - height, g, rho0, c)) / (rho0 * g * H0)
+    assert error.max() < everywhere
+    assert error[height < H0 - 2 * h].max() < below_surface_layer
 
 
 # --- start-up Poiseuille (Morris, Fox & Zhu 1997) --------------------------------------------

@@ -848,10 +848,14 @@ class FluidBlock(Section):
         ),
     )
     hydrostatic: bool = Field(
-        False, description="Start with hydrostatic pressure rho0 |g| (surface - depth) and the matching density."
+        False,
+        description="Start at rest in hydrostatic balance: the density of each depth below `surface` that carries "
+                    "the weight of the fluid above it, dp/d(depth) = rho |g| with the equation of state (about "
+                    "rho0 |g| depth in pressure, more by the fraction |g| depth / (2 c^2)).",
     )
     surface: Float | None = Field(
-        None, description="Free-surface height for the hydrostatic start [m]; default the block's top."
+        None, description="Free-surface height for the hydrostatic start [m]; default the top of the cells the block's "
+                    "lattice fills (the block's top when its height is a whole number of spacings)."
     )
 
     @model_validator(mode="after")

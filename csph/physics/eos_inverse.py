@@ -21,6 +21,22 @@ def density_of_pressure(form: int, p, rho0: float, c: float, p_b: float, gamma: 
     return rho0 * (1.0 + gamma * (p - p_b) / (rho0 * c * c)) ** (1.0 / gamma)
 
 
+def hydrostatic_density(form: int, depth, g: float, rho0: float, c: float, gamma: float):
+    """Density at `depth` below a free surface at the rest pressure in a column at rest under gravity g, for
+    the weakly compressible fluid itself: dp/d(depth) = rho(p) g integrated exactly with the equation of
+    state, so that each layer carries the weight of the denser fluid above it (rho0 g depth, the
+    incompressible pressure, leaves the column short of its weight by g depth / (2 c^2) and it sinks)."""
+    depth = np.asarray(depth, dtype=float)
+    s = g * depth / (c * c)
+    if form == EOS_LINEAR:
+        return rho0 * np.exp(s)
+    if form == EOS_QUADRATIC:
+        return rho0 * (1.0 + s)
+    if gamma == 1.0:
+        return rho0 * np.exp(s)
+    return rho0 * (1.0 + (gamma - 1.0) * s) ** (1.0 / (gamma - 1.0))
+
+
 def rest_pressure(form: int, rho0: float, c: float, p_b: float, gamma: float) -> float:
     """Pressure of fluid at rest at the reference density."""
     if form == EOS_QUADRATIC:
@@ -28,4 +44,4 @@ def rest_pressure(form: int, rho0: float, c: float, p_b: float, gamma: float) ->
     return p_b
 
 
-__all__ = ["EOS_CODES", "density_of_pressure", "rest_pressure"]
+__all__ = ["EOS_CODES", "density_of_pressure", "hydrostatic_density", "rest_pressure"]

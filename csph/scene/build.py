@@ -22,7 +22,7 @@ from csph.scene.region import describe_cavity, describe_wall, enclosed, in_cavit
 from csph.scene.walls import Region, wall_geometries
 from csph.case.derived import counts_by_kind, inlet_peak_speed, motion_displacement, motion_velocity, wall_layer_count
 from csph.errors import CaseError
-from csph.physics.eos_inverse import EOS_CODES, density_of_pressure, rest_pressure
+from csph.physics.eos_inverse import EOS_CODES, density_of_pressure, hydrostatic_density, rest_pressure
 from csph.sph.kinds import FLUID, RESERVE, WALL
 
 AXES = "xyz"
@@ -210,11 +210,9 @@ def _block_fields(case: Case, block, pos: np.ndarray, volume):
         if gnorm > 0:
             up = -g / gnorm
             height = pos @ up
-            corners = _grid([np.array([block.min[a], block.max[a]]) for a in range(dim)])
-            surface = block.surface if block.surface is not None else float((corners @ up).max())
-            p0 = _rest_pressure(case)
-            p = p0 + rho0 * gnorm * np.maximum(surface - height, 0.0)
-            density = density_of_pressure(code, p, rho0, eos.sound_speed, eos.background_pressure, eos.tait_exponent)
+            surface = block.surface if block.surface is not None else _lattice_top(case, block, up)
+            density = hydrostatic_density(code, np.maximum(surface - height, 0.0), gnorm, rho0, eos.sound_speed,
+                                          eos.tait_exponent)
     # every particle carries the mass of its lattice cell at the reference density; a dynamic start
     # pressure (Taylor-Green, a drop) sets only the density: masses from it would advect a frozen copy
     # of that pressure field with the particles. A hydrostatic start is static, and its particles take
@@ -227,6 +225,25 @@ def _block_fields(case: Case, block, pos: np.ndarray, volume):
     if block.hydrostatic:
         mass = density * cell
     return vel, density, mass
+
+
+def _lattice_top(case: Case, block, up: np.ndarray) -> float:
+    """The highest corner, along `up`, of the cells the block's lattice fills: the fluid's free surface at
+    the start. A block whose extent is not a whole number of spacings holds round(extent / d0) cells, so
+    its lattice's top differs from the block's by up to d0/2; a hydrostatic pressure measured from the
+    block's top would then not balance the column that is there, and the start would ring."""
+    d0 = case.particles.spacing
+    lo = np.asarray(block.min, dtype=float)
+    hi = np.asarray(block.max, dtype=float)
+    top = hi.copy()
+    filled_axes = range(case.dimension)
+    if block.type == "cylinder" and block.lattice == "rings":
+        # the rings fill the circle itself; only the 3D cylinder's axis is a lattice of d0 cells
+        filled_axes = ["xyz".index(block.axis)] if case.dimension == 3 else []
+    for a in filled_axes:
+        top[a] = lo[a] + len(_lattice_1d(lo[a], hi[a], d0)) * d0
+    corners = _grid([np.array([lo[a], top[a]]) for a in range(case.dimension)])
+    return float((corners @ up).max())
 
 
 def _rest_pressure(case: Case) -> float:
