@@ -1,7 +1,8 @@
 """The wall treatments side by side (wall_particles.treatment: paper or mirror) on the references whose error the
 wall sets, each with its wall-clock time (docs/accuracy-vs-cost.md, "Walls").
 
-    python studies/wall_treatment_accuracy.py [--only poiseuille,oldroyd_b,cylinder_array,spin_down,dam_break]
+    python studies/wall_treatment_accuracy.py
+        [--only poiseuille,oldroyd_b,couette,cylinder_array,spin_down,spin_down_square,dam_break]
         [--across 10,20,40,80] [--treatments paper,mirror]
 
 - start-up Poiseuille (Morris et al. 1997), cases/poiseuille_newtonian.yaml at each --across: the error at
@@ -11,7 +12,8 @@ wall sets, each with its wall-clock time (docs/accuracy-vs-cost.md, "Walls").
 - start-up Couette under the sliding block (cases/couette_moving_wall.yaml) at the --across up to 40: the worst
   error over the fluid at t = 0.05, 0.2 and 1 s against the exact series, in % of U;
 - the periodic cylinder array (Sangani & Acrivos 1982) at 20 and 40 across the cell: Darcy velocity at t = 30 s;
-- spin-down in a round container (Bessel series), rings at 10 and 20: the worst |u_theta - series| / (Omega R);
+- spin-down in a round container (Bessel series), rings at 10 and 20, and the square lattice cut to the circle at
+  20 across (spin_down_square): the worst |u_theta - series| / (Omega R);
 - the dam break (Martin & Moyce 1952) at a / 20: the front's largest error at T < 3, with the experiment's time
   origin fitted.
 
@@ -111,8 +113,8 @@ def cylinder_array(treatment, across):
     return f"{100 * (darcy / cylinder_array_darcy_velocity(5e-5, 1e-4, 0.1, 0.02) - 1):+.2f} %", sim
 
 
-def spin_down(treatment, rings):
-    sim = simulation("spin_down.yaml", treatment, f"particles.spacing={1.0 / rings!r}")
+def spin_down(treatment, rings, *sets):
+    sim = simulation("spin_down.yaml", treatment, f"particles.spacing={1.0 / rings!r}", *sets)
     worst = 0.0
     for t in (0.1, 0.2, 0.4, 0.8):
         sim.advance_to(t)
@@ -123,6 +125,10 @@ def spin_down(treatment, rings):
         u_theta = (x[:, 0] * u[:, 1] - x[:, 1] * u[:, 0]) / np.maximum(r, 1e-12)
         worst = max(worst, np.abs(u_theta - spin_down_velocity(r, t, 1.0, 1.0, 0.1)).max())
     return f"{100 * worst:.2f} %", sim
+
+
+def spin_down_square(treatment, across):
+    return spin_down(treatment, across, "fluid_blocks.0.lattice=cartesian")
 
 
 def dam_break(treatment, across):
@@ -141,13 +147,15 @@ def dam_break(treatment, across):
 
 def main():
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    parser.add_argument("--only", default="poiseuille,oldroyd_b,couette,cylinder_array,spin_down,dam_break")
+    parser.add_argument("--only", default="poiseuille,oldroyd_b,couette,cylinder_array,spin_down,spin_down_square,"
+                                          "dam_break")
     parser.add_argument("--across", default="10,20,40,80")
     parser.add_argument("--treatments", default="paper,mirror")
     args = parser.parse_args()
     across = [int(a) for a in args.across.split(",")]
     runs = {"poiseuille": (poiseuille, across), "oldroyd_b": (oldroyd_b, [a for a in across if a <= 40]),
             "couette": (couette, [a for a in across if a <= 40]), "cylinder_array": (cylinder_array, [20, 40]), "spin_down": (spin_down, [10, 20]),
+            "spin_down_square": (spin_down_square, [20]),
             "dam_break": (dam_break, [20])}
     print("| reference | resolution | treatment | error | steps | seconds | ms per step |")
     print("| --- | --- | --- | --- | --- | --- | --- |")
