@@ -149,12 +149,15 @@ CUBE_FACES = np.array([[0, 2, 1], [0, 3, 2], [4, 5, 6], [4, 6, 7], [0, 1, 5], [0
                        [2, 3, 7], [2, 7, 6], [3, 0, 4], [3, 4, 7]])
 
 
-def box_surface(path, lo, hi, flip=False, drop=0):
-    """An ASCII STL of the box [lo, hi] (outward normals; inward with flip; the first `drop` faces left out)."""
+def box_surface(path, lo, hi, flip=False, drop=0, flip_one=False):
+    """An ASCII STL of the box [lo, hi] (outward normals; inward with flip; the first `drop` faces left out;
+    with flip_one the first triangle alone turned inwards)."""
     lo, hi = np.asarray(lo, float), np.asarray(hi, float)
     v = np.array([[lo[0], lo[1], lo[2]], [hi[0], lo[1], lo[2]], [hi[0], hi[1], lo[2]], [lo[0], hi[1], lo[2]],
                   [lo[0], lo[1], hi[2]], [hi[0], lo[1], hi[2]], [hi[0], hi[1], hi[2]], [lo[0], hi[1], hi[2]]])
-    f = CUBE_FACES[:, ::-1] if flip else CUBE_FACES
+    f = CUBE_FACES[:, ::-1] if flip else CUBE_FACES.copy()
+    if flip_one:
+        f[0] = f[0, ::-1]
     meshio.write(path, meshio.Mesh(v, [("triangle", f[drop:])]), binary=False)
     return path
 

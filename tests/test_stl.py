@@ -75,6 +75,7 @@ def test_an_stl_obstacle_cuts_the_fluid(tmp_path):
 @pytest.mark.parametrize("problem,expect", [
     ("open", "is not closed"),
     ("inverted", "normals point inwards"),
+    ("one triangle inverted", "4 of its 12 triangles"),
     ("millimetres", "scale: 0.001"),
     ("missing", "no such file"),
 ])
@@ -84,6 +85,8 @@ def test_bad_moulds_are_refused(tmp_path, problem, expect):
         box_surface(str(tmp_path / "m.stl"), [0, 0, 0], hi, drop=2)
     elif problem == "inverted":
         box_surface(str(tmp_path / "m.stl"), [0, 0, 0], hi, flip=True)
+    elif problem == "one triangle inverted":
+        box_surface(str(tmp_path / "m.stl"), [0, 0, 0], hi, flip_one=True)
     elif problem == "millimetres":
         box_surface(str(tmp_path / "m.stl"), [0, 0, 0], [20.0, 20.0, 30.0])
     path = tank(tmp_path, {"type": "stl", "file": "m.stl"})

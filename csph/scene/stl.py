@@ -108,6 +108,17 @@ def read_surface(wall, index: int, d0: float) -> Surface:
         raise CaseError([f"{where}: the surface in {str(path)!r} is not closed ({open_edges} edges belong to one "
                          f"triangle only, {int(np.count_nonzero(counts > 2))} to more than two); a mould must be a "
                          f"closed, manifold surface: repair it (e.g. fill holes in the CAD tool) and export again"])
+    # a consistently oriented closed surface runs along each edge once each way; two triangles that run along
+    # an edge the same way face opposite sides, so the inside test and the mirror walls' normals go wrong there
+    directed = np.concatenate([faces[:, [0, 1]], faces[:, [1, 2]], faces[:, [2, 0]]])
+    _, edge_of, runs = np.unique(directed, axis=0, return_inverse=True, return_counts=True)
+    disagreeing = runs[edge_of.reshape(-1)] > 1
+    if np.any(disagreeing):
+        flipped = np.unique(np.flatnonzero(disagreeing) % len(faces))
+        raise CaseError([f"{where}: the surface in {str(path)!r} is not consistently oriented: {len(flipped)} of its "
+                         f"{len(faces)} triangles meet a neighbour whose vertices run the same way along their "
+                         f"common edge, so one of the two faces inwards; make the normals consistent (e.g. unify or "
+                         f"recalculate the normals outwards in the CAD or mesh tool) and export again"])
     volume = enclosed_volume(vertices, faces)
     if volume <= 0.0:
         raise CaseError([f"{where}: the surface in {str(path)!r} encloses a negative volume ({volume:.4g} m^3): its "
