@@ -1,8 +1,8 @@
 """The shell commands that the documentation shows, and a check of each against the repository, without running
 any of them (tests/test_doc_commands.py).
 
-Commands are read from README.md, docs/*.md (not docs/case-reference.md, which is generated) and the READMEs
-of studies/ and benchmarks/:
+Commands are read from README.md, docs/*.md (not docs/case-reference.md, which is generated), the how-to
+guides docs/howto/*.md and the READMEs of studies/ and benchmarks/:
 
 - every line of a fenced code block marked sh, bash or shell, and every `$ ` line of one marked console;
 - the lines of an untagged fenced block, and of an indented code block, that start with a command (`csph `,
@@ -81,8 +81,8 @@ class Command:
 
 
 def doc_files() -> list[Path]:
-    files = [ROOT / "README.md", *sorted((ROOT / "docs").glob("*.md")), ROOT / "studies" / "README.md",
-             ROOT / "benchmarks" / "README.md"]
+    files = [ROOT / "README.md", *sorted((ROOT / "docs").glob("*.md")), *sorted((ROOT / "docs" / "howto").glob("*.md")),
+             ROOT / "studies" / "README.md", ROOT / "benchmarks" / "README.md"]
     return [f for f in files if f.relative_to(ROOT).as_posix() not in GENERATED]
 
 

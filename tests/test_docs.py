@@ -1,5 +1,6 @@
 """Every repository file that the documentation, the studies, the benchmarks, the cases and the code point
-to exists, and so does every Markdown heading they (and CHANGELOG.md) link to."""
+to exists, and so does every Markdown heading they (and CHANGELOG.md) link to, and every file or folder a
+Markdown link or image of the documentation names, relative to the page it is on."""
 
 from __future__ import annotations
 
@@ -17,7 +18,8 @@ NOT_IN_THE_REPOSITORY = {
 
 
 def _sources() -> list[Path]:
-    files = [ROOT / "README.md", *sorted((ROOT / "docs").glob("*.md")), *sorted((ROOT / "studies").glob("*")),
+    files = [ROOT / "README.md", *sorted((ROOT / "docs").glob("*.md")), *sorted((ROOT / "docs" / "howto").glob("*.md")),
+             *sorted((ROOT / "studies").glob("*")),
              *sorted((ROOT / "benchmarks").glob("*")), *sorted((ROOT / "cases").glob("*.yaml")),
              *sorted((ROOT / "csph").rglob("*.py"))]
     return [f for f in files if f.is_file() and f.suffix in (".md", ".py", ".yaml")]
@@ -79,4 +81,37 @@ def test_every_heading_pointed_to_exists():
                     anchors[target] = github_anchors(target.read_text(encoding="utf-8"))
                 if anchor not in anchors[target]:
                     missing.append(f"{where} (no such heading)")
+    assert not missing, "\n".join(missing)
+
+
+# a Markdown link or image: [text](target) or ![text](target), the text possibly over a line break
+LINK = re.compile(r"!?\[[^\]]*\]\(([^)\s]+)\)")
+
+
+def _outside_fences(markdown: str) -> str:
+    """The text with the lines of fenced code blanked (their line count kept)."""
+    lines, fenced = [], False
+    for line in markdown.splitlines():
+        if FENCE.match(line):
+            fenced = not fenced
+            lines.append("")
+            continue
+        lines.append("" if fenced else line)
+    return "\n".join(lines)
+
+
+def test_every_link_target_exists():
+    """A link's file or folder exists where GitHub looks for it: relative to the page (docs/howto/x.md's
+    `../walls.md` is docs/walls.md), not to the repository root."""
+    missing = []
+    for source in [f for f in [*_sources(), ROOT / "CHANGELOG.md"] if f.suffix == ".md"]:
+        text = _outside_fences(source.read_text(encoding="utf-8"))
+        for m in LINK.finditer(text):
+            target = m.group(1)
+            if re.match(r"^[a-z][a-z0-9+.-]*:", target) or target.startswith("#"):
+                continue  # a web address, mailto:, or a heading of the page itself (checked above)
+            path = target.split("#", 1)[0]
+            if not (source.parent / path).exists():
+                line_no = text.count("\n", 0, m.start()) + 1
+                missing.append(f"{source.relative_to(ROOT)}:{line_no}: {target}")
     assert not missing, "\n".join(missing)
