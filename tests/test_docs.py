@@ -80,3 +80,88 @@ def test_every_heading_pointed_to_exists():
                 if anchor not in anchors[target]:
                     missing.append(f"{where} (no such heading)")
     assert not missing, "\n".join(missing)
+
+
+VALIDATION = ROOT / "docs" / "validation.md"
+# a reproducing command in backticks: a pytest selection, a study script or a csph subcommand
+REPRODUCING = re.compile(r"`(?:[A-Z_]+=\S+\s+)*(?:pytest\s+\S|python studies/\w+\.py|csph \w)[^`]*`")
+OPENING_FENCE = re.compile(r"^\s*(```|~~~)\s*([\w+-]*)")
+
+
+def validation_summary_rows(markdown: str) -> list[list[str]]:
+    """The cells of each body row of the table before the first `##` heading (its header and rule left out)."""
+    head = markdown.split("\n## ", 1)[0]
+    rows = [line for line in head.splitlines() if line.startswith("|")]
+    return [[c.strip() for c in row.strip().strip("|").split("|")] for row in rows[2:]]
+
+
+def level_two_sections(markdown: str) -> dict[str, list[str]]:
+    """Each `##` heading's lines up to the next `##` heading (its `###` subsections included), the tags of
+    the fenced blocks they open: {heading: [tag, ...]}; lines in fenced code are not headings."""
+    sections: dict[str, list[str]] = {}
+    current, fence = None, None
+    for line in markdown.splitlines():
+        m = OPENING_FENCE.match(line)
+        if fence is not None:
+            if m and m.group(1) == fence:
+                fence = None
+            continue
+        if m:
+            fence = m.group(1)
+            if current is not None:
+                sections[current].append(m.group(2).lower())
+        elif line.startswith("## "):
+            current = line[3:].strip()
+            sections[current] = []
+    return sections
+
+
+def test_every_row_of_the_validation_summary_names_a_reproducing_command():
+    rows = validation_summary_rows(VALIDATION.read_text(encoding="utf-8"))
+    assert len(rows) >= 10, rows
+    widths = {len(row): row for row in rows}
+    assert len(widths) == 1, f"rows with different numbers of cells: {widths}"
+    without = [" | ".join(row) for row in rows if not any(REPRODUCING.search(cell) for cell in row)]
+    assert not without, "summary rows without a reproducing command (`pytest ...`, `python studies/...`, `csph ...`):\n" \
+        + "\n".join(without)
+    long = [cell for row in rows for cell in row if len(cell) > 90]
+    assert not long, "summary cells over 90 characters:\n" + "\n".join(long)
+
+
+def test_every_section_of_the_validation_page_shows_a_sh_block():
+    sections = level_two_sections(VALIDATION.read_text(encoding="utf-8"))
+    assert len(sections) >= 10, list(sections)
+    without = [heading for heading, tags in sections.items() if "sh" not in tags]
+    assert not without, "validation.md sections without a fenced sh block: " + ", ".join(without)
+
+
+def test_the_validation_page_checks_read_what_they_should():
+    page = """# T
+
+| reference | case | figure | target | reproduce |
+|---|---|---|---|---|
+| a | b | 1 % | 2 % | `pytest -k a tests/test_x.py` |
+| | c | 2 % | - | `python studies/x.py --n 2` |
+| d | e | 3 % | - | `pytest` (all of it) |
+
+## One
+
+```sh
+pytest -k a
+```
+
+## Two
+
+```python
+x = 1
+```
+
+```
+## not a heading
+```
+
+### Two's part
+"""
+    rows = validation_summary_rows(page)
+    assert [bool(any(REPRODUCING.search(c) for c in row)) for row in rows] == [True, True, False]
+    assert level_two_sections(page) == {"One": ["sh"], "Two": ["python", ""]}
