@@ -1,7 +1,8 @@
-# Hydrostatic tank (docs/validation.md): a water column at rest must stay at rest,
-# with pressure rho0 g (H - z). 2D, 1 m wide, 0.5 m deep.
+# Hydrostatic tank (docs/validation.md): a water column at rest must stay at rest, with the weakly
+# compressible column's pressure rho0 c^2 (exp(g (H - z) / c^2) - 1), within g (H - z) / (2 c^2) of
+# rho0 g (H - z). 2D, 1 m wide, 0.5 m deep.
 name: hydrostatic
-description: Water at rest in an open tank; pressure follows rho0 g (H - z).
+description: Water at rest in an open tank; pressure follows the hydrostatic column's.
 dimension: 2
 particles: {spacing: 0.02, smoothing_ratio: 1.5}
 fluid: {density: 1000.0, kinematic_viscosity: 1.0e-2}
