@@ -1,6 +1,6 @@
 # Hydrostatic tank (docs/validation.md): a water column at rest must stay at rest, with the weakly
-# compressible column's pressure rho0 c^2 (exp(g (H - z) / c^2) - 1), within g (H - z) / (2 c^2) of
-# rho0 g (H - z). 2D, 1 m wide, 0.5 m deep.
+# compressible column's pressure rho0 c^2 (exp(g (H - z) / c^2) - 1), which exceeds rho0 g (H - z) by
+# the fraction g (H - z) / (2 c^2). 2D, 1 m wide, 0.5 m deep.
 name: hydrostatic
 description: Water at rest in an open tank; pressure follows the hydrostatic column's.
 dimension: 2
