@@ -381,8 +381,9 @@ def restart(
 @_user_errors
 def plot(
     run_dir: Annotated[Path, typer.Argument(metavar="RUN", help="A run's output folder.", show_default=False)],
-    field: Annotated[str, typer.Option("--field", help="Colour of the fluid: u, v, w, speed, pressure, density "
-                                                       "or tau_<xx|yy|xy|...>[_mode].")] = "speed",
+    field: Annotated[str, typer.Option("--field", help="Colour of the fluid: u, v, w (3D), speed, pressure, "
+                                                       "density, or a polymer stress tau_<xx|yy|xy|...>[_<mode>], "
+                                                       "modes from 0.")] = "speed",
     every: Annotated[int, typer.Option("--every", min=1, help="Picture every Nth snapshot.")] = 1,
     slice_axis: Annotated[Optional[str], typer.Option("--slice", help="Axis normal to the slice: x, y or z "
                                                                       "[default: y in 3D].")] = None,
@@ -390,7 +391,8 @@ def plot(
     """Write PNGs of a run into RUN/plots: the diagnostics against time, and each snapshot's particles
     coloured by a field (a 3D view and a slice in 3D). No display needed."""
     from csph.io.diagnostics import read_diagnostics
-    from csph.io.pictures import diagnostics_pictures, field_values, particle_pictures
+    from csph.io.pictures import (FieldError, diagnostics_pictures, field_values, parse_field, particle_pictures,
+                                   snapshot_layout)
     from csph.io.snapshots import read_snapshot
 
     diag_file = run_dir / "diagnostics.csv"
@@ -403,17 +405,27 @@ def plot(
         axis = "xyz".index(slice_axis)
     from csph.case.loader import load_case
 
-    spacing = load_case(run_dir / "case.yaml").case.particles.spacing
+    case = load_case(run_dir / "case.yaml").case
+    spacing = case.particles.spacing
+    snapshots = sorted((run_dir / "snapshots").glob("snapshot_*.h5"))[::every]
+    # the field is checked against the run (its first snapshot, else its case) before anything is written
+    if snapshots:
+        layout = snapshot_layout(read_snapshot(snapshots[0]))
+    else:
+        layout = (case.dimension, len(case.fluid.modes or ()) if case.fluid.model != "newtonian" else 0)
+    try:
+        parse_field(field, *layout)
+    except FieldError as e:
+        raise CsphError(f"--field: {e}") from None
     out = run_dir / "plots"
     out.mkdir(exist_ok=True)
     written = [diagnostics_pictures(read_diagnostics(diag_file), out / "diagnostics.png")]
-    snapshots = sorted((run_dir / "snapshots").glob("snapshot_*.h5"))[::every]
     for path in snapshots:
         snap = read_snapshot(path)
         try:
             field_values(snap, field)
-        except ValueError as e:
-            raise CsphError(f"--field: {e}") from None
+        except FieldError as e:
+            raise CsphError(f"--field: {path.name}: {e}") from None
         written += particle_pictures(snap, field, out / path.stem, f"{path.stem}, t = {snap['time']:.4g} s, "
                                      f"{field}", spacing, slice_axis=axis)
     print(f"wrote {len(written)} pictures into {out}")

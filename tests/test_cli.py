@@ -453,6 +453,81 @@ def test_plot_writes_the_diagnostics_and_snapshot_pictures(tmp_path):
 
 
 
+def _two_mode_run(folder: Path, snapshot: bool = True) -> Path:
+    """A run folder of cases/xpp_melt.yaml (2D, two polymer modes) with one snapshot of 12 particles,
+    written by hand: what csph plot reads, without running the engine."""
+    import h5py
+    import numpy as np
+
+    root = Path(__file__).resolve().parents[1]
+    folder.mkdir()
+    (folder / "case.yaml").write_text((root / "cases" / "xpp_melt.yaml").read_text())
+    (folder / "diagnostics.csv").write_text("step,time [s],kinetic_energy [J]\n0,0.0,0.0\n10,0.01,1e-4\n")
+    if snapshot:
+        (folder / "snapshots").mkdir()
+        n = 12
+        rng = np.random.default_rng(1)
+        with h5py.File(folder / "snapshots" / "snapshot_000000.h5", "w") as f:
+            f.attrs.update(time=0.01, step=10, dt=1e-3)
+            g = f.create_group("particles")
+            g["id"] = np.arange(n)
+            g["kind"] = np.zeros(n, dtype=np.int8)
+            g["position"] = rng.random((n, 2)) * 0.05
+            g["velocity"] = rng.random((n, 2))
+            g["pressure"] = rng.random(n)
+            g["density"] = 1100.0 + rng.random(n)
+            g["mass"] = np.full(n, 0.0275)
+            g["polymer_stress"] = rng.random((n, 2, 4))
+    return folder
+
+
+@pytest.mark.parametrize("field,fragments", [
+    ("tau_xx_2", ["'tau_xx_2' asks for polymer mode 2", "2 modes, numbered from 0 (0 to 1)", "--field tau_xx_1"]),
+    ("tau_qq", ["'tau_qq' is not a polymer stress component of this 2D run", "tau_<xx|yy|xy|zz>[_<mode>]"]),
+    ("tau_xy_a", ["polymer mode 'a', which is not a mode number", "--field tau_xy_1"]),
+    ("tau_xy_-1", ["polymer mode '-1', which is not a mode number"]),
+    ("tau_xy_1_0", ["'tau_xy_1_0' is not a polymer stress component"]),
+    ("w", ["'w' is the z velocity and this run is 2D", "--field v"]),
+    ("vorticity", ["'vorticity' is not a field", "--field speed"]),
+])
+def test_plot_refuses_a_field_the_run_does_not_have(tmp_path, field, fragments):
+    # a clear one-paragraph refusal naming the option, the value, the fields and modes there are and the fix;
+    # exit code 2 and nothing written
+    run_dir = _two_mode_run(tmp_path / "run")
+    result = invoke("plot", run_dir, "--field", field)
+    assert_user_error(result, "--field: ", *fragments,
+                      "this run's fields are u, v, speed, pressure, density and the polymer stress "
+                      "tau_<xx|yy|xy|zz>[_<mode>] for modes 0 to 1")
+    assert "\n" not in result.stderr.strip()
+    assert not (run_dir / "plots").exists()
+    # the same from the case when the run has no snapshot
+    if field == "tau_xx_2":
+        bare = _two_mode_run(tmp_path / "bare", snapshot=False)
+        assert_user_error(invoke("plot", bare, "--field", field), "asks for polymer mode 2", "0 to 1")
+        assert invoke("plot", bare, "--field", "tau_xx_1").exit_code == 0
+
+
+def test_plot_colours_by_any_mode_s_stress_and_refuses_it_on_a_newtonian_run(tmp_path):
+    import h5py
+    import numpy as np
+
+    from csph.io.pictures import field_values
+    from csph.io.snapshots import read_snapshot
+
+    run_dir = _two_mode_run(tmp_path / "run")
+    result = invoke("plot", run_dir, "--field", "tau_xy_1")
+    assert result.exit_code == 0, result.output
+    assert sorted(p.name for p in (run_dir / "plots").iterdir()) == ["diagnostics.png", "snapshot_000000.png"]
+    snap = read_snapshot(run_dir / "snapshots" / "snapshot_000000.h5")
+    assert np.array_equal(field_values(snap, "tau_xy_1"), snap["polymer_stress"][:, 1, 2])  # 2D: xx, yy, xy, zz
+    assert np.array_equal(field_values(snap, "tau_zz"), snap["polymer_stress"][:, 0, 3])
+    with h5py.File(run_dir / "snapshots" / "snapshot_000000.h5", "a") as f:
+        del f["particles/polymer_stress"]
+    assert_user_error(invoke("plot", run_dir, "--field", "tau_xy"),
+                      "--field: 'tau_xy' is a polymer stress and this run's fluid is Newtonian",
+                      "this run's fields are u, v, speed, pressure, density;", "--field speed")
+
+
 def test_measure_prints_the_fill_measures_of_each_snapshot(tmp_path):
     # a 2D jet from a slot into an open box: the measures at each snapshot are diagnostics.csv's row there
     import numpy as np

@@ -150,11 +150,18 @@ def test_every_and_fields_choose_what_is_written(run_dir, tmp_path):
 
 @pytest.mark.parametrize("args,message", [
     (["--format", "xdmf"], "--format: expected one of vtp, vtu, vtkhdf"),
-    (["--fields", "velocity,temperature"], "--fields: temperature is not a snapshot field"),
+    (["--fields", "velocity,temperature"], "--fields: temperature is not a snapshot field; the fields are id, "
+                                           "velocity, density, pressure, mass, polymer_stress"),
+    (["--fields", "tau_xy"], "e.g. --fields velocity,pressure"),
+    # a field this (Newtonian) run's snapshots do not hold is refused, not left out of the export unsaid
+    (["--fields", "velocity,polymer_stress"], "--fields: polymer_stress is not in this run's snapshots (the fluid "
+                                              "is Newtonian: there is no polymer stress); they hold id, velocity, "
+                                              "density, pressure, mass; leave it out of --fields"),
 ])
-def test_bad_options_are_refused_with_the_choices(run_dir, args, message):
-    r = runner.invoke(app, ["export-vtk", str(run_dir)] + args)
-    assert r.exit_code == 2 and message in r.output and "Traceback" not in r.output
+def test_bad_options_are_refused_with_the_choices(run_dir, args, message, tmp_path):
+    r = runner.invoke(app, ["export-vtk", str(run_dir), "-o", str(tmp_path / "vtk")] + args)
+    assert r.exit_code == 2 and message in r.stderr and "Traceback" not in r.output
+    assert "\n" not in r.stderr.strip() and not (tmp_path / "vtk").exists()
 
 
 def test_a_folder_that_is_not_a_run_is_refused(tmp_path):

@@ -415,6 +415,39 @@ def test_each_jet_owns_the_fluid_nearest_its_axis():
     assert row["inlet0_excursion"] < 1e-9 and row["inlet1_excursion"] < 1e-9
 
 
+def test_each_jet_s_length_and_front_are_its_own():
+    """Two jets 1 cm apart (closer than the four radii the length looks across), one fallen 6 mm, the other
+    30 mm: each inlet's jet length and front are its own jet's, the fluid split by the nearest axis
+    (csph.analysis.fill.nearest_inlet), not the farthest of all the fluid."""
+    from types import SimpleNamespace
+
+    from csph.analysis.fill import FillMeasures, nearest_inlet
+
+    data = slot_case()
+    data["inlets"] = [dict(data["inlets"][0], centre=[0.015, 0.05]), dict(data["inlets"][0], centre=[0.025, 0.05])]
+    case = loaded(data).case
+    fill = FillMeasures(case, build_scene(case))
+    falls = (0.006, 0.030)
+    columns = [np.array([[a + da, z] for z in np.arange(0.0495, 0.05 - fall - 1e-9, -0.0005) for da in (-0.0005, 0.0005)])
+               for a, fall in zip((0.015, 0.025), falls)]
+    x = np.concatenate(columns)
+    n = len(x)
+    owner = nearest_inlet(x, fill.geometries)
+    assert (owner == np.repeat([0, 1], [len(c) for c in columns])).all()
+    state = SimpleNamespace(n_owned=n, position=x, kind=np.zeros(n, np.int8), mass=np.full(n, 1e-3),
+                            velocity=np.tile([0.0, -1.0], (n, 1)), id=np.arange(n)[::-1])
+    row = fill.measure(state, 0)
+    for k, fall in enumerate(falls):
+        assert row[f"inlet{k}_jet_length"] == pytest.approx(fall, rel=1e-9), (k, row)
+        assert row[f"inlet{k}_front"] == pytest.approx(math.hypot(fall, 0.0005), rel=1e-9), (k, row)
+    # one inlet: all the fluid is its jet's
+    one = loaded(slot_case(centre=[0.015, 0.05])).case
+    assert nearest_inlet(x, FillMeasures(one, build_scene(one)).geometries) is None
+    row = FillMeasures(one, build_scene(one)).measure(state, 0)
+    assert row["inlet0_jet_length"] == pytest.approx(0.030, rel=1e-9)
+    assert row["inlet0_front"] == pytest.approx(math.hypot(0.030, 0.0105), rel=1e-9)
+
+
 def test_lateral_kicks_are_uniform_in_the_exit_disc_and_reproducible():
     from csph.case.schema import InletPerturbation
     from csph.engine.inflow import lateral_kick

@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import csv
+import json
 from pathlib import Path
 
 import pytest
@@ -34,6 +35,30 @@ def test_a_taylor_green_study_measures_error_falling_with_resolution_and_resumes
     assert again.exit_code == 0 and again.output.count("done before, kept") == 2
 
 
+def test_a_study_s_error_label_states_the_span_measured(tmp_path):
+    # Taylor-Green's decay rate is measured to t = 0.5 s or to the end time when that is sooner: the label says which
+    out = tmp_path / "study"
+    r = runner.invoke(app, ["study", str(CASES / "taylor_green.yaml"), "--vary", "particles.spacing=0.1",
+                            "--set", "time.end=0.05", "-o", str(out)])
+    assert r.exit_code == 0, r.output
+    (result,) = [json.loads(p.read_text()) for p in (out / "variants").glob("*/result.json")]
+    assert result["status"] == "finished"
+    label = "|decay rate - exact| / exact of the Taylor-Green vortex over t = 0 to 0.05 s"
+    assert result["measure"] == label and label in (out / "study.md").read_text().splitlines()
+
+
+def test_the_short_references_label_what_they_measured():
+    # the measures taken at set times take those before the end time, and their labels name them
+    from csph.analysis.study_references import REFERENCES
+    from csph.case.loader import load_case
+    from csph.engine.simulation import Simulation
+
+    case = load_case(CASES / "spin_down.yaml", ("particles.spacing=0.1", "time.end=0.25")).case
+    assert REFERENCES["spin_down"](Simulation(case))[1].endswith("(Omega R) over t = 0.1 to 0.2 s")
+    case = load_case(CASES / "taylor_green.yaml", ("particles.spacing=0.1",)).case
+    assert REFERENCES["taylor_green"](Simulation(case))[1].endswith("Taylor-Green vortex over t = 0 to 0.5 s")
+
+
 def test_the_pareto_front_keeps_only_undominated_variants():
     rows = [{"status": "finished", "run_seconds": w, "error": e} for w, e in ((1, 0.1), (2, 0.05), (3, 0.08), (4, 0.01))]
     rows.append({"status": "blow-up"})
@@ -60,8 +85,9 @@ def test_the_spin_down_reference_of_a_study_is_the_validation_measure():
     from csph.engine.simulation import Simulation
 
     case = load_case(CASES / "spin_down.yaml", ("particles.spacing=0.1",)).case
-    error, _ = REFERENCES["spin_down"](Simulation(case))
+    error, label = REFERENCES["spin_down"](Simulation(case))
     assert 0.03 < error < 0.04, error
+    assert label == "largest |u_theta - Bessel series| / (Omega R) over t = 0.1 to 0.8 s"
 
 
 def test_the_cylinder_channel_reference_refuses_another_geometry():

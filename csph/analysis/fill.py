@@ -10,16 +10,18 @@
   STL moulds', or else the box walls' inner volume, or else the round containers', less the obstacles'
   volume, cylinders' and spheres' with the fluid outside; csph.scene.region, csph.scene.walls). Fluid outside it does not count: the jet above an open top, fluid
   that left through an opening or was lost behind a wall.
-- per inlet k, with s the distance from the exit along the inflow direction:
-  inlet{k}_jet_length, the largest s of its jet (the front's distance from the nozzle; after the first
-  impact it stays at the floor's distance); inlet{k}_excursion and inlet{k}_bend, the lateral offsets
+- per inlet k, with s the distance from the exit along the inflow direction, of the inlet's jet (all the
+  fluid with one inlet; with several, the fluid particles whose nearest inlet axis is this inlet's:
+  nearest_inlet):
+  inlet{k}_jet_length, the largest s of its jet within four radii of the axis (the front's distance
+  from the nozzle; after the first impact it stays at the floor's distance); inlet{k}_excursion and inlet{k}_bend, the lateral offsets
   from the inlet's axis of the centroid of the jet's last section still falling (the contact point,
   where it meets the floor, the pile or a pool) and the largest over its sections
   (csph.analysis.fill.jet_rope: sections of the jet in the order it left the nozzle, one inlet width
   of released layers each, from the exit until one falls slower than a tenth of the inlet speed or
   reaches a slab across the axis where the fluid spreads wide, the pile's top or a pool): 0 for a
   straight jet, about the coil radius for a coiling one;
-  inlet{k}_front, the farthest fluid particle from the exit.
+  inlet{k}_front, the distance of the jet's farthest particle from the exit's centre.
 """
 
 from __future__ import annotations
@@ -164,6 +166,21 @@ def contact_after_landing(jet_length, excursion, time):
     return float(time[landed]), excursion[landed:]
 
 
+def nearest_inlet(points: np.ndarray, geometries) -> np.ndarray | None:
+    """The index of the inlet whose axis is nearest to each point (the jet each fluid particle belongs to,
+    for every per-inlet measure: jet length, excursion, bend and front), by the distance from the axis
+    line through the exit's centre along the inflow direction; None with fewer than two inlets (all the
+    fluid is the one jet's)."""
+    if len(geometries) < 2:
+        return None
+    lateral = []
+    for g in geometries:
+        rel = points - g.centre
+        along = rel @ g.normal
+        lateral.append(np.sqrt(np.maximum((rel * rel).sum(axis=1) - along * along, 0.0)))
+    return np.argmin(np.stack(lateral), axis=0)
+
+
 class FillMeasures:
     """The fill measures of a run: what is fixed per run (the cavity, the inlets' sections) is found once."""
 
@@ -209,24 +226,18 @@ class FillMeasures:
             return row
         uf = state.velocity[:n][fluid]
         idf = state.id[:n][fluid]
-        # each fluid particle belongs to the jet whose axis is nearest (two jets side by side)
-        owner = None
-        if len(self.geometries) > 1 and len(xf):
-            lateral = []
-            for g in self.geometries:
-                rel = xf - g.centre
-                along = rel @ g.normal
-                lateral.append(np.sqrt(np.maximum((rel * rel).sum(axis=1) - along * along, 0.0)))
-            owner = np.argmin(np.stack(lateral), axis=0)
+        owner = nearest_inlet(xf, self.geometries)
         for k, (g, inlet) in enumerate(zip(self.geometries, self.case.inlets)):
             length = excursion = bend = front = 0.0
-            if len(xf):
-                s = g.signed_distance(xf)
-                near = g.in_footprint(xf, 4.0 * g.half_widths[0]) & (s > 0)
+            # this inlet's jet: the fluid whose nearest inlet axis is this one's (all of it with one inlet)
+            mine = owner == k if owner is not None else slice(None)
+            xm = xf[mine]
+            if len(xm):
+                s = g.signed_distance(xm)
+                near = g.in_footprint(xm, 4.0 * g.half_widths[0]) & (s > 0)
                 length = float(s[near].max()) if near.any() else 0.0
-                front = float(np.sqrt(((xf - g.centre) ** 2).sum(axis=1)).max())
-                mine = owner == k if owner is not None else np.ones(len(xf), dtype=bool)
-                excursion, bend = jet_rope(xf[mine], uf[mine], idf[mine], s[mine], g, 2.0 * g.half_widths[0],
+                front = float(np.sqrt(((xm - g.centre) ** 2).sum(axis=1)).max())
+                excursion, bend = jet_rope(xm, uf[mine], idf[mine], s, g, 2.0 * g.half_widths[0],
                                            self.sections[k], self.speeds[k], layer=len(g.offsets),
                                            trace=traces.get(k) if traces is not None else None)
             row[f"inlet{k}_jet_length"] = length

@@ -30,16 +30,30 @@ def _channel(sim):
     return height, c.fluid.kinematic_viscosity, c.body_force[0]
 
 
+def _times(times) -> str:
+    """The times a measure was taken at, as its label states them: "t = 0.1, 0.2 s"."""
+    shown = list(dict.fromkeys(f"{t:.4g}" for t in times))  # a run stopped short reaches one time only once
+    return "t = " + ", ".join(shown) + " s"
+
+
+def _span(times) -> str:
+    """The span a measure was taken over, as its label states it: "t = 0 to 0.5 s" (one time: "t = 0.5 s")."""
+    first, last = f"{times[0]:.4g}", f"{times[-1]:.4g}"
+    return f"t = {first} s" if first == last else f"t = {first} to {last} s"
+
+
 def poiseuille_newtonian(sim):
     L, nu, F = _channel(sim)
     umax = F * L**2 / (8 * nu)
     worst = 0.0
+    measured = []  # the times reached (time.max_steps may stop the run short of one)
     for t in [t for t in (0.0225, 0.1125, 1.0) if t <= sim.case.time.end] or [sim.case.time.end]:
         sim.advance_to(t)
+        measured.append(sim.time)
         fluid = sim.state.kind[: sim.state.n_owned] == FLUID
         y, u = sim.state.position[fluid, 1], sim.state.velocity[fluid, 0]
         worst = max(worst, float(np.abs(u - poiseuille_startup(y, t, L, nu, F)).max() / umax))
-    return worst, "largest |u - u_exact| / u_max of start-up Poiseuille flow at t = 0.0225, 0.1125, 1 s"
+    return worst, f"largest |u - u_exact| / u_max of start-up Poiseuille flow at {_times(measured)}"
 
 
 def poiseuille_oldroyd_b(sim):
@@ -59,6 +73,8 @@ def poiseuille_oldroyd_b(sim):
 
 
 def taylor_green(sim):
+    """The decay rate of the kinetic energy over t = 0 to 0.5 s, or to the end time when that is sooner;
+    the label states the span measured."""
     end = min(0.5, sim.case.time.end)
     times, energy = [], []
     for t in np.linspace(0.0, end, 6):
@@ -69,7 +85,7 @@ def taylor_green(sim):
     rate = -np.polyfit(times, np.log(energy), 1)[0] / 2  # the energy decays at twice the velocity's rate
     length = sim.case.domain.max[0] - sim.case.domain.min[0]
     exact = taylor_green_decay_rate(sim.case.fluid.kinematic_viscosity, length)
-    return abs(rate - exact) / exact, "|decay rate - exact| / exact of the Taylor-Green vortex over t = 0 to 0.5 s"
+    return abs(rate - exact) / exact, f"|decay rate - exact| / exact of the Taylor-Green vortex over {_span(times)}"
 
 
 def drop_axis_errors(sim) -> np.ndarray:
@@ -95,32 +111,43 @@ def dam_break(sim):
     data = surge_front_data()["MM_a2.25in"]
     scale = np.sqrt(2 * abs(sim.case.body_force[-1]) / a)
     worst = 0.0
-    for T, Z in data[data[:, 0] < 3]:
+    points = data[data[:, 0] < 3]
+    measured = []  # the dimensionless times T reached
+    for T, Z in points:
         if T / scale > sim.case.time.end:
             break
         sim.advance_to(T / scale)
+        measured.append(sim.time * scale)
         front = surge_front(sim.state.position, sim.state.kind, sim.case.particles.spacing) / a
         worst = max(worst, abs(front - Z) / Z)
-    return worst, "largest |front - Martin & Moyce| / Martin & Moyce (a = 2.25 in) for T < 3"
+    if len(measured) == len(points) and np.isclose(measured[-1], points[-1, 0]):
+        span = "for T < 3"
+    elif measured:
+        span = f"for T <= {measured[-1]:.3g} (the points the run reached of those for T < 3)"
+    else:
+        span = "at no point: the run ends before the first one"
+    return worst, f"largest |front - Martin & Moyce| / Martin & Moyce (a = 2.25 in) {span}"
 
 
 def spin_down(sim):
     """The azimuthal velocity of fluid spun down by a resting circular wall, against the Bessel series,
-    over t = 0.1 to 0.8 s (the same measure as tests/test_validation.py)."""
+    at t = 0.1, 0.2, 0.4 and 0.8 s, those up to the end time (the same measure as tests/test_validation.py)."""
     wall = next(w for w in sim.case.walls if w.type == "cylinder")
     radius, centre = wall.radius, np.asarray(wall.centre, dtype=float)
     omega = sim.case.fluid_blocks[0].velocity.angular_velocity
     nu = sim.case.fluid.kinematic_viscosity
     worst = 0.0
+    measured = []
     for t in [t for t in (0.1, 0.2, 0.4, 0.8) if t <= sim.case.time.end] or [sim.case.time.end]:
         sim.advance_to(t)
+        measured.append(sim.time)
         fluid = sim.state.kind[: sim.state.n_owned] == FLUID
         x = sim.state.position[fluid] - centre
         u = sim.state.velocity[fluid]
         r = np.sqrt((x**2).sum(axis=1))
         u_theta = (x[:, 0] * u[:, 1] - x[:, 1] * u[:, 0]) / np.maximum(r, 1e-12)
         worst = max(worst, float(np.abs(u_theta - spin_down_velocity(r, t, omega, radius, nu)).max()))
-    return worst / (omega * radius), "largest |u_theta - Bessel series| / (Omega R) over t = 0.1 to 0.8 s"
+    return worst / (omega * radius), f"largest |u_theta - Bessel series| / (Omega R) over {_span(measured)}"
 
 
 def _mean_velocity(sim, area: float) -> float:

@@ -32,24 +32,77 @@ def _pyplot():
     return plt
 
 
-def field_values(snapshot: dict, field: str) -> np.ndarray:
-    """A per-particle scalar of a snapshot by name (FIELDS, or tau_<component>_<mode> for polymer stress)."""
-    vel = snapshot["velocity"]
+STRESS_COMPONENTS = {2: ("xx", "yy", "xy", "zz"), 3: ("xx", "yy", "zz", "xy", "xz", "yz")}  # snapshot storage order
+
+
+class FieldError(ValueError):
+    """A --field that this run does not have; its message names the value, what exists and the fix."""
+
+
+def field_names(dim: int, modes: int) -> str:
+    """The fields a run of `dim` dimensions with `modes` polymer modes can be coloured by, in words."""
+    text = ", ".join(f for f in FIELDS if f != "w" or dim == 3)
+    if modes:
+        which = "mode 0, the only one" if modes == 1 else f"modes 0 to {modes - 1}"
+        text += (f" and the polymer stress tau_<{'|'.join(STRESS_COMPONENTS[dim])}>[_<mode>] for {which} "
+                 f"(without _<mode>, mode 0)")
+    return text
+
+
+def parse_field(field: str, dim: int, modes: int) -> tuple:
+    """The field as ("velocity", axis), ("speed",), ("pressure",), ("density",) or ("tau", component, mode)
+    for a run of `dim` dimensions and `modes` polymer modes (0 for a Newtonian run); FieldError, naming the
+    fields the run has, when it has no such field."""
+    known = f"this run's fields are {field_names(dim, modes)}"
     if field in ("u", "v", "w"):
         axis = "uvw".index(field)
-        if axis >= vel.shape[1]:
-            raise ValueError(f"field {field!r} needs a {axis + 1}D run; this one is {vel.shape[1]}D")
-        return vel[:, axis]
-    if field == "speed":
+        if axis >= dim:
+            raise FieldError(f"{field!r} is the z velocity and this run is {dim}D; {known}; give e.g. --field v")
+        return ("velocity", axis)
+    if field in ("speed", "pressure", "density"):
+        return (field,)
+    if not field.startswith("tau_"):
+        raise FieldError(f"{field!r} is not a field; {known}; give one of them, e.g. --field speed")
+    if not modes:
+        raise FieldError(f"{field!r} is a polymer stress and this run's fluid is Newtonian (its snapshots hold no "
+                         f"polymer stress); {known}; give one of them, e.g. --field speed")
+    parts = field.split("_")
+    comps = STRESS_COMPONENTS[dim]
+    if len(parts) > 3 or parts[1] not in comps:
+        raise FieldError(f"{field!r} is not a polymer stress component of this {dim}D run; {known}; give e.g. "
+                         f"--field tau_xy")
+    if len(parts) == 2:
+        return ("tau", comps.index(parts[1]), 0)
+    example = f"--field tau_{parts[1]}_{modes - 1}" if modes > 1 else f"--field tau_{parts[1]}"
+    if not parts[2].isdigit():
+        raise FieldError(f"{field!r} asks for polymer mode {parts[2]!r}, which is not a mode number; {known}; "
+                         f"give e.g. {example}")
+    if int(parts[2]) >= modes:
+        have = "one mode, mode 0" if modes == 1 else f"{modes} modes, numbered from 0 (0 to {modes - 1})"
+        raise FieldError(f"{field!r} asks for polymer mode {int(parts[2])} and this run's fluid has {have}; "
+                         f"{known}; give e.g. {example}")
+    return ("tau", comps.index(parts[1]), int(parts[2]))
+
+
+def snapshot_layout(snapshot: dict) -> tuple[int, int]:
+    """(dimension, polymer modes) of a snapshot; 0 modes when it holds no polymer stress."""
+    dim = snapshot["velocity"].shape[1]
+    stress = snapshot.get("polymer_stress")
+    return dim, (stress.shape[1] if stress is not None else 0)
+
+
+def field_values(snapshot: dict, field: str) -> np.ndarray:
+    """A per-particle scalar of a snapshot by name (FIELDS, or tau_<component>[_<mode>] for polymer stress);
+    FieldError when the snapshot has no such field."""
+    vel = snapshot["velocity"]
+    spec = parse_field(field, *snapshot_layout(snapshot))
+    if spec[0] == "velocity":
+        return vel[:, spec[1]]
+    if spec[0] == "speed":
         return np.sqrt((vel**2).sum(axis=1))
-    if field in ("pressure", "density"):
-        return snapshot[field]
-    if field.startswith("tau_") and "polymer_stress" in snapshot:
-        parts = field.split("_")
-        names = ["xx", "yy", "zz", "xy", "xz", "yz"] if vel.shape[1] == 3 else ["xx", "yy", "xy", "zz"]
-        mode = int(parts[2]) if len(parts) > 2 else 0
-        return snapshot["polymer_stress"][:, mode, names.index(parts[1])]
-    raise ValueError(f"unknown field {field!r}; expected one of {', '.join(FIELDS)} or tau_<xx|yy|xy|...>[_mode]")
+    if spec[0] == "tau":
+        return snapshot["polymer_stress"][:, spec[2], spec[1]]
+    return snapshot[spec[0]]
 
 
 def particle_pictures(snapshot: dict, field: str, stem: Path, title: str, spacing: float,

@@ -251,10 +251,7 @@ def export_vtk(source: Path, output: Path | None = None, every: int = 1, fields=
     if run_dir.name == "snapshots":
         run_dir = run_dir.parent
     if fields:
-        unknown = [f for f in fields if f not in EXPORTABLE]
-        if unknown:
-            raise CsphError(f"--fields: {', '.join(unknown)} is not a snapshot field; choose among "
-                            f"{', '.join(EXPORTABLE)} (the position is always exported as the points)")
+        _check_fields(fields, files[0])
     fields = list(fields) if fields else list(EXPORTABLE)
     float_type = np.float64 if float64 else np.float32
     out = Path(output) if output is not None else run_dir / "vtk"
@@ -275,6 +272,29 @@ def export_vtk(source: Path, output: Path | None = None, every: int = 1, fields=
     except OSError as e:
         raise CsphError(f"export-vtk: writing into {target} failed ({e}); check the free space and "
                         f"permissions there") from None
+
+
+def _check_fields(fields, first: Path) -> None:
+    """Refuse a --fields name that is no snapshot field, or one that this run's snapshots (the first of
+    them) do not hold, naming what there is."""
+    unknown = [f for f in fields if f not in EXPORTABLE]
+    if unknown:
+        verb = "is not a snapshot field" if len(unknown) == 1 else "are not snapshot fields"
+        raise CsphError(f"--fields: {', '.join(unknown)} {verb}; the fields are {', '.join(EXPORTABLE)} (the "
+                        f"position is always exported as the points; polymer_stress holds every polymer mode's "
+                        f"stress, written as polymer_stress_mode0, polymer_stress_mode1, ... with several "
+                        f"modes); give some of them comma-separated, e.g. --fields velocity,pressure")
+    try:
+        with h5py.File(first, "r") as f:
+            held = [n for n in EXPORTABLE if n in f["particles"]]
+    except (OSError, KeyError):
+        return  # an unreadable snapshot is reported when it is read
+    missing = [f for f in fields if f not in held]
+    if missing:
+        why = " (the fluid is Newtonian: there is no polymer stress)" if "polymer_stress" in missing else ""
+        verb = "is" if len(missing) == 1 else "are"
+        raise CsphError(f"--fields: {', '.join(missing)} {verb} not in this run's snapshots{why}; they hold "
+                        f"{', '.join(held)}; leave {'it' if len(missing) == 1 else 'them'} out of --fields")
 
 
 def _read(path: Path) -> dict:
