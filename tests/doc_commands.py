@@ -25,6 +25,9 @@ checked:
 Other commands (pip, srun, sbatch, a cluster script's shell) are checked only for shell syntax. So is every
 command of a block whose fence follows the line `<!-- doc-commands: not checked (why) -->`.
 
+csph_call reads the words of a csph command as its typer app does (tests/test_doc_commands_run.py, which runs the
+commands, reads them with it too).
+
 Placeholders are tolerated: a word in capitals (CASE, RUN, N), `...`, `<...>`, a bracketed optional part
 `[--flag VALUE]` (its options are checked; `[...]` and `a | b` alternatives inside brackets are allowed).
 An override or a vary that holds a placeholder is not loaded.
@@ -253,6 +256,83 @@ def _takes_value(param) -> bool:
     return param is not None and not param.is_flag and not param.count
 
 
+@dataclass
+class Option:
+    flag: str  # as given (`--set`, `-o`)
+    name: str  # the click parameter's name (`set_`, `output`)
+    value: Token | None  # None for a flag, or an option whose value is missing
+    optional: bool
+
+
+@dataclass
+class CsphCall:
+    """The words of a `csph ...` command, read as its typer app reads them."""
+
+    global_options: list[str] = field(default_factory=list)
+    name: str | None = None  # the subcommand; None when there is none or it is a placeholder (COMMAND)
+    positional: list[Token] = field(default_factory=list)
+    options: list[Option] = field(default_factory=list)
+    unknown: list[str] = field(default_factory=list)  # options the subcommand does not have
+    missing_value: bool = False  # an option that takes a value is the last word
+
+    def values(self, name: str) -> list[Token]:
+        return [o.value for o in self.options if o.name == name and o.value is not None]
+
+    def case(self) -> str | None:
+        """The case file the command names (its CASE argument, or bench's --case)."""
+        commands, _ = cli()
+        params = commands[self.name][""].params if self.name in commands else []
+        case_param = next((p for p in params if p.name == "case"), None)
+        if case_param is not None and case_param.param_type_name == "argument":
+            return self.positional[0].text if self.positional else None
+        if case_param is not None and self.values("case"):
+            return self.values("case")[0].text
+        return None
+
+    def required_arguments(self) -> int:
+        commands, _ = cli()
+        params = commands[self.name][""].params if self.name in commands else []
+        return sum(1 for p in params if p.param_type_name == "argument" and p.required)
+
+
+def csph_call(tokens: list[Token]) -> CsphCall:
+    """Read the words after `csph`: options before the subcommand, the subcommand, its arguments and options."""
+    commands, _ = cli()
+    call = CsphCall()
+    k = 0
+    while k < len(tokens) and tokens[k].text.startswith("-"):
+        call.global_options.append(tokens[k].text)
+        k += 1
+    if k == len(tokens) or is_placeholder(tokens[k].text) or tokens[k].text not in commands:
+        call.name = None if k == len(tokens) or is_placeholder(tokens[k].text) else tokens[k].text
+        return call
+    call.name = tokens[k].text
+    options = commands[call.name]
+    rest = tokens[k + 1:]
+    j = 0
+    while j < len(rest):
+        t = rest[j]
+        j += 1
+        if not t.text.startswith("-") or t.text == "-" or re.match(r"^-\d", t.text):
+            call.positional.append(t)
+            continue
+        flag, eq, value = t.text.partition("=") if t.text.startswith("--") else (t.text, "", "")
+        if flag not in options:
+            call.unknown.append(flag)
+            continue
+        param = options[flag]
+        given: Token | None = None
+        if _takes_value(param):
+            if eq:
+                given = Token(value, t.optional)
+            elif j < len(rest):
+                given, j = Token(rest[j].text, t.optional), j + 1
+            else:
+                call.missing_value = True
+        call.options.append(Option(flag, param.name if param is not None else "help", given, t.optional))
+    return call
+
+
 @functools.cache
 def script_options(script: str) -> frozenset[str]:
     """The option strings of a script's add_argument calls; of a script without argparse, the strings in it
@@ -443,46 +523,21 @@ class Checker:
     def _csph(self, tokens: list[Token]) -> None:
         self.counts["csph"] += 1
         commands, global_options = cli()
-        k = 0
-        while k < len(tokens) and tokens[k].text.startswith("-"):
-            if tokens[k].text not in global_options:
-                self.problems.append(f"csph has no option {tokens[k].text} before the subcommand "
+        call = csph_call(tokens)
+        for flag in call.global_options:
+            if flag not in global_options:
+                self.problems.append(f"csph has no option {flag} before the subcommand "
                                      f"(it has {', '.join(sorted(global_options))})")
-            k += 1
-        if k == len(tokens) or is_placeholder(tokens[k].text):
+        if call.name is None:
             return
-        name = tokens[k].text
-        if name not in commands:
-            self.problems.append(f"csph has no subcommand {name!r} (it has {', '.join(sorted(commands))})")
+        if call.name not in commands:
+            self.problems.append(f"csph has no subcommand {call.name!r} (it has {', '.join(sorted(commands))})")
             return
-        options = commands[name]
-        positional: list[Token] = []
-        values: dict[str, list[Token]] = {}
-        rest = tokens[k + 1:]
-        j = 0
-        while j < len(rest):
-            t = rest[j]
-            j += 1
-            if not t.text.startswith("-") or t.text == "-" or re.match(r"^-\d", t.text):
-                positional.append(t)
-                continue
-            flag, eq, value = t.text.partition("=") if t.text.startswith("--") else (t.text, "", "")
-            if flag not in options:
-                self.problems.append(f"csph {name} has no option {flag} (it has "
-                                     f"{', '.join(sorted(o for o in options if o))})")
-                continue
-            param = options[flag]
-            if _takes_value(param):
-                if not eq and j < len(rest):
-                    value, j = rest[j].text, j + 1
-                values.setdefault(param.name, []).append(Token(value, t.optional))
-        case_param = next((p for p in options[""].params if p.name == "case"), None)
-        case = None
-        if case_param is not None and case_param.param_type_name == "argument":
-            case = positional[0].text if positional else None
-        elif case_param is not None and values.get("case"):
-            case = values["case"][0].text
-        sets, varies = values.get("set_", []), values.get("vary", [])
+        for flag in call.unknown:
+            self.problems.append(f"csph {call.name} has no option {flag} (it has "
+                                 f"{', '.join(sorted(o for o in commands[call.name] if o))})")
+        case = call.case()
+        sets, varies = call.values("set_"), call.values("vary")
         if case and CASE_PATH.fullmatch(case) and (ROOT / case).is_file():
             self._overrides(case, sets, varies)
         else:  # a restart, or a case that is a placeholder or not the repository's
