@@ -46,7 +46,8 @@ from csph.analysis.sampling import shepard_sample
 from csph.case.loader import load_case
 from csph.engine.options import shifting_detects_surfaces
 from csph.engine.simulation import Simulation
-from csph.io.checkpoint import read_checkpoint, restore_simulation, write_checkpoint
+from csph.engine.restore import restore_simulation
+from csph.io.checkpoint import read_checkpoint, write_checkpoint
 
 LC, H, RC = 0.12, 0.08, 0.02
 XC, YC = LC / 2, H / 2

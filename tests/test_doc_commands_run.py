@@ -28,8 +28,7 @@ anywhere. A placeholder stands for something that exists (STAND_IN_CASE, STAND_I
 folder the doc's last `csph run` wrote); an override or option whose value is left to the reader
 (`--set time.end=VALUE`, `--case ...`) and the optional parts in brackets are left out. The same command, after
 these changes, runs once. A failure names the doc, the line and the command, and how it was run.
-EXPECTED_EXIT lists the commands the docs show failing; KNOWN_FAILURES the documented commands that fail when
-run (strict xfails).
+EXPECTED_EXIT lists the commands the docs show failing.
 """
 
 from __future__ import annotations
@@ -94,20 +93,14 @@ EXPECTED_EXIT = {
     "csph validate mould.yaml --set inlets.0.centre=[0.02, 0.02]": 2,  # the tutorial's example of a mistake
 }
 
-# Documented commands that fail when run, by a pattern of their text (each an xfail, strict: a fix shows up)
-KNOWN_FAILURES = {
-    r"^csph run RUN/case\.yaml -o RUN --overwrite$":
-        "--overwrite refuses a case file inside the folder it would empty (commit 8b194a6), yet docs/restart.md and "
-        "csph restart's own message (csph/engine/restore.py) advise this command to start a run again",
-    r"^python studies/cylinder_channel_profiles\.py":
-        "the script imports restore_simulation from csph.io.checkpoint; it lives in csph.engine.restore",
-}
-
 # Commands that do not run here, by a pattern of their text (each must match a documented command).
 NOT_RUN = {
     r"^pip install\b": "installs packages (network, changes the environment); CI's fresh virtual environment is "
                        "this step",
     r"^sudo apt-get\b": "installs system packages as root",
+    r"^python -c .*from tests\.test_validation import": "calls a helper of tests/test_validation.py at a finer "
+                                                         "resolution than CI's; the pytest selection shown with it runs "
+                                                         "the same helper",
     r"^python3? -m venv\b": "makes a virtual environment; the tests run in one",
     r"^(source|\.) \S*activate$": "activates a virtual environment; the tests run in one",
     r"^export NUMBA_NUM_THREADS=\$SLURM_CPUS_PER_TASK$": "sets a batch job's variable",
@@ -521,13 +514,6 @@ class Planner:
         return text
 
 
-def _known_failure(step: Step) -> str | None:
-    for pattern, reason in KNOWN_FAILURES.items():
-        if any(re.search(pattern, text) for _, text in step.sources):
-            return reason
-    return None
-
-
 @cache
 def plan() -> Plan:
     planner = Planner()
@@ -548,8 +534,7 @@ def plan() -> Plan:
     # who writes each folder a step reads: the nearest writer before the reading command in its doc, else the
     # first in its doc, else the first anywhere
     producers: dict = {}
-    writers = [(s, c) for s in steps for c, _ in (s.sources or [(None, None)]) for w in s.writes
-               if not _known_failure(s)]
+    writers = [(s, c) for s in steps for c, _ in (s.sources or [(None, None)]) for w in s.writes]
     for reader, folder, command in planner.requests:
         candidates = [(s, c) for s, c in writers if folder in s.writes and s is not reader]
         same_doc = [(s, c) for s, c in candidates if c is not None and c.source == command.source]
@@ -803,8 +788,6 @@ def _params():
         # the pytest selections share one collection of the tests
         marks = [pytest.mark.xdist_group("doc-commands-pytest" if step.kind == "pytest" else
                                          f"doc-commands-{step.chain}")]
-        if _known_failure(step):
-            marks.append(pytest.mark.xfail(reason=_known_failure(step), strict=True))
         if step.kind == "mpiexec":
             marks.append(pytest.mark.mpi)
         params.append(pytest.param(step.index, id=name, marks=marks))

@@ -303,7 +303,7 @@ def test_a_run_whose_only_checkpoint_is_unfinished_is_refused_saying_so(run_with
     r = runner.invoke(app, ["restart", str(run)])
     clean_failure(r, f"restart: {run} has no checkpoint to continue from: {checkpoints[-1].name}.tmp is an "
                      f"unfinished checkpoint write (a process killed while writing; safe to delete)",
-                  f"start the run again with csph run {run / 'case.yaml'} -o {run} --overwrite")
+                  f"start the run again with csph run {run / 'case.yaml'} --output <a new folder>")
     info = runner.invoke(app, ["info", str(run)])
     assert "unfinished checkpoint write" in info.output
 

@@ -60,7 +60,7 @@ def latest_checkpoint(run_or_checkpoint: Path) -> Path:
     if not found and unfinished and (path / "case.yaml").is_file():
         raise OutputError(f"restart: {path} has no checkpoint to continue from: {unfinished[-1].name} is an "
                           f"unfinished checkpoint write (a process killed while writing; safe to delete); start the "
-                          f"run again with csph run {path / 'case.yaml'} -o {path} --overwrite (that case.yaml is "
+                          f"run again with csph run {path / 'case.yaml'} --output <a new folder> (that case.yaml is "
                           f"the case as it ran, overrides applied)")
     if not found or not (path / "case.yaml").is_file():
         raise OutputError(f"restart: {path} is not a run folder with checkpoints (no case.yaml or no "
