@@ -794,6 +794,9 @@ def _params():
     return params
 
 
+# about a minute on two cores with a warm kernel cache, more on a cold one: with the slow runs, so that CI stays
+# within its time (`pytest -m slow tests/test_doc_commands_run.py`)
+@pytest.mark.slow
 @pytest.mark.parametrize("index", _params())
 def test_the_documented_command_runs(index, tmp_path_factory, monkeypatch):
     step = plan().steps[index]
