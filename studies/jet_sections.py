@@ -25,10 +25,13 @@ from csph.scene.inlets import inlet_geometry
 from csph.sph.kinds import FLUID
 
 
-def puddle(case, snapshot: Path, inlet) -> tuple[float, float]:
-    """(fall height, 95th percentile of the distance from the axis over the fluid in the lowest 2 D), in m."""
+def puddle(case, snapshot: Path, inlet) -> tuple[float, float] | None:
+    """(fall height, 95th percentile of the distance from the axis over the fluid in the lowest 2 D), in m; None
+    where the snapshot holds no fluid yet."""
     snap = read_snapshot(snapshot)
     x = snap["position"][snap["kind"] == FLUID]
+    if len(x) == 0:
+        return None
     geometry = inlet_geometry(case, inlet)
     relative = x - geometry.centre
     along = relative @ geometry.normal
@@ -43,13 +46,21 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("--last", type=int, default=6, help="How many of the last snapshots (default 6).")
     parser.add_argument("--inlet", type=int, default=0, help="Which inlet's jet (default 0).")
     args = parser.parse_args(argv)
+    if not (args.run / "case.yaml").is_file():
+        parser.error(f"{args.run} is not a csph run folder (no case.yaml in it); give the folder `csph run` wrote")
     case = load_case(args.run / "case.yaml").case
+    if not 0 <= args.inlet < len(case.inlets):
+        parser.error(f"--inlet {args.inlet}: the run's case has {len(case.inlets)} inlet(s), numbered from 0")
     inlet = case.inlets[args.inlet]
     D, U = inlet.diameter, inlet.velocity
     _, rows = snapshot_fill_measures(args.run, with_traces=True)
     snapshots = sorted((args.run / "snapshots").glob("snapshot_*.h5"))
     for row, snapshot in list(zip(rows, snapshots))[-args.last:]:
-        height, radius = puddle(case, snapshot, inlet)
+        measured = puddle(case, snapshot, inlet)
+        if measured is None:
+            print(f"t = {row['time']:.4g} s: no fluid yet")
+            continue
+        height, radius = measured
         print(f"t = {row['time']:.4g} s: contact point {row[f'inlet{args.inlet}_excursion'] / D:.2f} D off the "
               f"axis; fall height {height / D:.2f} D; puddle radius (95 %) {radius / D:.2f} D")
         for s, offset, down, end in row["traces"][args.inlet]:

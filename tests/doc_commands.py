@@ -78,6 +78,7 @@ class Command:
     text: str  # the command as one line (continuations joined)
     where: str  # "block" or "inline"
     exempt: bool = False  # the block carries a doc-commands: not checked marker
+    shown: str = ""  # in a console block, the output the doc shows after the command (up to the next prompt)
 
     def __str__(self) -> str:
         return f"{self.source}:{self.line}: {self.text}"
@@ -147,7 +148,14 @@ def commands_in_text(text: str, source: str = "doc.md") -> list[Command]:
                     kept.append((no, t))
                 continued = (continued or t.strip().startswith("$ ")) and t.rstrip().endswith("\\")
             chosen = _logical_lines(kept)
-        elif tag in SHELL_TAGS:
+            prompts = sorted(no for no, _ in kept)  # the lines of the commands, continuations included
+            starts = [no for no, _ in chosen]
+            for k, (no, t) in enumerate(chosen):  # its output: the lines up to the next command's
+                end = starts[k + 1] if k + 1 < len(starts) else body[-1][0] + 1 if body else no
+                shown = "\n".join(b for n, b in body if no < n < end and n not in prompts).strip()
+                commands.append(Command(source, no, t, "block", exempt, shown))
+            continue
+        if tag in SHELL_TAGS:
             chosen = [(no, t) for no, t in _logical_lines(body) if t and not t.startswith("#")]
         elif tag == "":
             chosen = [(no, t) for no, t in _logical_lines(body) if _starts_a_command(t)]

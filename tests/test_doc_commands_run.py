@@ -2,8 +2,9 @@
 (tests/doc_commands.py collects them; tests/test_doc_commands.py checks them without running any).
 
 Each runs in a temporary work folder holding copies of cases/, studies/, benchmarks/ and
-docs/case-reference.md, the tutorial's mould.yaml and the slot.yaml of docs/stability.md, so that nothing is
-written into the repository:
+docs/case-reference.md, the tutorial's mould.yaml, the slot.yaml of docs/stability.md, and the cases the how-to
+guides describe without shipping them (the STL guide's open.yaml and inverted.yaml, the melt guide's melt.yaml), so
+that nothing is written into the repository:
 
 - `csph ...` in this process (typer's CliRunner, so that the compiled kernels load once). `run`, `study`,
   `preview` and `bench --case` get the case's coarse overrides (tests/coarse_cases.py: its spacing replaces the
@@ -14,8 +15,9 @@ written into the repository:
   subcommand without its arguments (`csph restart`) runs `csph restart --help`.
 - `mpiexec -n N csph ...` under mpiexec on at most MAX_RANKS ranks, a subprocess with a timeout; one run of
   each shape (subcommand and options).
-- `python studies/X.py ...`, `python benchmarks/X.py ...` in this process (runpy, as __main__, on the copy);
-  those too costly for CI run `--help` only and are listed in COSTLY with their cost. `python -m MODULE` in a
+- `python studies/X.py ...`, `python benchmarks/X.py ...` in this process (runpy, as __main__, on the copy),
+  a study at the coarse resolution and early end of SCRIPT_COARSE; those too costly even so run `--help` only and
+  are listed in COSTLY with their cost. `python -m MODULE` in a
   subprocess.
 - `pytest ...`: one collection of every test, then each documented command line parsed by pytest and applied
   to it (tests/doc_selections_plugin.py), so that a path, -k or -m that selects nothing fails.
@@ -28,7 +30,8 @@ anywhere. A placeholder stands for something that exists (STAND_IN_CASE, STAND_I
 folder the doc's last `csph run` wrote); an override or option whose value is left to the reader
 (`--set time.end=VALUE`, `--case ...`) and the optional parts in brackets are left out. The same command, after
 these changes, runs once. A failure names the doc, the line and the command, and how it was run.
-EXPECTED_EXIT lists the commands the docs show failing.
+EXPECTED_EXIT lists the commands the docs show failing; where a console block shows the refusal, the output must
+hold its message. A command that sets NUMBA_NUM_THREADS above 1 runs in a subprocess.
 """
 
 from __future__ import annotations
@@ -86,11 +89,25 @@ SCRIPT_ARGS = {"benchmarks/mid_fill_checkpoints.py": ["--set", "particles.spacin
                "benchmarks/stl_containment_bench.py": ["--facets", "1000", "--points", "20000", "--reference", "200",
                                                        "--steps", "1"]}
 
+# a study script's coarse resolution and early end, given after the doc's options (argparse takes the last), and
+# the options whose list of values keeps its first
+SCRIPT_COARSE = {"studies/hydrostatic_tank.py": ["--spacing", "0.04", "--end", "0.5", "--every", "0.25"],
+                 "studies/dam_break_front.py": ["--across", "20"]}
+FIRST_VALUE_ONLY = {"studies/dam_break_front.py": "--gate"}
+
 HELP_ARGS = {"benchmarks/side_by_side.py": ["--help", "--"]}  # its --help is read only with a `--`
 
-# documented commands that exit with another code than 0 on purpose, by their text
+# documented commands that exit with another code than 0 on purpose, by their text: the docs' examples of a
+# mistake and its message (where a console block shows the message, it must be in the output: _shown_message)
 EXPECTED_EXIT = {
-    "csph validate mould.yaml --set inlets.0.centre=[0.02, 0.02]": 2,  # the tutorial's example of a mistake
+    "csph validate mould.yaml --set inlets.0.centre=[0.02, 0.02]": 2,
+    "csph plot runs/xpp_melt --field tau_xx_2": 2,
+    "csph study cases/two_inlet.yaml --vary particles.spacing=1e-3,5e-4": 2,
+    "csph validate cases/stl_mould.yaml --set walls.0.scale=1": 2,
+    "csph validate open.yaml": 2,
+    "csph validate inverted.yaml": 2,
+    "csph validate cases/stl_mould.yaml --set particles.spacing=2e-3 --set inlets.0.centre=[0.045, 0.015, 0.04]": 2,
+    "csph validate melt.yaml --set fluid.modes.1.modulus=30": 2,
 }
 
 # Commands that do not run here, by a pattern of their text (each must match a documented command).
@@ -368,9 +385,19 @@ class Planner:
                 folder = RUN_FOR_SCRIPT.get(script) or self.last_run or "runs/RUN"
                 reads.append(folder)
                 out.append(folder)
+            elif re.fullmatch(r"runs/[\w.-]+", a):  # a run folder a documented `csph run` writes
+                # (a script that needs fluid in the snapshots reads its stand-in: STEPS steps of a fill hold none)
+                folder = RUN_FOR_SCRIPT.get(script, a)
+                reads.append(folder)
+                out.append(folder)
             else:
                 out.append(STAND_IN.get(a, a))
-        extra = SCRIPT_ARGS.get(script, [])
+        extra = list(SCRIPT_ARGS.get(script, []))
+        extra += SCRIPT_COARSE.get(script, [])
+        flag = FIRST_VALUE_ONLY.get(script)
+        given = [args[k + 1] for k, a in enumerate(args[:-1]) if a == flag]
+        if given:
+            extra += [flag, given[-1].split(",")[0]]
         writes = ()
         if script == "benchmarks/mid_fill_checkpoints.py":
             names = [out[i + 1] for i, a in enumerate(out) if a == "--case"] or ["two_inlet", "jet_coiling"]
@@ -596,6 +623,38 @@ def _slot_case() -> str:
     return yaml.safe_dump(data)
 
 
+def _mould_variant(path: Path, name: str, change) -> None:
+    """The STL mould's case as `name`.yaml in the work folder, its surface meshes/`name`.stl changed facet by
+    facet (the ASCII STL's `facet ... endfacet` blocks) by change(facets) -> facets."""
+    case = (ROOT / "cases" / "stl_mould.yaml").read_text(encoding="utf-8")
+    assert "meshes/step_mould.stl" in case, ("the open and inverted moulds are made from meshes/step_mould.stl, "
+                                             "which cases/stl_mould.yaml does not read")
+    surface = (ROOT / "cases" / "meshes" / "step_mould.stl").read_text(encoding="utf-8")
+    facets = re.findall(r"facet normal.*?endfacet\n", surface, re.DOTALL)
+    (path / "meshes").mkdir(exist_ok=True)
+    (path / "meshes" / f"{name}.stl").write_text(f"solid {name}\n{''.join(change(facets))}endsolid {name}\n",
+                                                 encoding="utf-8")
+    (path / f"{name}.yaml").write_text(case.replace("meshes/step_mould.stl", f"meshes/{name}.stl"), encoding="utf-8")
+
+
+def _reversed_facet(facet: str) -> str:
+    """The facet with its vertex order reversed (and its normal flipped): the triangle's orientation inverted."""
+    vertices = re.findall(r"^\s*vertex .*$", facet, re.MULTILINE)
+    normal = [-float(x) for x in re.search(r"facet normal (\S+) (\S+) (\S+)", facet).groups()]
+    loop = "".join(f"{v}\n" for v in reversed(vertices))
+    return f"facet normal {normal[0]} {normal[1]} {normal[2]}\n outer loop\n{loop} endloop\nendfacet\n"
+
+
+def _melt_case() -> str:
+    """docs/howto/model-a-viscoelastic-melt.md's melt.yaml: cases/xpp_melt.yaml with the guide's fluid section."""
+    text = (ROOT / "docs" / "howto" / "model-a-viscoelastic-melt.md").read_text(encoding="utf-8")
+    found = re.search(r"```yaml\n(fluid:\n.*?)\n```", text, re.DOTALL)
+    assert found, "docs/howto/model-a-viscoelastic-melt.md: no yaml block of a fluid section"
+    data = yaml.safe_load((ROOT / "cases" / "xpp_melt.yaml").read_text(encoding="utf-8"))
+    data["fluid"] = yaml.safe_load(found.group(1))["fluid"]
+    return yaml.safe_dump(data, sort_keys=False)
+
+
 def workspace(chain: int, tmp_path_factory) -> Workspace:
     if chain not in _WORKSPACES:
         path = tmp_path_factory.mktemp(f"doc-commands-{chain}")
@@ -605,6 +664,10 @@ def workspace(chain: int, tmp_path_factory) -> Workspace:
         shutil.copy(ROOT / "docs" / "case-reference.md", path / "docs")
         (path / "mould.yaml").write_text(_tutorial_case(), encoding="utf-8")
         (path / "slot.yaml").write_text(_slot_case(), encoding="utf-8")
+        # docs/howto/import-an-stl-mould.md's broken moulds: one facet deleted, every facet inverted
+        _mould_variant(path, "open", lambda facets: facets[1:])
+        _mould_variant(path, "inverted", lambda facets: [_reversed_facet(f) for f in facets])
+        (path / "melt.yaml").write_text(_melt_case(), encoding="utf-8")
         _WORKSPACES[chain] = Workspace(path)
     return _WORKSPACES[chain]
 
@@ -634,6 +697,10 @@ def _run(step: Step, ws: Workspace, monkeypatch) -> tuple[int, str]:
     environment = dict(os.environ, NUMBA_NUM_THREADS="1", PYTHONPATH=os.pathsep.join(
         [str(ROOT), *filter(None, [os.environ.get("PYTHONPATH")])]))
     environment.update(dict(step.env))
+    if step.kind == "cli" and dict(step.env).get("NUMBA_NUM_THREADS", "1") != "1":
+        # numba's thread count is fixed when this process starts: a command with more threads is a process
+        step = Step("process", ("python", "-m", "csph", *argv), step.env)
+        argv = list(step.argv)
     if step.kind == "cli":
         from typer.testing import CliRunner
 
@@ -717,6 +784,20 @@ def _check_study(step: Step, ws: Workspace) -> str:
     return ""
 
 
+def _shown_message(step: Step, output: str) -> str:
+    """A refusal a console block shows must be the one csph gives: the shown message's first line, without its
+    `file:line:column: ` location and with `...` standing for any text, in the output (spaces compared loosely)."""
+    for command, _ in step.sources:
+        shown = command.shown.splitlines()[0] if command.shown else ""
+        shown = re.sub(r"^\S+:\d+:\d+: ", "", shown)
+        if not shown:
+            continue
+        wanted = ".*?".join(re.escape(" ".join(piece.split())) for piece in shown.split("..."))
+        if not re.search(wanted, " ".join(output.split())):
+            return f"its message is not the one {command.source}:{command.line} shows:\n  {shown}"
+    return ""
+
+
 def ensure(step: Step, ws: Workspace, monkeypatch) -> None:
     """Run what the step reads (unless the workspace holds that writer's output), then the step itself."""
     for folder in step.reads:
@@ -730,6 +811,8 @@ def ensure(step: Step, ws: Workspace, monkeypatch) -> None:
             ensure(producer, ws, monkeypatch)
     code, output = _run(step, ws, monkeypatch)
     problem = "" if code == step.expect else f"exit code {code} (expected {step.expect})"
+    if not problem and step.expect != 0:
+        problem = _shown_message(step, output)
     if not problem and step.expect == 0:
         problem = _check_study(step, ws)
     if problem:
@@ -794,9 +877,7 @@ def _params():
     return params
 
 
-# about a minute on two cores with a warm kernel cache, more on a cold one: with the slow runs, so that CI stays
-# within its time (`pytest -m slow tests/test_doc_commands_run.py`)
-@pytest.mark.slow
+# about 2.5 min on one core with a warm kernel cache
 @pytest.mark.parametrize("index", _params())
 def test_the_documented_command_runs(index, tmp_path_factory, monkeypatch):
     step = plan().steps[index]
@@ -870,3 +951,17 @@ def test_the_planner_makes_each_command_cheap_and_chains_what_reads_a_run():
     assert [(n.text, n.pattern) for n in planner.not_run] == [
         ("pip install -e .", r"^pip install\b"),
         ("python studies/jet_buckling_time_treatment.py", r"^python studies/jet_buckling_time_treatment\.py")]
+
+
+def test_a_shown_refusal_must_be_the_message_csph_gives():
+    from tests.doc_commands import commands_in_text
+
+    doc = ("```console\n$ csph validate open.yaml\nopen.yaml:17:23: walls.0.file: the surface in '.../meshes/open.stl' "
+           "is not closed (3 edges belong to one triangle only, ...)\n```\n")
+    command = commands_in_text(doc, "doc.md")[0]
+    assert command.shown.startswith("open.yaml:17:23: walls.0.file")
+    step = Step("cli", ("validate", "open.yaml"), expect=2, sources=[(command, command.text)])
+    given = ("open.yaml:9:5: walls.0.file: the surface in\n'/tmp/x/meshes/open.stl' is not closed (3 edges belong to "
+             "one triangle only, 0 to more than two)")
+    assert _shown_message(step, given) == ""  # another location, another path for the ..., wrapped: the same
+    assert "is not the one doc.md:2 shows" in _shown_message(step, given.replace("3 edges", "2 edges"))
