@@ -89,11 +89,24 @@ SCRIPT_ARGS = {"benchmarks/mid_fill_checkpoints.py": ["--set", "particles.spacin
                "benchmarks/stl_containment_bench.py": ["--facets", "1000", "--points", "20000", "--reference", "200",
                                                        "--steps", "1"]}
 
-# a study script's coarse resolution and early end, given after the doc's options (argparse takes the last), and
-# the options whose list of values keeps its first
-SCRIPT_COARSE = {"studies/hydrostatic_tank.py": ["--spacing", "0.04", "--end", "0.5", "--every", "0.25"],
-                 "studies/dam_break_front.py": ["--across", "20"]}
-FIRST_VALUE_ONLY = {"studies/dam_break_front.py": "--gate"}
+
+def _first(args: list[str], flag: str, default: str | None = None) -> list[str]:
+    """[flag, the first value of the doc's last `flag` list], or [flag, default], or []."""
+    given = [args[k + 1] for k, a in enumerate(args[:-1]) if a == flag]
+    value = given[-1].split(",")[0] if given else default
+    return [flag, value] if value is not None else []
+
+
+# a study script's coarse resolution, early end and first variant, from the doc's options, given after them
+# (argparse takes the last)
+SCRIPT_COARSE = {
+    "studies/hydrostatic_tank.py": lambda args: ["--spacing", "0.04", "--end", "0.5", "--every", "0.25"],
+    "studies/dam_break_front.py": lambda args: ["--across", "20", *_first(args, "--gate")],
+    # the first reference the doc names (the start-up channel where it names none) at 10 across
+    "studies/wall_treatment_accuracy.py": lambda args: ["--across", "10", *_first(args, "--only", "poiseuille")],
+    "studies/implicit_viscosity_accuracy.py": lambda args: ["--across", "10", "--multiples", "1,5"],
+    "studies/cylinder_stokes_reference.py": lambda args: ["--cells", "10"],
+}
 
 HELP_ARGS = {"benchmarks/side_by_side.py": ["--help", "--"]}  # its --help is read only with a `--`
 
@@ -148,10 +161,6 @@ COSTLY = {
     r"^python benchmarks/mpi_scaling\.py": "218,648 particles on 1 and 2 ranks, rounds of 30 steps: 5 to 10 min",
     r"^python benchmarks/side_by_side\.py": "checks another commit out (git worktree) and runs the bench on both "
                                             "trees, several rounds: the bench's cost times 2 x rounds",
-    r"^python studies/wall_treatment_accuracy\.py": "five references at up to 80 across with both treatments: about "
-                                                    "200 s of runs (docs/accuracy-vs-cost.md's table)",
-    r"^python studies/implicit_viscosity_accuracy\.py": "four references at 40 across, explicit and at four step "
-                                                        "multiples: about 1 min",
     r"^python studies/jet_buckling_time_treatment\.py": "about 40 s a run, 3 seeds x 4 time treatments: about 8 min",
     r"^python studies/jet_coiling_time_treatment\.py": "10 to 15 min a run, 3 seeds x 4 time treatments",
     r"^python studies/jet_length_convergence\.py": "the round jet to its impact at 4 to 8 across the nozzle, TSPH "
@@ -160,8 +169,6 @@ COSTLY = {
                                                                       "for each multiple: about 1 min for all three",
     r"^python studies/cylinder_vortex\.py": "about 20 min a run, 6 runs: about 2 h",
     r"^python studies/cylinder_channel_profiles\.py": "about 40 min",
-    r"^python studies/cylinder_stokes_reference\.py": "a finite-difference solve: 22 s measured at 40 cells across "
-                                                      "the gap, about 15 min with 80 and 160",
 }
 
 
@@ -393,11 +400,8 @@ class Planner:
             else:
                 out.append(STAND_IN.get(a, a))
         extra = list(SCRIPT_ARGS.get(script, []))
-        extra += SCRIPT_COARSE.get(script, [])
-        flag = FIRST_VALUE_ONLY.get(script)
-        given = [args[k + 1] for k, a in enumerate(args[:-1]) if a == flag]
-        if given:
-            extra += [flag, given[-1].split(",")[0]]
+        if script in SCRIPT_COARSE:
+            extra += SCRIPT_COARSE[script](args)
         writes = ()
         if script == "benchmarks/mid_fill_checkpoints.py":
             names = [out[i + 1] for i, a in enumerate(out) if a == "--case"] or ["two_inlet", "jet_coiling"]

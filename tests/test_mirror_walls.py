@@ -113,8 +113,8 @@ def test_ghost_velocity_and_pressure_continue_a_shear_profile_and_the_hydrostati
     def shear(z):
         return np.stack([z * (1.5 - z), 0.3 * z * (2.0 - z), np.zeros_like(z)], axis=1)
 
-    s.velocity[fluid] = shear(x[fluid, 2])
-    s.velocity[~fluid] = 0.0
+    # the pressure at rest (a shear flow into the side walls would blend eq. (35)'s pressure in there)
+    s.velocity[:] = 0.0
     sim.system.evaluate()
     g = 9.81
     s.pressure[fluid] = 1000.0 * g * (0.8 - x[fluid, 2])
@@ -124,10 +124,51 @@ def test_ghost_velocity_and_pressure_continue_a_shear_profile_and_the_hydrostati
     assert fitted.sum() > 500
     xw = x[:rows][fitted]
     assert np.abs(s.pressure[:rows][fitted] - 1000.0 * g * (0.8 - xw[:, 2])).max() < 1e-9 * 1000.0 * g
+    s.velocity[fluid] = shear(x[fluid, 2])
+    sim.system.refresh_wall_values()
+    fitted = (s.kind[:rows] == WALL) & (s.mirror_fell_back[:rows] == 0)
+    xw = x[:rows][fitted]
     inside = np.all((xw[:, :2] > 0.15) & (xw[:, :2] < 0.85), axis=1)  # the floor, away from the side walls
     floor = np.flatnonzero(fitted)[inside & (xw[:, 2] < 0.0)]
     assert len(floor) > 100
     assert np.abs(s.no_slip_velocity[floor] - shear(x[floor, 2])).max() < 1e-9
+
+
+def test_fluid_moving_onto_a_wall_blends_its_pressure_into_eq_35s():
+    """Uniform fluid falling onto the 3D box's floor at an angle: a floor row's fit takes the hydrostatic pressure
+    exactly, and as the fluid's velocity turns onto the floor, a share of eq. (35)'s pressure (the paper walls'
+    value of the same state) that rises linearly from PRESSURE_BLEND_START to PRESSURE_BLEND_END of its speed
+    moving onto the wall; past APPROACH the row keeps eq. (35)'s ghost velocity (fell_back 2)."""
+    from csph.sph.mirror_walls import APPROACH, PRESSURE_BLEND_END, PRESSURE_BLEND_START
+
+    g = 9.81
+    walls = {}
+    for treatment in ("mirror", "paper"):
+        sim = Simulation(box3d_case(3000, treatment=treatment))
+        walls[treatment] = sim
+    for onto in (0.05, 0.15, 0.25, 0.5):
+        values = {}
+        for treatment, sim in walls.items():
+            s = sim.state
+            fluid = s.kind == FLUID
+            s.velocity[:] = 0.0
+            s.velocity[fluid] = [np.sqrt(1.0 - onto**2), 0.0, -onto]  # 1 m/s, onto * 1 m/s down
+            s.pressure[fluid] = 1000.0 * g * (0.8 - s.position[fluid, 2])
+            sim.system.refresh_wall_values()
+            values[treatment] = s.pressure.copy()
+        s = walls["mirror"].state
+        rows = walls["mirror"].system.active_rows
+        x = s.position[:rows]
+        floor = ((s.kind[:rows] == WALL) & (x[:, 2] < 0.0) & np.all((x[:, :2] > 0.15) & (x[:, :2] < 0.85), axis=1)
+                 & np.isin(s.mirror_fell_back[:rows], (0, 2)))  # quadratic fits (and rows no fluid reads left out)
+        share = min(max((onto - PRESSURE_BLEND_START) / (PRESSURE_BLEND_END - PRESSURE_BLEND_START), 0.0), 1.0)
+        exact = 1000.0 * g * (0.8 - x[floor, 2])
+        paper = values["paper"][:rows][floor]
+        assert np.abs(paper - exact).max() > 1.0  # eq. (35)'s pressure differs from the exact one: the test can see
+        expected = share * paper + (1.0 - share) * exact
+        assert np.abs(values["mirror"][:rows][floor] - expected).max() < 1e-9 * 1000.0 * g
+        assert np.all(s.mirror_fell_back[:rows][floor] == (2 if onto > APPROACH else 0))
+        assert floor.sum() > 100
 
 
 def poiseuille(n_across, treatment, *overrides):
@@ -164,7 +205,8 @@ def test_binning_only_the_window_that_holds_the_fluid_gives_the_whole_grid_s_val
         pressure, ghost = s.pressure.copy(), s.no_slip_velocity.copy()
         fell_back = s.mirror_fell_back.copy()
         system.mirror_values(MirrorFields(s.position, s.velocity, s.density, s.mass, s.pressure, s.kind,
-                                          s.mirror_offset, s.free_slip, system.neighbours.start),
+                                          s.mirror_offset, s.free_slip, system.neighbours.start,
+                                          system.hydrostatic_gradient),
                              FluidCells(g.lower, g.cell_size, g.n_cells, first, window, g.periodic, cell_start, order,
                                         5 ** 3 * most, 16), rows, system.kernel_support(),
                              MirrorValues(pressure, ghost, np.zeros((0, 0, 0)), fell_back))

@@ -113,6 +113,9 @@ class System:
         self.box_length = self.grid.box_length
         self.periodic = self.grid.periodic
         self.body_force = options.body_force_array
+        # rho0 |g| [Pa/m]: the mirror walls' pressure may exceed the fluid's by the hydrostatic pressure over the
+        # distance to the mirror point
+        self.hydrostatic_gradient = float(options.rest_density * np.linalg.norm(self.body_force))
         self.rest_pressure = rest_pressure(options.eos_form, options.rest_density, options.sound_speed,
                                            options.background_pressure, options.tait_exponent)
         # walls and inlet reserves take their pressure (and ghost velocity) from the fluid
@@ -332,7 +335,7 @@ class System:
         cell_start, order, most = bin_fluid(s.position, s.kind, s.n, g.lower, g.cell_size, g.n_cells, first, window,
                                             g.periodic)
         kernel(MirrorFields(s.position, velocity, s.density, s.mass, fluid_pressure, s.kind, s.mirror_offset,
-                            s.free_slip, self.neighbours.start),
+                            s.free_slip, self.neighbours.start, self.hydrostatic_gradient),
                FluidCells(g.lower, g.cell_size, g.n_cells, first, window, g.periodic, cell_start, order,
                           5 ** s.dim * most,
                           16 * nb.get_num_threads()), rows, self.kernel_support(),

@@ -24,7 +24,8 @@ constants; rows 1 to dim of M^-1 give the gradient at x_m the same way. The wall
   their neighbours, the odd mirror 2 u_wall - u(x_m) in every component: the continued profile's deeper
   layers (up to three times the fluid's velocity) made the stress form unstable (measured: start-up
   Poiseuille at 20 across stopped at t = 0.34 s, the D / 4 round jet at its coiling);
-- the pressure p(x_m) + (x_w - x_m) . grad p(x_m), the fluid's pressure continued linearly into the wall (as
+- the pressure p(x_m) + (x_w - x_m) . grad p(x_m), within the fluid's pressures around x_m widened by rho0 |g|
+  |x_m - x_w|: the fluid's pressure continued linearly into the wall (as
   the modified dynamic boundary condition of English et al. 2022 continues the density): at rest that is the
   hydrostatic pressure of Adami et al. 2012, with the body force inside the gradient, and where the fluid
   decelerates against the wall (a jet's impact) its pressure rising towards the wall rises on into it, so the
@@ -36,6 +37,8 @@ Where the mirror point's support is too thin for the quadratic fit (a corner of 
 QUADRATIC_CONDITIONING) the fit is linear, and where it is too thin for that (a film one particle thick, a jet's
 first contact) the wall particle keeps the values of eq. (35) that csph.sph.wall_values gave it; `fell_back`
 records which (0, 1, 2; 3 for a row that is no wall, or a wall row with no fluid near, which no fluid reads).
+Fluid moving onto the wall (APPROACH) keeps eq. (35)'s ghost velocity and polymer stress too (fell_back 2), and
+its pressure passes from the fit's to eq. (35)'s over PRESSURE_BLEND_START to PRESSURE_BLEND_END.
 
 The fluid is binned once per call into cells at least h wide (MirrorGrid: the 5^dim cells around the mirror
 point's hold its support, about half the candidates of the neighbour grid's 3^dim), halo rows included: under
@@ -69,6 +72,7 @@ class MirrorFields(NamedTuple):
     # the neighbour list's row starts: a wall row with an empty row has no fluid within the search radius, no
     # fluid reads it before the next build, and it is skipped (fell_back 3)
     listed: np.ndarray
+    hydrostatic_gradient: float  # rho0 |g| [Pa/m]: how much the wall's pressure may exceed the fluid's per metre
 
 
 class FluidCells(NamedTuple):
@@ -109,8 +113,13 @@ LINEAR_CONDITIONING = 0.05
 QUADRATIC_FILL = 0.6
 LINEAR_FILL = 0.4
 # fluid at the mirror point moving onto the wall faster than this fraction of its speed relative to the wall
-# keeps eq. (35)'s values (a wall-bounded flow's normal velocity is a small fraction: spin-down's 0.3 %)
+# keeps eq. (35)'s ghost velocity and polymer stress (a wall-bounded flow's normal velocity is a small fraction:
+# spin-down's 0.3 %)
 APPROACH = 0.2
+# and its pressure passes from the fit's to eq. (35)'s linearly between these fractions, so that a wall row whose
+# fluid turns onto it (a splash running up a wall) does not jump between the two from one step to the next
+PRESSURE_BLEND_START = 0.1
+PRESSURE_BLEND_END = 0.3
 
 
 class MirrorGrid:
@@ -393,27 +402,39 @@ def _mirror_values_kernel(dim: int, periodic: bool, polymer: bool, quadratic_gho
                 for d in range(dim):
                     distance += offset_of[i, d] ** 2
                 distance = np.sqrt(distance)
-                # fluid that moves onto the wall (a jet's landing, a front hitting a wall) keeps eq. (35)'s values:
-                # the fits extrapolate across the steep gradients there, and even limited they let it through the
-                # wall (measured: the D / 4 round jet stopped at its landing)
+                # fluid that moves onto the wall (a jet's landing, a front hitting a wall) keeps eq. (35)'s ghost
+                # velocity and polymer stress and, blended in, its pressure: the fits extrapolate across the steep
+                # gradients there, and even limited they let it through the wall (measured: the D / 4 round jet
+                # stopped at its landing)
                 approach = 0.0
                 relative = 0.0
                 for d in range(dim):
                     approach += (u_m[d] - velocity[i, d]) * offset_of[i, d] / distance
                     relative += (u_m[d] - velocity[i, d]) ** 2
-                if not chosen and approach < -APPROACH * np.sqrt(relative):
+                # the fluid's pressure continued linearly to the wall particle: hydrostatic at rest (the body force
+                # is in the gradient), and higher in the wall where fluid decelerates against it (an impact);
+                # limited to the fluid's pressures around the mirror point widened by the hydrostatic pressure
+                # over x_m - x_w, so that a fit across a sharp front (an impact) neither pulls the wall below the
+                # fluid's pressures nor pushes it far above them (measured: a margin of the pressures' spread let
+                # the dam break's run-up compress a particle past the guard)
+                margin = fields.hydrostatic_gradient * distance
+                wall_pressure = min(max(p_m - p_slope, p_low - margin), p_high + margin)
+                moving_on = approach < -APPROACH * np.sqrt(relative)
+                if not chosen:
+                    onto = -approach / np.sqrt(relative) if relative > 0.0 else 0.0
+                    share = min(max((onto - PRESSURE_BLEND_START) / (PRESSURE_BLEND_END - PRESSURE_BLEND_START),
+                                    0.0), 1.0)
+                    # pressure[i] holds eq. (35)'s value (csph.sph.wall_values wrote it; the implicit solve's choice
+                    # pass writes into a scratch array it does not read)
+                    wall_pressure = share * pressure[i] + (1.0 - share) * wall_pressure
+                pressure[i] = wall_pressure
+                if not chosen and moving_on:
                     fell_back[i] = 2
                     continue
                 if with_polymer:
                     for m in range(modes):
                         for c in range(comps):
                             polymer_stress[i, m, c] = polymer_m[m, c]
-                # the fluid's pressure continued linearly to the wall particle: hydrostatic at rest (the body force
-                # is in the gradient), and higher in the wall where fluid decelerates against it (an impact)
-                # limited to the fluid's pressures around the mirror point widened by their spread (which holds the
-                # hydrostatic wall pressure), so a fit across a sharp front (an impact) cannot pull the wall below them
-                spread = p_high - p_low
-                pressure[i] = min(max(p_m - p_slope, p_low - spread), p_high + spread)
                 # the quadratic along the normal through the wall's velocity at the surface and the fluid's value
                 # and normal derivative at the mirror point, taken at the wall particle: 4 u_wall - 3 u_m +
                 # (x_m - x_w) . grad u_m, exact for a quadratic profile, so that the viscous term of the fluid next
