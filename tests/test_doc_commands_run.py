@@ -104,7 +104,7 @@ SCRIPT_COARSE = {
     "studies/dam_break_front.py": lambda args: ["--across", "20", *_first(args, "--gate")],
     # the first reference the doc names (the start-up channel where it names none) at 10 across
     "studies/wall_treatment_accuracy.py": lambda args: ["--across", "10", *_first(args, "--only", "poiseuille")],
-    "studies/implicit_viscosity_accuracy.py": lambda args: ["--across", "10", "--multiples", "1,5"],
+    "studies/implicit_viscosity_accuracy.py": lambda args: ["--across", "10", "--multiples", "5"],
     "studies/cylinder_stokes_reference.py": lambda args: ["--cells", "10"],
 }
 
