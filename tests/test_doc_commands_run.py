@@ -150,7 +150,8 @@ NOT_RUN = {
 COSTLY = {
     r"^csph bench(?!.*--(case|from)\b)": "the bench box times its cold start in a fresh process with an empty numba "
                                          "cache: 41 s measured at 2,000 particles and 2 steps (34 s of compilation), "
-                                         "more at its 100,000; --suite: five variants and the Table 1 drop, minutes",
+                                         "more at its 100,000; --suite: five variants and the Table 1 drop, minutes (its measurement "
+                                         "runs in this process on a small box: tests/test_cli.py -k bench_measures)",
     r"^python benchmarks/compare_pysph\.py": "installs PySPH into a virtual environment of its own (network, about "
                                              "3 min), then about 2 min",
     r"^python benchmarks/compare_dualsphysics\.py": "171,496 particles, 154 steps on 1 and 2 threads: about 2 min",
