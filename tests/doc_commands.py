@@ -148,10 +148,10 @@ def commands_in_text(text: str, source: str = "doc.md") -> list[Command]:
                     kept.append((no, t))
                 continued = (continued or t.strip().startswith("$ ")) and t.rstrip().endswith("\\")
             chosen = _logical_lines(kept)
-            prompts = sorted(no for no, _ in kept)  # the lines of the commands, continuations included
+            prompts = {no for no, _ in kept}  # the lines of the commands, continuations included
             starts = [no for no, _ in chosen]
             for k, (no, t) in enumerate(chosen):  # its output: the lines up to the next command's
-                end = starts[k + 1] if k + 1 < len(starts) else body[-1][0] + 1 if body else no
+                end = starts[k + 1] if k + 1 < len(starts) else body[-1][0] + 1
                 shown = "\n".join(b for n, b in body if no < n < end and n not in prompts).strip()
                 commands.append(Command(source, no, t, "block", exempt, shown))
             continue

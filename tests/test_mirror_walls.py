@@ -142,10 +142,7 @@ def test_fluid_moving_onto_a_wall_blends_its_pressure_into_eq_35s():
     from csph.sph.mirror_walls import APPROACH, PRESSURE_BLEND_END, PRESSURE_BLEND_START
 
     g = 9.81
-    walls = {}
-    for treatment in ("mirror", "paper"):
-        sim = Simulation(box3d_case(3000, treatment=treatment))
-        walls[treatment] = sim
+    walls = {treatment: Simulation(box3d_case(3000, treatment=treatment)) for treatment in ("mirror", "paper")}
     for onto in (0.05, 0.15, 0.25, 0.5):
         values = {}
         for treatment, sim in walls.items():
@@ -161,6 +158,7 @@ def test_fluid_moving_onto_a_wall_blends_its_pressure_into_eq_35s():
         x = s.position[:rows]
         floor = ((s.kind[:rows] == WALL) & (x[:, 2] < 0.0) & np.all((x[:, :2] > 0.15) & (x[:, :2] < 0.85), axis=1)
                  & np.isin(s.mirror_fell_back[:rows], (0, 2)))  # quadratic fits (and rows no fluid reads left out)
+        assert floor.sum() > 100
         share = min(max((onto - PRESSURE_BLEND_START) / (PRESSURE_BLEND_END - PRESSURE_BLEND_START), 0.0), 1.0)
         exact = 1000.0 * g * (0.8 - x[floor, 2])
         paper = values["paper"][:rows][floor]
@@ -168,7 +166,6 @@ def test_fluid_moving_onto_a_wall_blends_its_pressure_into_eq_35s():
         expected = share * paper + (1.0 - share) * exact
         assert np.abs(values["mirror"][:rows][floor] - expected).max() < 1e-9 * 1000.0 * g
         assert np.all(s.mirror_fell_back[:rows][floor] == (2 if onto > APPROACH else 0))
-        assert floor.sum() > 100
 
 
 def poiseuille(n_across, treatment, *overrides):

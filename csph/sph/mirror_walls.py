@@ -419,16 +419,16 @@ def _mirror_values_kernel(dim: int, periodic: bool, polymer: bool, quadratic_gho
                 # the dam break's run-up compress a particle past the guard)
                 margin = fields.hydrostatic_gradient * distance
                 wall_pressure = min(max(p_m - p_slope, p_low - margin), p_high + margin)
-                moving_on = approach < -APPROACH * np.sqrt(relative)
+                # the share of the fluid's speed relative to the wall that moves onto it
+                onto = -approach / np.sqrt(relative) if relative > 0.0 else 0.0
                 if not chosen:
-                    onto = -approach / np.sqrt(relative) if relative > 0.0 else 0.0
                     share = min(max((onto - PRESSURE_BLEND_START) / (PRESSURE_BLEND_END - PRESSURE_BLEND_START),
                                     0.0), 1.0)
                     # pressure[i] holds eq. (35)'s value (csph.sph.wall_values wrote it; the implicit solve's choice
                     # pass writes into a scratch array it does not read)
                     wall_pressure = share * pressure[i] + (1.0 - share) * wall_pressure
                 pressure[i] = wall_pressure
-                if not chosen and moving_on:
+                if not chosen and onto > APPROACH:
                     fell_back[i] = 2
                     continue
                 if with_polymer:
