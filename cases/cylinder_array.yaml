@@ -8,7 +8,8 @@
 name: cylinder_array
 description: Newtonian flow through a periodic square array of cylinders (Morris et al. 1997)
 dimension: 2
-particles: {spacing: 0.0025, smoothing_ratio: 1.3}     # 40 particles across the cell
+# h = 1.5 d0: at 1.3 d0 the Morris viscous sum on the lattice is 2.6 % weak and the Darcy velocity 2 % high
+particles: {spacing: 0.0025, smoothing_ratio: 1.5}     # 40 particles across the cell
 fluid: {model: newtonian, density: 1000.0, kinematic_viscosity: 1.0e-4}   # eta = 0.1 Pa s
 # the published c = 0.01 m/s leaves the viscous pressure nu U / a at 8 % of rho0 c^2: the density varies by
 # 3 to 5 % and the flow does not settle (Darcy velocity +40 % at 40 s and rising); 0.05 m/s gives 0.3 %
@@ -17,9 +18,13 @@ scheme:
   gradient: tsph
   artificial_viscosity: {coefficient: 0.0}
   # the cartesian lattice cut around the cylinder leaves gaps that the flow slowly rearranges: without
-  # shifting the Darcy velocity drifts from +11 % at 20 s to -10 % at 300 s (docs/validation.md)
+  # shifting the Darcy velocity drifts by 10 % over 300 s (docs/validation.md)
   particle_shifting: {form: fickian}
-time: {end: 40.0}                                      # about 12 times the Darcy relaxation time a^2 K / nu
+  # the fluid fills the periodic cell, so scheme.fluid_volume (auto) holds its volume: left free, the
+  # mean density creeps up and the Darcy velocity with it falls 6 % by 300 s
+# the velocity settles in about 12 Darcy relaxation times a^2 K / nu (40 s), the particles' arrangement
+# around the cylinder in about 100 s (a particle takes 700 s to cross the cell)
+time: {end: 150.0}
 body_force: [5.0e-5, 0.0]
 domain: {min: [0.0, 0.0], max: [0.1, 0.1], periodic: [true, true]}
 walls:

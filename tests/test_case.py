@@ -13,7 +13,7 @@ import yaml
 from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
 
-from csph.case.checks import check_case, has_free_surface
+from csph.case.checks import check_case, has_free_surface, holds_fluid_volume
 from csph.case.derived import derive
 from csph.case.loader import LoadedCase, load_case, load_case_text, parse_yaml_value
 from csph.case.schema import Case, json_schema
@@ -780,6 +780,23 @@ def test_viscoelastic_parameter_ranges(field, value, expected):
     errs = case_errors(data)
     path = "fluid." + ".".join(str(k) for k in field)
     assert any(path in e and expected in e for e in errs), errs
+
+
+def test_a_held_fluid_volume_needs_a_confined_flow():
+    # the valid case's fluid block is a column with air above it
+    assert not holds_fluid_volume(load_case_text(VALID_TEXT).case)  # auto: free
+    (e,) = case_errors(VALID, ["scheme.fluid_volume=held"])
+    assert "scheme.fluid_volume: a held fluid volume needs a confined flow" in e and "(got 'held')" in e
+    assert "use fluid_volume: auto or free" in e
+    # a closed box full of fluid holds it under auto; a wall that moves leaves it free unless asked
+    data = with_("walls.0.open", [])
+    data["fluid_blocks"][0]["max"] = [1.0, 1.0]
+    assert holds_fluid_volume(load_case_text(dump(data)).case)
+    assert not holds_fluid_volume(load_case_text(dump(data), overrides=["scheme.fluid_volume=free"]).case)
+    couette = load_case(ROOT / "cases" / "couette_moving_wall.yaml").case
+    assert not holds_fluid_volume(couette)
+    assert holds_fluid_volume(couette.model_copy(update={"scheme": couette.scheme.model_copy(
+        update={"fluid_volume": "held"})}))
 
 
 def test_quadratic_eos_with_xpp_is_a_warning():

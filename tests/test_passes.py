@@ -213,6 +213,27 @@ def test_kernel_normalisation(dim):
     assert abs(radial - 1) < 1e-12
 
 
+@pytest.mark.nojit
+def test_morris_sum_of_a_parabola_on_the_square_lattice_is_weak_at_small_smoothing_lengths():
+    """Morris's viscous sum 2 sum_j V_j F(r_ij) (u_i - u_j) of u = y^2 / 2 on the unit square lattice, whose
+    Laplacian is 1: the lattice sum falls short by 2.6 % at h = 1.3 d0, 0.26 % at 1.5 and 0.08 % at 2 (the
+    continuous integral is exact for any h). Viscous flows on a lattice at h = 1.3 d0 see a viscosity that
+    much too low: the cylinder array's Darcy velocity 2 % high (cases/cylinder_array.yaml)."""
+    from csph.physics.kernels import kernel_gradient_factor
+
+    steps = np.arange(-4, 5, dtype=float)
+    x, y = (a.ravel() for a in np.meshgrid(steps, steps))
+    r = np.hypot(x, y)
+    shortfall = {}
+    for ratio in (1.3, 1.5, 2.0):
+        w0 = kernel_factor(2, ratio)
+        factor = np.array([kernel_gradient_factor(rr, ratio, w0) for rr in r])
+        shortfall[ratio] = 1.0 + (factor * y * y).sum()  # the sum gives -sum F y^2 at the origin
+    assert shortfall[1.3] == pytest.approx(0.0261, abs=5e-4)
+    assert shortfall[1.5] == pytest.approx(0.0026, abs=5e-5)
+    assert shortfall[2.0] == pytest.approx(0.0008, abs=5e-5)
+
+
 # (dim, periodic, diffusion form, artificial viscosity, Laplacian viscosity): the variants the shipped
 # cases compile, plus the inviscid and diffusion-free ones
 FUSED_VARIANTS = [

@@ -410,19 +410,41 @@ def test_spin_down_rings_converge_and_beat_the_square_lattice():
 
 # --- flow through a periodic array of cylinders (Sangani & Acrivos 1982) ----------------------
 
-def cylinder_array_darcy_error(spacing, t=30.0):
-    sim = sim_of("cylinder_array.yaml", f"particles.spacing={spacing}")
-    sim.advance_to(t)
-    s = sim.state
-    fluid = s.kind == 0
-    darcy = (s.mass[fluid] / s.density[fluid] * s.velocity[fluid, 0]).sum() / 0.1**2
-    return darcy / cylinder_array_darcy_velocity(5e-5, 1e-4, 0.1, 0.02) - 1.0
+def cylinder_array_darcy_errors(spacing, times, *overrides):
+    """The Darcy velocity's error against Sangani & Acrivos at each of `times`, and the fluid's volume sum
+    m / rho at the start and at the end."""
+    sim = sim_of("cylinder_array.yaml", f"particles.spacing={spacing}", *overrides)
+    exact = cylinder_array_darcy_velocity(5e-5, 1e-4, 0.1, 0.02)
+    errors, volumes = [], []
+    for t in (0.0,) + tuple(times):
+        sim.advance_to(t)
+        s = sim.state
+        fluid = s.kind == 0
+        volume = s.mass[fluid] / s.density[fluid]
+        volumes.append(volume.sum())
+        errors.append((volume * s.velocity[fluid, 0]).sum() / 0.1**2 / exact - 1.0)
+    return np.array(errors[1:]), volumes[0], volumes[-1]
 
 
 def test_cylinder_array_darcy_velocity_against_sangani_acrivos():
-    # measured at t = 30 s: +8.4 % at 20 across, +3.9 % at 40
-    coarse, medium = cylinder_array_darcy_error(0.005), cylinder_array_darcy_error(0.0025)
-    assert abs(medium) < 0.05 and abs(medium) < abs(coarse), (coarse, medium)
+    # the mean over t = 100 to 125 s, once the particles' arrangement around the cylinder has settled;
+    # measured +5.1 % at 20 across, +0.30 % at 40
+    coarse, medium = (cylinder_array_darcy_errors(d, (100.0, 112.5, 125.0))[0].mean() for d in (0.005, 0.0025))
+    assert abs(medium) < 0.01 and abs(medium) < 0.25 * abs(coarse), (coarse, medium)
+
+
+def test_a_held_fluid_volume_keeps_the_cylinder_array_steady():
+    """At h = 1.3 d0 and 20 across, where the continuity equation lets the mean density creep fastest: with
+    the volume held the Darcy velocity stays within its fluctuations from t = 100 to 500 s; left free the
+    mean density rises (1.2 % by 500 s, measured) and the Darcy velocity falls from +1.8 % to -8 %."""
+    times = (100.0, 450.0, 475.0, 500.0)
+    held, start, end = cylinder_array_darcy_errors(0.005, times, "particles.smoothing_ratio=1.3")
+    assert end == pytest.approx(start, rel=1e-12)
+    assert abs(held[1:].mean() - held[0]) < 0.02, held
+    free, start, end = cylinder_array_darcy_errors(0.005, times, "particles.smoothing_ratio=1.3",
+                                                   "scheme.fluid_volume=free")
+    assert start / end - 1.0 > 0.005, (start, end)
+    assert free[1:].mean() - free[0] < -0.05, free
 
 
 # --- Oldroyd-B flow past cylinders in a channel (paper Fig. 5-7) -------------------------------

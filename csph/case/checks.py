@@ -40,7 +40,7 @@ from csph.case.schema import (
 from csph.physics.models import model_of
 from csph.sph.search import search_radius
 
-__all__ = ["check_case", "has_free_surface", "shifting_detects_surfaces"]
+__all__ = ["check_case", "has_free_surface", "holds_fluid_volume", "shifting_detects_surfaces"]
 
 MACH_LIMIT = 0.1
 # more steps than this is a case of absurd scales (a year of simulated time, a nanometre spacing): at a
@@ -395,6 +395,12 @@ def _inlet_errors(loaded: LoadedCase) -> list[str]:
     errors = []
     if not case.fluid_blocks and not case.inlets:
         errors.append(loaded.problem(("fluid_blocks",), "the case has no fluid: give fluid_blocks, inlets or both"))
+    elif case.scheme.fluid_volume == "held" and has_free_surface(case):
+        errors.append(loaded.problem(
+            ("scheme", "fluid_volume"),
+            "a held fluid volume needs a confined flow, and this case's fluid has a free surface (an inlet, or "
+            "a fluid block that does not fill its container or the periodic domain), whose volume changes as "
+            "the fluid moves; use fluid_volume: auto or free", case.scheme.fluid_volume))
     for k, inlet in enumerate(case.inlets):
         path = ("inlets", k)
         n = math.sqrt(sum(x * x for x in inlet.direction))
@@ -680,6 +686,16 @@ def check_case(loaded: LoadedCase) -> tuple[list[str], list[str]]:
             f"time.end = {c.time.end!r}; give values in SI units of a physical scale."
         )
         return errors, []
+
+
+def holds_fluid_volume(case: Case) -> bool:
+    """Whether each step scales the fluid's densities so that its volume sum m / rho keeps its initial value
+    (scheme.fluid_volume; auto: where the fluid is confined: no free surface and no moving wall)."""
+    mode = case.scheme.fluid_volume
+    if mode != "auto":
+        return mode == "held"
+    moving = any(getattr(w, "motion", None) is not None for w in case.walls)
+    return not moving and not has_free_surface(case)
 
 
 def shifting_detects_surfaces(case: Case) -> bool:

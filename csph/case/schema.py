@@ -223,6 +223,19 @@ class Scheme(Section):
     density_diffusion: DensityDiffusion = Field(
         default_factory=DensityDiffusion, description="Diffusive term in the continuity equation."
     )
+    fluid_volume: Literal["auto", "held", "free"] = Field(
+        "auto",
+        description=(
+            "held: after each step every fluid density is scaled by one common factor so that the fluid's "
+            "volume, the sum of m / rho, keeps its initial value, as it does in a confined flow. The "
+            "continuity equation's kernel sums over sheared, disordered particles do not add up to zero, so "
+            "without it the mean density, and with it the background pressure, creeps; in the periodic "
+            "cylinder array it rose 1.2 % in 555 s and the Darcy velocity fell 13 % (docs/method.md). "
+            "free: the densities as the continuity equation gives them. auto: held where the fluid is "
+            "confined (no free surface, no inlet, no moving wall), free elsewhere. held is refused for a "
+            "case with a free surface."
+        ),
+    )
     artificial_viscosity: ArtificialViscosity = Field(
         default_factory=ArtificialViscosity, description="Monaghan artificial viscosity."
     )

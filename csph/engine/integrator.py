@@ -217,6 +217,25 @@ def reduce_extremes(partial):
     return math.sqrt(u2max), math.sqrt(a2max), emax, finite
 
 
+@nb.njit(cache=True)
+def fluid_volume(mass, density, kind, n):
+    """The sum of m / rho over the fluid rows below n, in row order (one thread, so that the sum is the same
+    at every thread count)."""
+    total = 0.0
+    for i in range(n):
+        if kind[i] == FLUID:
+            total += mass[i] / density[i]
+    return total
+
+
+@nb.njit(cache=True, parallel=True)
+def scale_fluid_density(density, kind, n, factor):
+    """Every fluid density below row n times `factor`."""
+    for i in nb.prange(n):
+        if kind[i] == FLUID:
+            density[i] *= factor
+
+
 class PredictorCorrector:
     """Advances a System by one step; the step size is chosen from the rates at the start."""
 
@@ -240,6 +259,14 @@ class PredictorCorrector:
         # with implicit viscosity: the last step's largest velocity change over dt [m/s^2], the acceleration
         # the force limit and the rebuild plan see (the explicit rates alone miss the viscous part)
         self._implicit_acceleration: float | None = None
+        # scheme.fluid_volume held: the fluid's volume sum m / rho that each step's end restores. In a
+        # confined flow it is constant, but the continuity equation's kernel sums over sheared, disordered
+        # particles do not add up to zero, and the mean density would creep, and with it the background
+        # pressure, whose force on a disordered arrangement then shifts the flow
+        self.held_volume: float | None = None
+        if system.options.hold_fluid_volume:
+            s = system.state
+            self.held_volume = float(system.comm.sum(fluid_volume(s.mass, s.density, s.kind, s.n_owned)))
         system.evaluate()
         self._measure()
 
@@ -256,20 +283,26 @@ class PredictorCorrector:
                                                        o.rest_density, self._extremes_work)
         if self._implicit_acceleration is not None:
             amax = self._implicit_acceleration
+        volume = None if self.held_volume is None else fluid_volume(s.mass, s.density, s.kind, s.n_owned)
         # every rank's measures (one process: its own), and whether some rank's list went stale
-        umax, amax, error, finite, stale = self.system.step_plan.agree(
-            umax, amax, error, finite, self.local_checks, self.external_flags, self._stale_within_step)
+        umax, amax, error, finite, stale, volume = self.system.step_plan.agree(
+            umax, amax, error, finite, self.local_checks, self.external_flags, self._stale_within_step, volume)
         self._stale_within_step = False
         if stale:
             self._recover_stale(stale == STALE_WITHIN_STEP)
             return
         self.umax, self.amax, self.density_error, self.finite = umax, amax, error, finite
+        if volume is not None and finite:
+            # one factor for all: sum m / (factor rho) is the held volume again
+            scale_fluid_density(s.density, s.kind, s.n_owned, volume / self.held_volume)
 
     def state_dict(self) -> dict:
         """What a restart needs of the integrator: the measures of the state's rates (scalars)."""
         out = {"umax": self.umax, "amax": self.amax, "density_error": self.density_error, "finite": bool(self.finite)}
         if self._implicit_acceleration is not None:
             out["implicit_acceleration"] = self._implicit_acceleration
+        if self.held_volume is not None:
+            out["held_fluid_volume"] = self.held_volume
         return out
 
     def load_state(self, state: dict) -> bool:
@@ -280,6 +313,8 @@ class PredictorCorrector:
         self.density_error, self.finite = state["density_error"], state["finite"]
         if self.system.viscous_solver is not None:
             self._implicit_acceleration = state.get("implicit_acceleration")
+        if self.held_volume is not None and "held_fluid_volume" in state:
+            self.held_volume = state["held_fluid_volume"]
         return "rate_age" in state
 
     def _recover_stale(self, within_step: bool):

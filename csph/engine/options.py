@@ -10,7 +10,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from csph.case.checks import shifting_detects_surfaces
+from csph.case.checks import holds_fluid_volume, shifting_detects_surfaces
 from csph.case.derived import (
     elastic_limit,
     mode_parameters,
@@ -75,6 +75,8 @@ class Options:
     implicit_viscosity: bool = False
     viscous_tolerance: float = 1e-6
     viscous_max_iterations: int = 300
+    # scheme.fluid_volume held: each step scales the fluid's densities to keep sum m / rho (csph.engine.integrator)
+    hold_fluid_volume: bool = False
 
     @property
     def support(self) -> float:
@@ -146,4 +148,5 @@ def options_from_case(case: Case) -> Options:
         implicit_viscosity=implicit,
         viscous_tolerance=case.time.viscous_tolerance,
         viscous_max_iterations=case.time.viscous_max_iterations,
+        hold_fluid_volume=holds_fluid_volume(case),
     )

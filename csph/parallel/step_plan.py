@@ -53,9 +53,9 @@ class LocalStepPlan:
         """The active rows: walls past them, which have no fluid neighbour, are left as they are."""
         return system.active_rows
 
-    def agree(self, umax, amax, error, finite, local_checks, external_flags, stale_within_step):
-        """(umax, amax, density error, finite, stale flag) of the step: this process's own."""
-        return umax, amax, error, finite, 0.0
+    def agree(self, umax, amax, error, finite, local_checks, external_flags, stale_within_step, volume=None):
+        """(umax, amax, density error, finite, stale flag, fluid volume) of the step: this process's own."""
+        return umax, amax, error, finite, 0.0, volume
 
     def agreed_flags(self, local: list[float]) -> list[float]:
         """The run loop's flags (signals, the wall clock) as they are now."""
@@ -156,11 +156,13 @@ class MpiStepPlan:
         start-of-step copies after migration, which must then hold every row's."""
         return system.state.n_owned
 
-    def agree(self, umax, amax, error, finite, local_checks, external_flags, stale_within_step):
+    def agree(self, umax, amax, error, finite, local_checks, external_flags, stale_within_step, volume=None):
         """One reduction gives every rank the same step size, the same guard verdicts and the same stop
         requests (NaN compares false, so a non-finite value travels as its own flag), and the next step's
-        plan. Returns (umax, amax, density error, finite, stale flag), the measures NaN where some rank's
-        state is not finite."""
+        plan. Returns (umax, amax, density error, finite, stale flag, fluid volume), the measures NaN where
+        some rank's state is not finite. `volume`, this rank's fluid volume where the case holds it (else
+        None), rides in a slot of its own per rank (zero in the others', so MAX hands every rank every
+        rank's), summed in rank order: the same total on every rank without a second reduction."""
         checks = list(local_checks()) if local_checks is not None else []
         external = list(external_flags()) if external_flags is not None else []
         system = self.system
@@ -173,18 +175,26 @@ class MpiStepPlan:
         # wrong); 1: only the last evaluation did (its rates are)
         stale = STALE_WITHIN_STEP if stale_within_step else (STALE_AT_END if self.stale else 0.0)
         plan = [largest, stale, self.local_shift] + list(-box[:dim]) + list(box[dim:])
+        volumes = []
+        if volume is not None:
+            volumes = [0.0] * self.comm.size
+            volumes[self.comm.rank] = volume
         reduced = self.comm.max_values([umax if finite else 0.0, amax if finite else 0.0, error if finite else 0.0,
-                                        0.0 if finite else 1.0] + plan + checks + external)
+                                        0.0 if finite else 1.0] + plan + checks + volumes + external)
         umax, amax, error, bad = reduced[:4]
         self.displacement, stale, self.largest_shift = reduced[4:7]
         end = 7 + 2 * dim
         self.displacement_box = np.concatenate([-reduced[7: 7 + dim], reduced[7 + dim: end]])
         self.checks = reduced[end: end + len(checks)]
-        self.external = reduced[end + len(checks):]
+        end += len(checks)
+        if volume is not None:
+            volume = math.fsum(reduced[end: end + len(volumes)])
+            end += len(volumes)
+        self.external = reduced[end:]
         finite = bad == 0.0
         if not finite:
             umax = amax = error = float("nan")
-        return umax, amax, error, finite, stale
+        return umax, amax, error, finite, stale, volume
 
     def agreed_flags(self, local: list[float]) -> list[float]:
         """The run loop's flags as the step's reduction carried them (every rank's largest), so that a
