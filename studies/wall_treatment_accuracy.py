@@ -11,7 +11,7 @@ wall sets, each with its wall-clock time (docs/accuracy-vs-cost.md, "Walls").
   --across up to 40: the worst error over 20 times of the transient, every fluid row included;
 - start-up Couette under the sliding block (cases/couette_moving_wall.yaml) at the --across up to 40: the worst
   error over the fluid at t = 0.05, 0.2 and 1 s against the exact series, in % of U;
-- the periodic cylinder array (Sangani & Acrivos 1982) at 20 and 40 across the cell: Darcy velocity at t = 30 s;
+- the periodic cylinder array (Sangani & Acrivos 1982) at 20 and 40 across the cell: Darcy velocity, mean over t = 100 to 125 s;
 - spin-down in a round container (Bessel series), rings at 10 and 20, and the square lattice cut to the circle at
   20 across (spin_down_square): the worst |u_theta - series| / (Omega R);
 - the dam break (Martin & Moyce 1952) at a / 20: the front's largest error at T < 3, with the experiment's time
@@ -106,11 +106,18 @@ def couette(treatment, across):
 
 def cylinder_array(treatment, across):
     sim = simulation("cylinder_array.yaml", treatment, f"particles.spacing={0.1 / across!r}")
-    sim.advance_to(30.0)
-    s = sim.state
-    fluid = s.kind == FLUID
-    darcy = (s.mass[fluid] / s.density[fluid] * s.velocity[fluid, 0]).sum() / 0.1**2
-    return f"{100 * (darcy / cylinder_array_darcy_velocity(5e-5, 1e-4, 0.1, 0.02) - 1):+.2f} %", sim
+    darcy = []
+    for t in CYLINDER_ARRAY_TIMES:
+        sim.advance_to(t)
+        s = sim.state
+        fluid = s.kind == FLUID
+        darcy.append((s.mass[fluid] / s.density[fluid] * s.velocity[fluid, 0]).sum() / 0.1**2)
+    return f"{100 * (np.mean(darcy) / cylinder_array_darcy_velocity(5e-5, 1e-4, 0.1, 0.02) - 1):+.2f} %", sim
+
+
+# the particles' arrangement around the cylinder settles in about 100 s: the Darcy velocity's mean over
+# these times (cases/cylinder_array.yaml)
+CYLINDER_ARRAY_TIMES = (100.0, 112.5, 125.0)
 
 
 def spin_down(treatment, rings, *sets):

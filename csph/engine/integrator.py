@@ -217,14 +217,21 @@ def reduce_extremes(partial):
     return math.sqrt(u2max), math.sqrt(a2max), emax, finite
 
 
+# the fluid volume is summed as whole units of 2^-30 d0^dim per particle: integer sums do not depend on their
+# order, so that 1, 2 or 3 ranks (and any thread count) hold the same volume to the last bit; the rounding,
+# at most 5e-10 of the fluid's volume, is far below the creep the hold removes
+VOLUME_UNITS_PER_CELL = 2**30
+
+
 @nb.njit(cache=True)
-def fluid_volume(mass, density, kind, n):
-    """The sum of m / rho over the fluid rows below n, in row order (one thread, so that the sum is the same
-    at every thread count)."""
-    total = 0.0
+def fluid_volume_units(mass, density, kind, n, cell_volume):
+    """The sum of m / rho over the fluid rows below n, in units of cell_volume / VOLUME_UNITS_PER_CELL, each
+    row's rounded to a whole unit (cell_volume: d0^dim)."""
+    unit = cell_volume / VOLUME_UNITS_PER_CELL
+    total = 0
     for i in range(n):
         if kind[i] == FLUID:
-            total += mass[i] / density[i]
+            total += np.int64(round(mass[i] / density[i] / unit))
     return total
 
 
@@ -259,14 +266,13 @@ class PredictorCorrector:
         # with implicit viscosity: the last step's largest velocity change over dt [m/s^2], the acceleration
         # the force limit and the rebuild plan see (the explicit rates alone miss the viscous part)
         self._implicit_acceleration: float | None = None
-        # scheme.fluid_volume held: the fluid's volume sum m / rho that each step's end restores. In a
+        # scheme.fluid_volume held: the fluid's volume sum m / rho (fluid_volume_units) that each step's end
+        # restores. In a
         # confined flow it is constant, but the continuity equation's kernel sums over sheared, disordered
         # particles do not add up to zero, and the mean density would creep, and with it the background
-        # pressure, whose force on a disordered arrangement then shifts the flow
-        self.held_volume: float | None = None
-        if system.options.hold_fluid_volume:
-            s = system.state
-            self.held_volume = float(system.comm.sum(fluid_volume(s.mass, s.density, s.kind, s.n_owned)))
+        # pressure, whose force on a disordered arrangement then shifts the flow. The first measure (below)
+        # takes it, on the step's reduction
+        self.held_volume: int | None = None
         system.evaluate()
         self._measure()
 
@@ -283,7 +289,9 @@ class PredictorCorrector:
                                                        o.rest_density, self._extremes_work)
         if self._implicit_acceleration is not None:
             amax = self._implicit_acceleration
-        volume = None if self.held_volume is None else fluid_volume(s.mass, s.density, s.kind, s.n_owned)
+        volume = None
+        if o.hold_fluid_volume:
+            volume = int(fluid_volume_units(s.mass, s.density, s.kind, s.n_owned, o.spacing**s.dim))
         # every rank's measures (one process: its own), and whether some rank's list went stale
         umax, amax, error, finite, stale, volume = self.system.step_plan.agree(
             umax, amax, error, finite, self.local_checks, self.external_flags, self._stale_within_step, volume)
@@ -293,8 +301,12 @@ class PredictorCorrector:
             return
         self.umax, self.amax, self.density_error, self.finite = umax, amax, error, finite
         if volume is not None and finite:
-            # one factor for all: sum m / (factor rho) is the held volume again
-            scale_fluid_density(s.density, s.kind, s.n_owned, volume / self.held_volume)
+            if self.held_volume is None:
+                self.held_volume = volume  # the initial state's
+            else:
+                # one factor for all (a ratio of integers, rounded once): sum m / (factor rho) is the held
+                # volume again
+                scale_fluid_density(s.density, s.kind, s.n_owned, volume / self.held_volume)
 
     def state_dict(self) -> dict:
         """What a restart needs of the integrator: the measures of the state's rates (scalars)."""

@@ -160,9 +160,10 @@ class MpiStepPlan:
         """One reduction gives every rank the same step size, the same guard verdicts and the same stop
         requests (NaN compares false, so a non-finite value travels as its own flag), and the next step's
         plan. Returns (umax, amax, density error, finite, stale flag, fluid volume), the measures NaN where
-        some rank's state is not finite. `volume`, this rank's fluid volume where the case holds it (else
-        None), rides in a slot of its own per rank (zero in the others', so MAX hands every rank every
-        rank's), summed in rank order: the same total on every rank without a second reduction."""
+        some rank's state is not finite. `volume`, this rank's fluid volume in whole units where the case
+        holds it (else None), rides in two slots of its own per rank (its high and low 26 bits, each exact
+        in a double; zero in the other ranks' slots, so MAX hands every rank every rank's), and the integer
+        total is the same on every rank, and for any number of ranks, without a second reduction."""
         checks = list(local_checks()) if local_checks is not None else []
         external = list(external_flags()) if external_flags is not None else []
         system = self.system
@@ -177,8 +178,8 @@ class MpiStepPlan:
         plan = [largest, stale, self.local_shift] + list(-box[:dim]) + list(box[dim:])
         volumes = []
         if volume is not None:
-            volumes = [0.0] * self.comm.size
-            volumes[self.comm.rank] = volume
+            volumes = [0.0] * (2 * self.comm.size)
+            volumes[2 * self.comm.rank: 2 * self.comm.rank + 2] = [float(volume >> 26), float(volume & (2**26 - 1))]
         reduced = self.comm.max_values([umax if finite else 0.0, amax if finite else 0.0, error if finite else 0.0,
                                         0.0 if finite else 1.0] + plan + checks + volumes + external)
         umax, amax, error, bad = reduced[:4]
@@ -188,7 +189,8 @@ class MpiStepPlan:
         self.checks = reduced[end: end + len(checks)]
         end += len(checks)
         if volume is not None:
-            volume = math.fsum(reduced[end: end + len(volumes)])
+            slots = reduced[end: end + len(volumes)]
+            volume = sum((int(high) << 26) + int(low) for high, low in zip(slots[0::2], slots[1::2]))
             end += len(volumes)
         self.external = reduced[end:]
         finite = bad == 0.0
