@@ -11,7 +11,8 @@ wall sets, each with its wall-clock time (docs/accuracy-vs-cost.md, "Walls").
   --across up to 40: the worst error over 20 times of the transient, every fluid row included;
 - start-up Couette under the sliding block (cases/couette_moving_wall.yaml) at the --across up to 40: the worst
   error over the fluid at t = 0.05, 0.2 and 1 s against the exact series, in % of U;
-- the periodic cylinder array (Sangani & Acrivos 1982) at 20 and 40 across the cell: Darcy velocity, mean over t = 100 to 125 s;
+- the periodic cylinder array (Sangani & Acrivos 1982) at the --across from 20 to 40 (or the coarsest given): the
+  Darcy velocity's mean over t = 100 to 125 s;
 - spin-down in a round container (Bessel series), rings at 10 and 20, and the square lattice cut to the circle at
   20 across (spin_down_square): the worst |u_theta - series| / (Omega R);
 - the dam break (Martin & Moyce 1952) at a / 20: the front's largest error at T < 3, with the experiment's time
@@ -161,7 +162,9 @@ def main():
     args = parser.parse_args()
     across = [int(a) for a in args.across.split(",")]
     runs = {"poiseuille": (poiseuille, across), "oldroyd_b": (oldroyd_b, [a for a in across if a <= 40]),
-            "couette": (couette, [a for a in across if a <= 40]), "cylinder_array": (cylinder_array, [20, 40]), "spin_down": (spin_down, [10, 20]),
+            "couette": (couette, [a for a in across if a <= 40]),
+            "cylinder_array": (cylinder_array, [a for a in across if 20 <= a <= 40] or [min(across)]),
+            "spin_down": (spin_down, [10, 20]),
             "spin_down_square": (spin_down_square, [20]),
             "dam_break": (dam_break, [20])}
     print("| reference | resolution | treatment | error | steps | seconds | ms per step |")

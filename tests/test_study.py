@@ -79,7 +79,7 @@ def test_a_study_of_a_case_without_reference_or_with_a_bad_key_is_refused(tmp_pa
 
 
 def test_the_spin_down_reference_of_a_study_is_the_validation_measure():
-    # csph study measures spin-down as tests/test_validation.py does: 3.55 % at 10 rings
+    # csph study measures spin-down as tests/test_validation.py does: 3.56 % at 10 rings
     from csph.analysis.study_references import REFERENCES
     from csph.case.loader import load_case
     from csph.engine.simulation import Simulation

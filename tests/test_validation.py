@@ -394,7 +394,7 @@ def spin_down_error(*overrides):
 
 
 def test_spin_down_rings_against_the_bessel_series():
-    # measured, ring lattice: 3.55 % at 10 rings, 1.41 % at 20, 0.90 % at 40 (largest radial speed 0.3 %)
+    # measured, ring lattice: 3.56 % at 10 rings, 1.41 % at 20, 0.90 % at 40 (largest radial speed 0.3 %)
     error, radial = spin_down_error("particles.spacing=0.1")
     assert error < 0.04 and radial < 0.005, (error, radial)
 
@@ -433,7 +433,7 @@ def test_cylinder_array_darcy_velocity_against_sangani_acrivos():
     assert abs(medium) < 0.01 and abs(medium) < 0.25 * abs(coarse), (coarse, medium)
 
 
-def test_a_held_fluid_volume_keeps_the_cylinder_array_steady():
+def test_a_held_fluid_volume_keeps_the_darcy_velocity_steady():
     """At h = 1.3 d0 and 20 across, where the continuity equation lets the mean density creep fastest: with
     the volume held the Darcy velocity stays within its fluctuations from t = 100 to 500 s; left free the
     mean density rises (1.2 % by 500 s, measured) and the Darcy velocity falls from +1.8 % to -8 %."""
