@@ -43,6 +43,11 @@ scheme:
   # The paper's scheme has it: --set scheme.density_diffusion.form=molteni_colagrossi
   density_diffusion: {form: none}
   particle_shifting: {form: fickian}
+  # The validation figures of this case (docs/validation.md, docs/stability.md) are measured with the fluid
+  # volume free. Held (scheme.fluid_volume: held, or auto) the Newtonian flow rate with CSPH is 0.20 %
+  # off the Stokes solve at 32 across (0.38 % free) and the largest density error at 16 across 0.21 %
+  # (2.2 % free); the Oldroyd-B figures are not yet measured that way
+  fluid_volume: free
 time: {end: 60.0}                  # 6 relaxation times
 body_force: [4.9e-4, 0.0]
 domain: {min: [0.0, 0.0], max: [0.05, 0.08], periodic: [true, false]}

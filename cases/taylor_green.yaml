@@ -10,7 +10,7 @@ equation_of_state: {form: linear, sound_speed: 10.0}
 scheme:
   artificial_viscosity: {coefficient: 0.0}
   density_diffusion: {form: delta_sph, coefficient: 0.1}
-  # without shifting the particles streak and clump within 0.2 s and the vortex decays 2.5x too fast
+  # without shifting the particles streak and clump and the vortex decays 26 % too fast (50 across)
   particle_shifting: {form: fickian, coefficient: 4.0}
 time: {end: 1.0}
 domain: {min: [0.0, 0.0], max: [1.0, 1.0], periodic: [true, true]}

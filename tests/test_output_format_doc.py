@@ -21,6 +21,7 @@ import pytest
 from typer.testing import CliRunner
 
 from csph import __version__
+from csph.case.checks import holds_fluid_volume
 from csph.case.loader import load_case
 from csph.cli import app
 from csph.io.diagnostics import read_diagnostics
@@ -217,6 +218,7 @@ def documented_checkpoint_attributes() -> dict[str, tuple[str, str]]:
 INTEGRATOR_CONDITIONS = {
     "the extrapolated midpoint": lambda case: case.time.integrator == "extrapolated_midpoint",
     "implicit viscosity": lambda case: case.time.viscosity == "implicit",
+    "a held fluid volume": holds_fluid_volume,
 }
 
 

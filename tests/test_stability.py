@@ -19,10 +19,12 @@ CASES = Path(__file__).resolve().parents[1] / "cases"
     # the same with one evaluation a step: the guard's measures come from the midpoint evaluation
     ("dam_break.yaml", ["equation_of_state.sound_speed=3.53", "time.integrator=extrapolated_midpoint"], "density-error"),
     # h = d0 on the Taylor-Green vortex at 25 across, with shifting leaving particles in voids alone
-    # (free_surface=divergence; the confined case's default, auto, shifts them and the run finishes): the particles
-    # clump at the stagnation points by t = 0.12 s
+    # (free_surface=divergence; the confined case's default, auto, shifts them and the run finishes) and the
+    # fluid volume left free (held, as auto holds it, the run finishes): the particles clump at the
+    # stagnation points by t = 0.12 s
     ("taylor_green.yaml", ["particles.smoothing_ratio=1.0", "particles.spacing=0.04", "time.end=0.5",
-                           "scheme.particle_shifting.free_surface=divergence"], "density-error"),
+                           "scheme.particle_shifting.free_surface=divergence", "scheme.fluid_volume=free"],
+     "density-error"),
 ])
 def test_extreme_runs_are_stopped_by_the_guard_with_their_cause(tmp_path, case, sets, check):
     args = ["run", str(CASES / case), "-o", str(tmp_path / "run"), "--no-progress"]

@@ -16,21 +16,20 @@ CASES = Path(__file__).resolve().parents[1] / "cases"
 runner = CliRunner()
 
 
-def test_a_taylor_green_study_measures_error_falling_with_resolution_and_resumes(tmp_path):
+def test_a_spin_down_study_measures_error_falling_with_resolution_and_resumes(tmp_path):
     out = tmp_path / "study"
-    args = ["study", str(CASES / "taylor_green.yaml"), "--vary", "particles.spacing=0.04,0.02",
-            "--set", "time.end=0.5", "-o", str(out)]
+    args = ["study", str(CASES / "spin_down.yaml"), "--vary", "particles.spacing=0.1,0.05", "-o", str(out)]
     r = runner.invoke(app, args)
     assert r.exit_code == 0, r.output
     with open(out / "study.csv") as f:
         rows = list(csv.DictReader(f))
     assert [row["status"] for row in rows] == ["finished", "finished"]
     coarse, fine = (float(row["error"]) for row in rows)
-    # measured: +14 % at 25 x 25 particles, 1.8 % at 50 x 50 (tests/test_validation.py)
-    assert fine < 0.5 * coarse and fine < 0.05
+    # measured: 3.56 % at 10 rings, 1.41 % at 20 (tests/test_validation.py)
+    assert fine < 0.5 * coarse and fine < 0.02
     assert float(rows[1]["particle_steps"]) > float(rows[0]["particle_steps"])
     assert 0 < float(rows[1]["max_density_error"]) < 0.05  # the run's largest, tracked step by step
-    assert (out / "study.png").is_file() and "| 0.02 | finished |" in (out / "study.md").read_text()
+    assert (out / "study.png").is_file() and "| 0.05 | finished |" in (out / "study.md").read_text()
     again = runner.invoke(app, args)
     assert again.exit_code == 0 and again.output.count("done before, kept") == 2
 

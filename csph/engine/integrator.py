@@ -266,13 +266,15 @@ class PredictorCorrector:
         # with implicit viscosity: the last step's largest velocity change over dt [m/s^2], the acceleration
         # the force limit and the rebuild plan see (the explicit rates alone miss the viscous part)
         self._implicit_acceleration: float | None = None
-        # scheme.fluid_volume held: the fluid's volume sum m / rho (fluid_volume_units) that each step's end
-        # restores. In a
-        # confined flow it is constant, but the continuity equation's kernel sums over sheared, disordered
-        # particles do not add up to zero, and the mean density would creep, and with it the background
-        # pressure, whose force on a disordered arrangement then shifts the flow. The first measure (below)
-        # takes it, on the step's reduction
+        # scheme.fluid_volume held: the fluid's volume sum m / rho (fluid_volume_units). In a confined flow it
+        # is constant, but the continuity equation's kernel sums over sheared, disordered particles do not add
+        # up to zero, and the mean density would creep, and with it the background pressure, whose force on a
+        # disordered arrangement then shifts the flow. The first measure (below) takes it, on the step's
+        # reduction; each measure after a step sets the factor that the next step's end densities take
+        # before anything reads them (_hold_volume), so that the start-of-step copies stay as the last
+        # evaluation saw them and a step taken again (MPI) is the same step
         self.held_volume: int | None = None
+        self.volume_factor = 1.0
         system.evaluate()
         self._measure()
 
@@ -303,10 +305,8 @@ class PredictorCorrector:
         if volume is not None and finite:
             if self.held_volume is None:
                 self.held_volume = volume  # the initial state's
-            else:
-                # one factor for all (a ratio of integers, rounded once): sum m / (factor rho) is the held
-                # volume again
-                scale_fluid_density(s.density, s.kind, s.n_owned, volume / self.held_volume)
+            # one factor for all (a ratio of integers, rounded once): sum m / (factor rho) is the held volume
+            self.volume_factor = volume / self.held_volume
 
     def state_dict(self) -> dict:
         """What a restart needs of the integrator: the measures of the state's rates (scalars)."""
@@ -315,6 +315,7 @@ class PredictorCorrector:
             out["implicit_acceleration"] = self._implicit_acceleration
         if self.held_volume is not None:
             out["held_fluid_volume"] = self.held_volume
+            out["volume_factor"] = self.volume_factor
         return out
 
     def load_state(self, state: dict) -> bool:
@@ -327,6 +328,7 @@ class PredictorCorrector:
             self._implicit_acceleration = state.get("implicit_acceleration")
         if self.held_volume is not None and "held_fluid_volume" in state:
             self.held_volume = state["held_fluid_volume"]
+            self.volume_factor = state["volume_factor"]
         return "rate_age" in state
 
     def _recover_stale(self, within_step: bool):
@@ -359,6 +361,13 @@ class PredictorCorrector:
             current[:n] = start[:n]
             if sys.options.log_conformation:
                 polymer_stress_from_log(s.log_conformation, sys.options.mode_parameters, s.kind, n, s.polymer_stress)
+
+    def _hold_volume(self):
+        """With the fluid volume held: the step's end densities times the factor the last measure set (one step
+        behind: the measure rides on the step's reduction, after the step)."""
+        if self.volume_factor != 1.0:
+            s = self.system.state
+            scale_fluid_density(s.density, s.kind, s.n_owned, self.volume_factor)
 
     def _restart_history(self):
         """After the rates were evaluated afresh outside the step's sequence: what the integrator carries
@@ -490,6 +499,7 @@ class PredictorCorrector:
         end = self._implicit_end(dt) if implicit else None
         advance(s.position, s.velocity, s.density, s.position_start, s.velocity_start, s.density_start,
                 s.acceleration, s.density_rate, s.kind, n, dt, self.lower, g.box_length, g.periodic, sys.walls_move)
+        self._hold_volume()
         if implicit:
             self._finish_implicit(dt, end)
         if polymer:
@@ -587,8 +597,10 @@ class ExtrapolatedMidpoint(PredictorCorrector):
                                   g.box_length, g.periodic, sys.walls_move, sys.options.rest_density,
                                   self._extremes_work)
             # the shift below moves positions (and with correct_fields nudges velocity and density by delta_r .
-            # grad phi, under a tenth of a spacing's change of them): the extremes stand
+            # grad phi, under a tenth of a spacing's change of them), and a held volume scales the densities by
+            # a step's creep, a few 1e-5 at most: the extremes stand
             self._extremes_taken = True
+        self._hold_volume()
         if polymer:
             self._advance_polymer(n, dt)
         self.history_age = self.rate_age + dt
