@@ -694,8 +694,7 @@ def holds_fluid_volume(case: Case) -> bool:
     mode = case.scheme.fluid_volume
     if mode != "auto":
         return mode == "held"
-    moving = any(getattr(w, "motion", None) is not None for w in case.walls)
-    return not moving and not has_free_surface(case)
+    return next(_moving_blocks(case), None) is None and not has_free_surface(case)
 
 
 def shifting_detects_surfaces(case: Case) -> bool:
