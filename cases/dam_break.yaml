@@ -10,6 +10,9 @@ scheme:
   artificial_viscosity: {coefficient: 0.1, alpha: 0.2}
 # The acoustic limit sets this case's step, so the one-evaluation integrator halves its cost with the same
 # front (docs/method.md): --set time.integrator=extrapolated_midpoint
+# Run on past the impact on the far wall (t = 0.24 s) with mirror walls, take Fickian shifting with them,
+# which keeps the fluid at the wall from clumping in tension (docs/walls.md): --set
+# wall_particles.treatment=mirror --set scheme.particle_shifting.form=fickian
 time: {end: 0.2, integrator: predictor_corrector}
 body_force: [0.0, -9.81]
 walls:

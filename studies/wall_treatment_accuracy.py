@@ -3,7 +3,7 @@ wall sets, each with its wall-clock time (docs/accuracy-vs-cost.md, "Walls").
 
     python studies/wall_treatment_accuracy.py
         [--only poiseuille,oldroyd_b,couette,cylinder_array,spin_down,spin_down_square,dam_break]
-        [--across 10,20,40,80] [--treatments paper,mirror]
+        [--across 10,20,40,80] [--treatments paper,mirror] [--set FIELD=VALUE ...]
 
 - start-up Poiseuille (Morris et al. 1997), cases/poiseuille_newtonian.yaml at each --across: the error at
   t = 0.0225 s (where the wall sets it) and the worst of t = 0.0225, 0.1125 and 1 s, in % of u_max;
@@ -48,8 +48,12 @@ CASES = Path(__file__).resolve().parents[1] / "cases"
 L, NU, F = 1e-3, 1e-6, 2e-4
 
 
+# the --set overrides, applied to every run after the reference's own
+EXTRA_SETS: list[str] = []
+
+
 def simulation(case_file, treatment, *sets):
-    return Simulation(load_case(CASES / case_file, [*sets, f"wall_particles.treatment={treatment}"]).case)
+    return Simulation(load_case(CASES / case_file, [*sets, f"wall_particles.treatment={treatment}", *EXTRA_SETS]).case)
 
 
 def channel_sets(across):
@@ -159,7 +163,10 @@ def main():
                                           "dam_break")
     parser.add_argument("--across", default="10,20,40,80")
     parser.add_argument("--treatments", default="paper,mirror")
+    parser.add_argument("--set", action="append", default=[], metavar="FIELD=VALUE",
+                        help="a case override for every run, as csph run's --set")
     args = parser.parse_args()
+    EXTRA_SETS.extend(args.set)
     across = [int(a) for a in args.across.split(",")]
     runs = {"poiseuille": (poiseuille, across), "oldroyd_b": (oldroyd_b, [a for a in across if a <= 40]),
             "couette": (couette, [a for a in across if a <= 40]),

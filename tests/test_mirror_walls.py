@@ -237,6 +237,42 @@ def test_the_viscous_force_next_to_a_plane_wall_is_that_of_the_interior():
     assert residual["paper", 40][0] < -1.5 and residual["paper", 20][0] < -0.5, residual
 
 
+def test_the_viscous_force_next_to_a_curved_wall_converges_with_mirror_walls():
+    """Spin-down's slowest mode u_theta = J1(j11 r / R), which vanishes on the container's wall, on its rings at
+    h = 1.3 d0: the viscous acceleration against nu (u'' + u' / r - u / r^2) = -nu (j11 / R)^2 u, in % of its
+    largest value. In the fluid ring next to the wall mirror walls are +2.41, +0.72 and +0.22 % off at 10, 20 and
+    40 rings (order 1.7); eq. (35)'s walls -31.7, -59.8 and -113 %, an error that grows as 1 / h. From two
+    rings in, the error is the ring lattice's, the same with either wall (+2.7, +1.0 and +0.44 % at depth 2 to
+    3 d0: Morris's sum at h = 1.3 d0, which sets spin-down's error with mirror walls; docs/walls.md)."""
+    from csph.analysis.references import bessel_j, bessel_j1_zeros
+
+    k = bessel_j1_zeros(1)[0]
+    first, second = {}, {}
+    for treatment in ("paper", "mirror"):
+        for rings in (10, 20, 40):
+            sim = sim_of("spin_down.yaml", f"particles.spacing={1.0 / rings!r}", f"wall_particles.treatment={treatment}")
+            s = sim.state
+            fluid = s.kind == FLUID
+            x = s.position[fluid]
+            r = np.hypot(x[:, 0], x[:, 1])
+            along = np.stack([-x[:, 1], x[:, 0]], axis=1) / np.maximum(r, 1e-12)[:, None]
+            s.velocity[fluid] = bessel_j(1, k * r)[:, None] * along
+            s.density[fluid] = 1000.0  # no pressure: the acceleration is the viscous one
+            sim.system.evaluate()
+            exact = -0.1 * k * k * bessel_j(1, k * r)
+            error = ((s.acceleration[fluid] * along).sum(axis=1) - exact) / np.abs(exact).max()
+            depth = (1.0 - r) * rings
+            first[treatment, rings] = error[depth < 1].mean()
+            second[treatment, rings] = error[(depth >= 2) & (depth < 3)].mean()
+    mirror = np.array([first["mirror", n] for n in (10, 20, 40)])
+    assert np.all(np.abs(mirror) < [0.03, 0.01, 0.003]), first
+    assert np.all(np.log2(np.abs(mirror[:-1] / mirror[1:])) > 1.5), first
+    paper = np.array([first["paper", n] for n in (10, 20, 40)])
+    assert np.all(paper < [-0.25, -0.5, -1.0]), first
+    for n in (10, 20, 40):
+        assert second["mirror", n] == pytest.approx(second["paper", n], abs=1e-12), second
+
+
 def test_startup_poiseuille_converges_at_second_order_with_mirror_walls():
     """Start-up Poiseuille at t = 0.0225 s, where the wall sets the error: 0.287, 0.072, 0.013 % of u_max at 10,
     20, 40 across (orders 2.0 and 2.5; eq. (35): 0.95, 0.034, 0.14 %, no order). The whole run's worst error
