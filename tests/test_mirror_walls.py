@@ -273,6 +273,42 @@ def test_the_viscous_force_next_to_a_curved_wall_converges_with_mirror_walls():
         assert second["mirror", n] == pytest.approx(second["paper", n], abs=1e-12), second
 
 
+def test_the_ghost_velocity_at_a_convex_wall_is_third_order():
+    """u = (r - a)(R - r) e_theta on the rings of an annulus a = 0.4 < r < R = 1 (a cylinder obstacle inside a
+    round container), h = 1.3 d0. Its profile along each normal is a parabola, but its Cartesian components
+    (u_x = -(r - a)(R - r) y / r) are not polynomials, so the quadratic fit at the mirror point is exact only to
+    third order: the ghost velocity of the obstacle's first wall ring is -1.55, -0.20 and -0.024 % of the
+    largest |u| off at 10, 20 and 40 rings across the gap. Over Morris's sum, which divides by h^2, that leaves
+    the viscous force of the fluid ring next to the obstacle at first order: -10.1, -5.4 and -2.5 % of its
+    largest value (the interior's, two rings in: +1.4 to +2.2 %; docs/walls.md)."""
+    a, R = 0.4, 1.0
+    ghost, first = [], []
+    for rings in (10, 20, 40):
+        d0 = (R - a) / rings
+        sim = sim_of("spin_down.yaml", f"particles.spacing={d0!r}", "wall_particles.treatment=mirror",
+                     "walls=[{type: cylinder, centre: [0.0, 0.0], radius: 1.0, fluid: inside}, "
+                     f"{{type: cylinder, centre: [0.0, 0.0], radius: {a}, fluid: outside}}]",
+                     f"fluid_blocks.0.inner_radius={a}", "fluid_blocks.0.velocity=null")
+        s = sim.state
+        x = s.position
+        r = np.hypot(x[:, 0], x[:, 1])
+        along = np.stack([-x[:, 1], x[:, 0]], axis=1) / r[:, None]
+        profile = (r - a) * (R - r)
+        fluid = s.kind == FLUID
+        s.velocity[fluid] = profile[fluid, None] * along[fluid]
+        s.density[fluid] = 1000.0
+        sim.system.evaluate()
+        exact = 0.1 * (-2.0 + (R + a - 2.0 * r) / r - profile / r**2)  # nu (u'' + u' / r - u / r^2)
+        error = ((s.acceleration * along).sum(axis=1) - exact)[fluid] / np.abs(exact[fluid]).max()
+        first.append(error[r[fluid] < a + d0].mean())
+        ring = (s.kind == WALL) & (r < a) & (r > a - d0)
+        ghost.append(((s.no_slip_velocity[ring] * along[ring]).sum(axis=1) - profile[ring]).mean()
+                     / profile[fluid].max())
+    ghost, first = np.array(ghost), np.array(first)
+    assert np.all(np.log2(np.abs(ghost[:-1] / ghost[1:])) > 2.7), ghost
+    assert np.all(np.abs(first) < [0.12, 0.06, 0.03]) and np.all(np.abs(first[:-1] / first[1:]) > 1.8), first
+
+
 def test_startup_poiseuille_converges_at_second_order_with_mirror_walls():
     """Start-up Poiseuille at t = 0.0225 s, where the wall sets the error: 0.287, 0.072, 0.013 % of u_max at 10,
     20, 40 across (orders 2.0 and 2.5; eq. (35): 0.95, 0.034, 0.14 %, no order). The whole run's worst error
