@@ -45,6 +45,7 @@ def test_hydrostatic_tank_stays_at_rest(spacing, everywhere, below_surface_layer
     H0 = sim.state.position[fluid, 1].max() + 0.5 * spacing
     sim.advance_to(10.0)
     s = sim.state
+    fluid = s.kind == 0  # rows may be reordered as the run rebuilds its neighbours
     g, rho0, c, h = 9.81, 1000.0, 20.0, 1.5 * spacing
     assert np.abs(s.velocity[fluid]).max() < 1e-3 * np.sqrt(g * H0)
     # the column keeps its mass; its free surface stays within a spacing of where it started
