@@ -237,6 +237,31 @@ def test_the_viscous_force_next_to_a_plane_wall_is_that_of_the_interior():
     assert residual["paper", 40][0] < -1.5 and residual["paper", 20][0] < -0.5, residual
 
 
+def test_a_profile_with_a_third_derivative_leaves_the_wall_row_first_order():
+    """u = y (L^2 - y^2) / L^3, whose third derivative is -6 / L^3 everywhere: the quadratic through the wall's
+    velocity and the fit's value and slope at the mirror point is off by about u''' d^3 at a wall particle d
+    behind the wall, and the quadratic fit itself by as much, which Morris's sum divides by h^2. The bottom row's
+    viscous force is -0.61, -0.30 and -0.15 % of the largest u'' off at 10, 20 and 40 across with mirror walls:
+    first order, a hundred times below eq. (35)'s walls (-21, -43 and -86 %, growing as 1 / h)."""
+    L, nu = 1e-3, 1e-6
+    bottom = {}
+    for treatment in ("paper", "mirror"):
+        for n in (10, 20, 40):
+            sim = poiseuille(n, treatment)
+            s = sim.state
+            fluid = s.kind == FLUID
+            y = s.position[fluid, 1]
+            s.velocity[fluid, 0] = y * (L * L - y * y) / L**3
+            s.density[fluid] = 1000.0
+            sim.system.evaluate()
+            error = (s.acceleration[fluid, 0] + 6 * nu * y / L**3) / (6 * nu / L**2)
+            bottom[treatment, n] = error[y < L / n].mean()
+    mirror = np.array([bottom["mirror", n] for n in (10, 20, 40)])
+    assert np.all(np.abs(mirror) < [0.007, 0.0035, 0.0018]), bottom
+    assert np.all(np.abs(mirror[:-1] / mirror[1:]) > 1.8), bottom
+    assert np.all(np.array([bottom["paper", n] for n in (10, 20, 40)]) < [-0.15, -0.3, -0.6]), bottom
+
+
 def test_the_viscous_force_next_to_a_curved_wall_converges_with_mirror_walls():
     """Spin-down's slowest mode u_theta = J1(j11 r / R), which vanishes on the container's wall, on its rings at
     h = 1.3 d0: the viscous acceleration against nu (u'' + u' / r - u / r^2) = -nu (j11 / R)^2 u, in % of its
