@@ -4,6 +4,7 @@ wall sets, each with its wall-clock time (docs/accuracy-vs-cost.md, "Walls").
     python studies/wall_treatment_accuracy.py
         [--only poiseuille,oldroyd_b,couette,cylinder_array,spin_down,spin_down_square,dam_break]
         [--across 10,20,40,80] [--treatments paper,mirror] [--set FIELD=VALUE ...]
+        [--cylinder-array-times 100,112.5,125]
 
 - start-up Poiseuille (Morris et al. 1997), cases/poiseuille_newtonian.yaml at each --across: the error at
   t = 0.0225 s (where the wall sets it) and the worst of t = 0.0225, 0.1125 and 1 s, in % of u_max;
@@ -112,7 +113,7 @@ def couette(treatment, across):
 def cylinder_array(treatment, across):
     sim = simulation("cylinder_array.yaml", treatment, f"particles.spacing={0.1 / across!r}")
     darcy = []
-    for t in CYLINDER_ARRAY_TIMES:
+    for t in cylinder_array_times:
         sim.advance_to(t)
         s = sim.state
         fluid = s.kind == FLUID
@@ -120,9 +121,9 @@ def cylinder_array(treatment, across):
     return f"{100 * (np.mean(darcy) / cylinder_array_darcy_velocity(5e-5, 1e-4, 0.1, 0.02) - 1):+.2f} %", sim
 
 
-# the particles' arrangement around the cylinder settles in about 100 s: the Darcy velocity's mean over
-# these times (cases/cylinder_array.yaml)
-CYLINDER_ARRAY_TIMES = (100.0, 112.5, 125.0)
+# the particles' arrangement around the cylinder settles in about 100 s at 40 across: the Darcy velocity's
+# mean over these times (cases/cylinder_array.yaml), or those of --cylinder-array-times
+cylinder_array_times = [100.0, 112.5, 125.0]
 
 
 def spin_down(treatment, rings, *sets):
@@ -163,10 +164,13 @@ def main():
                                           "dam_break")
     parser.add_argument("--across", default="10,20,40,80")
     parser.add_argument("--treatments", default="paper,mirror")
+    parser.add_argument("--cylinder-array-times", default="100,112.5,125",
+                        help="the times the cylinder array's Darcy velocity is averaged over [s]")
     parser.add_argument("--set", action="append", default=[], metavar="FIELD=VALUE",
                         help="a case override for every run, as csph run's --set")
     args = parser.parse_args()
     EXTRA_SETS.extend(args.set)
+    cylinder_array_times[:] = [float(t) for t in args.cylinder_array_times.split(",")]
     across = [int(a) for a in args.across.split(",")]
     runs = {"poiseuille": (poiseuille, across), "oldroyd_b": (oldroyd_b, [a for a in across if a <= 40]),
             "couette": (couette, [a for a in across if a <= 40]),
