@@ -237,6 +237,17 @@ def test_the_viscous_force_next_to_a_plane_wall_is_that_of_the_interior():
     assert residual["paper", 40][0] < -1.5 and residual["paper", 20][0] < -0.5, residual
 
 
+def viscous_acceleration(sim, velocity):
+    """The fluid's acceleration with `velocity` (its fluid rows) set and its density at rest, so that there is no
+    pressure and the acceleration is the viscous one (with the walls' values for that velocity)."""
+    s = sim.state
+    fluid = s.kind == FLUID
+    s.velocity[fluid] = velocity
+    s.density[fluid] = sim.case.fluid.density
+    sim.system.evaluate()
+    return s.acceleration[fluid]
+
+
 def test_a_profile_with_a_third_derivative_leaves_the_wall_row_first_order():
     """u = y (L^2 - y^2) / L^3, whose third derivative is -6 / L^3 everywhere: the quadratic through the wall's
     velocity and the fit's value and slope at the mirror point is off by about u''' d^3 at a wall particle d
@@ -248,13 +259,9 @@ def test_a_profile_with_a_third_derivative_leaves_the_wall_row_first_order():
     for treatment in ("paper", "mirror"):
         for n in (10, 20, 40):
             sim = poiseuille(n, treatment)
-            s = sim.state
-            fluid = s.kind == FLUID
-            y = s.position[fluid, 1]
-            s.velocity[fluid, 0] = y * (L * L - y * y) / L**3
-            s.density[fluid] = 1000.0
-            sim.system.evaluate()
-            error = (s.acceleration[fluid, 0] + 6 * nu * y / L**3) / (6 * nu / L**2)
+            y = sim.state.position[sim.state.kind == FLUID, 1]
+            velocity = np.stack([y * (L * L - y * y) / L**3, np.zeros_like(y)], axis=1)
+            error = (viscous_acceleration(sim, velocity)[:, 0] + 6 * nu * y / L**3) / (6 * nu / L**2)
             bottom[treatment, n] = error[y < L / n].mean()
     mirror = np.array([bottom["mirror", n] for n in (10, 20, 40)])
     assert np.all(np.abs(mirror) < [0.007, 0.0035, 0.0018]), bottom
@@ -276,16 +283,12 @@ def test_the_viscous_force_next_to_a_curved_wall_converges_with_mirror_walls():
     for treatment in ("paper", "mirror"):
         for rings in (10, 20, 40):
             sim = sim_of("spin_down.yaml", f"particles.spacing={1.0 / rings!r}", f"wall_particles.treatment={treatment}")
-            s = sim.state
-            fluid = s.kind == FLUID
-            x = s.position[fluid]
+            x = sim.state.position[sim.state.kind == FLUID]
             r = np.hypot(x[:, 0], x[:, 1])
             along = np.stack([-x[:, 1], x[:, 0]], axis=1) / np.maximum(r, 1e-12)[:, None]
-            s.velocity[fluid] = bessel_j(1, k * r)[:, None] * along
-            s.density[fluid] = 1000.0  # no pressure: the acceleration is the viscous one
-            sim.system.evaluate()
+            acceleration = viscous_acceleration(sim, bessel_j(1, k * r)[:, None] * along)
             exact = -0.1 * k * k * bessel_j(1, k * r)
-            error = ((s.acceleration[fluid] * along).sum(axis=1) - exact) / np.abs(exact).max()
+            error = ((acceleration * along).sum(axis=1) - exact) / np.abs(exact).max()
             depth = (1.0 - r) * rings
             first[treatment, rings] = error[depth < 1].mean()
             second[treatment, rings] = error[(depth >= 2) & (depth < 3)].mean()
@@ -320,11 +323,9 @@ def test_the_ghost_velocity_at_a_convex_wall_is_third_order():
         along = np.stack([-x[:, 1], x[:, 0]], axis=1) / r[:, None]
         profile = (r - a) * (R - r)
         fluid = s.kind == FLUID
-        s.velocity[fluid] = profile[fluid, None] * along[fluid]
-        s.density[fluid] = 1000.0
-        sim.system.evaluate()
-        exact = 0.1 * (-2.0 + (R + a - 2.0 * r) / r - profile / r**2)  # nu (u'' + u' / r - u / r^2)
-        error = ((s.acceleration * along).sum(axis=1) - exact)[fluid] / np.abs(exact[fluid]).max()
+        acceleration = viscous_acceleration(sim, profile[fluid, None] * along[fluid])
+        exact = 0.1 * (-2.0 + (R + a - 2.0 * r) / r - profile / r**2)[fluid]  # nu (u'' + u' / r - u / r^2)
+        error = ((acceleration * along[fluid]).sum(axis=1) - exact) / np.abs(exact).max()
         first.append(error[r[fluid] < a + d0].mean())
         ring = (s.kind == WALL) & (r < a) & (r > a - d0)
         ghost.append(((s.no_slip_velocity[ring] * along[ring]).sum(axis=1) - profile[ring]).mean()
