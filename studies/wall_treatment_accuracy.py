@@ -26,6 +26,7 @@ minutes with 80 across).
 from __future__ import annotations
 
 import argparse
+import functools
 import time
 from pathlib import Path
 
@@ -110,20 +111,20 @@ def couette(treatment, across):
     return f"{100 * worst:.2f} %", sim
 
 
-def cylinder_array(treatment, across):
+# the particles' arrangement around the cylinder settles in about 100 s at 40 across: the Darcy velocity's
+# mean over these times (cases/cylinder_array.yaml), unless --cylinder-array-times gives others
+CYLINDER_ARRAY_TIMES = (100.0, 112.5, 125.0)
+
+
+def cylinder_array(treatment, across, times=CYLINDER_ARRAY_TIMES):
     sim = simulation("cylinder_array.yaml", treatment, f"particles.spacing={0.1 / across!r}")
     darcy = []
-    for t in cylinder_array_times:
+    for t in times:
         sim.advance_to(t)
         s = sim.state
         fluid = s.kind == FLUID
         darcy.append((s.mass[fluid] / s.density[fluid] * s.velocity[fluid, 0]).sum() / 0.1**2)
     return f"{100 * (np.mean(darcy) / cylinder_array_darcy_velocity(5e-5, 1e-4, 0.1, 0.02) - 1):+.2f} %", sim
-
-
-# the particles' arrangement around the cylinder settles in about 100 s at 40 across: the Darcy velocity's
-# mean over these times (cases/cylinder_array.yaml), or those of --cylinder-array-times
-cylinder_array_times = [100.0, 112.5, 125.0]
 
 
 def spin_down(treatment, rings, *sets):
@@ -164,17 +165,18 @@ def main():
                                           "dam_break")
     parser.add_argument("--across", default="10,20,40,80")
     parser.add_argument("--treatments", default="paper,mirror")
-    parser.add_argument("--cylinder-array-times", default="100,112.5,125",
+    parser.add_argument("--cylinder-array-times", default=",".join(f"{t:g}" for t in CYLINDER_ARRAY_TIMES),
                         help="the times the cylinder array's Darcy velocity is averaged over [s]")
     parser.add_argument("--set", action="append", default=[], metavar="FIELD=VALUE",
                         help="a case override for every run, as csph run's --set")
     args = parser.parse_args()
     EXTRA_SETS.extend(args.set)
-    cylinder_array_times[:] = [float(t) for t in args.cylinder_array_times.split(",")]
+    times = tuple(float(t) for t in args.cylinder_array_times.split(","))
     across = [int(a) for a in args.across.split(",")]
     runs = {"poiseuille": (poiseuille, across), "oldroyd_b": (oldroyd_b, [a for a in across if a <= 40]),
             "couette": (couette, [a for a in across if a <= 40]),
-            "cylinder_array": (cylinder_array, [a for a in across if 20 <= a <= 40] or [min(across)]),
+            "cylinder_array": (functools.partial(cylinder_array, times=times),
+                               [a for a in across if 20 <= a <= 40] or [min(across)]),
             "spin_down": (spin_down, [10, 20]),
             "spin_down_square": (spin_down_square, [20]),
             "dam_break": (dam_break, [20])}
